@@ -3,8 +3,10 @@
 The arm's links, the gripper and the bottle are capsules (a segment and a radius) taken from
 the cell's shapes; the environment is the table top (a plane), the glass and the arm's mounting
 pedestal (vertical cylinders), all from config/cell.yaml. A configuration collides when a
-capsule comes closer than ``margin`` to the table, a cylinder, or (self-collision) a capsule of a
-link it is not adjacent to.
+capsule comes closer than ``margin`` to the table or a cylinder, or closer than ``SELF_MARGIN``
+to another capsule of the robot (self-collision): every pair of body classes is checked except
+the explicit, commented ``SELF_EXCLUDED`` list (neighbours across a joint, the rigid hand, the
+fingers on the bottle they hold).
 """
 from __future__ import annotations
 
@@ -18,7 +20,8 @@ from .geometry import Array, invert_transform
 from .kinematics import UR5Kinematics
 from .robot_model import Shape, Tree
 
-__all__ = ['Capsule', 'VerticalCylinder', 'CollisionModel', 'segment_distance']
+__all__ = ['Capsule', 'VerticalCylinder', 'CollisionModel', 'segment_distance', 'body_class',
+           'SELF_EXCLUDED', 'SELF_MARGIN']
 
 
 @dataclass(frozen=True)
@@ -104,13 +107,34 @@ def _capsule_of(link: str, shape: Shape, name: str) -> Capsule:
     return Capsule(link, T[:3, 3] - half, T[:3, 3] + half, float(r), name)
 
 
-# Links that sit on the pedestal above the table, and link pairs that touch by design.
+# Links that sit on the pedestal above the table (not checked against the table).
 _FIXED = ('base_link', 'shoulder_link')
-_SELF_PAIRS = (('bottle', 'upper_arm_link'), ('bottle', 'shoulder_link'),
-               ('bottle', 'base_link'), ('s_model_palm', 'upper_arm_link'),
-               ('s_model_palm', 'shoulder_link'), ('wrist_3_link', 'upper_arm_link'),
-               ('wrist_2_link', 'upper_arm_link'), ('wrist_3_link', 'shoulder_link'),
-               ('forearm_link', 'base_link'), ('bottle', 'forearm_link'))
+
+# Body classes (link names without the cell prefix; the fingers are one class, the bottle one)
+# and the self-collision pairs that are NOT checked; every other pair of classes is.
+_HAND = ('wrist_3_link', 'ft150_link', 'wireless_link', 's_model_palm', 'bottle')
+SELF_EXCLUDED = frozenset(frozenset(pair) for pair in (
+    # neighbours across one joint: their capsules overlap at the joint by construction
+    ('base_link', 'shoulder_link'), ('shoulder_link', 'upper_arm_link'),
+    ('upper_arm_link', 'forearm_link'), ('forearm_link', 'wrist_1_link'),
+    ('wrist_1_link', 'wrist_2_link'), ('wrist_2_link', 'wrist_3_link'),
+    ('s_model_palm', 'fingers'),
+    # the FT sensor sits on wrist 3's flange, touching wrist 2's capsule across joint 6
+    ('wrist_2_link', 'ft150_link'),
+    # the fingers hold the bottle
+    ('fingers', 'bottle'),
+) + tuple((a, b) for k, a in enumerate(_HAND) for b in _HAND[k + 1:]))
+# ^ wrist 3, FT150, wireless adapter, palm and the held bottle are one rigid body
+SELF_MARGIN = 0.005     # m: the self-collision margin (neighbours-but-one sit 7-8 mm apart)
+
+
+def body_class(capsule: Capsule, prefix: str) -> str:
+    """The class of a capsule for the self-collision pairs: its link without the prefix,
+    ``fingers`` for any finger link, ``bottle`` for the bottle."""
+    if capsule.name == 'bottle':
+        return 'bottle'
+    link = capsule.link[len(prefix):] if capsule.link.startswith(prefix) else capsule.link
+    return 'fingers' if 'finger' in link else link
 
 
 class CollisionModel:
@@ -154,13 +178,11 @@ class CollisionModel:
         self.links = sorted({c.link for c in capsules})
         self.moving = [i for i, c in enumerate(capsules)
                        if not any(c.link == p + f for f in _FIXED)]
-        def short(c: Capsule) -> str:
-            if c.name == 'bottle':
-                return 'bottle'
-            return c.link[len(p):] if c.link.startswith(p) else c.link
-        self.self_pairs = [(i, j) for i, ci in enumerate(capsules) for j, cj in enumerate(capsules)
-                           if i < j and ((short(ci), short(cj)) in _SELF_PAIRS
-                                         or (short(cj), short(ci)) in _SELF_PAIRS)]
+        self.classes = [body_class(c, p) for c in capsules]
+        self.self_pairs = [(i, j) for i in range(len(capsules)) for j in range(i + 1, len(capsules))
+                           if self.classes[i] != self.classes[j]
+                           and frozenset((self.classes[i], self.classes[j])) not in SELF_EXCLUDED]
+        self.self_pair_names = [f'{self.classes[i]}-{self.classes[j]}' for i, j in self.self_pairs]
         self.cylinders: list[VerticalCylinder] = []
         plate = cell.raw['ur5']['mount_plate']
         base_in_table = self.table2base[:3, 3]
@@ -216,14 +238,30 @@ class CollisionModel:
             # expressed against the table margin, so one threshold decides for all
             checks.append(d.min(axis=1) - cyl.margin + self.margin)
             names.append(cyl.name)
-        if self.self_pairs:
-            i, j = np.array(self.self_pairs).T
-            d = segment_distance(a[:, i], b[:, i], a[:, j], b[:, j]) - r[i] - r[j]
-            checks.append(d.min(axis=1))
-            names.append('self')
+        d = self.self_distances(a, b, r)
+        self_worst = np.argmin(d, axis=1)
+        checks.append(d.min(axis=1) - SELF_MARGIN + self.margin)
+        names.append('self')
         stacked = np.stack(checks, axis=1)
         worst = np.argmin(stacked, axis=1)
-        return stacked.min(axis=1), [names[k] for k in worst]
+        what = [names[k] if names[k] != 'self' else self._self_name(self_worst[m])
+                for m, k in enumerate(worst)]
+        return stacked.min(axis=1), what
+
+    def self_distances(self, a: Array, b: Array, r: Array) -> Array:
+        """Surface distances (m, pairs) in m of the self-collision pairs, from the capsule end
+        points (m, c, 3) and radii (c,) of :meth:`segments`; negative where they overlap."""
+        i, j = np.array(self.self_pairs).T
+        return segment_distance(a[:, i], b[:, i], a[:, j], b[:, j]) - r[i] - r[j]
+
+    def self_clearance(self, q: Array) -> tuple[Array, list[str]]:
+        """Smallest self-collision distance (m,) in m per configuration (q (m, 6)) and the
+        pair, ``self (<class>-<class>)``; below ``SELF_MARGIN`` collides."""
+        d = self.self_distances(*self.segments(np.atleast_2d(q)))
+        return d.min(axis=1), [self._self_name(k) for k in np.argmin(d, axis=1)]
+
+    def _self_name(self, pair: int) -> str:
+        return f'self ({self.self_pair_names[pair]})'
 
     def colliding(self, q: Array) -> Array:
         """Mask (m,) of configurations closer than the margin to something."""
