@@ -10,6 +10,8 @@
     <param name="trajectories" value="$(arg trajectories)"/>
     <param name="color_map" value="$(arg color_map)"/>
   </node>
+  <!-- the glass frame of the recording lab, rviz's fixed frame (no tf warning) -->
+  <node pkg="tams_pour" type="lab_frames" name="lab_frames"/>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find tams_pour)/rviz/analysis.rviz"/>
 </launch>

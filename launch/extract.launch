@@ -1,7 +1,9 @@
 <launch>
   <!-- Extract the motions of the recordings in bag_folder and show them in rviz. -->
   <arg name="bag_folder" default="$(find tams_pour)/.cache/lab_seed1"/>
-  <arg name="out_bag" default="$(find tams_pour)/.cache/trajectories.bag"/>
+  <!-- its own output, not the .cache/trajectories.bag of the demo, pour.launch and
+       analysis.launch (whose CSVs and extraction.json describe that set) -->
+  <arg name="out_bag" default="$(find tams_pour)/.cache/extract_launch/trajectories.bag"/>
   <arg name="config" default="$(find tams_pour)/config/extractor.yaml"/>
   <arg name="rviz" default="true"/>
   <arg name="keep_alive" default="true"/>
@@ -13,6 +15,8 @@
     <param name="summary_json" value=""/>
     <param name="keep_alive" value="$(arg keep_alive)"/>
   </node>
+  <!-- the glass frame of the recording lab, rviz's fixed frame (no tf warning) -->
+  <node pkg="tams_pour" type="lab_frames" name="lab_frames"/>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find tams_pour)/rviz/extraction.rviz"/>
 </launch>

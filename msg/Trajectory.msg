@@ -19,3 +19,5 @@ time startTime        # bag time of the first pose
 time endTime          # bag time of the last pose
 float64 initialMass   # kilograms, unrounded
 float64 pouredMass    # kilograms, unrounded
+float64 xLimit        # metres: the x-limit the motion was judged with; poses with x beyond it
+                      # are out of the pouring area (drawn red on failed motions, fig. 7.1)

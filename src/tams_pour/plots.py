@@ -41,9 +41,12 @@ def _draw_glass(side, top, glass: GlassDrawing) -> None:
 
 
 def motions_figure(motions: Sequence[Motion], title: str, color: str = 'time',
-                   glass: GlassDrawing = GlassDrawing(), amount_range=(0.0, 0.7),
+                   glass: GlassDrawing = GlassDrawing(), amount_range=None,
                    out_of_range: Optional[Sequence[np.ndarray]] = None):
-    """Side and top view of ``motions``; returns (figure, lines drawn)."""
+    """Side and top view of ``motions`` with a colour bar in units; returns (figure, lines
+    drawn). ``amount_range`` (kg): default the selection's own (colormaps.amount_range)."""
+    if amount_range is None:
+        amount_range = colormaps.amount_range(motions, color)
     fig, (side, top) = plt.subplots(1, 2, figsize=(12, 5.2))
     _draw_glass(side, top, glass)
     lines = 0
@@ -76,7 +79,33 @@ def motions_figure(motions: Sequence[Motion], title: str, color: str = 'time',
     fig.suptitle(f'{title} ({lines} motions; {legend}; failed black, out of area red)',
                  fontsize=10)
     fig.tight_layout()
+    _colour_key(fig, (side, top), color, amount_range)
     return fig, lines
+
+
+def _colour_key(fig, axes, color: str, amount_range) -> None:
+    """A colour bar in the colour map's units (a legend for the two-colour direction map)."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import ListedColormap, Normalize
+    from matplotlib.lines import Line2D
+    if color == 'direction':
+        axes[1].legend(handles=[Line2D([], [], color=colormaps.BLUE, label='towards the glass'),
+                                Line2D([], [], color=colormaps.RED, label='away from it'),
+                                Line2D([], [], color=colormaps.BLACK, label='failed motion')],
+                       loc='upper right', fontsize=8)
+        return
+    s = np.linspace(0.0, 1.0, 256)
+    if color == 'time':
+        rgba, span, label = colormaps.heat(s), (0.0, 100.0), 'time (% of each motion)'
+    elif color == 'tilt':
+        rgba = colormaps.tilt_colors(s * np.pi * 0.75)
+        span, label = (0.0, 135.0), 'tilt of the bottle axis (deg)'
+    else:
+        rgba = np.array([colormaps.amount_colors(1, x, 0.0, 1.0)[0] for x in s])
+        span = (amount_range[0] * 1000, amount_range[1] * 1000)
+        label = f'{color} amount (g)'
+    mappable = ScalarMappable(Normalize(*span), ListedColormap(rgba))
+    fig.colorbar(mappable, ax=list(axes), fraction=0.025, pad=0.02, label=label)
 
 
 def smoothing_figures(original: Motion, result: SmoothingResult, kernels: int):
@@ -89,8 +118,10 @@ def smoothing_figures(original: Motion, result: SmoothingResult, kernels: int):
     curves = result.kernel_curves(0)
     for k in range(curves.shape[1]):
         b.plot(t, curves[:, k], color='0.7', lw=0.8)
+    b.plot(t, original.position[:, 0], color='tab:blue', lw=0.8, alpha=0.6)
     b.plot(t, result.motion.position[:, 0], color='tab:red', lw=1.5)
-    b.set_title(f'kernel-based x ({kernels} kernels, grey: the weighted kernels)')
+    b.set_title(f'kernel-based x ({kernels} kernels, red; grey: the weighted kernels; blue: '
+                f'original)', fontsize=9)
     for ax in (a, b):
         ax.set_xlabel('time (s)')
         ax.grid(alpha=0.3)
@@ -111,7 +142,7 @@ def smoothing_figures(original: Motion, result: SmoothingResult, kernels: int):
     for j, (name, c) in enumerate((('x', 'tab:red'), ('y', 'tab:green'), ('z', 'tab:blue'))):
         bars.bar(index + (j - 1) * 0.27, result.weights_[:, j], width=0.27, color=c, label=name)
     bars.set_xlabel('kernel')
-    bars.set_ylabel('weight (m)')
+    bars.set_ylabel('weight (m: the position near the kernel centre)')
     bars.legend()
     bars.set_title('(b) kernel weights')
     fig8.tight_layout()

@@ -111,3 +111,16 @@ def test_service_parameters():
     from tams_pour.core.cell import load_cell
     with pytest.raises(ValueError, match='exceeds the arm limit'):
         PourParameters(max_acceleration=50.0).limits(load_cell().limits)
+
+
+def test_the_time_budget_is_checked_inside_the_rotation_work(pourer, motions, cell):
+    # a clock that advances one "second" per look: the budget runs out after 40 looks, inside
+    # the first rotation's Cartesian path (hundreds of poses), not only between rotations
+    looks = iter(range(10 ** 6))
+    params = PourParameters(time_budget=40.0)
+    with pytest.raises(PlanningError, match='time budget of 40 s used up') as caught:
+        pourer.plan(motions[0], cell.named_states['pour_default'], params,
+                    clock=lambda: float(next(looks)))
+    assert 'following the Cartesian path' in str(caught.value)
+    assert len({a[0] for a in caught.value.attempts}) <= 1       # within the first rotation
+    assert next(looks) < 45                                       # it stopped right there

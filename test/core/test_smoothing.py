@@ -62,3 +62,35 @@ def test_bad_kernel_counts():
         smooth(m, -1)
     with pytest.raises(ValueError, match='at most one kernel per pose'):
         smooth(m, 50)
+
+
+def test_a_10_kernel_fit_of_a_recorded_motion_is_well_conditioned_and_close():
+    # a simulated person's recorded pour (configuration 1), extracted as the extractor does
+    from dataclasses import replace
+    from tams_pour.core.extraction import extract_recording
+    from tams_pour.core.lab import load_lab, plan_recordings, simulate_recording
+    from tams_pour.core.smoothing import kernel_basis
+    lab = load_lab()
+    plan = plan_recordings(lab, 3, 1, [1])[0]
+    rec, _ = simulate_recording(replace(plan, bottles=1), lab)
+    motion = next(m.motion for m in extract_recording(rec, bag=plan.path, configuration=1)
+                  if m.valid)
+    result = smooth(motion, 10)
+    deviation = np.linalg.norm(result.motion.position - motion.position, axis=1)
+    # the weights stay on the scale of the motion (they were +-5-8 m for a 0.3 m motion):
+    # each within the motion's extent beyond the range it covers on its axis (the old fit
+    # went 20-30 extents out)
+    w = result.weights_[:, :3]
+    low, high = motion.position.min(axis=0), motion.position.max(axis=0)
+    margin = (high - low).max()
+    assert np.all(w >= low - margin) and np.all(w <= high + margin)
+    # ten kernels on a ~5 s pour: within 3 cm RMS and 8 cm at worst (20 kernels: far closer)
+    assert np.sqrt(np.mean(deviation ** 2)) < 0.03 and deviation.max() < 0.08
+    twenty = np.linalg.norm(smooth(motion, 20).motion.position - motion.position, axis=1)
+    assert np.sqrt(np.mean(twenty ** 2)) < 0.5 * np.sqrt(np.mean(deviation ** 2))
+    basis = kernel_basis(len(motion), 10)
+    assert np.linalg.cond(basis.values.T @ basis.values) < 1e4
+    assert np.allclose(basis.values.sum(axis=1), 1.0)
+    # the fit is the least-squares one: a second method (lstsq on the design) agrees
+    plain, *_ = np.linalg.lstsq(basis.values, motion.position, rcond=None)
+    assert np.allclose(w, plain, atol=1e-4)

@@ -6,7 +6,7 @@ import subprocess
 def rosrun(*args):
     env = dict(os.environ, ROS_MASTER_URI='http://localhost:1')   # no master there
     return subprocess.run(['rosrun', 'tams_pour', *args], capture_output=True, text=True,
-                          env=env, timeout=60)
+                          env=env, timeout=60, stdin=subprocess.DEVNULL)
 
 
 def test_cell_urdf_help_and_output(tmp_path):
@@ -18,8 +18,82 @@ def test_cell_urdf_help_and_output(tmp_path):
 
 def test_cell_urdf_names_a_bad_config(tmp_path):
     result = rosrun('cell_urdf', '--cell-config', str(tmp_path / 'missing.yaml'))
-    assert result.returncode != 0 and 'missing.yaml: cannot read' in result.stderr
+    assert result.returncode == 2 and 'missing.yaml: no such file' in result.stderr
 
 
 def test_demo_help():
     assert '--once' in rosrun('demo', '--help').stdout
+
+
+TOOLS = ('analyzer', 'cell_urdf', 'demo', 'extract', 'figures', 'optimize_extraction',
+         'plan_report', 'pour_batch', 'scan', 'simulate_lab')
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def test_help_of_every_tool_through_env_sh():
+    # the README's own example: catkin's setup script must not see --help
+    for tool in TOOLS:
+        result = subprocess.run([os.path.join(ROOT, 'env.sh'), 'rosrun', 'tams_pour', tool,
+                                 '--help'], capture_output=True, text=True, timeout=60)
+        assert result.returncode == 0, (tool, result.stderr)
+        assert result.stdout.startswith(f'usage: {tool}'), (tool, result.stdout[:200])
+        assert 'not found' not in result.stderr, (tool, result.stderr)
+
+
+def bad(tool, *args, names):
+    """The tool refuses with argparse's exit code 2 and one error line naming the argument."""
+    result = rosrun(tool, *args)
+    lines = [line for line in result.stderr.splitlines() if f'{tool}: error:' in line]
+    assert result.returncode == 2 and len(lines) == 1, (tool, args, result.stderr)
+    assert names in lines[0], (tool, args, lines[0])
+    assert 'Traceback' not in result.stderr
+    return lines[0]
+
+
+def test_bad_arguments_of_every_tool(tmp_path):
+    bag = tmp_path / 'motions.bag'
+    bag.write_text('not a bag')                # type checks run before the bag is opened
+    a_file = tmp_path / 'file'
+    a_file.write_text('x')
+    folder = tmp_path / 'folder'
+    folder.mkdir()
+    bad('plan_report', '--trajectories', str(bag), '--kernels', '-1', names='--kernels')
+    bad('plan_report', '--trajectories', str(tmp_path / 'none.bag'), names='no such file')
+    bad('plan_report', '--trajectories', str(bag), '--acceleration', '0', names='--acceleration')
+    bad('plan_report', '--trajectories', str(bag), '--json', str(folder), names='is a folder')
+    bad('scan', '--trajectories', str(bag), '--id', '3', '--kernels', '-3', '--out', str(folder),
+        names='--kernels')
+    bad('scan', '--trajectories', str(bag), '--id', '3', '--step', '0', '--out', str(folder),
+        names='--step')
+    bad('scan', '--trajectories', str(bag), '--id', '3', '--out', str(a_file), names='--out')
+    bad('extract', '--bag-folder', str(tmp_path / 'none'), '--out-bag', str(tmp_path / 'o.bag'),
+        names='no such folder')
+    bad('extract', '--bag-folder', str(folder), names='nothing to write')
+    bad('extract', '--bag-folder', str(folder), '--out-bag', str(folder), names='is a folder')
+    bad('extract', '--bag-folder', str(folder), '--summary-json', str(a_file / 'x.json'),
+        names='is a file, not a folder')
+    bad('extract', '--bag-folder', str(a_file), '--out-bag', str(tmp_path / 'o.bag'),
+        names='--bag-folder')
+    bad('figures', '--trajectories', str(bag), '--out', str(a_file), names='--out')
+    bad('figures', '--trajectories', str(bag), '--out', str(folder), '--kernels', '0',
+        names='--kernels')
+    bad('optimize_extraction', '--bag-folder', str(folder), '--labels', str(tmp_path / 'none'),
+        names='--labels')
+    bad('optimize_extraction', '--bag-folder', str(folder), '--labels', str(a_file),
+        '--repetitions', '0', names='--repetitions')
+    bad('simulate_lab', '--out', str(a_file), '--seed', '1', names='--out')
+    bad('simulate_lab', '--out', str(folder), '--seed', '1', '--bags', '0', names='--bags')
+    bad('pour_batch', '--count', '0', names='--count')
+    bad('pour_batch', '--configs', '12', names='--configs')
+    bad('analyzer', '--skip', '0', names='--skip')
+    bad('analyzer', '--timeout', '-1', names='--timeout')
+    bad('cell_urdf', '-o', str(folder), names='--output')
+    bad('demo', '--rviz', 'maybe', names='--rviz')
+
+
+def test_no_master_is_reported_within_the_timeout():
+    # the tools that need a master say so and exit 1 instead of retrying for ever
+    for tool in ('analyzer', 'pour_batch'):
+        result = rosrun(tool, '--timeout', '1')
+        assert result.returncode == 1, (tool, result.stderr)
+        assert f'{tool}: no ROS master at http://localhost:1 after 1 s' in result.stderr

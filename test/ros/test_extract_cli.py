@@ -107,3 +107,48 @@ def test_acceptance_on_the_default_simulated_lab(tmp_path, default_lab):
         first = next(reader.messages())
         msg = reader.deserialize(first[2], first[0].msgtype)
     assert len(msg.stampedPoses.data) > 100 and msg.configuration in range(1, 10)
+
+
+def test_outputs_are_one_set_a_used_csv_folder_is_refused_and_overwrite_replaces_it(
+        tmp_path, small_lab):
+    folder, _ = small_lab
+    (tmp_path / 'csv').mkdir()
+    (tmp_path / 'csv' / 'stale.csv').write_text('old')
+    refused = extract(folder, tmp_path)
+    assert refused.returncode == 2 and '--csv-folder' in refused.stderr and 'not empty' in \
+        refused.stderr
+    assert not (tmp_path / 'traj.bag').exists()                # checked before any work
+    result = extract(folder, tmp_path, '--overwrite')
+    assert result.returncode == 0, result.stderr
+    names = sorted(os.listdir(tmp_path / 'csv'))
+    assert 'stale.csv' not in names                             # replaced whole
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert [m['id'] for m in summary] == list(range(len(summary)))   # the id the services take
+    assert len(names) == len(summary)
+    failed = [m for m in summary if not m['valid']]
+    for m in failed:                                            # the thesis' name + the failure
+        assert any(n.endswith(f'_config_{m["configuration"]}_{m["failure"]}.csv') for n in names)
+    assert not [n for n in os.listdir(tmp_path) if n.startswith('.')]  # no temporary left
+
+
+def test_ctrl_c_leaves_the_old_set_and_prints_one_line(tmp_path, default_lab):
+    import hashlib
+    import signal
+    import subprocess
+    folder, _ = default_lab
+    out = tmp_path
+    (out / 'summary.json').write_text('[]\n')
+    before = hashlib.sha256((out / 'summary.json').read_bytes()).hexdigest()
+    process = subprocess.Popen(
+        ['rosrun', 'tams_pour', 'extract', '--bag-folder', str(folder), '--out-bag',
+         str(out / 'traj.bag'), '--summary-json', str(out / 'summary.json')],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = process.stdout.readline()                           # the first bag is done
+    assert first.startswith('[1/13]'), first
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert err.strip().splitlines() == ['extract: interrupted; no output was changed']
+    assert hashlib.sha256((out / 'summary.json').read_bytes()).hexdigest() == before
+    assert not (out / 'traj.bag').exists()
+    assert not [n for n in os.listdir(out) if n.startswith('.')]

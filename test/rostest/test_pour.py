@@ -7,6 +7,8 @@ from geometry_msgs.msg import Pose
 from std_msgs.msg import String
 
 from tams_pour.core.cell import load_cell
+from std_srvs.srv import Trigger
+
 from tams_pour.srv import GripperControl, Pour, PourHumanly
 
 from extracted import extracted_lab, trajectory_server
@@ -60,28 +62,80 @@ def nothing_moves(states, call):
     return answer
 
 
+def refused(server, call, because):
+    """The call answers false, nothing moves, and the result topic says why."""
+    _, states, results, _ = server
+    seen = len(results)
+    assert not nothing_moves(states, call).success
+    mine = results[seen:]
+    assert mine and not mine[-1]['success'], mine
+    assert because in mine[-1]['reason'], mine[-1]['reason']
+    return mine[-1]
+
+
+def pose(x=0.0, y=-0.10, z=0.0, quaternion=(0, 0, 0, 1.0)):
+    p = Pose()
+    p.position.x, p.position.y, p.position.z = x, y, z
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = quaternion
+    return p
+
+
 def test_bad_requests_answer_false_and_nothing_moves(server):
     cell, states, _, summary = server
     pour = rospy.ServiceProxy('/pour', Pour)
     humanly = rospy.ServiceProxy('/pourHumanly', PourHumanly)
-    assert not nothing_moves(states, lambda: pour(9999, [])).success           # unknown id
-    assert not nothing_moves(states, lambda: pour(0, [1.0, 2.0])).success      # bad parameters
-    assert not nothing_moves(states, lambda: pour(0, [99.0, 1, 0.3, 35, 1, 1])).success
-    far = Pose()
-    far.position.x, far.position.y, far.position.z = 2.5, 0.0, 0.0
-    far.orientation.w = 1.0
-    assert not nothing_moves(states, lambda: humanly(far, 50.0, 600.0)).success  # unreachable
-    nan = Pose()
-    nan.position.x = float('nan')
-    nan.orientation.w = 1.0
-    assert not nothing_moves(states, lambda: humanly(nan, 50.0, 600.0)).success
+    refused(server, lambda: pour(9999, []), 'unknown motion id 9999')
+    refused(server, lambda: pour(0, [1.0, 2.0]), 'expected 0 or 6 values')
+    refused(server, lambda: pour(0, [99.0, 1, 0.3, 35, 1, 1]), 'exceeds the arm limit')
+    refused(server, lambda: humanly(pose(2.5, 0.0), 50.0, 600.0), 'no plan')     # unreachable
+    refused(server, lambda: humanly(pose(float('nan')), 50.0, 600.0), 'glassPose')
     rospy.set_param('/trajectory_server/glass_pose_frame', 'no_such_frame')
     try:
-        here = Pose()
-        here.orientation.w = 1.0
-        assert not nothing_moves(states, lambda: humanly(here, 50.0, 600.0)).success
+        refused(server, lambda: humanly(pose(), 50.0, 600.0), 'no_such_frame')
     finally:
         rospy.set_param('/trajectory_server/glass_pose_frame', 'table_top')
+
+
+def test_a_motion_marked_invalid_is_not_replayed(server):
+    summary = server[3]
+    invalid = next(i for i, m in enumerate(summary) if not m['valid'])
+    pour = rospy.ServiceProxy('/pour', Pour)
+    refused(server, lambda: pour(invalid, []), f'motion {invalid} is marked invalid')
+
+
+def test_a_glass_that_is_not_upright_is_refused(server):
+    humanly = rospy.ServiceProxy('/pourHumanly', PourHumanly)
+    s = np.sin(np.pi / 4)
+    refused(server, lambda: humanly(pose(quaternion=(s, 0, 0, s)), 50.0, 600.0),
+            'the glass axis is 90.0 deg from the table normal')
+    tilted = (np.sin(np.radians(4)), 0, 0, np.cos(np.radians(4)))      # 8 deg
+    refused(server, lambda: humanly(pose(quaternion=tilted), 50.0, 600.0), 'not upright')
+
+
+def test_impossible_amounts_are_refused(server):
+    humanly = rospy.ServiceProxy('/pourHumanly', PourHumanly)
+    refused(server, lambda: humanly(pose(), 5000.0, 10000.0), 'more than the bottle can hold')
+    refused(server, lambda: humanly(pose(), 600.0, 100.0), 'more than the bottle holds now')
+    refused(server, lambda: humanly(pose(), 450.0, 700.0), 'more than the glass holds')
+    refused(server, lambda: humanly(pose(), -5.0, 100.0), 'positive grams')
+
+
+def test_limits_too_low_to_plan_in_the_budget_are_refused_at_once(server):
+    pour = rospy.ServiceProxy('/pour', Pour)
+    motion = next(i for i, m in enumerate(server[3]) if m['valid'])
+    refused(server, lambda: pour(motion, [1e-6, 1.0, 0.25, 35, 1, 1]),
+            'max acceleration 1e-06 rad/s^2 is below the least')
+
+
+def test_smooth_requests_beyond_the_limits_are_refused(server):
+    from tams_pour.srv import Smooth
+    smooth = rospy.ServiceProxy('/smooth', Smooth)
+    poses = [pose(0.01 * k, 0.0, 0.1) for k in range(50)]
+    assert len(smooth(5, poses).outputPoses) == 50
+    with pytest.raises(rospy.ServiceException, match='6000 kernels: at most 200'):
+        smooth(6000, poses)
+    with pytest.raises(rospy.ServiceException, match='20001 poses: at most 20000'):
+        smooth(5, [poses[0]] * 20001)
 
 
 def test_pour_humanly_picks_the_closest_motion(server):
@@ -98,6 +152,18 @@ def test_pour_humanly_picks_the_closest_motion(server):
     assert abs(chosen['poured_amount'] - target['poured_amount']) < 5
 
 
-def test_gripper_control(server):
+def test_the_gripper_does_not_let_go_in_mid_air_and_no_bottle_means_no_pour(server):
+    # runs last: it leaves the bottle on the table
+    cell, states, results, summary = server
     gripper = rospy.ServiceProxy('/gripperControl', GripperControl)
-    assert gripper(False).success and gripper(True).success
+    refused(server, lambda: gripper(False), 'it would drop')
+    assert gripper(True).success                        # still held: closing changes nothing
+    motion = next(i for i, m in enumerate(summary) if m['valid'])
+    force = rospy.ServiceProxy('/gripperControl/force_open', Trigger)
+    answer = force()
+    assert answer.success and answer.message == 'opened'
+    rospy.sleep(0.5)
+    pour = rospy.ServiceProxy('/pour', Pour)
+    humanly = rospy.ServiceProxy('/pourHumanly', PourHumanly)
+    refused(server, lambda: pour(motion, []), 'no bottle in the gripper')
+    refused(server, lambda: humanly(pose(), 50.0, 600.0), 'no bottle in the gripper')

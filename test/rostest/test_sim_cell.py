@@ -96,6 +96,12 @@ def test_unknown_joints_and_bad_times_are_refused(ros):
     client.send_goal(make_goal(names, [(2.0, q0)]))
     client.wait_for_result(rospy.Duration(5))
     assert client.get_result().error_code == ErrorCode.INVALID_JOINTS
+    # five of the six joints: INVALID_JOINTS as joint_trajectory_controller answers
+    client.send_goal(make_goal(list(cell.joint_names[:5]), [(2.0, q0[:5])]))
+    client.wait_for_result(rospy.Duration(5))
+    result = client.get_result()
+    assert result.error_code == ErrorCode.INVALID_JOINTS, result.error_string
+    assert 'missing joints' in result.error_string and cell.joint_names[5] in result.error_string
     client.send_goal(make_goal(cell.joint_names, [(2.0, q0), (2.0, q0 + 0.01)]))
     client.wait_for_result(rospy.Duration(5))
     result = client.get_result()
@@ -170,3 +176,44 @@ def test_gripper_releases_the_bottle_and_grasps_it_again_where_it_stands(ros):
     rospy.sleep(0.3)
     lifted = bottle_in('table_top')
     assert lifted[2, 3] > put_down[2, 3] + 0.1                          # it came along
+
+
+def test_a_driver_that_dies_mid_motion_is_noticed_within_the_driver_timeout(ros):
+    # a second simulated arm in its own namespace, killed while it executes a 6 s trajectory
+    import subprocess
+    import threading
+    import time
+
+    from tams_pour.core.joint_trajectory import JointTrajectory
+    from tams_pour.ros.arm_client import ArmClient, ExecutionError
+    cell = ros[0]
+    ns = '/arm2/follow_joint_trajectory'
+    driver = subprocess.Popen(['rosrun', 'tams_pour', 'sim_arm', '__name:=sim_arm2',
+                               f'_action_ns:={ns}', 'joint_states:=/arm2/joint_states'])
+    try:
+        arm = ArmClient(cell.joint_names, cell.limits, ns, '/arm2/joint_states',
+                        driver_timeout=1.5)
+        arm.wait(30.0)
+        q0 = arm.current()
+        traj = JointTrajectory(np.array([3.0, 6.0]), np.array([q0 + [0.4, 0, 0, 0, 0, 0], q0]))
+        outcome = {}
+
+        def run():
+            try:
+                outcome['result'] = arm.execute(traj)
+            except ExecutionError as err:
+                outcome['error'] = err
+                outcome['at'] = time.monotonic()
+        worker = threading.Thread(target=run)
+        worker.start()
+        while arm.current() is None or np.abs(arm.current() - q0).max() < 0.01:
+            time.sleep(0.01)                                     # it moves: kill the driver
+        driver.kill()
+        killed = time.monotonic()
+        worker.join(30)
+        assert 'went away' in str(outcome.get('error')), outcome
+        # noticed after the status timeout, long before the trajectory (6 s) would have ended
+        assert outcome['at'] - killed < 3.0
+    finally:
+        driver.kill()
+        driver.wait(10)

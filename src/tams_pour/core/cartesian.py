@@ -20,6 +20,7 @@ from .collision import CollisionModel
 from .geometry import (Array, matrix_from_quaternion, quaternion_from_matrix,
                        quaternion_multiply, quaternion_conjugate)
 from .kinematics import TWO_PI, UR5Kinematics
+from .safety import Deadline
 
 __all__ = ['CartesianPath', 'interpolate_poses', 'follow_branches', 'cartesian_path']
 
@@ -87,14 +88,15 @@ def interpolate_poses(t: Array, poses: Array, eef_step: float = 0.01,
 
 
 def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, times: Array,
-                    max_joint_step: float = 0.35,
-                    jump_threshold: float = 5.0) -> tuple[Array, Array, list[str]]:
+                    max_joint_step: float = 0.35, jump_threshold: float = 5.0,
+                    deadline: Optional[Deadline] = None) -> tuple[Array, Array, list[str]]:
     """Follow poses (n, 4, 4) from each IK start (k, 6) of the first one at once.
 
     At every pose each start takes the solution nearest to its previous state (2 pi
     representations within the limits considered). A start stops at a pose without solution,
     at a joint step above ``max_joint_step`` rad, or (after ten steps) at a step norm above
-    ``jump_threshold`` times its mean step so far (MoveIt's relative test).
+    ``jump_threshold`` times its mean step so far (MoveIt's relative test). ``deadline`` is
+    checked at every pose (raises ``BudgetExceeded``).
 
     Returns
     -------
@@ -114,6 +116,8 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
     for i in range(1, n):
         if not np.any(alive):
             break
+        if deadline is not None:
+            deadline.check(f'following the Cartesian path at t = {times[i]:.3f} s')
         idx = np.flatnonzero(alive)
         if sols.count[i] == 0:
             for j in idx:
@@ -149,13 +153,14 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
 def cartesian_path(kin: UR5Kinematics, base2tool: Array, t: Array, q_start: Array,
                    collision: Optional[CollisionModel] = None, link: str = 's_model_tool0',
                    eef_step: float = 0.01, jump_threshold: float = 5.0,
-                   max_joint_step: float = 0.35) -> CartesianPath:
+                   max_joint_step: float = 0.35,
+                   deadline: Optional[Deadline] = None) -> CartesianPath:
     """Follow tool poses (n, 4, 4) at times t (n,) from the IK solution ``q_start`` (6,) of
     the first pose (see the module docstring). ``max_joint_step`` (rad) is the absolute jump
     threshold per joint between consecutive poses."""
     times, poses, source = interpolate_poses(t, base2tool, eef_step)
     ends, followed, reasons = follow_branches(kin, link, poses, np.asarray(q_start)[None], times,
-                                              max_joint_step, jump_threshold)
+                                              max_joint_step, jump_threshold, deadline)
     last, reason = int(ends[0]), reasons[0]
     q = followed[0, :last + 1]
     if collision is not None and len(q):

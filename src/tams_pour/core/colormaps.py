@@ -4,7 +4,7 @@ Every map returns RGBA (n, 4) in [0, 1] for the n poses of a motion.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Optional
+from typing import TYPE_CHECKING, Optional, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -72,15 +72,32 @@ def failed_colors(out_of_range: ArrayLike) -> Array:
 COLOR_MAPS = ('time', 'tilt', 'direction', 'initial', 'poured')
 
 
+def amount_range(motions: Sequence[Motion], color_map: str) -> tuple[float, float]:
+    """(low, high) kg of the initial or poured amounts of the valid motions among ``motions``,
+    so that the amount colours spread over the selection (at least 10 g wide)."""
+    valid = [m for m in motions if m.meta.valid]
+    if color_map not in ('initial', 'poured') or not valid:
+        return 0.0, 0.7
+    amounts = [m.meta.initial_mass if color_map == 'initial' else m.meta.poured_mass
+               for m in valid]
+    low, high = float(min(amounts)), float(max(amounts))
+    if high - low < 0.01:
+        middle = 0.5 * (low + high)
+        low, high = middle - 0.005, middle + 0.005
+    return low, high
+
+
 def motion_colors(motion: Motion, color_map: str = 'time',
                   out_of_range: Optional[np.ndarray] = None,
                   amount_range: tuple[float, float] = (0.0, 0.7)) -> np.ndarray:
-    """RGBA (n, 4) of a motion's poses: failed motions black with out-of-area poses red,
-    valid ones by ``color_map`` (time, tilt, direction, initial, poured)."""
+    """RGBA (n, 4) of a motion's poses: failed motions black with their out-of-area poses
+    red (from ``out_of_range`` or the motion's own x-limit), valid ones by ``color_map`` (time,
+    tilt, direction, initial, poured; amounts over ``amount_range`` kg, see
+    :func:`amount_range`)."""
     n = len(motion)
     if not motion.meta.valid:
         return failed_colors(out_of_range if out_of_range is not None
-                                       else np.zeros(n, dtype=bool))
+                             else motion.out_of_range())
     if color_map == 'time':
         return time_colors(motion.time)
     if color_map == 'tilt':

@@ -199,7 +199,8 @@ def extract_recording(rec: Recording, params: ExtractionParams = ExtractionParam
                           valid=failure is None, failure=failure.value if failure else None,
                           source_bag=bag, bag_index=len(motions), start_time=start,
                           end_time=end, spout=bool(cfg and cfg.spout),
-                          high=bool(cfg and cfg.high), slow=bool(cfg and cfg.slow))
+                          high=bool(cfg and cfg.high), slow=bool(cfg and cfg.slow),
+                          x_limit=params.x_limit)
         motion = Motion(times, position, quaternion, rec.frames[2], meta)
         motions.append(ExtractedMotion(motion, failure, out, crossings, tilt,
                                        float(position[:, 0].max())))

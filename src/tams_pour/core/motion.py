@@ -39,6 +39,7 @@ class MotionMeta:
     spout: bool = False
     high: bool = False
     slow: bool = False
+    x_limit: float = 0.0        # m, the extraction's x-limit (out of range beyond); 0: unknown
 
 
 def central_velocities(t: Array, x: Array) -> Array:
@@ -104,6 +105,13 @@ class Motion:
         """Tilt (n,) rad of the bottle axis from the vertical (thesis 6.5)."""
         return tilt_angle(self.quaternion)
 
+    def out_of_range(self) -> Array:
+        """Mask (n,) of poses beyond the x-limit the extraction judged the motion with (thesis
+        6.1.1; all False when it is unknown)."""
+        if self.meta.x_limit <= 0:
+            return np.zeros(len(self), dtype=bool)
+        return self.position[:, 0] > self.meta.x_limit
+
     def velocities(self) -> Array:
         """Mouth velocities (n, 3) m/s, central differences with zero ends (6.4.5)."""
         return central_velocities(self.time, self.position)
@@ -168,9 +176,11 @@ class Motion:
 
 
 def csv_name(meta: MotionMeta) -> str:
-    """``init_<g>_pour_<g>_config_<n>.csv`` (thesis 6.1.3), amounts rounded to grams."""
+    """``init_<g>_pour_<g>_config_<n>.csv`` (thesis 6.1.3), amounts rounded to grams; a failed
+    motion adds its failure: ``..._config_<n>_out_of_range.csv``."""
+    failure = f'_{meta.failure}' if meta.failure and not meta.valid else ''
     return (f'init_{int(round(meta.initial_mass * 1000))}_pour_'
-            f'{int(round(meta.poured_mass * 1000))}_config_{meta.configuration}.csv')
+            f'{int(round(meta.poured_mass * 1000))}_config_{meta.configuration}{failure}.csv')
 
 
 def unique_names(names: list[str]) -> list[str]:

@@ -39,6 +39,7 @@ from .gripper_simulation import grasp_transform
 from .joint_trajectory import check_limits, spline_through
 from .kinematics import UR5Kinematics
 from .motion import Motion
+from .safety import BudgetExceeded, Deadline
 from .smoothing import smooth
 from .timing import (PlanningTimeError, TimedPath, concatenate, duration_bound, follow_timeline,
                      move_to)
@@ -258,7 +259,8 @@ class Pourer:
         return angles
 
     def cartesian_for_rotation(self, segment: Motion, angle: float, params: PourParameters,
-                               seed: Array, side: float = 1.0):
+                               seed: Array, side: float = 1.0,
+                               deadline: Optional[Deadline] = None):
         """All IK starts of one rotation: (glass2mouth, [(q_start, CartesianPath or None,
         reason)] best first, why the first pose is unreachable or '')."""
         glass2mouth = regrasp(rotate_about_z(segment.transforms(), angle), side)
@@ -270,27 +272,40 @@ class Pourer:
                 results.append((q0, None, 'the first pose collides'))
                 continue
             path = cartesian_path(self.kin, poses, segment.time, q0, self.collision, self.tool,
-                                  params.eef_step)
+                                  params.eef_step, deadline=deadline)
             results.append((q0, path, path.reason))
         if not len(starts.solutions(0)):
             return glass2mouth, [], f'first pose unreachable: {starts.why(0)}'
         return glass2mouth, results, ''
 
     def plan(self, motion: Motion, q_current: Array, params: PourParameters = PourParameters(),
-             progress: Optional[Callable[[str], None]] = None) -> PourPlan:
+             progress: Optional[Callable[[str], None]] = None,
+             clock: Callable[[], float] = time.perf_counter) -> PourPlan:
+        """The first complete plan in the rotation order; raises PlanningError (also when the
+        time budget ``params.time_budget`` runs out, checked inside the rotation work)."""
         started = time.perf_counter()
+        deadline = Deadline(params.time_budget, clock)
         q_current = self.kin.check_q(q_current, 'current joint state')
         limits = params.limits(self.cell.limits)
         segment = self.prepare(motion, params)
-        attempts = []
+        attempts: list = []
+        try:
+            plan = self._search(motion, segment, q_current, limits, params, attempts, deadline,
+                                progress)
+        except BudgetExceeded as err:
+            raise PlanningError(f'no plan for motion {motion.meta.id}: {err} after '
+                                f'{len(attempts)} attempts', attempts) from err
+        plan.planning_time = time.perf_counter() - started
+        return plan
+
+    def _search(self, motion: Motion, segment: Motion, q_current: Array, limits: ArmLimits,
+                params: PourParameters, attempts: list, deadline: Deadline,
+                progress: Optional[Callable[[str], None]]) -> PourPlan:
         for k, angle in enumerate(self.rotations(segment, q_current, params)):
-            if time.perf_counter() - started > params.time_budget:
-                attempts.append((angle, 0.0, None, 0.0,
-                                 f'planning time budget of {params.time_budget:.0f} s used up'))
-                break
+            deadline.check(f'rotation {math.degrees(angle):.0f} deg')
             for side in (1.0, -1.0):
-                glass2mouth, results, why = self.cartesian_for_rotation(segment, angle, params,
-                                                                        q_current, side)
+                glass2mouth, results, why = self.cartesian_for_rotation(
+                    segment, angle, params, q_current, side, deadline)
                 if why:
                     attempts.append((angle, side, None, 0.0, why))
                     continue
@@ -301,12 +316,11 @@ class Pourer:
                         continue
                     try:
                         plan = self._time(segment, glass2mouth, angle, path, q_current, limits,
-                                          params)
+                                          params, deadline)
                     except (PlanningError, PlanningTimeError) as err:
                         attempts[-1] = (angle, side, q0, fraction, str(err))
                         continue
                     plan.attempts = attempts
-                    plan.planning_time = time.perf_counter() - started
                     return plan
             if progress:
                 progress(f'rotation {math.degrees(angle):.0f} deg: no plan yet '
@@ -322,13 +336,14 @@ class Pourer:
                             f'{"; ".join(f"{n} x {k}" for k, n in common)})', attempts)
 
     def _time(self, segment: Motion, glass2mouth: Array, angle: float, path: CartesianPath,
-              q_current: Array, limits: ArmLimits, params: PourParameters) -> PourPlan:
+              q_current: Array, limits: ArmLimits, params: PourParameters,
+              deadline: Deadline) -> PourPlan:
         t_src, q_src, _ = path.at_sources()
         # the pour's time scaling keeps a reserve below the limits; where the sampled result
         # still touches one, it is timed again with a larger reserve
         for share in (1.0, 0.85, 0.7):
             pour = follow_timeline(t_src, q_src, limits.scaled(share, share, share),
-                                   segment=params.timing_segment)
+                                   segment=params.timing_segment, deadline=deadline)
             spline = spline_through(pour.joint_trajectory(), 0.0,
                                     (pour.q[0], np.zeros(6), np.zeros(6)))
             # against the planning limits (a share of the arm's): the margin absorbs what the
@@ -339,10 +354,10 @@ class Pourer:
         else:
             raise PlanningError('timed pour breaks a limit: '
                                 f'{violation.message(self.kin.joint_names)}')
-        approach = self._transport(q_current, pour, limits, params, to_pour=True)
+        approach = self._transport(q_current, pour, limits, params, True, deadline)
         if approach is None:
             raise PlanningError('no approach path under the transport constraints')
-        retreat = self._transport(q_current, pour, limits, params, to_pour=False)
+        retreat = self._transport(q_current, pour, limits, params, False, deadline)
         if retreat is None:
             raise PlanningError('no return path under the transport constraints')
         whole = concatenate([approach, pour, retreat])
@@ -369,7 +384,7 @@ class Pourer:
                         pour, retreat, whole, human_t, human_mouth, robot_mouth, fidelity)
 
     def _transport(self, home: Array, pour: TimedPath, limits: ArmLimits, params: PourParameters,
-                   to_pour: bool) -> Optional[TimedPath]:
+                   to_pour: bool, deadline: Deadline) -> Optional[TimedPath]:
         """Approach (to_pour) from ``home`` (6,) to the pour's first state, or return from its
         last state to ``home``, at rest at both ends, checked on the timed samples."""
         if to_pour:                        # ends at rest exactly at the first pour state
@@ -385,12 +400,13 @@ class Pourer:
 
         def ok(q: Array) -> Array:
             return self.transport_ok(q, tolerance, params.max_height)
-        for path in (self._straight(a, b, ok), self._rrt(a, b, ok)):
+        for path in (self._straight(a, b, ok), self._rrt(a, b, ok, deadline)):
             if path is None:
                 continue
             vertices = path[1:]
             try:                 # a reserve: the sampled result is checked against limits
-                timed = move_to(vertices, limits.scaled(0.9, 0.9, 0.9), start)
+                timed = move_to(vertices, limits.scaled(0.9, 0.9, 0.9), start,
+                                deadline=deadline)
             except PlanningTimeError:
                 continue
             if np.all(ok(timed.q)):
@@ -413,7 +429,7 @@ class Pourer:
     def _straight(self, a: Array, b: Array, ok: Check) -> Optional[list]:
         return [a, b] if np.all(ok(self._edge(a, b))) else None
 
-    def _rrt(self, a: Array, b: Array, ok: Check, iterations: int = 600,
+    def _rrt(self, a: Array, b: Array, ok: Check, deadline: Deadline, iterations: int = 600,
              step: float = 0.3) -> Optional[list]:
         """RRT-Connect in joint space with the constraint check on every edge, shortcut."""
         lower = np.maximum(self.cell.limits.lower, np.minimum(a, b) - 1.5)
@@ -441,6 +457,7 @@ class Pourer:
             return out
 
         for k in range(iterations):
+            deadline.check('searching a transport path (RRT-Connect)')
             sample = self.rng.uniform(lower, upper)
             grow, other = trees[k % 2], trees[(k + 1) % 2]
             new = extend(grow, sample)

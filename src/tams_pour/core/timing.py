@@ -27,7 +27,7 @@ i.e. straight lines in joint space, exactly the lines that were checked.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -37,6 +37,7 @@ from ruckig import (InputParameter, Result, Ruckig, RuckigError,
 from .cell import ArmLimits
 from .geometry import Array
 from .joint_trajectory import JointTrajectory
+from .safety import Deadline
 
 __all__ = ['TimedPath', 'PlanningTimeError', 'follow_timeline', 'duration_bound', 'move_to',
            'concatenate']
@@ -93,7 +94,7 @@ def _segment(limits: ArmLimits, *args, **kwargs) -> Trajectory:
     return traj
 
 
-def _sample(segments: Sequence[Trajectory], dt: float):
+def _sample(segments: Sequence[Trajectory], dt: float, deadline: Optional[Deadline] = None):
     """Sample chained segments on one uniform grid (every dt s, plus the very end)."""
     ends = np.cumsum([seg.duration for seg in segments])
     starts = ends - np.array([seg.duration for seg in segments])
@@ -102,6 +103,8 @@ def _sample(segments: Sequence[Trajectory], dt: float):
     index = np.minimum(np.searchsorted(ends, grid, side='right'), len(segments) - 1)
     out = np.empty((3, len(grid), segments[0].degrees_of_freedom))
     for k, (g, i) in enumerate(zip(grid, index)):
+        if deadline is not None and k % 1000 == 0:
+            deadline.check(f'sampling {ends[-1]:.1f} s of trajectory')
         seg = segments[i]
         out[:, k] = seg.at_time(float(min(max(g - starts[i], 0.0), seg.duration)))
     return grid, out[0], out[1], out[2], ends
@@ -250,7 +253,8 @@ def duration_bound(s: Array, q: Array, limits: ArmLimits) -> float:
 
 
 def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
-                    catch_up: float = 0.5, segment: float = 0.05) -> TimedPath:
+                    catch_up: float = 0.5, segment: float = 0.05,
+                    deadline: Optional[Deadline] = None) -> TimedPath:
     """Time the path q (n, 6) given at human times s (n,) s (see the module docstring).
 
     Starts and ends at rest. ``arrival`` holds the robot time at which each path sample is
@@ -309,6 +313,8 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
     state = (0.0, 0.0, 0.0)
     clock = 0.0
     for k, (i0, i1) in enumerate(zip(index[:-1], index[1:])):
+        if deadline is not None:
+            deadline.check(f'timing the pour at s = {s[i0]:.3f} s')
         gap = float(s[i1] - s[i0])
         behind = clock - float(s[i0])                    # robot time - human time
         wanted = 1.0 + float(np.clip(2.0 * behind, 0.0, catch_up))
@@ -359,7 +365,7 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
         segments.append(traj)
         clock += traj.duration
         state = (float(s[i1]), target_speed, 0.0)
-    times, *profile, _ = _sample(segments, dt)
+    times, *profile, _ = _sample(segments, dt, deadline)
     sp = np.concatenate(profile, axis=1)               # (k, 3) s, s', s''
     sp[-1] = (S, 0.0, 0.0)
     position, g1, g2 = path(sp[:, 0]), path(sp[:, 0], 1), path(sp[:, 0], 2)
@@ -370,7 +376,7 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
 
 
 def move_to(path: Sequence[Array], limits: ArmLimits, start: tuple[Array, Array, Array],
-            dt: float = 0.008) -> TimedPath:
+            dt: float = 0.008, deadline: Optional[Deadline] = None) -> TimedPath:
     """Time a joint path (vertices (k, 6)) from the state ``start`` (q, qd, qdd), at rest at
     every vertex (phase-synchronised: straight lines in joint space between them)."""
     state = tuple(np.asarray(x, dtype=float) for x in start)
@@ -379,7 +385,7 @@ def move_to(path: Sequence[Array], limits: ArmLimits, start: tuple[Array, Array,
     for target in (np.asarray(p, dtype=float) for p in path):
         segments.append(_segment(limits, *state, target, rest, rest, phase=True))
         state = (target, rest, rest)
-    tt, qq, vv, aa, arrival = _sample(segments, dt)
+    tt, qq, vv, aa, arrival = _sample(segments, dt, deadline)
     return TimedPath(tt, qq, vv, aa, np.concatenate([[0.0], arrival]))
 
 

@@ -12,29 +12,31 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .. import cli
 from ..core.colormaps import COLOR_MAPS
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='analyzer', description=__doc__.splitlines()[0])
-    parser.add_argument('--ids', type=int, nargs='+', default=[], help='motions by id')
-    parser.add_argument('--configs', type=int, nargs='+', default=[],
+    parser.add_argument('--ids', type=cli.count(0), nargs='+', default=[], help='motions by id')
+    parser.add_argument('--configs', type=cli.count(1, 9), nargs='+', default=[],
                         help='configurations (table 5.1) to keep')
-    parser.add_argument('--poured-min', type=int, default=0, help='g (0: no bound)')
-    parser.add_argument('--poured-max', type=int, default=0, help='g (0: no bound)')
-    parser.add_argument('--initial-min', type=int, default=0, help='g (0: no bound)')
-    parser.add_argument('--initial-max', type=int, default=0, help='g (0: no bound)')
-    parser.add_argument('--min-angle', type=int, default=0, help='drop poses tilted less, deg')
-    parser.add_argument('--max-distance', type=float, default=0.0,
+    parser.add_argument('--poured-min', type=cli.count(0), default=0, help='g (0: no bound)')
+    parser.add_argument('--poured-max', type=cli.count(0), default=0, help='g (0: no bound)')
+    parser.add_argument('--initial-min', type=cli.count(0), default=0, help='g (0: no bound)')
+    parser.add_argument('--initial-max', type=cli.count(0), default=0, help='g (0: no bound)')
+    parser.add_argument('--min-angle', type=cli.count(0, 180), default=0,
+                        help='drop poses tilted less, deg')
+    parser.add_argument('--max-distance', type=cli.in_range(0.0, low_open=False), default=0.0,
                         help='drop poses farther from the glass, m (0: keep)')
-    parser.add_argument('--skip', type=int, default=1, help='keep every n-th pose')
+    parser.add_argument('--skip', type=cli.count(1), default=1, help='keep every n-th pose')
     parser.add_argument('--color', choices=COLOR_MAPS, default='time')
     parser.add_argument('--arrows', action='store_true', help='arrow view (fig. 6.2 right)')
     parser.add_argument('--server', default='/trajectory_server')
-    parser.add_argument('--timeout', type=float, default=30.0)
+    parser.add_argument('--timeout', type=cli.positive, default=30.0,
+                        help='s to wait for the master, the server and the result')
     args = parser.parse_args(argv)
-    if args.skip < 1:
-        parser.error('--skip must be >= 1')
+    cli.wait_for_master('analyzer', args.timeout)
     import rospy
 
     from tams_pour.msg import ShowTrajectoryGoal

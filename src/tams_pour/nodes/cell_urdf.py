@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .. import cli
 from ..core.cell import bottle_tree, cell_tree, load_cell
 from ..core.files import write_text_atomic
 from ..core.urdf import urdf_from_tree
@@ -16,9 +17,11 @@ from ..core.urdf import urdf_from_tree
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='cell_urdf', description=__doc__.splitlines()[0])
     parser.add_argument('--bottle', action='store_true', help='the bottle instead of the cell')
-    parser.add_argument('--cell-config', help='cell YAML (default: the package config)')
-    parser.add_argument('--bottles-config', help='bottle table YAML')
-    parser.add_argument('-o', '--output', help='write to this file instead of stdout')
+    parser.add_argument('--cell-config', type=cli.existing_file,
+                        help='cell YAML (default: the package config)')
+    parser.add_argument('--bottles-config', type=cli.existing_file, help='bottle table YAML')
+    parser.add_argument('-o', '--output', type=cli.output_file,
+                        help='write to this file instead of stdout')
     args = parser.parse_args(argv)
     try:
         cell = load_cell(args.cell_config, args.bottles_config)

@@ -21,9 +21,10 @@ from typing import Callable, Optional
 
 from ..core.extraction import (ExtractedMotion, ExtractionParams, ExtractionStats,
                                extract_recording, statistics)
-from ..core.files import write_text_atomic
+from ..core.files import OutputSet
 from ..core.motion import csv_name, unique_names
 from ..core.recording import configuration_from_path
+from .. import cli
 
 __all__ = ['ExtractorConfig', 'ExtractionRun', 'run_extraction', 'find_bags', 'main']
 
@@ -116,33 +117,52 @@ def run_extraction(config: ExtractorConfig, report: Callable[[str], None] = prin
 
 
 def write_outputs(config: ExtractorConfig, run: ExtractionRun) -> None:
-    """Trajectory bag, CSVs and summary; nothing at all when nothing was extracted."""
+    """Trajectory bag, CSVs and summary as one set (:class:`~tams_pour.core.files.OutputSet`:
+    all or none, the CSV folder replaced whole); nothing at all when nothing was extracted."""
     if not run.motions:
         return
-    if config.out_bag:
-        import rospy
+    with OutputSet() as out:
+        if config.out_bag:
+            import rospy
 
-        from ..ros.bag_io import write_messages
-        from ..ros.motion_msgs import trajectory_from_motion
-        msgs = [trajectory_from_motion(m.motion) for m in run.motions]
-        write_messages(config.out_bag, '/trajectories', msgs,
-                       [rospy.Time.from_sec(m.motion.meta.start_time) for m in run.motions])
-    if config.csv_folder:
-        names = unique_names([csv_name(m.motion.meta) for m in run.motions])
-        for name, m in zip(names, run.motions):
-            write_text_atomic(os.path.join(config.csv_folder, name), m.motion.to_csv())
-    if config.summary_json:
-        summary = [m.summary().to_json() for m in run.motions]
-        write_text_atomic(config.summary_json, json.dumps(summary, indent=1) + '\n')
+            from ..ros.bag_io import write_messages
+            from ..ros.motion_msgs import trajectory_from_motion
+            msgs = [trajectory_from_motion(m.motion) for m in run.motions]
+            write_messages(out.file(config.out_bag), '/trajectories', msgs,
+                           [rospy.Time.from_sec(m.motion.meta.start_time) for m in run.motions])
+        if config.csv_folder:
+            folder = out.folder(config.csv_folder)
+            names = unique_names([csv_name(m.motion.meta) for m in run.motions])
+            for name, m in zip(names, run.motions):
+                with open(os.path.join(folder, name), 'w') as f:
+                    f.write(m.motion.to_csv())
+        if config.summary_json:
+            # the id is the one the services take (/pour, ShowTrajectory)
+            summary = [{'id': m.motion.meta.id, **m.summary().to_json()} for m in run.motions]
+            with open(out.file(config.summary_json), 'w') as f:
+                f.write(json.dumps(summary, indent=1) + '\n')
+
+
+def check_outputs(config: ExtractorConfig, overwrite: bool) -> None:
+    """Refuse, before any work, an extraction that would write nothing or mix sets."""
+    if not (config.out_bag or config.csv_folder or config.summary_json):
+        raise ValueError('nothing to write: give --out-bag, --csv-folder or --summary-json')
+    folder = config.csv_folder
+    if folder and os.path.isdir(folder) and os.listdir(folder) and not overwrite:
+        raise ValueError(f'--csv-folder {folder}: not empty (its CSVs would mix with the new '
+                         f'ones); --overwrite replaces it whole')
 
 
 def add_parameter_flags(parser: argparse.ArgumentParser) -> None:
     d = ExtractorConfig()
-    parser.add_argument('--bag-folder', default=d.bag_folder, help='folder of the recordings')
+    parser.add_argument('--bag-folder', type=cli.existing_folder, default=d.bag_folder,
+                        help='folder of the recordings')
     parser.add_argument('--bags', nargs='+', default=list(d.bags),
                         help="bag names or globs relative to the folder ('**' recurses)")
-    parser.add_argument('--out-bag', default=d.out_bag, help='bag of Trajectory messages')
-    parser.add_argument('--csv-folder', default=d.csv_folder, help='one CSV per motion')
+    parser.add_argument('--out-bag', type=cli.output_file, default=d.out_bag,
+                        help='bag of Trajectory messages')
+    parser.add_argument('--csv-folder', type=cli.output_folder, default=d.csv_folder,
+                        help='one CSV per motion (replaced whole with --overwrite)')
     parser.add_argument('--bottle-weight', type=float, default=d.bottle_weight,
                         help='empty bottle, kg (%(default)s)')
     parser.add_argument('--x-limit', type=float, default=d.x_limit,
@@ -154,7 +174,8 @@ def add_parameter_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--max-weight-diff', type=float, default=d.max_weight_diff,
                         help='largest change between readings still "unchanged", kg '
                              '(%(default)s)')
-    parser.add_argument('--min-weight-repetition', type=int, default=d.min_weight_repetition,
+    parser.add_argument('--min-weight-repetition', type=cli.count(1),
+                        default=d.min_weight_repetition,
                         help='unchanged comparisons for a stable weight (%(default)s)')
     parser.add_argument('--show-whole-bag', type=_bool, default=d.show_whole_bag,
                         help='with --show: all motions of a bag at once (true) or one by one')
@@ -179,11 +200,14 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='extract', description=__doc__.splitlines()[0],
                                      epilog='Without a master; --show needs one.')
     add_parameter_flags(parser)
-    parser.add_argument('--summary-json', default='', help='per-motion summary (JSON)')
+    parser.add_argument('--summary-json', type=cli.output_file, default='',
+                        help='per-motion summary (JSON)')
+    parser.add_argument('--overwrite', action='store_true',
+                        help='replace a CSV folder that is not empty')
     parser.add_argument('--pose-topic', default='/bottle/pose')
     parser.add_argument('--weight-topic', default='/scale/weight')
     parser.add_argument('--weight-unit', choices=['kg', 'g'], default='kg')
-    parser.add_argument('--glass-calibration', default='',
+    parser.add_argument('--glass-calibration', type=cli.existing_file, default='',
                         help='YAML world -> glass instead of the bag\'s /tf_static')
     parser.add_argument('--allow-nan', action='store_true',
                         help='drop poses with NaN instead of refusing the bag')
@@ -192,10 +216,15 @@ def main(argv=None) -> None:
     try:
         config = config_from_args(args)
         config.params()
+        check_outputs(config, args.overwrite)
     except ValueError as err:
         parser.error(str(err))
+    cli.interruptible('extract', lambda: _extract(config, args.show))
+
+
+def _extract(config: ExtractorConfig, with_show: bool) -> None:
     show = None
-    if args.show:
+    if with_show:
         from .extractor import MotionShow
         show = MotionShow(config.show_whole_bag)
     run = run_extraction(config, lambda line: print(line, flush=True), show)

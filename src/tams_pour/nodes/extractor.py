@@ -3,7 +3,8 @@
 Parameters (private, as the CLI flags): bag_folder, bags (list of names/globs), out_bag,
 csv_folder, bottle_weight (kg), x_limit (m), y_toggle (m), min_tilt (deg),
 max_weight_diff (kg), min_weight_repetition, show_whole_bag, summary_json, pose_topic,
-weight_topic, weight_unit, glass_calibration, allow_nan; show (bool, default true: markers on
+weight_topic, weight_unit, glass_calibration, allow_nan, overwrite (replace a CSV folder that
+is not empty); show (bool, default true: markers on
 ``/tams_pour/markers``), show_delay (s per motion when showing one by one), color_map
 (time or tilt). ``launch/extract.launch`` loads them from ``config/extractor.yaml``.
 """
@@ -17,7 +18,7 @@ from visualization_msgs.msg import MarkerArray
 from ..core.extraction import ExtractedMotion
 from ..ros.markers import motion_markers
 from ..ros.params import param
-from .extract import ExtractorConfig, run_extraction
+from .extract import ExtractorConfig, check_outputs, run_extraction
 
 
 class MotionShow:
@@ -52,6 +53,8 @@ def main() -> None:
     try:
         config = ExtractorConfig(**values)
         config.params()
+        if config.out_bag or config.csv_folder or config.summary_json:
+            check_outputs(config, param('overwrite', False))
     except (TypeError, ValueError) as err:
         rospy.logfatal('extractor: bad parameters: %s', err)
         raise SystemExit(1) from err

@@ -19,6 +19,7 @@ import sys
 
 import numpy as np
 
+from .. import cli
 from ..core import analysis
 from ..core.lab import load_lab
 from ..core.recording import FAILURE_LETTERS, Failure
@@ -32,16 +33,21 @@ GROUPS = {'regular': ((1, 2, 3), 'fig_7_5_regular', 'Configurations 1, 2, 3 (reg
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='figures', description=__doc__.splitlines()[0])
-    parser.add_argument('--trajectories', required=True, help='bag of tams_pour/Trajectory')
-    parser.add_argument('--out', required=True, help='folder for the PNG files')
-    parser.add_argument('--labels', help='ground truth JSON (simulated lab), for the table')
-    parser.add_argument('--table', help='JSON rows of optimize_extraction --json')
-    parser.add_argument('--kernels', type=int, default=10, help='for figs. 6.7/6.8 (10)')
-    parser.add_argument('--max-distance', type=float, default=0.5)
-    parser.add_argument('--pour', type=int, metavar='ID',
+    parser.add_argument('--trajectories', type=cli.existing_file, required=True,
+                        help='bag of tams_pour/Trajectory')
+    parser.add_argument('--out', type=cli.output_folder, required=True,
+                        help='folder for the PNG files')
+    parser.add_argument('--labels', type=cli.existing_file,
+                        help='ground truth JSON (simulated lab), for the table')
+    parser.add_argument('--table', type=cli.existing_file,
+                        help='JSON rows of optimize_extraction --json')
+    parser.add_argument('--kernels', type=cli.count(1), default=10,
+                        help='for figs. 6.7/6.8 (10)')
+    parser.add_argument('--max-distance', type=cli.positive, default=0.5, help='m')
+    parser.add_argument('--pour', type=cli.count(0), metavar='ID',
                         help='only the figures of a planned pour of this motion (7.13, 7.14, '
                              '7.16), planned offline for the cell')
-    parser.add_argument('--pour-kernels', type=int, default=20)
+    parser.add_argument('--pour-kernels', type=cli.count(0), default=20)
     args = parser.parse_args(argv)
     from .. import plots
     from ..ros.bag_io import BagError

@@ -16,6 +16,7 @@ import json
 import sys
 from dataclasses import replace
 
+from .. import cli
 from ..core.extraction import (ExtractionParams, classify, extract_recording, match_labels,
                                statistics)
 from ..core.recording import MotionSummary, configuration_from_path
@@ -25,17 +26,22 @@ from .extract import ExtractorConfig, find_bags
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='optimize_extraction',
                                      description=__doc__.splitlines()[0])
-    parser.add_argument('--bag-folder', required=True)
+    parser.add_argument('--bag-folder', type=cli.existing_folder, required=True)
     parser.add_argument('--bags', nargs='+', default=['**/*.bag'])
-    parser.add_argument('--labels', required=True, help='ground truth JSON (simulate_lab)')
-    parser.add_argument('--x-limits', type=float, nargs='+', default=[0.15, 0.20, 0.30])
-    parser.add_argument('--tilts', type=float, nargs='+', default=[50.0, 75.0])
-    parser.add_argument('--weight-diffs', type=float, nargs='+',
-                        default=[0.001, 0.005, 0.010, 0.020, 0.045, 0.065, 0.100])
-    parser.add_argument('--repetitions', type=int, nargs='+', default=[2, 3, 4])
-    parser.add_argument('--bottle-weight', type=float, default=0.126)
-    parser.add_argument('--y-toggle', type=float, default=ExtractorConfig.y_toggle)
-    parser.add_argument('--json', help='also write the rows as JSON (for figures --table)')
+    parser.add_argument('--labels', type=cli.existing_file, required=True,
+                        help='ground truth JSON (simulate_lab)')
+    parser.add_argument('--x-limits', type=cli.positive, nargs='+', default=[0.15, 0.20, 0.30],
+                        help='m')
+    parser.add_argument('--tilts', type=cli.in_range(0.0, 180.0), nargs='+',
+                        default=[50.0, 75.0], help='deg')
+    parser.add_argument('--weight-diffs', type=cli.positive, nargs='+',
+                        default=[0.001, 0.005, 0.010, 0.020, 0.045, 0.065, 0.100], help='kg')
+    parser.add_argument('--repetitions', type=cli.count(1), nargs='+', default=[2, 3, 4])
+    parser.add_argument('--bottle-weight', type=cli.positive, default=0.126, help='kg')
+    parser.add_argument('--y-toggle', type=cli.positive, default=ExtractorConfig.y_toggle,
+                        help='m')
+    parser.add_argument('--json', type=cli.output_file,
+                        help='also write the rows as JSON (for figures --table)')
     args = parser.parse_args(argv)
     from ..ros.bag_io import BagError, read_recording
     try:

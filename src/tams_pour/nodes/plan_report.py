@@ -24,18 +24,25 @@ import numpy as np
 from ..core.cell import ArmLimits, load_cell
 from ..core.files import write_text_atomic
 from ..core.planning import PlanningError, PourParameters, Pourer
+from .. import cli
 
 FITS = 1.05         # the goal: within 5 % of the human's duration
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='plan_report', description=__doc__.splitlines()[0])
-    parser.add_argument('--trajectories', required=True)
-    parser.add_argument('--kernels', type=int, default=20)
-    parser.add_argument('--acceleration', type=float, default=None, help='rad/s^2, every joint')
-    parser.add_argument('--limit', type=int, default=0, help='only the first N valid motions')
-    parser.add_argument('--json', default=None)
+    parser.add_argument('--trajectories', type=cli.existing_file, required=True)
+    parser.add_argument('--kernels', type=cli.count(0), default=20)
+    parser.add_argument('--acceleration', type=cli.positive, default=None,
+                        help='rad/s^2, every joint')
+    parser.add_argument('--limit', type=cli.count(0), default=0,
+                        help='only the first N valid motions (0: all)')
+    parser.add_argument('--json', type=cli.output_file, default=None)
     args = parser.parse_args(argv)
+    cli.interruptible('plan_report', lambda: report(args))
+
+
+def report(args: argparse.Namespace) -> None:
     from .trajectory_server import load_motions
     cell = load_cell()
     if args.acceleration:

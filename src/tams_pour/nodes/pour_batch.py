@@ -17,22 +17,32 @@ import sys
 
 import numpy as np
 
+from .. import cli
+
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='pour_batch', description=__doc__.splitlines()[0])
-    parser.add_argument('--count', type=int, default=20, help='motions per kernel count')
-    parser.add_argument('--kernels', type=int, nargs='+', default=[0, 20])
-    parser.add_argument('--configs', type=int, nargs='+', default=[],
+    parser.add_argument('--count', type=cli.count(1), default=20, help='motions per kernel count')
+    parser.add_argument('--kernels', type=cli.count(0), nargs='+', default=[0, 20])
+    parser.add_argument('--configs', type=cli.count(1, 9), nargs='+', default=[],
                         help='only these configurations (table 5.1)')
-    parser.add_argument('--trajectories', default=None,
+    parser.add_argument('--trajectories', type=cli.existing_file, default=None,
                         help='bag of the server (default: its ~trajectories parameter)')
-    parser.add_argument('--out', default=None, help='write the rows as JSON')
+    parser.add_argument('--out', type=cli.output_file, default=None,
+                        help='write the rows as JSON')
+    parser.add_argument('--timeout', type=cli.positive, default=30.0,
+                        help='s to wait for the master and the trajectory server')
     args = parser.parse_args(argv)
+    cli.interruptible('pour_batch', lambda: run(args))
+
+
+def run(args: argparse.Namespace) -> None:
     import rospy
 
     from ..core.files import write_text_atomic
     from ..ros.pour_client import PourClient
     from .trajectory_server import load_motions
+    cli.wait_for_master('pour_batch', args.timeout)
     rospy.init_node('pour_batch', anonymous=True, disable_signals=True)
     bag = args.trajectories or rospy.get_param('/trajectory_server/trajectories')
     valid = [m for m in load_motions(bag) if m.meta.valid
@@ -45,7 +55,10 @@ def main(argv=None) -> None:
         for config in sorted(by_config):
             if by_config[config] and len(chosen) < args.count:
                 chosen.append(by_config[config].pop(0))
-    client = PourClient()
+    try:
+        client = PourClient(args.timeout)
+    except rospy.ROSException as err:
+        sys.exit(f'pour_batch: {err} (is pour.launch running?)')
     rows = []
     for kernels in args.kernels:
         rospy.set_param('/trajectory_server/planner/kernels', kernels)
@@ -60,7 +73,8 @@ def main(argv=None) -> None:
                       f" g, spilled {row['robot_spilled_g']:.0f} g, ratio "
                       f"{row['duration_ratio']:.2f}, deviation {row['deviation_median_mm']:.1f} mm,"
                       f" within limits {row['executed_within_limits']}"
-                      if 'robot_poured_g' in row else 'failed'), flush=True)
+                      if 'robot_poured_g' in row else f"failed: {row.get('reason', '')}"),
+                  flush=True)
     if args.out:
         write_text_atomic(args.out, json.dumps(rows, indent=1) + '\n')
     print(f'{"kernels":>7} {"pours":>5} {"planned":>7} {"human g":>8} {"robot g":>8} '

@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from .. import cli
 from ..core.cell import load_cell
 from ..core.files import write_text_atomic
 from ..core.geometry import rotation_z
@@ -47,21 +48,37 @@ def scan_figure(scan, glass_radius: float, title: str):
     ax.set_ylabel('y (m, glass frame)')
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
+    from matplotlib.lines import Line2D
+    dot = dict(marker='o', linestyle='', markersize=5)
+    ax.legend(handles=[Line2D([], [], color='tab:green', label='planned (Cartesian path reached)',
+                              **dot),
+                       Line2D([], [], color='tab:red', label='not reached in a reachable rotation',
+                              **dot),
+                       Line2D([], [], color='0.7', label='rotation unreachable (first pose)',
+                              **dot),
+                       Line2D([], [], color='tab:blue', alpha=0.3, label='glass', **dot)],
+              loc='upper right', fontsize=8)
     fig.tight_layout()
     return fig
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='scan', description=__doc__.splitlines()[0])
-    parser.add_argument('--trajectories', required=True)
+    parser.add_argument('--trajectories', type=cli.existing_file, required=True)
     group = parser.add_mutually_exclusive_group(required=True)
-    group.add_argument('--id', type=int, help='one motion')
+    group.add_argument('--id', type=cli.count(0), help='one motion')
     group.add_argument('--all', action='store_true', help='every valid motion')
-    parser.add_argument('--step', type=float, default=None,
-                        help='rotation step, deg (1 for one motion, 10 for --all)')
-    parser.add_argument('--kernels', type=int, default=20, help='smoothing (0: original)')
-    parser.add_argument('--out', required=True)
+    parser.add_argument('--step', type=cli.in_range(0.0, 360.0), default=None,
+                        help='rotation step, deg in (0, 360] (1 for one motion, 10 for --all)')
+    parser.add_argument('--kernels', type=cli.count(0), default=20,
+                        help='smoothing (0: original)')
+    parser.add_argument('--out', type=cli.output_folder, required=True,
+                        help='folder for the JSON and PNG files')
     args = parser.parse_args(argv)
+    cli.interruptible('scan', lambda: run(args))
+
+
+def run(args: argparse.Namespace) -> None:
     from .. import plots
     from ..ros.bag_io import BagError
     from .trajectory_server import load_motions

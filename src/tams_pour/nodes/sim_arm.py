@@ -69,6 +69,7 @@ class SimArmNode:
         now = rospy.get_time()
         stamp = goal.trajectory.header.stamp.to_sec()
         try:
+            self.arm.reorder(goal.trajectory.joint_names)    # INVALID_JOINTS before the points
             names, traj = joint_trajectory_from_msg(goal.trajectory)
             with self._lock:
                 spline = self.arm.execute(names, traj, stamp if stamp > 0 else now, now,

@@ -14,6 +14,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
+from .. import cli
 from ..core.files import write_text_atomic
 from ..core.lab import RecordingPlan, load_lab, plan_recordings, simulate_recording
 
@@ -70,17 +71,18 @@ def simulate(out: str, seed: int, n_bags: int = 13, configs=None, persons=None,
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='simulate_lab', description=__doc__.splitlines()[0])
-    parser.add_argument('--out', required=True, help='output folder')
-    parser.add_argument('--seed', type=int, required=True)
-    parser.add_argument('--bags', type=int, default=13, help='number of recordings (13)')
+    parser.add_argument('--out', type=cli.output_folder, required=True, help='output folder')
+    parser.add_argument('--seed', type=cli.count(0), required=True)
+    parser.add_argument('--bags', type=cli.count(1), default=13, help='number of recordings (13)')
     parser.add_argument('--configs', type=parse_configs, default=None,
                         help='configurations of table 5.1 to record, e.g. 1-9 or 1,3,7')
-    parser.add_argument('--persons', type=int, default=None, help='number of people (all)')
-    parser.add_argument('--lab', default=None, help='lab description (config/lab.yaml)')
-    parser.add_argument('--jobs', type=int, default=0, help='parallel workers (cores)')
+    parser.add_argument('--persons', type=cli.count(1), default=None,
+                        help='number of people (all)')
+    parser.add_argument('--lab', type=cli.existing_file, default=None,
+                        help='lab description (config/lab.yaml)')
+    parser.add_argument('--jobs', type=cli.count(0), default=0,
+                        help='parallel workers (0: the cores)')
     args = parser.parse_args(argv)
-    if args.bags < 1:
-        parser.error('--bags must be at least 1')
     try:
         simulate(args.out, args.seed, args.bags, args.configs, args.persons, args.lab, args.jobs)
     except ValueError as err:

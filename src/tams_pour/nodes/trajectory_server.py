@@ -18,9 +18,15 @@ FollowJointTrajectory), gripper_service (``/gripper/control``), glass_pose_frame
 PourHumanly's glassPose, ``table_top``), planner/<name> (PourParameters: kernels, angle_step,
 max_distance, min_tilt, min_plan_completion, point_skip, eef_step ...), cell_config,
 bottles_config.
+
+Safety (private, read once; :class:`tams_pour.core.safety.SafetyConfig`): max_glass_tilt (deg, 5),
+allow_invalid_motions (false), min_acceleration (rad/s^2, 0.1), min_velocity (rad/s, 0.05),
+release_height (m, 0.01), release_tilt (deg, 10), smooth_max_poses (20000),
+smooth_max_kernels (200), check_bottle_held (true), driver_timeout (s, 1.5).
 """
 from __future__ import annotations
 
+import math
 import threading
 
 import actionlib
@@ -37,6 +43,7 @@ from ..ros.bag_io import BagError, read_messages
 from ..ros.markers import arrow_markers, motion_markers, scene_markers
 from ..ros.motion_msgs import motion_from_poses, motion_from_trajectory, poses_from_motion
 from ..core.planning import PourParameters
+from ..core.safety import SafetyConfig, check_smooth_request
 from ..ros.params import load_cell_from_params, param
 from ..ros.pour_service import PourService
 
@@ -80,12 +87,13 @@ class TrajectoryServer:
         planner = {f.name: rospy.get_param('~planner/' + f.name) for f in fields(PourParameters)
                    if rospy.has_param('~planner/' + f.name)}
         PourParameters(**planner)                      # refuses unknown or bad values early
+        self.safety = safety_config()
         self.pour = PourService(load_cell_from_params(), self.motions, {
             'action_ns': param('action_ns',
                                '/scaled_pos_joint_traj_controller/follow_joint_trajectory'),
             'gripper_service': param('gripper_service', '/gripper/control'),
             'glass_pose_frame': param('glass_pose_frame', 'table_top'),
-            'planner': planner})
+            'planner': planner}, self.safety)
         rospy.loginfo('trajectory_server: %d motions from %s (%d valid)', len(self.motions),
                       path, sum(m.meta.valid for m in self.motions))
 
@@ -93,6 +101,7 @@ class TrajectoryServer:
 
     def on_smooth(self, request) -> SmoothResponse:
         try:
+            check_smooth_request(len(request.inputPoses), int(request.kernels), self.safety)
             motion = motion_from_poses(request.inputPoses)
             result = smooth(motion, int(request.kernels))
         except ValueError as err:
@@ -132,6 +141,27 @@ class TrajectoryServer:
         self.show.publish_feedback(feedback)
         self.show.set_succeeded(ShowTrajectoryResult(success=True),
                                 f'{len(chosen)} motions shown ({color_map})')
+
+
+def safety_config() -> SafetyConfig:
+    """The safety parameters (private, degrees where angles), read once."""
+    d = SafetyConfig()
+    config = SafetyConfig(
+        max_glass_tilt=math.radians(param('max_glass_tilt', math.degrees(d.max_glass_tilt))),
+        allow_invalid_motions=param('allow_invalid_motions', d.allow_invalid_motions),
+        min_acceleration=param('min_acceleration', d.min_acceleration),
+        min_velocity=param('min_velocity', d.min_velocity),
+        release_height=param('release_height', d.release_height),
+        release_tilt=math.radians(param('release_tilt', math.degrees(d.release_tilt))),
+        smooth_max_poses=param('smooth_max_poses', d.smooth_max_poses),
+        smooth_max_kernels=param('smooth_max_kernels', d.smooth_max_kernels),
+        check_bottle_held=param('check_bottle_held', d.check_bottle_held),
+        driver_timeout=param('driver_timeout', d.driver_timeout))
+    for name in ('max_glass_tilt', 'min_acceleration', 'min_velocity', 'release_height',
+                 'release_tilt', 'driver_timeout'):
+        if not getattr(config, name) > 0:
+            raise ValueError(f'~{name}: must be > 0, got {getattr(config, name)}')
+    return config
 
 
 def main() -> None:

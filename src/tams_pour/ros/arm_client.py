@@ -2,18 +2,22 @@
 
 A violation raises :class:`TrajectoryRefused` and nothing is sent (the safety rule of the
 package: refuse, never clip silently). The check is the one the simulated arm applies, on the
-motion the controller will interpolate from the arm's current state.
+motion the controller will interpolate from the arm's current state. While a trajectory runs,
+the action server's status (published at 5 Hz by every actionlib server) is watched: when it
+stops for ``driver_timeout`` s the driver is gone and :class:`ExecutionError` says so at once,
+not after the trajectory's end.
 """
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
 import actionlib
 import numpy as np
 import rospy
-from actionlib_msgs.msg import GoalStatus
+from actionlib_msgs.msg import GoalStatus, GoalStatusArray
 from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryGoal
 from sensor_msgs.msg import JointState
 
@@ -22,11 +26,15 @@ from ..core.geometry import Array
 from ..core.joint_trajectory import JointTrajectory, check_limits, spline_through
 from .conversions import msg_from_joint_trajectory
 
-__all__ = ['ArmClient', 'TrajectoryRefused', 'ExecutionResult']
+__all__ = ['ArmClient', 'TrajectoryRefused', 'ExecutionError', 'ExecutionResult']
 
 
 class TrajectoryRefused(Exception):
     """A trajectory was not sent because it breaks a limit."""
+
+
+class ExecutionError(RuntimeError):
+    """The arm could not be used: no driver, no joint states, the driver went away."""
 
 
 _STATE_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
@@ -54,8 +62,12 @@ class ArmClient:
 
     def __init__(self, joint_names: Sequence[str], limits: ArmLimits,
                  action_ns: str = '/scaled_pos_joint_traj_controller/follow_joint_trajectory',
-                 joint_states: str = '/joint_states') -> None:
+                 joint_states: str = '/joint_states', driver_timeout: float = 1.5) -> None:
         self.joint_names = list(joint_names)
+        self.driver_timeout = driver_timeout
+        self._last_status = 0.0
+        self._status_sub = rospy.Subscriber(action_ns + '/status', GoalStatusArray,
+                                            self._on_status, queue_size=5)
         self.limits = limits
         self._q: Optional[Array] = None
         self._record: Optional[list] = None
@@ -64,6 +76,9 @@ class ArmClient:
                                      queue_size=50)
         self.client = actionlib.SimpleActionClient(action_ns, FollowJointTrajectoryAction)
         self.action_ns = action_ns
+
+    def _on_status(self, msg: GoalStatusArray) -> None:
+        self._last_status = time.monotonic()
 
     def _on_joint_states(self, msg: JointState) -> None:
         index = {n: i for i, n in enumerate(msg.name)}
@@ -90,14 +105,14 @@ class ArmClient:
                 np.array([r[2] for r in rows]))
 
     def wait(self, timeout: float = 30.0) -> None:
-        """Wait for the action server and a first joint state; raises RuntimeError."""
+        """Wait for the action server and a first joint state; raises ExecutionError."""
         if not self.client.wait_for_server(rospy.Duration(timeout)):
-            raise RuntimeError(f'no FollowJointTrajectory server at {self.action_ns} '
-                               f'after {timeout:.0f} s')
+            raise ExecutionError(f'no FollowJointTrajectory server at {self.action_ns} '
+                                 f'after {timeout:.0f} s')
         deadline = rospy.get_time() + timeout
         while self.current() is None:
             if rospy.get_time() > deadline or rospy.is_shutdown():
-                raise RuntimeError('no /joint_states with the arm joints')
+                raise ExecutionError('no /joint_states with the arm joints')
             rospy.sleep(0.02)
 
     def current(self) -> Optional[Array]:
@@ -116,14 +131,25 @@ class ArmClient:
             raise TrajectoryRefused(violation.message(self.joint_names))
 
     def execute(self, traj: JointTrajectory, timeout_margin: float = 10.0) -> ExecutionResult:
-        """Check, send and wait for the result."""
+        """Check, send and wait for the result; raises ExecutionError when the driver goes
+        away (no action status for ``driver_timeout`` s) or gives no result in time."""
         self.check(traj)
         goal = FollowJointTrajectoryGoal(trajectory=msg_from_joint_trajectory(
             self.joint_names, traj))
         self.client.send_goal(goal)
-        if not self.client.wait_for_result(rospy.Duration(traj.duration + timeout_margin)):
-            self.client.cancel_goal()
-            raise RuntimeError(f'no result {timeout_margin:.0f} s after the trajectory end')
+        end = time.monotonic() + traj.duration + timeout_margin
+        self._last_status = max(self._last_status, time.monotonic())
+        while not self.client.wait_for_result(rospy.Duration(0.1)):
+            now = time.monotonic()
+            if rospy.is_shutdown():
+                raise ExecutionError('shutting down while the arm moved')
+            if now - self._last_status > self.driver_timeout:
+                raise ExecutionError(f'the arm driver at {self.action_ns} went away: no action '
+                                     f'status for {now - self._last_status:.1f} s')
+            if now > end:
+                self.client.cancel_goal()
+                raise ExecutionError(f'no result {timeout_margin:.0f} s after the trajectory '
+                                     f'end')
         result = self.client.get_result()
         return ExecutionResult(self.client.get_state(), result.error_code if result else -99,
                                result.error_string if result else 'no result')

@@ -13,7 +13,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..core.colormaps import motion_colors
+from ..core.colormaps import amount_range, motion_colors
 from ..core.motion import Motion
 
 __all__ = ['motion_colors', 'line_strip', 'motion_markers', 'delete_all']
@@ -40,11 +40,23 @@ def line_strip(motion: Motion, colors: np.ndarray, marker_id: int, ns: str = 'mo
 def motion_markers(motions: Sequence[Motion], color_map: str = 'time',
                    out_of_range: Optional[Sequence[np.ndarray]] = None,
                    frame: str = 'glass') -> MarkerArray:
-    """DELETEALL, then one line strip per motion (id = position in ``motions``)."""
+    """DELETEALL, then one line strip per motion (id = position in ``motions``); amount colours
+    spread over the selection's amounts, with a text marker (ns ``legend``) naming the range."""
     array = MarkerArray(markers=[delete_all(frame)])
+    span = amount_range(motions, color_map)
     for k, motion in enumerate(motions):
         out = out_of_range[k] if out_of_range is not None else None
-        array.markers.append(line_strip(motion, motion_colors(motion, color_map, out), k))
+        array.markers.append(line_strip(motion, motion_colors(motion, color_map, out, span), k))
+    if color_map in ('initial', 'poured') and motions:
+        text = Marker(type=Marker.TEXT_VIEW_FACING, action=Marker.ADD, id=0, ns='legend')
+        text.header.frame_id = frame
+        text.pose.position.z = 0.30
+        text.pose.orientation.w = 1.0
+        text.scale.z = 0.02
+        text.color = ColorRGBA(1.0, 1.0, 1.0, 1.0)
+        text.text = (f'{color_map} amount: yellow {span[0] * 1000:.0f} g -> red '
+                     f'{span[1] * 1000:.0f} g')
+        array.markers.append(text)
     return array
 
 

@@ -52,6 +52,7 @@ def trajectory_from_motion(motion: Motion) -> Trajectory:
     msg.endTime = rospy.Time.from_sec(m.end_time)
     msg.initialMass = m.initial_mass
     msg.pouredMass = m.poured_mass
+    msg.xLimit = m.x_limit
     return msg
 
 
@@ -69,7 +70,7 @@ def motion_from_trajectory(msg: Trajectory) -> Motion:
                       failure=msg.failure or None, source_bag=msg.sourceBag,
                       bag_index=msg.bagIndex, start_time=msg.startTime.to_sec(),
                       end_time=msg.endTime.to_sec(), spout=msg.bottleSpout, high=msg.high,
-                      slow=msg.slow)
+                      slow=msg.slow, x_limit=getattr(msg, 'xLimit', 0.0))  # older bags: none
     return Motion.from_arrays(t, pos, quat, msg.stampedPoses.header.frame_id or 'glass', meta)
 
 

@@ -3,20 +3,29 @@
 Plans with :class:`tams_pour.core.planning.Pourer`, shows each step as markers, sends the
 trajectory through the arm's FollowJointTrajectory interface (checked against the limits first),
 records the executed joint states, checks the limits on them and pours the executed bottle-mouth
-path through the liquid model. A bad request (unknown id, a motion with NaN, an unreachable glass,
-a glass pose in an unknown frame, bad parameters) answers ``success: false`` with the reason
-logged, and nothing moves.
+path through the liquid model.
+
+A request that is bad or would spill, drop or collide (see :mod:`tams_pour.core.safety`:
+unknown id, a motion marked invalid, a motion with NaN, an unreachable or tilted glass, a glass
+pose in an unknown frame, bad or too low limits, impossible amounts, no bottle in the gripper,
+letting go of the bottle in mid-air) answers ``success: false`` and nothing moves. Every
+outcome, success or refusal, is published with its reason on ``/tams_pour/pour_result`` (JSON:
+``service``, ``success``, ``reason``, and the pour's report when it ran), since the services of
+the thesis answer only ``success``.
 """
 from __future__ import annotations
 
 import json
 import threading
 import time
+from typing import Optional
 
 import numpy as np
 import rospy
 import tf2_ros
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import Trigger, TriggerResponse
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from visualization_msgs.msg import MarkerArray
 
@@ -26,12 +35,16 @@ from tams_pour.srv import (GripperControl, GripperControlResponse, Pour, PourHum
 from ..core import colormaps
 from ..core.cell import Cell
 from ..core.evaluation import executed_limits, mouth_path, poured_with, score_pour
-from ..core.geometry import Array
+from ..core.geometry import Array, transform_from
+from ..core.gripper_simulation import FingerGeometry
 from ..core.liquid import GlassGeometry
 from ..core.motion import Motion
 from ..core.planning import PlanningError, PourParameters, Pourer, PourPlan
+from ..core.safety import (RequestRefused, SafetyConfig, Surface, bottle_held, check_amounts,
+                           check_motion_valid, check_planning_limits, check_release,
+                           upright_glass)
 from ..core.timing import PlanningTimeError
-from .arm_client import ArmClient, TrajectoryRefused
+from .arm_client import ArmClient, ExecutionError, TrajectoryRefused
 from .conversions import msg_from_joint_trajectory, transform_from_pose, transform_from_transform_msg
 from .markers import delete_all, line_strip
 
@@ -51,16 +64,27 @@ def choose_motion(motions, poured: float, initial: float) -> Motion:
 
 
 class PourService:
-    def __init__(self, cell: Cell, motions: list[Motion], params: dict) -> None:
+    def __init__(self, cell: Cell, motions: list[Motion], params: dict,
+                 safety: SafetyConfig = SafetyConfig()) -> None:
         self.cell = cell
         self.motions = {m.meta.id: m for m in motions}
         self.params = params
+        self.safety = safety
         self.pourer = Pourer(cell)
         self.kin = self.pourer.kin
         self.lock = threading.Lock()
         self.buffer = tf2_ros.Buffer()
         self.listener = tf2_ros.TransformListener(self.buffer)
-        self.arm = ArmClient(cell.joint_names, cell.limits, params['action_ns'])
+        self.arm = ArmClient(cell.joint_names, cell.limits, params['action_ns'],
+                             driver_timeout=safety.driver_timeout)
+        self.fingers = FingerGeometry.from_cell(cell)
+        self.finger_joints = list(cell.raw['gripper']['finger']['joints'])
+        self._finger_angles: dict = {}
+        self._finger_sub = rospy.Subscriber('/joint_states', JointState, self._on_joint_states,
+                                            queue_size=20)
+        g = cell.raw['glass']
+        self.glass_capacity_g = GlassGeometry(np.eye(4), float(g['inner_radius']), float(
+            g['height']) - float(g['bottom_thickness'])).capacity * 1e6     # water, g
         self.marker_pub = rospy.Publisher('/tams_pour/pour_markers', MarkerArray, queue_size=2,
                                           latch=True)
         self.plan_pub = rospy.Publisher('/tams_pour/planned_trajectory', JointTrajectoryMsg,
@@ -70,7 +94,8 @@ class PourService:
         self.gripper = rospy.ServiceProxy(params['gripper_service'], GripperControl)
         self.services = [rospy.Service('/pour', Pour, self.on_pour),
                          rospy.Service('/pourHumanly', PourHumanly, self.on_pour_humanly),
-                         rospy.Service('/gripperControl', GripperControl, self.on_gripper)]
+                         rospy.Service('/gripperControl', GripperControl, self.on_gripper),
+                         rospy.Service('/gripperControl/force_open', Trigger, self.on_force_open)]
 
     def planner(self) -> dict:
         """The planner parameters (~planner/<name>), read for every request."""
@@ -81,82 +106,181 @@ class PourService:
                 values[f.name] = rospy.get_param('~planner/' + f.name)
         return values
 
-    # -- frames ---------------------------------------------------------------------------------
+    # -- state of the cell ----------------------------------------------------------------------
 
     def lookup(self, parent: str, child: str) -> Array:
         msg = self.buffer.lookup_transform(parent, child, rospy.Time(0), rospy.Duration(3.0))
         return transform_from_transform_msg(msg.transform)
 
+    def _on_joint_states(self, msg: JointState) -> None:
+        angles = {n: p for n, p in zip(msg.name, msg.position) if n in self.finger_joints}
+        if angles:
+            self._finger_angles.update(angles)
+
+    def check_bottle_held(self) -> None:
+        """Refuse a pour unless the fingers rest on the bottle (from their joint states)."""
+        if not self.safety.check_bottle_held:
+            return
+        angles = [self._finger_angles.get(n) for n in self.finger_joints]
+        if any(a is None for a in angles):
+            raise RequestRefused(f'no bottle: the finger joints {self.finger_joints} are not on '
+                                 f'/joint_states, so the grasp is unknown')
+        if not bottle_held(np.array(angles), self.fingers, self.cell.bottle.body_radius):
+            raise RequestRefused(f'no bottle in the gripper (finger angles '
+                                 f'{np.round(angles, 3).tolist()} rad, on the bottle at '
+                                 f'{self.fingers.contact_angle(self.cell.bottle.body_radius):.3f})')
+
+    def table2glass(self, table2glass: Array, what: str) -> Array:
+        """The glass pose in the table frame, upright (yaw only) or refused."""
+        return upright_glass(table2glass, self.safety.max_glass_tilt, what)
+
+    def release_surface(self) -> str:
+        """The surface the held bottle would stand on if let go now; refuses in mid-air."""
+        self.arm.wait(5.0)
+        table2tool = self.pourer.table2base @ self.kin.fk(self.arm.current(), self.cell.tool_frame)
+        bottle = self.cell.bottle
+        table2bottom = table2tool @ self.pourer.tool2mouth @ transform_from(
+            np.eye(3), [0.0, 0.0, -bottle.height])
+        tree = self.pourer.tree
+        table = self.cell.frame('table')
+        t, sc = self.cell.raw['table'], self.cell.raw['scale']
+        surfaces = [Surface('table', np.eye(4), t['size'][0] / 2, t['size'][1] / 2),
+                    Surface('scale', tree.fixed_transform(table, self.cell.frame('scale')),
+                            sc['size'][0] / 2, sc['size'][1] / 2)]
+        glass = self.pourer.table2base @ self.pourer.base2glass
+        g = self.cell.raw['glass']
+        radius = float(max(g['outer_radius'], g.get('stand_radius', 0.0)))
+        return check_release(table2bottom, surfaces, [('glass', glass[0, 3], glass[1, 3], radius)],
+                             bottle.body_radius, self.safety.release_height,
+                             self.safety.release_tilt)
+
     # -- services -------------------------------------------------------------------------------
 
     def on_gripper(self, request) -> GripperControlResponse:
+        name = '/gripperControl'
+        if not request.close:
+            try:
+                if self._holding():
+                    surface = self.release_surface()
+                    rospy.loginfo('%s: putting the bottle down on the %s', name, surface)
+            except (RequestRefused, ExecutionError) as err:
+                return self._refuse(name, f'not opening: {err}; '
+                                          f'/gripperControl/force_open opens anyway',
+                                    GripperControlResponse)
+        ok, reason = self._call_gripper(request.close)
+        self.publish(name, ok, reason, {'close': bool(request.close)})
+        return GripperControlResponse(success=ok)
+
+    def on_force_open(self, request) -> TriggerResponse:
+        """Open wherever the arm is (the bottle may drop): only when asked for by name."""
+        rospy.logwarn('/gripperControl/force_open: opening without the put-down check')
+        ok, reason = self._call_gripper(False)
+        self.publish('/gripperControl/force_open', ok, reason, {'close': False})
+        return TriggerResponse(success=ok, message=reason)
+
+    def _holding(self) -> bool:
+        try:
+            self.check_bottle_held()
+        except RequestRefused:
+            return False
+        return True
+
+    def _call_gripper(self, close: bool) -> tuple[bool, str]:
         try:
             self.gripper.wait_for_service(5.0)
-            return GripperControlResponse(success=self.gripper(request.close).success)
+            ok = self.gripper(close).success
         except (rospy.ServiceException, rospy.ROSException) as err:
-            rospy.logerr('/gripperControl: the gripper driver did not answer: %s', err)
-            return GripperControlResponse(success=False)
+            rospy.logerr('gripper: the driver did not answer: %s', err)
+            return False, f'the gripper driver ({self.params["gripper_service"]}) did not answer: {err}'
+        return ok, ('closed' if close else 'opened') if ok else 'the gripper driver reported failure'
 
     def on_pour(self, request) -> PourResponse:
+        name = '/pour'
         try:
             if request.id not in self.motions:
-                raise ValueError(f'unknown motion id {request.id} (ids '
-                                 f'{min(self.motions)}..{max(self.motions)})')
+                raise RequestRefused(f'unknown motion id {request.id} (ids '
+                                     f'{min(self.motions)}..{max(self.motions)})')
+            motion = self.motions[request.id]
+            check_motion_valid(motion.meta.id, motion.meta.valid, motion.meta.failure,
+                               self.safety.allow_invalid_motions)
             params = PourParameters.from_service(request.parameters, **self.planner())
-            base2glass = self.lookup(self.cell.base_frame, self.cell.frame('glass'))
+            check_planning_limits(params.max_acceleration, params.max_velocity, self.safety)
+            table = self.cell.frame('table')
+            glass = self.table2glass(self.lookup(table, self.cell.frame('glass')),
+                                     f'glass frame {self.cell.frame("glass")!r} on tf')
+            base2glass = self.pourer.base2table @ glass
+            self.check_bottle_held()
         except (ValueError, tf2_ros.TransformException) as err:
-            return self._refuse('/pour', err, PourResponse)
-        return PourResponse(success=self.pour(self.motions[request.id], base2glass, params,
-                                              '/pour'))
+            return self._refuse(name, err, PourResponse, {'motion': request.id})
+        return PourResponse(success=self.pour(motion, base2glass, params, name))
 
     def on_pour_humanly(self, request) -> PourHumanlyResponse:
+        name = '/pourHumanly'
         frame = rospy.get_param('~glass_pose_frame', self.params['glass_pose_frame'])
         try:
             frame2glass = transform_from_pose(request.glassPose, 'glassPose')
             if abs(request.glassPose.position.z) < 1e-9:          # on the table, as the cell's
                 frame2glass[2, 3] = self.lookup(frame, self.cell.frame('glass'))[2, 3]
-            base2glass = self.lookup(self.cell.base_frame, frame) @ frame2glass
-            if not (np.isfinite(request.pouredAmount) and np.isfinite(request.initialAmount)) \
-                    or request.pouredAmount <= 0 or request.initialAmount <= 0:
-                raise ValueError(f'amounts must be positive grams, got poured '
-                                 f'{request.pouredAmount}, initial {request.initialAmount}')
+            table = self.cell.frame('table')
+            glass = self.table2glass(self.lookup(table, frame) @ frame2glass,
+                                     f'glassPose (in {frame})')
+            base2glass = self.pourer.base2table @ glass
+            check_amounts(request.pouredAmount, request.initialAmount,
+                          self.cell.bottle.capacity * 1e6, self.glass_capacity_g)
+            self.check_bottle_held()
             motion = choose_motion(self.motions.values(), request.pouredAmount,
                                    request.initialAmount)
             params = PourParameters(**self.planner())
         except (ValueError, tf2_ros.TransformException) as err:
-            return self._refuse('/pourHumanly', err, PourHumanlyResponse)
-        rospy.loginfo('/pourHumanly: %.0f g from %.0f g: motion %d (%.0f g from %.0f g)',
+            return self._refuse(name, err, PourHumanlyResponse,
+                                {'poured_amount_g': request.pouredAmount,
+                                 'initial_amount_g': request.initialAmount})
+        rospy.loginfo('%s: %.0f g from %.0f g: motion %d (%.0f g from %.0f g)', name,
                       request.pouredAmount, request.initialAmount, motion.meta.id,
                       motion.meta.poured_mass * 1000, motion.meta.initial_mass * 1000)
-        return PourHumanlyResponse(success=self.pour(motion, base2glass, params, '/pourHumanly'))
+        return PourHumanlyResponse(success=self.pour(motion, base2glass, params, name))
 
-    @staticmethod
-    def _refuse(name: str, err: Exception, response):
+    def _refuse(self, name: str, err, response, extra: Optional[dict] = None):
         rospy.logerr('%s refused: %s', name, err)
+        self.publish(name, False, f'refused: {err}', extra)
         return response(success=False)
+
+    def publish(self, name: str, success: bool, reason: str, report: Optional[dict] = None) -> None:
+        """One outcome on the result topic (strict JSON for the web page)."""
+        out = {'service': name, 'success': bool(success), 'reason': str(reason),
+               'stamp': rospy.get_time()}
+        out.update(report or {})
+        self.result_pub.publish(String(data=json.dumps(finite_or_null(out), allow_nan=False)))
 
     # -- the pour -------------------------------------------------------------------------------
 
     def pour(self, motion: Motion, base2glass: Array, params: PourParameters, name: str) -> bool:
         if not self.lock.acquire(blocking=False):
             rospy.logerr('%s refused: another pour is running', name)
+            self.publish(name, False, 'refused: another pour is running',
+                         {'motion': motion.meta.id})
             return False
         try:
-            return self._pour(motion, base2glass, params, name)
+            ok, reason, report = self._pour(motion, base2glass, params, name)
         finally:
             self.lock.release()
+        (rospy.loginfo if ok else rospy.logerr)('%s: motion %d: %s', name, motion.meta.id, reason)
+        self.publish(name, ok, reason, report)
+        return ok
 
-    def _pour(self, motion: Motion, base2glass: Array, params: PourParameters, name: str) -> bool:
+    def _pour(self, motion: Motion, base2glass: Array, params: PourParameters,
+              name: str) -> tuple[bool, str, dict]:
+        """(success, reason, report) of one pour."""
         started = time.time()
+        report: dict = {'motion': motion.meta.id}
         try:
             self.arm.wait(5.0)
             q_now = self.arm.current()
             self.pourer.set_glass(base2glass)
             plan = self.pourer.plan(motion, q_now, params,
                                     progress=lambda text: rospy.loginfo('%s: %s', name, text))
-        except (ValueError, PlanningError, PlanningTimeError, RuntimeError) as err:
-            rospy.logerr('%s: motion %d: no plan: %s', name, motion.meta.id, err)
-            return False
+        except (ValueError, PlanningError, PlanningTimeError, ExecutionError) as err:
+            return False, f'no plan: {err}', report
         rospy.loginfo('%s: motion %d planned in %.2f s (rotation %.0f deg): %s', name,
                       motion.meta.id, plan.planning_time, np.degrees(plan.rotation),
                       plan.fidelity.line())
@@ -166,24 +290,18 @@ class PourService:
         self.arm.start_recording()
         try:
             result = self.arm.execute(traj)
-        except (TrajectoryRefused, RuntimeError) as err:
+        except (TrajectoryRefused, ExecutionError) as err:
             self.arm.stop_recording()
-            rospy.logerr('%s: not executed: %s', name, err)
-            return False
+            return False, f'not executed: {err}', report
         t, q, qd = self.arm.stop_recording()
         if not result.succeeded:
-            rospy.logerr('%s: the arm reported %s (%d): %s', name, result.state_name,
-                         result.error_code, result.error_string)
-            return False
+            return False, (f'the arm reported {result.state_name} ({result.error_code}): '
+                           f'{result.error_string}'), report
         report = self.evaluate(motion, plan, t, q, qd)
         report['seconds'] = round(time.time() - started, 2)
-        # strict JSON for the web page: a value that is not finite goes out as null
-        self.result_pub.publish(String(data=json.dumps(finite_or_null(report), allow_nan=False)))
-        rospy.loginfo('%s: motion %d poured %.1f g (human %.1f g), spilled %.1f g; executed '
-                      'within the limits: %s', name, motion.meta.id, report['robot_poured_g'],
-                      report['human_poured_g'], report['robot_spilled_g'],
-                      report['executed_within_limits'])
-        return True
+        return True, (f'poured {report["robot_poured_g"]:.1f} g (human {report["human_poured_g"]:.1f}'
+                      f' g), spilled {report["robot_spilled_g"]:.1f} g; executed within the limits: '
+                      f'{report["executed_within_limits"]}'), report
 
     def evaluate(self, motion: Motion, plan: PourPlan, t, q, qd) -> dict:
         limits = executed_limits(t, q, qd, self.cell.limits)

@@ -1,0 +1,31 @@
+"""Static tf of the recording lab: world -> table_top -> glass, from config/lab.yaml.
+
+The motions of the analysis and the extraction are in the glass frame of the lab the people
+were recorded in (thesis 5.2); rviz's fixed frame there is ``glass``, which nothing else
+publishes when no cell runs. Parameters (private): lab_config (default the package's).
+"""
+from __future__ import annotations
+
+import rospy
+import tf2_ros
+
+from ..core.lab import load_lab
+from ..ros.conversions import stamped_transform
+from ..ros.params import param
+
+
+def main() -> None:
+    rospy.init_node('lab_frames')
+    try:
+        lab = load_lab(param('lab_config', '') or None)
+    except ValueError as err:
+        rospy.logfatal('lab_frames: %s', err)
+        raise SystemExit(1) from err
+    cell = lab.cell
+    world, table, glass = cell.raw['world_frame'], cell.frame('table'), cell.frame('glass')
+    broadcaster = tf2_ros.StaticTransformBroadcaster()
+    stamp = rospy.Time.now()
+    broadcaster.sendTransform([stamped_transform(world, table, lab.world2table, stamp),
+                               stamped_transform(table, glass, lab.table2glass, stamp)])
+    rospy.loginfo('lab_frames: %s -> %s -> %s (the recording lab)', world, table, glass)
+    rospy.spin()
