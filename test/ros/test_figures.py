@@ -19,7 +19,7 @@ def test_motions_figure_draws_one_line_per_motion():
     assert len(fig.axes[0].collections) == 7 and len(fig.axes[1].collections) == 7
     result = smooth(motions[0], 10)
     (fig7, fig8), lines7 = plots.smoothing_figures(motions[0], result, 10)
-    assert lines7 == 12 and len(fig7.axes[1].lines) == 11
+    assert lines7 == 12 and len(fig7.axes[1].lines) == 12     # kernels, original, fit
 
 
 def test_figures_tool_on_extracted_motions(tmp_path, small_lab):
@@ -37,3 +37,58 @@ def test_figures_tool_on_extracted_motions(tmp_path, small_lab):
         rgb = image.imread(str(out / name))[..., :3]
         assert rgb.shape[0] > 150 and rgb.std() > 0.05, name            # not blank
     assert 'regular' in result.stdout and 'difference' in result.stdout
+
+
+def failed_and_valid():
+    from dataclasses import replace
+    from tams_pour.core.motion import MotionMeta
+    t = np.linspace(0, 3, 100)
+    x = np.linspace(0.0, 0.3, 100)                     # crosses the 0.2 m x-limit at 2/3
+    pos = np.column_stack([x, 0 * t, 0.2 + 0 * t])
+    quat = np.tile([0, 0, 0, 1.0], (100, 1))
+    failed = Motion.from_arrays(t, pos, quat, meta=MotionMeta(
+        id=0, valid=False, failure='out_of_range', x_limit=0.2, poured_mass=0.0))
+    light = Motion.from_arrays(t, pos * 0.5, quat, meta=MotionMeta(id=1, poured_mass=0.040,
+                                                                   x_limit=0.2))
+    heavy = replace(light, meta=replace(light.meta, id=2, poured_mass=0.110))
+    return failed, light, heavy
+
+
+def test_failed_motions_are_black_with_their_out_of_area_poses_red():
+    # fig. 7.1 as the thesis draws it, from the x-limit carried with the motion
+    failed, _, _ = failed_and_valid()
+    assert failed.out_of_range().sum() == 33
+    fig, _ = plots.motions_figure([failed], 'test', 'time')
+    colours = fig.axes[0].collections[0].get_colors()[:, :3]
+    red = np.all(np.isclose(colours, [1, 0, 0]), axis=1)
+    black = np.all(np.isclose(colours, [0, 0, 0]), axis=1)
+    assert red.sum() >= 32 and black.sum() >= 65 and np.all(red[-32:])
+    # a colour bar with units next to the views
+    assert len(fig.axes) == 3 and fig.axes[2].get_ylabel() == 'time (% of each motion)'
+
+
+def test_amount_colours_spread_over_the_selection_and_say_their_range():
+    from tams_pour.ros.markers import motion_markers
+    _, light, heavy = failed_and_valid()
+    markers = motion_markers([light, heavy], 'poured').markers
+    strips = [m for m in markers if m.ns == 'motions']
+    rgb = [np.array([strips[k].colors[0].r, strips[k].colors[0].g, strips[k].colors[0].b])
+           for k in range(2)]
+    assert np.allclose(rgb[0], [1.0, 0.9, 0.1]) and np.allclose(rgb[1], [1.0, 0.0, 0.0])
+    legend = [m for m in markers if m.ns == 'legend']
+    assert legend[0].text == 'poured amount: yellow 40 g -> red 110 g'
+    fig, _ = plots.motions_figure([light, heavy], 'test', 'poured')
+    assert fig.axes[2].get_ylabel() == 'poured amount (g)'
+    assert fig.axes[2].get_ylim() == (40.0, 110.0)
+
+
+def test_the_x_limit_travels_with_the_motion_through_a_bag(tmp_path):
+    from tams_pour.ros.bag_io import read_messages, write_messages
+    from tams_pour.ros.motion_msgs import motion_from_trajectory, trajectory_from_motion
+    import rospy
+    failed, _, _ = failed_and_valid()
+    path = str(tmp_path / 'm.bag')
+    write_messages(path, '/trajectories', [trajectory_from_motion(failed)], [rospy.Time(1)])
+    back = motion_from_trajectory(next(iter(read_messages(path, '/trajectories'))))
+    assert back.meta.x_limit == 0.2
+    assert np.array_equal(back.out_of_range(), failed.out_of_range())

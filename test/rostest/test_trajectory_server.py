@@ -93,3 +93,15 @@ def test_smooth_service(server):
     assert [p.position.x for p in same] == [p.position.x for p in poses]
     with pytest.raises(rospy.ServiceException, match='kernels must be an integer >= 0'):
         call(-3, poses)
+
+
+def test_the_glass_frame_of_the_lab_is_on_tf(server):
+    # rviz's fixed frame in analysis.launch and extract.launch: published by lab_frames
+    import tf2_ros
+    from tams_pour.core.lab import load_lab
+    from tams_pour.ros.conversions import transform_from_transform_msg
+    buffer = tf2_ros.Buffer()
+    tf2_ros.TransformListener(buffer)
+    lab = load_lab()
+    msg = buffer.lookup_transform('world', 'glass', rospy.Time(0), rospy.Duration(10.0))
+    assert np.allclose(transform_from_transform_msg(msg.transform), lab.world2glass, atol=1e-6)

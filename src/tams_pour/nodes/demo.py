@@ -165,13 +165,13 @@ def pour_one() -> bool:
     started = time.time()
     ok, r = client.pour(motion)
     if not ok or r is None:
-        print('[demo] the pour failed (see the log)')
+        print(f'[demo] the pour failed: {r["reason"] if r else "no result on the result topic"}')
         return False
     print(f'[demo]   planned in {r["planning_s"]:.2f} s (rotation {r["rotation_deg"]:.0f} deg '
           f'about the glass), executed in {time.time() - started:.1f} s')
     print(f'[demo]   human timeline: duration ratio robot/human {r["duration_ratio"]:.2f} (the '
-          f'limits allow {r["duration_ratio_bound"]:.2f} at best: acceleration 3 rad/s^2 as the '
-          f'thesis, from and to rest), synchronised mouth deviation median '
+          f'limits allow {r["duration_ratio_bound"]:.2f} at best: the cell\'s acceleration limit '
+          f'of 3 rad/s^2, from and to rest), synchronised mouth deviation median '
           f'{r["deviation_median_mm"]:.1f} mm, max {r["deviation_max_mm"]:.1f} mm')
     shares = r['executed_limit_shares']
     print(f'[demo]   executed /joint_states within the limits: {r["executed_within_limits"]} '

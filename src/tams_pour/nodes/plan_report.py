@@ -8,8 +8,8 @@ path, approach and return under the constraints), the duration ratio robot/human
 the least ratio the limits allow on the planned path (a bound: the arm no faster than its
 velocity and acceleration limits admit at any point) and the time-synchronised deviation of the
 bottle mouth. ``--acceleration`` (rad/s^2) sets the
-joint acceleration limit for planning and checking (default: the cell's, 3.0 as the thesis;
-the jerk limit scales along). Prints the medians per configuration and overall. No master.
+joint acceleration limit for planning and checking (default: the cell's, 3.0; the thesis text
+states no value; the jerk limit scales along). Prints the medians per configuration and overall. No master.
 """
 from __future__ import annotations
 

@@ -1,7 +1,8 @@
 """Call ``/pour`` and get the pour's report from ``/tams_pour/pour_result`` (JSON).
 
-The service answers success or not (listing 6.3); the trajectory server publishes what the pour
-did (grams, fidelity, executed limits) on the result topic once the arm is back.
+The service answers success or not (listing 6.3); the trajectory server publishes every outcome
+on the result topic: what the pour did (grams, fidelity, executed limits) once the arm is back,
+or why it was refused (``reason``).
 """
 from __future__ import annotations
 
@@ -31,14 +32,16 @@ class PourClient:
 
     def pour(self, motion: int, parameters: Sequence[float] = (),
              timeout: float = 10.0) -> Tuple[bool, Optional[dict]]:
-        """Pour motion ``motion``; (service success, its report or None if none came)."""
+        """Pour motion ``motion``; (service success, its report or refusal with the reason,
+        None if none came)."""
         with self._arrived:
             seen = len(self._reports)
         ok = self._pour(motion, list(parameters)).success
-        if not ok:
-            return False, None
+
+        def mine() -> list:
+            return [r for r in self._reports[seen:] if r.get('service') == '/pour'
+                    and r.get('motion') == motion]
         with self._arrived:
-            self._arrived.wait_for(
-                lambda: any(r['motion'] == motion for r in self._reports[seen:]), timeout)
-            mine = [r for r in self._reports[seen:] if r['motion'] == motion]
-        return True, (mine[-1] if mine else None)
+            self._arrived.wait_for(lambda: bool(mine()), timeout)
+            reports = mine()
+        return ok, (reports[-1] if reports else None)
