@@ -56,3 +56,17 @@ def test_pour_result_json_is_strict():
     text = json.dumps(finite_or_null(report), allow_nan=False)
     assert json.loads(text) == {'duration_ratio_bound': None, 'shares': {'velocity': None},
                                 'rows': [1.5, None], 'ok': True}
+
+
+def test_the_scan_plot_says_what_green_red_and_grey_mean():
+    from types import SimpleNamespace
+    from tams_pour.nodes.scan import scan_figure
+    path = np.column_stack([np.linspace(0.05, 0.1, 20), np.zeros(20)])
+    achieved = np.arange(20) < 12
+    scan = SimpleNamespace(path_xy=path, results=[
+        SimpleNamespace(angle=0.0, reachable=True, achieved=achieved),
+        SimpleNamespace(angle=1.0, reachable=False, achieved=np.zeros(20, dtype=bool))])
+    fig = scan_figure(scan, 0.037, 'test')
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert labels == ['planned (Cartesian path reached)', 'not reached in a reachable rotation',
+                      'rotation unreachable (first pose)', 'glass']

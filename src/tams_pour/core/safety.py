@@ -155,7 +155,7 @@ def check_planning_limits(acceleration, velocity, config: SafetyConfig) -> None:
 
 def check_smooth_request(poses: int, kernels: int, config: SafetyConfig) -> None:
     if kernels < 0:
-        raise RequestRefused(f'kernels must be >= 0, got {kernels}')
+        raise RequestRefused(f'kernels must be an integer >= 0, got {kernels}')
     if poses > config.smooth_max_poses:
         raise RequestRefused(f'{poses} poses: at most {config.smooth_max_poses} '
                              f'(~smooth_max_poses)')
