@@ -124,3 +124,17 @@ def test_the_time_budget_is_checked_inside_the_rotation_work(pourer, motions, ce
     assert 'following the Cartesian path' in str(caught.value)
     assert len({a[0] for a in caught.value.attempts}) <= 1       # within the first rotation
     assert next(looks) < 45                                       # it stopped right there
+
+
+def test_the_same_request_gives_the_same_plan_whatever_came_before(pourer, motions, cell):
+    q0 = cell.named_states['pour_default']
+    first = pourer.plan(motions[0], q0)
+    pourer.plan(motions[1], q0)                        # another request in between
+    again = pourer.plan(motions[0], q0)
+    assert np.array_equal(first.trajectory.q, again.trajectory.q)
+    assert np.array_equal(first.trajectory.t, again.trajectory.t)
+    # the approach is really sampled (RRT-Connect: the straight joint line breaks the transport
+    # constraints here), so another seed gives another approach
+    other = pourer.plan(motions[0], q0, PourParameters(seed=1))
+    assert not np.array_equal(first.approach.q[len(first.approach.q) // 2],
+                              other.approach.q[len(other.approach.q) // 2])

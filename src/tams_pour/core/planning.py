@@ -78,6 +78,9 @@ class PourParameters:
     max_height: float = 1.0             # m above the table
     limit_share: float = 0.95           # plan within this share of the limits
     time_budget: float = 60.0           # s of planning before giving up
+    seed: int = 0                       # of the transport planner's random samples, per plan:
+                                        # the same request gives the same plan, whatever came
+                                        # before it
 
     SERVICE_ORDER = ('max_acceleration', 'max_velocity', 'max_distance', 'min_tilt',
                      'min_plan_completion', 'point_skip')
@@ -201,7 +204,7 @@ Check = Callable[[Array], Array]
 class Pourer:
     """Plans pours for the cell (see the module docstring)."""
 
-    def __init__(self, cell: Cell, base2glass: Optional[Array] = None, seed: int = 0) -> None:
+    def __init__(self, cell: Cell, base2glass: Optional[Array] = None) -> None:
         self.cell = cell
         self.tree = cell_tree(cell)
         self.kin = UR5Kinematics.from_cell(cell, self.tree)
@@ -213,7 +216,6 @@ class Pourer:
         self.base2glass = (base2glass if base2glass is not None else
                            self.tree.fixed_transform(cell.base_frame, cell.frame('glass')))
         self.collision = CollisionModel(self.kin, cell, self.tree, self.base2table, self.base2glass)
-        self.rng = np.random.default_rng(seed)
 
     def set_glass(self, base2glass: Array) -> None:
         self.base2glass = np.asarray(base2glass, dtype=float)
@@ -289,9 +291,10 @@ class Pourer:
         limits = params.limits(self.cell.limits)
         segment = self.prepare(motion, params)
         attempts: list = []
+        rng = np.random.default_rng(params.seed)
         try:
             plan = self._search(motion, segment, q_current, limits, params, attempts, deadline,
-                                progress)
+                                rng, progress)
         except BudgetExceeded as err:
             raise PlanningError(f'no plan for motion {motion.meta.id}: {err} after '
                                 f'{len(attempts)} attempts', attempts) from err
@@ -300,6 +303,7 @@ class Pourer:
 
     def _search(self, motion: Motion, segment: Motion, q_current: Array, limits: ArmLimits,
                 params: PourParameters, attempts: list, deadline: Deadline,
+                rng: np.random.Generator,
                 progress: Optional[Callable[[str], None]]) -> PourPlan:
         for k, angle in enumerate(self.rotations(segment, q_current, params)):
             deadline.check(f'rotation {math.degrees(angle):.0f} deg')
@@ -316,7 +320,7 @@ class Pourer:
                         continue
                     try:
                         plan = self._time(segment, glass2mouth, angle, path, q_current, limits,
-                                          params, deadline)
+                                          params, deadline, rng)
                     except (PlanningError, PlanningTimeError) as err:
                         attempts[-1] = (angle, side, q0, fraction, str(err))
                         continue
@@ -337,7 +341,7 @@ class Pourer:
 
     def _time(self, segment: Motion, glass2mouth: Array, angle: float, path: CartesianPath,
               q_current: Array, limits: ArmLimits, params: PourParameters,
-              deadline: Deadline) -> PourPlan:
+              deadline: Deadline, rng: np.random.Generator) -> PourPlan:
         t_src, q_src, _ = path.at_sources()
         # the pour's time scaling keeps a reserve below the limits; where the sampled result
         # still touches one, it is timed again with a larger reserve
@@ -354,10 +358,10 @@ class Pourer:
         else:
             raise PlanningError('timed pour breaks a limit: '
                                 f'{violation.message(self.kin.joint_names)}')
-        approach = self._transport(q_current, pour, limits, params, True, deadline)
+        approach = self._transport(q_current, pour, limits, params, True, deadline, rng)
         if approach is None:
             raise PlanningError('no approach path under the transport constraints')
-        retreat = self._transport(q_current, pour, limits, params, False, deadline)
+        retreat = self._transport(q_current, pour, limits, params, False, deadline, rng)
         if retreat is None:
             raise PlanningError('no return path under the transport constraints')
         whole = concatenate([approach, pour, retreat])
@@ -384,7 +388,8 @@ class Pourer:
                         pour, retreat, whole, human_t, human_mouth, robot_mouth, fidelity)
 
     def _transport(self, home: Array, pour: TimedPath, limits: ArmLimits, params: PourParameters,
-                   to_pour: bool, deadline: Deadline) -> Optional[TimedPath]:
+                   to_pour: bool, deadline: Deadline,
+                   rng: np.random.Generator) -> Optional[TimedPath]:
         """Approach (to_pour) from ``home`` (6,) to the pour's first state, or return from its
         last state to ``home``, at rest at both ends, checked on the timed samples."""
         if to_pour:                        # ends at rest exactly at the first pour state
@@ -400,7 +405,9 @@ class Pourer:
 
         def ok(q: Array) -> Array:
             return self.transport_ok(q, tolerance, params.max_height)
-        for path in (self._straight(a, b, ok), self._rrt(a, b, ok, deadline)):
+        candidates = (lambda: self._straight(a, b, ok), lambda: self._rrt(a, b, ok, deadline, rng))
+        for candidate in candidates:         # RRT-Connect only where the straight line fails
+            path = candidate()
             if path is None:
                 continue
             vertices = path[1:]
@@ -429,8 +436,8 @@ class Pourer:
     def _straight(self, a: Array, b: Array, ok: Check) -> Optional[list]:
         return [a, b] if np.all(ok(self._edge(a, b))) else None
 
-    def _rrt(self, a: Array, b: Array, ok: Check, deadline: Deadline, iterations: int = 600,
-             step: float = 0.3) -> Optional[list]:
+    def _rrt(self, a: Array, b: Array, ok: Check, deadline: Deadline, rng: np.random.Generator,
+             iterations: int = 600, step: float = 0.3) -> Optional[list]:
         """RRT-Connect in joint space with the constraint check on every edge, shortcut."""
         lower = np.maximum(self.cell.limits.lower, np.minimum(a, b) - 1.5)
         upper = np.minimum(self.cell.limits.upper, np.maximum(a, b) + 1.5)
@@ -458,7 +465,7 @@ class Pourer:
 
         for k in range(iterations):
             deadline.check('searching a transport path (RRT-Connect)')
-            sample = self.rng.uniform(lower, upper)
+            sample = rng.uniform(lower, upper)
             grow, other = trees[k % 2], trees[(k + 1) % 2]
             new = extend(grow, sample)
             if new is None:
@@ -474,15 +481,16 @@ class Pourer:
                     path = first + second[1:]
                     if k % 2 == 1:
                         path = path[::-1]
-                    return self._shortcut(path, ok)
+                    return self._shortcut(path, ok, rng)
         return None
 
-    def _shortcut(self, path: list, ok: Check, tries: int = 60) -> list:
+    def _shortcut(self, path: list, ok: Check, rng: np.random.Generator,
+                  tries: int = 60) -> list:
         path = list(path)
         for _ in range(tries):
             if len(path) <= 2:
                 break
-            i, j = sorted(self.rng.choice(len(path), 2, replace=False))
+            i, j = sorted(rng.choice(len(path), 2, replace=False))
             if j - i < 2:
                 continue
             if np.all(ok(self._edge(path[i], path[j]))):
