@@ -112,3 +112,54 @@ def test_rosbags_reads_what_we_write(tmp_path, one_bag):
         values = [reader.deserialize(raw, c.msgtype).data
                   for c, _, raw in reader.messages(connections=connections)]
     assert len(values) == len(read_recording(one_bag).weight)
+
+
+# listing 2.7 of the thesis, field for field
+THESIS_TRAJECTORY = """tams_pour/PoseStampedArray stampedPoses
+bool bottleSpout
+bool high
+bool person
+bool slow
+bool valid
+int32 initialAmount
+int32 pouredAmount
+"""
+
+
+def test_a_bag_of_motions_in_the_thesis_format_is_read(tmp_path):
+    import genpy.dynamic
+    import rospy
+    from geometry_msgs.msg import PoseStamped
+    from tams_pour.msg import PoseStampedArray, Trajectory
+    from tams_pour.nodes.trajectory_server import load_motions
+    full = THESIS_TRAJECTORY + '\n' + '=' * 80 + '\nMSG: tams_pour/PoseStampedArray\n' + \
+        PoseStampedArray._full_text
+    ThesisTrajectory = genpy.dynamic.generate_dynamic('tams_pour/Trajectory', full)[
+        'tams_pour/Trajectory']
+    assert ThesisTrajectory._md5sum != Trajectory._md5sum        # not our definition
+    path = str(tmp_path / 'thesis.bag')
+    with rosbag.Bag(path, 'w') as bag:
+        for k, (spout, high, slow, valid) in enumerate([(False, True, False, True),
+                                                         (True, True, False, True),
+                                                         (False, False, False, False)]):
+            poses = PoseStampedArray()
+            poses.header.frame_id = 'glass'
+            for i in range(50):
+                p = PoseStamped()
+                p.header.stamp = rospy.Time(100 + k * 10 + i * 0.01)
+                p.pose.position.x = 0.001 * i
+                p.pose.orientation.w = 1.0
+                poses.data.append(p)
+            msg = ThesisTrajectory(stampedPoses=poses, bottleSpout=spout, high=high, person=True,
+                                   slow=slow, valid=valid, initialAmount=600 - 80 * k,
+                                   pouredAmount=80)
+            bag.write('/trajectories', msg, rospy.Time(100 + k * 10))
+    motions = load_motions(path)
+    assert [m.meta.id for m in motions] == [0, 1, 2]
+    assert [m.meta.configuration for m in motions] == [6, 9, 0]      # from the flags
+    assert [m.meta.valid for m in motions] == [True, True, False]
+    assert motions[1].meta.initial_mass == pytest.approx(0.520)
+    assert motions[2].meta.failure == 'unknown'
+    assert motions[0].time[0] == 0.0 and motions[0].time[-1] == pytest.approx(0.49)
+    assert motions[0].meta.start_time == pytest.approx(100.0)
+    assert np.allclose(motions[0].position[:, 0], 0.001 * np.arange(50))

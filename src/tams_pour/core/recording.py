@@ -13,7 +13,7 @@ from typing import Optional
 from .geometry import Array
 
 __all__ = ['Recording', 'Failure', 'MotionSummary', 'CONFIGURATIONS', 'Configuration',
-           'configuration_from_path']
+           'configuration_from_path', 'configuration_from_flags']
 
 
 @dataclass(frozen=True)
@@ -106,6 +106,14 @@ CONFIGURATIONS = {c.number: c for c in (
     Configuration(4, 2, slow=True), Configuration(5, 3, slow=True),
     Configuration(6, 3, high=True), Configuration(7, 1, spout=True),
     Configuration(8, 2, spout=True), Configuration(9, 2, spout=True, high=True))}
+
+
+def configuration_from_flags(spout: bool, high: bool, slow: bool) -> int:
+    """The configuration of table 5.1 with these flags if only one has them (6 high, 9 spout
+    and high), else 0 (unknown: e.g. the regular 1-3 differ only in the pour marker)."""
+    matches = [c.number for c in CONFIGURATIONS.values()
+               if (c.spout, c.high, c.slow) == (bool(spout), bool(high), bool(slow))]
+    return matches[0] if len(matches) == 1 else 0
 
 
 def configuration_from_path(path: str) -> int:

@@ -54,9 +54,9 @@ def load_motions(path: str, report=None) -> list:
     motions, skipped = [], []
     for k, msg in enumerate(read_messages(path, '/trajectories')):
         try:
-            motions.append(motion_from_trajectory(msg))
+            motions.append(motion_from_trajectory(msg, k))
         except ValueError as err:
-            skipped.append(f'message {k} (id {msg.id}): {err}')
+            skipped.append(f'message {k} (id {getattr(msg, "id", k)}): {err}')
     if skipped and report:
         report(f'{path}: {len(skipped)} motions left out: {"; ".join(skipped[:5])}')
     if not motions:

@@ -10,7 +10,7 @@ from geometry_msgs.msg import Pose, PoseStamped
 from tams_pour.msg import PoseStampedArray, Trajectory
 
 from ..core.motion import Motion, MotionMeta
-from ..core.recording import CONFIGURATIONS
+from ..core.recording import CONFIGURATIONS, configuration_from_flags
 
 __all__ = ['trajectory_from_motion', 'motion_from_trajectory', 'poses_from_motion',
            'motion_from_poses', 'pose_array_from_motion']
@@ -56,14 +56,18 @@ def trajectory_from_motion(motion: Motion) -> Trajectory:
     return msg
 
 
-def motion_from_trajectory(msg: Trajectory) -> Motion:
+def motion_from_trajectory(msg: Trajectory, index: int = -1) -> Motion:
+    """The motion of a Trajectory message, of this package's definition or of the thesis'
+    listing 2.7 (eight fields: rosbag reads a bag with the definition it was written with).
+    For the latter the id is ``index`` (its place in the bag), the configuration comes from the
+    flags where they name one (table 5.1), amounts from the whole grams, times from the first
+    pose's stamp."""
+    if not hasattr(msg, 'configuration'):
+        return _motion_from_thesis_trajectory(msg, index)
     data = msg.stampedPoses.data
     if not data:
         raise ValueError(f'trajectory {msg.id}: no poses')
-    t = np.array([p.header.stamp.to_sec() for p in data])
-    pos = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in data])
-    quat = np.array([[p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
-                      p.pose.orientation.w] for p in data])
+    t, pos, quat = _pose_arrays(data)
     meta = MotionMeta(id=msg.id, configuration=msg.configuration,
                       initial_mass=msg.initialMass or msg.initialAmount / 1000.0,
                       poured_mass=msg.pouredMass or msg.pouredAmount / 1000.0, valid=msg.valid,
@@ -72,6 +76,30 @@ def motion_from_trajectory(msg: Trajectory) -> Motion:
                       end_time=msg.endTime.to_sec(), spout=msg.bottleSpout, high=msg.high,
                       slow=msg.slow, x_limit=getattr(msg, 'xLimit', 0.0))  # older bags: none
     return Motion.from_arrays(t, pos, quat, msg.stampedPoses.header.frame_id or 'glass', meta)
+
+
+def _pose_arrays(data) -> tuple:
+    t = np.array([p.header.stamp.to_sec() for p in data])
+    pos = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in data])
+    quat = np.array([[p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
+                      p.pose.orientation.w] for p in data])
+    return t, pos, quat
+
+
+def _motion_from_thesis_trajectory(msg, index: int) -> Motion:
+    data = msg.stampedPoses.data
+    if not data:
+        raise ValueError(f'trajectory {index} (thesis format): no poses')
+    t, pos, quat = _pose_arrays(data)
+    meta = MotionMeta(id=index, configuration=configuration_from_flags(
+                          msg.bottleSpout, msg.high, msg.slow),
+                      initial_mass=msg.initialAmount / 1000.0,
+                      poured_mass=msg.pouredAmount / 1000.0, valid=msg.valid,
+                      failure=None if msg.valid else 'unknown', start_time=float(t[0]),
+                      end_time=float(t[-1]), spout=msg.bottleSpout, high=msg.high,
+                      slow=msg.slow)
+    return Motion.from_arrays(t - t[0], pos, quat, msg.stampedPoses.header.frame_id or 'glass',
+                              meta)
 
 
 def poses_from_motion(motion: Motion) -> list[Pose]:
