@@ -45,12 +45,22 @@ def make_goal(names, points, velocities=None):
     return FollowJointTrajectoryGoal(trajectory=msg)
 
 
+def wait_until(condition, timeout=20.0, what='the condition'):
+    """Poll ``condition()`` until true; fails after ``timeout`` s (a limit, not a window)."""
+    deadline = rospy.get_time() + timeout
+    while not condition():
+        assert rospy.get_time() < deadline, f'{what} not reached within {timeout} s'
+        rospy.sleep(0.02)
+
+
 def test_joint_states_at_125_hz(ros):
     _, _, recorder, _ = ros
     t0 = rospy.get_time()
-    rospy.sleep(1.0)
-    stamps, _, _ = recorder.between(t0, t0 + 1.0)
-    assert 115 <= len(stamps) <= 130
+    wait_until(lambda: len(recorder.between(t0)[0]) >= 250, what='250 joint states')
+    stamps, _, _ = recorder.between(t0)
+    # the rate from the messages' own stamps, not from the wall clock around them
+    assert np.median(np.diff(stamps)) == pytest.approx(1 / 125, abs=0.5e-3)
+    assert np.all(np.diff(stamps) > 0)
 
 
 def test_five_second_trajectory_reaches_the_goal_and_tf_matches_fk(ros):
@@ -58,15 +68,20 @@ def test_five_second_trajectory_reaches_the_goal_and_tf_matches_fk(ros):
     q0 = recorder.latest()
     target = q0 + np.array([0.4, 0.15, -0.2, 0.1, 0.3, -0.5])
     middle = (q0 + target) / 2
+    sent = rospy.get_time()
     client.send_goal(make_goal(cell.joint_names, [(2.5, middle), (5.0, target)]))
-    started = rospy.get_time()
     assert client.wait_for_result(rospy.Duration(15))
     assert client.get_state() == GoalStatus.SUCCEEDED
     assert client.get_result().error_code == ErrorCode.SUCCESSFUL
-    assert rospy.get_time() - started == pytest.approx(5.0, abs=0.3)
-    rospy.sleep(0.3)
+    wait_until(lambda: np.abs(recorder.latest() - target).max() < 1e-9, what='the target')
     q_end = recorder.latest()
-    assert np.abs(q_end - target).max() < 1e-9
+    # 5 s from leaving q0 to reaching the target, on the joint states' own stamps
+    t, q, _ = recorder.between(sent - 0.5)          # with samples at rest before the goal
+    moving = np.flatnonzero(np.abs(q - q0).max(axis=1) > 1e-9)
+    arrived = np.flatnonzero(np.abs(q - target).max(axis=1) < 1e-9)
+    assert moving[0] > 0, 'no sample at rest before the motion'
+    assert t[arrived[0]] - t[moving[0] - 1] == pytest.approx(5.0, abs=0.02), (
+        moving[:3], arrived[:3], len(t), t[0], sent)
     tree = cell_tree(cell)
     kin = UR5Kinematics.from_cell(cell, tree)
     msg = buffer.lookup_transform('world', 's_model_tool0', rospy.Time(0), rospy.Duration(2))
@@ -116,13 +131,17 @@ def test_cancel_stops_the_arm_within_the_acceleration_limit(ros):
     cell, client, recorder, _ = ros
     q0 = recorder.latest()
     target = q0 + np.array([-1.2, 0, 0, 0, 0, 1.2])
+    sent = rospy.get_time()
     client.send_goal(make_goal(cell.joint_names, [(3.0, target)]))
-    rospy.sleep(1.3)
+    # cancel while it moves fast (not after a fixed sleep)
+    wait_until(lambda: len(recorder.between(sent)[2]) and
+               np.abs(recorder.between(sent)[2][-1]).max() > 0.5, what='moving at 0.5 rad/s')
     t_cancel = rospy.get_time()
     client.cancel_goal()
     assert client.wait_for_result(rospy.Duration(10))
     assert client.get_state() == GoalStatus.PREEMPTED
-    rospy.sleep(0.5)
+    wait_until(lambda: recorder.between(t_cancel)[0][-1:].size and
+               np.abs(recorder.between(t_cancel)[2][-1]).max() < 1e-9, what='rest')
     t, q, qd = recorder.between(t_cancel - 0.5, rospy.get_time())
     acc = np.diff(qd, axis=0) / np.diff(t)[:, None]
     # mean acceleration between two samples is bounded by the peak acceleration
@@ -147,7 +166,8 @@ def test_gripper_releases_the_bottle_and_grasps_it_again_where_it_stands(ros):
     assert np.allclose(bottle_in('s_model_tool0')[:3, 3], [0, 0, cell.bottle.height / 2],
                        atol=1e-6)
     assert control(False).success
-    rospy.sleep(0.3)
+    wait_until(lambda: bottle_in('table_top')[2, 3] == pytest.approx(cell.bottle.height, abs=1e-6),
+               what='the bottle on the table on tf')
     put_down = bottle_in('table_top')
     assert put_down[2, 3] == pytest.approx(cell.bottle.height, abs=1e-6)
     assert put_down[2, 2] == pytest.approx(1.0)                       # upright
@@ -167,15 +187,16 @@ def test_gripper_releases_the_bottle_and_grasps_it_again_where_it_stands(ros):
     client.send_goal(make_goal(cell.joint_names, [(4.0, q_grasp)]))
     assert client.wait_for_result(rospy.Duration(10))
     assert client.get_state() == GoalStatus.SUCCEEDED
-    rospy.sleep(0.2)
+    # close once tf has the tool at the grasp pose (the gripper looks it up there)
+    wait_until(lambda: np.abs(bottle_in('s_model_tool0')[:3, 3] - [0, 0, cell.bottle.height / 2]
+                              ).max() < 1e-4, what='the tool at the grasp pose on tf')
     assert control(True).success
     held = bottle_in('s_model_tool0')
     assert np.allclose(held[:3, 3], [0, 0, cell.bottle.height / 2], atol=1e-6)
     client.send_goal(make_goal(cell.joint_names, [(4.0, q0)]))
     assert client.wait_for_result(rospy.Duration(10))
-    rospy.sleep(0.3)
-    lifted = bottle_in('table_top')
-    assert lifted[2, 3] > put_down[2, 3] + 0.1                          # it came along
+    # it came along: lifted with the tool
+    wait_until(lambda: bottle_in('table_top')[2, 3] > put_down[2, 3] + 0.1, what='the lift')
 
 
 def test_a_driver_that_dies_mid_motion_is_noticed_within_the_driver_timeout(ros):
@@ -205,6 +226,7 @@ def test_a_driver_that_dies_mid_motion_is_noticed_within_the_driver_timeout(ros)
                 outcome['error'] = err
                 outcome['at'] = time.monotonic()
         worker = threading.Thread(target=run)
+        started = time.monotonic()
         worker.start()
         while arm.current() is None or np.abs(arm.current() - q0).max() < 0.01:
             time.sleep(0.01)                                     # it moves: kill the driver
@@ -212,8 +234,9 @@ def test_a_driver_that_dies_mid_motion_is_noticed_within_the_driver_timeout(ros)
         killed = time.monotonic()
         worker.join(30)
         assert 'went away' in str(outcome.get('error')), outcome
-        # noticed after the status timeout, long before the trajectory (6 s) would have ended
-        assert outcome['at'] - killed < 3.0
+        # noticed after the status timeout, before the 6 s trajectory would have ended (the
+        # old client waited for its end plus 10 s)
+        assert outcome['at'] < started + traj.duration, (outcome['at'] - killed)
     finally:
         driver.kill()
         driver.wait(10)
