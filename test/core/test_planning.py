@@ -4,7 +4,6 @@ import pytest
 
 from tams_pour.core.cartesian import interpolate_poses
 from tams_pour.core.extraction import extract_recording
-from tams_pour.core.joint_trajectory import check_limits, spline_through
 from tams_pour.core.lab import load_lab, plan_recordings, simulate_recording
 from tams_pour.core.planning import PlanningError, PourParameters, Pourer, pour_segment
 
@@ -29,12 +28,27 @@ def plan(pourer, motions, cell):
     return pourer.plan(motions[0], cell.named_states['pour_default'])
 
 
-def test_plan_is_complete_checked_and_within_the_limits(plan, cell, pourer):
+def test_plan_is_complete_and_within_the_limits_by_finite_differences(plan, cell, pourer):
+    # a second method, not the planner's own check: velocities and accelerations of the
+    # sampled trajectory by finite differences, the capsules' surface points against the table
+    # and each other by brute force
     assert plan.cartesian.complete
     whole = plan.trajectory
-    spline = spline_through(whole.joint_trajectory(), 0.0, (whole.q[0], np.zeros(6), np.zeros(6)))
-    assert check_limits(spline, cell.limits) is None
-    assert not pourer.collision.colliding(whole.q).any()
+    dt = np.diff(whole.t)
+    velocity = np.diff(whole.q, axis=0) / dt[:, None]
+    assert np.all(np.abs(velocity) <= cell.limits.velocity * 1.001)
+    acceleration = np.diff(velocity, axis=0) / (0.5 * (dt[1:] + dt[:-1]))[:, None]
+    assert np.all(np.abs(acceleration) <= cell.limits.acceleration * 1.02)
+    assert np.all(whole.q >= cell.limits.lower) and np.all(whole.q <= cell.limits.upper)
+    model = pourer.collision
+    a, b, r = model.segments(whole.q[::5])
+    s = np.linspace(0.0, 1.0, 21)[:, None]
+    points = a[:, :, None, :] + (b - a)[:, :, None, :] * s              # (m, c, 21, 3)
+    lowest = (points[..., 2] - r[None, :, None])[:, model.moving].min()
+    assert lowest > 0.0                                                 # above the table top
+    for i, j in model.self_pairs:
+        gap = np.linalg.norm(points[:, i, :, None] - points[:, j, None, :], axis=-1).min()
+        assert gap - r[i] - r[j] > 0.0, model.self_pair_names[model.self_pairs.index((i, j))]
     # it starts and ends where the arm stands, at rest
     assert np.allclose(whole.q[0], cell.named_states['pour_default'])
     assert np.allclose(whole.q[-1], cell.named_states['pour_default'], atol=1e-6)
