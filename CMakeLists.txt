@@ -18,8 +18,12 @@ catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs actionlib_m
 file(GLOB node_launchers CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/nodes/*)
 catkin_install_python(PROGRAMS ${node_launchers}
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(DIRECTORY config launch rviz urdf web
-  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# the package's data; web/ once the page exists (a missing folder would fail the install)
+foreach(share_dir config launch rviz urdf web)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/${share_dir})
+    install(DIRECTORY ${share_dir} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+  endif()
+endforeach()
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)

@@ -21,7 +21,26 @@ from .robot_model import Joint, JointLimit, Link, Origin, Shape, Tree
 __all__ = ['CONFIG_DIR', 'DH', 'ArmLimits', 'Bottle', 'Cell', 'load_cell', 'load_bottles',
            'cell_tree', 'bottle_tree']
 
-CONFIG_DIR = os.path.normpath(os.path.join(os.path.dirname(__file__), '..', '..', '..', 'config'))
+
+
+def _config_dir() -> str:
+    """The package's ``config/``: beside ``src/`` in the source tree (or a devel space, whose
+    package links to it), else ``share/tams_pour/config`` of the install prefix this module was
+    installed under (catkin puts the library in ``<prefix>/lib/python3/dist-packages``)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    source = os.path.normpath(os.path.join(here, '..', '..', '..', 'config'))
+    if os.path.isfile(os.path.join(source, 'cell.yaml')):
+        return source
+    folder = here
+    while os.path.dirname(folder) != folder:
+        folder = os.path.dirname(folder)
+        installed = os.path.join(folder, 'share', 'tams_pour', 'config')
+        if os.path.isfile(os.path.join(installed, 'cell.yaml')):
+            return installed
+    return source                  # reported by the first read: "<path>: cannot read ..."
+
+
+CONFIG_DIR = _config_dir()
 HALF_PI = math.pi / 2
 
 
