@@ -22,7 +22,7 @@ from tams_pour.core.cell import load_cell
 from tams_pour.core.kinematics import IKSolutions, UR5Kinematics
 from tams_pour.core.planning import PlanningError, PourParameters, Pourer
 from tams_pour.core.reachability import scan_rotations
-from tams_pour.nodes.trajectory_server import load_motions
+from tams_pour.ros.motion_msgs import load_motions
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

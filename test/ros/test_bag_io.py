@@ -131,7 +131,7 @@ def test_a_bag_of_motions_in_the_thesis_format_is_read(tmp_path):
     import rospy
     from geometry_msgs.msg import PoseStamped
     from tams_pour.msg import PoseStampedArray, Trajectory
-    from tams_pour.nodes.trajectory_server import load_motions
+    from tams_pour.ros.motion_msgs import load_motions
     full = THESIS_TRAJECTORY + '\n' + '=' * 80 + '\nMSG: tams_pour/PoseStampedArray\n' + \
         PoseStampedArray._full_text
     ThesisTrajectory = genpy.dynamic.generate_dynamic('tams_pour/Trajectory', full)[

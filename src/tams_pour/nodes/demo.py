@@ -135,7 +135,7 @@ def extract_motions() -> bool:
 
     from ..core.extraction import match_labels
     from ..core.recording import MotionSummary
-    from .extract import ExtractorConfig, run_extraction
+    from ..ros.extraction_run import ExtractorConfig, run_extraction
     config = ExtractorConfig(bag_folder=LAB, out_bag=os.path.join(CACHE, 'trajectories.bag'),
                              csv_folder=os.path.join(CACHE, 'csv'),
                              summary_json=os.path.join(CACHE, 'extraction.json'))

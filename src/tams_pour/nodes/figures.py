@@ -51,7 +51,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     from .. import plots
     from ..ros.bag_io import BagError
-    from .trajectory_server import load_motions
+    from ..ros.motion_msgs import load_motions
     try:
         motions = load_motions(args.trajectories)
     except BagError as err:

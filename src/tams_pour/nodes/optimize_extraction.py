@@ -20,7 +20,7 @@ from .. import cli
 from ..core.extraction import (ExtractionParams, classify, extract_recording, match_labels,
                                statistics)
 from ..core.recording import MotionSummary, configuration_from_path
-from .extract import ExtractorConfig, find_bags
+from ..ros.extraction_run import ExtractorConfig, find_bags
 
 
 def main(argv=None) -> None:

@@ -43,7 +43,7 @@ def main(argv=None) -> None:
 
 
 def report(args: argparse.Namespace) -> None:
-    from .trajectory_server import load_motions
+    from ..ros.motion_msgs import load_motions
     cell = load_cell()
     if args.acceleration:
         base = cell.limits

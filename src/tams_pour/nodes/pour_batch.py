@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> None:
 
     from ..core.files import write_text_atomic
     from ..ros.pour_client import PourClient
-    from .trajectory_server import load_motions
+    from ..ros.motion_msgs import load_motions
     cli.wait_for_master('pour_batch', args.timeout)
     rospy.init_node('pour_batch', anonymous=True, disable_signals=True)
     bag = args.trajectories or rospy.get_param('/trajectory_server/trajectories')

@@ -81,7 +81,7 @@ def main(argv=None) -> None:
 def run(args: argparse.Namespace) -> None:
     from .. import plots
     from ..ros.bag_io import BagError
-    from .trajectory_server import load_motions
+    from ..ros.motion_msgs import load_motions
     try:
         motions = {m.meta.id: m for m in load_motions(args.trajectories)}
     except BagError as err:

@@ -39,29 +39,13 @@ from tams_pour.srv import Smooth, SmoothResponse
 from ..core import analysis
 from ..core.lab import load_lab
 from ..core.smoothing import smooth
-from ..ros.bag_io import BagError, read_messages
+from ..ros.bag_io import BagError
 from ..ros.markers import arrow_markers, motion_markers, scene_markers
-from ..ros.motion_msgs import motion_from_poses, motion_from_trajectory, poses_from_motion
+from ..ros.motion_msgs import load_motions, motion_from_poses, poses_from_motion
 from ..core.planning import PourParameters
 from ..core.safety import SafetyConfig, check_smooth_request
 from ..ros.params import load_cell_from_params, param
 from ..ros.pour_service import PourService
-
-
-def load_motions(path: str, report=None) -> list:
-    """The motions of a Trajectory bag; a message that is not a valid motion (NaN, no poses)
-    is reported and left out, the rest load."""
-    motions, skipped = [], []
-    for k, msg in enumerate(read_messages(path, '/trajectories')):
-        try:
-            motions.append(motion_from_trajectory(msg, k))
-        except ValueError as err:
-            skipped.append(f'message {k} (id {getattr(msg, "id", k)}): {err}')
-    if skipped and report:
-        report(f'{path}: {len(skipped)} motions left out: {"; ".join(skipped[:5])}')
-    if not motions:
-        raise BagError(f'{path}: no usable tams_pour/Trajectory messages on /trajectories')
-    return motions
 
 
 class TrajectoryServer:

@@ -11,9 +11,10 @@ from tams_pour.msg import PoseStampedArray, Trajectory
 
 from ..core.motion import Motion, MotionMeta
 from ..core.recording import CONFIGURATIONS, configuration_from_flags
+from .bag_io import BagError, read_messages
 
 __all__ = ['trajectory_from_motion', 'motion_from_trajectory', 'poses_from_motion',
-           'motion_from_poses', 'pose_array_from_motion']
+           'motion_from_poses', 'pose_array_from_motion', 'load_motions']
 
 
 def pose_array_from_motion(motion: Motion) -> PoseStampedArray:
@@ -120,3 +121,19 @@ def motion_from_poses(poses: Sequence[Pose], times=None, frame: str = 'glass') -
         raise ValueError('a pose has a zero quaternion')
     t = np.arange(len(poses), dtype=float) if times is None else np.asarray(times, dtype=float)
     return Motion.from_arrays(t, pos, quat, frame)
+
+
+def load_motions(path: str, report=None) -> list:
+    """The motions of a Trajectory bag; a message that is not a valid motion (NaN, no poses)
+    is reported and left out, the rest load."""
+    motions, skipped = [], []
+    for k, msg in enumerate(read_messages(path, '/trajectories')):
+        try:
+            motions.append(motion_from_trajectory(msg, k))
+        except ValueError as err:
+            skipped.append(f'message {k} (id {getattr(msg, "id", k)}): {err}')
+    if skipped and report:
+        report(f'{path}: {len(skipped)} motions left out: {"; ".join(skipped[:5])}')
+    if not motions:
+        raise BagError(f'{path}: no usable tams_pour/Trajectory messages on /trajectories')
+    return motions
