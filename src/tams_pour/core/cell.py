@@ -15,6 +15,7 @@ from typing import Any, Optional
 import numpy as np
 import yaml
 
+from .errors import ConfigError
 from .geometry import Array
 from .robot_model import Joint, JointLimit, Link, Origin, Shape, Tree
 
@@ -141,11 +142,11 @@ def _read_yaml(path: str) -> dict:
         with open(path) as f:
             data = yaml.safe_load(f)
     except OSError as err:
-        raise ValueError(f'{path}: cannot read ({err.strerror})') from err
+        raise ConfigError(f'{path}: cannot read ({err.strerror})') from err
     except yaml.YAMLError as err:
-        raise ValueError(f'{path}: not valid YAML ({err})') from err
+        raise ConfigError(f'{path}: not valid YAML ({err})') from err
     if not isinstance(data, dict):
-        raise ValueError(f'{path}: expected a mapping at the top level')
+        raise ConfigError(f'{path}: expected a mapping at the top level')
     return data
 
 
@@ -166,7 +167,7 @@ def load_bottles(path: Optional[str] = None) -> dict[str, Bottle]:
                 spout_length=float(spout.get('length', 0.0)),
                 spout_mouth_radius=float(spout.get('mouth_radius', 0.0)))
         except (KeyError, TypeError, ValueError) as err:
-            raise ValueError(f'{path}: bottle {name!r}: missing or bad entry {err}') from err
+            raise ConfigError(f'{path}: bottle {name!r}: missing or bad entry {err}') from err
     return bottles
 
 
@@ -185,16 +186,16 @@ def load_cell(path: Optional[str] = None, bottles_path: Optional[str] = None) ->
                            effort=np.array(lim['effort'], dtype=float))
         for name in ('lower', 'velocity', 'acceleration', 'jerk', 'effort'):
             if getattr(limits, name).shape != (6,):
-                raise ValueError(f'limits.{name} needs 6 values')
+                raise ConfigError(f'limits.{name} needs 6 values')
         dh = DH(**{k: float(v) for k, v in ur5['dh'].items()})
         prefix = str(ur5.get('prefix', ''))
         joint_names = tuple(prefix + j for j in ur5['joints'])
         bottle_type = raw['bottle']['type']
     except (KeyError, TypeError) as err:
-        raise ValueError(f'{path}: missing or bad entry {err}') from err
+        raise ConfigError(f'{path}: missing or bad entry {err}') from err
     bottles = load_bottles(bottles_path)
     if bottle_type not in bottles:
-        raise ValueError(f'{path}: bottle type {bottle_type!r} is not in the bottle table '
+        raise ConfigError(f'{path}: bottle type {bottle_type!r} is not in the bottle table '
                          f'({sorted(bottles)})')
     return Cell(raw=raw, bottle=bottles[bottle_type], joint_names=joint_names, limits=limits,
                 dh=dh, prefix=prefix)

@@ -23,6 +23,7 @@ import numpy as np
 import yaml
 
 from .cell import CONFIG_DIR, Cell, load_cell
+from .errors import ConfigError
 from .geometry import (Array, matrix_from_quaternion, quaternion_from_matrix,
                        transform_from_xyz_rpy)
 from .human_motion import HumanMotion, Person, PourIntent, synthesize_pour
@@ -69,7 +70,7 @@ def load_lab(path: Optional[str] = None, cell: Optional[Cell] = None) -> Lab:
         with open(path) as f:
             raw = yaml.safe_load(f)
     except (OSError, yaml.YAMLError) as err:
-        raise ValueError(f'{path}: cannot read the lab description ({err})') from err
+        raise ConfigError(f'{path}: cannot read the lab description ({err})') from err
     cell = cell or load_cell()
     g = cell.raw['glass']
     try:
@@ -79,7 +80,7 @@ def load_lab(path: Optional[str] = None, cell: Optional[Cell] = None) -> Lab:
         world2table = transform_from_xyz_rpy(w2t['xyz'], w2t['rpy'])
         table2glass = transform_from_xyz_rpy(t2g['xyz'], t2g['rpy'])
     except (KeyError, TypeError) as err:
-        raise ValueError(f'{path}: missing or bad entry {err}') from err
+        raise ConfigError(f'{path}: missing or bad entry {err}') from err
     inner_height = float(g['height']) - float(g['bottom_thickness'])
     glass = GlassGeometry(np.eye(4), float(g['inner_radius']), inner_height)
     return Lab(raw, cell, people, world2table, table2glass, glass,

@@ -38,6 +38,7 @@ from .geometry import Array, invert_transform, rotate_about_z
 from .gripper_simulation import grasp_transform
 from .joint_trajectory import check_limits, spline_through
 from .kinematics import UR5Kinematics
+from .errors import PlanningError
 from .motion import Motion
 from .safety import BudgetExceeded, Deadline
 from .smoothing import smooth
@@ -46,14 +47,6 @@ from .timing import (PlanningTimeError, TimedPath, concatenate, duration_bound, 
 
 __all__ = ['PourParameters', 'PourPlan', 'PlanningError', 'Pourer', 'Fidelity',
            'pour_segment', 'regrasp']
-
-
-class PlanningError(RuntimeError):
-    """No plan; ``attempts`` says what was tried and why each failed."""
-
-    def __init__(self, message: str, attempts: Optional[list] = None) -> None:
-        super().__init__(message)
-        self.attempts = attempts or []
 
 
 @dataclass(frozen=True)

@@ -14,16 +14,13 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .errors import PourError, RequestRefused
 from .geometry import Array, rotation_z
 from .gripper_simulation import FingerGeometry
 
 __all__ = ['RequestRefused', 'SafetyConfig', 'Surface', 'Deadline', 'BudgetExceeded',
            'upright_glass', 'check_amounts', 'check_motion_valid', 'check_release',
            'bottle_held', 'check_planning_limits', 'check_smooth_request']
-
-
-class RequestRefused(ValueError):
-    """A request that would spill, drop the bottle or collide; the message says why."""
 
 
 @dataclass(frozen=True)
@@ -164,8 +161,9 @@ def check_smooth_request(poses: int, kernels: int, config: SafetyConfig) -> None
                              f'(~smooth_max_kernels)')
 
 
-class BudgetExceeded(RuntimeError):
-    """The planning time budget was used up; the message says during what."""
+class BudgetExceeded(PourError, RuntimeError):
+    """The planning time budget was used up; the message says during what. Not a
+    PlanningError on purpose: the planner's per-attempt handlers must not swallow it."""
 
 
 class Deadline:

@@ -36,6 +36,7 @@ from ruckig import (InputParameter, Result, Ruckig, RuckigError,
 
 from .cell import ArmLimits
 from .geometry import Array
+from .errors import PlanningError
 from .joint_trajectory import JointTrajectory
 from .safety import Deadline
 
@@ -43,7 +44,7 @@ __all__ = ['TimedPath', 'PlanningTimeError', 'follow_timeline', 'duration_bound'
            'concatenate']
 
 
-class PlanningTimeError(RuntimeError):
+class PlanningTimeError(PlanningError):
     """Ruckig found no trajectory (infeasible input)."""
 
 

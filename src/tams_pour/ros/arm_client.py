@@ -22,6 +22,7 @@ from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryG
 from sensor_msgs.msg import JointState
 
 from ..core.cell import ArmLimits
+from ..core.errors import ExecutionError
 from ..core.geometry import Array
 from ..core.joint_trajectory import JointTrajectory, check_limits, spline_through
 from .conversions import msg_from_joint_trajectory
@@ -33,8 +34,6 @@ class TrajectoryRefused(Exception):
     """A trajectory was not sent because it breaks a limit."""
 
 
-class ExecutionError(RuntimeError):
-    """The arm could not be used: no driver, no joint states, the driver went away."""
 
 
 _STATE_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}

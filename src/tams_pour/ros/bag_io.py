@@ -18,6 +18,7 @@ from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Float32, Float64
 from tf2_msgs.msg import TFMessage
 
+from ..core.errors import ExtractionError
 from ..core.files import atomic_path
 from ..core.geometry import Array, invert_transform, transform_from_pq
 from ..core.recording import Recording
@@ -30,7 +31,7 @@ _POSE_MD5 = PoseStamped._md5sum
 _WEIGHT_TYPES = {Float64._md5sum: ('<d', 8), Float32._md5sum: ('<f', 4)}
 
 
-class BagError(ValueError):
+class BagError(ExtractionError):
     """A bag that cannot be used, with the path and the reason in the message."""
 
 
