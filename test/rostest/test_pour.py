@@ -89,11 +89,12 @@ def test_bad_requests_answer_false_and_nothing_moves(server):
     refused(server, lambda: pour(0, [99.0, 1, 0.3, 35, 1, 1]), 'exceeds the arm limit')
     refused(server, lambda: humanly(pose(2.5, 0.0), 50.0, 600.0), 'no plan')     # unreachable
     refused(server, lambda: humanly(pose(float('nan')), 50.0, 600.0), 'glassPose')
-    rospy.set_param('/trajectory_server/glass_pose_frame', 'no_such_frame')
+    from tams_pour.ros.server_config import set_server_params
+    set_server_params('/trajectory_server', {'glass_pose_frame': 'no_such_frame'})
     try:
         refused(server, lambda: humanly(pose(), 50.0, 600.0), 'no_such_frame')
     finally:
-        rospy.set_param('/trajectory_server/glass_pose_frame', 'table_top')
+        set_server_params('/trajectory_server', {'glass_pose_frame': 'table_top'})
 
 
 def test_a_motion_marked_invalid_is_not_replayed(server):

@@ -105,3 +105,29 @@ def test_the_glass_frame_of_the_lab_is_on_tf(server):
     lab = load_lab()
     msg = buffer.lookup_transform('world', 'glass', rospy.Time(0), rospy.Duration(10.0))
     assert np.allclose(transform_from_transform_msg(msg.transform), lab.world2glass, atol=1e-6)
+
+
+def test_parameters_change_only_through_reload_and_bad_ones_are_refused(server):
+    from std_srvs.srv import Trigger
+    client, summary, markers = server
+    reload = rospy.ServiceProxy('/trajectory_server/reload', Trigger)
+    first = summary[0]
+
+    def colour_of_first():
+        run(client, ShowTrajectoryGoal(trajectory_ids=[0]))
+        strip = [m for m in markers[-1].markers if m.ns == 'motions'][0]
+        return np.array([strip.colors[0].r, strip.colors[0].g, strip.colors[0].b])
+    before = colour_of_first()                                   # time: red at the start
+    rospy.set_param('/trajectory_server/color_map', 'poured')
+    assert np.allclose(colour_of_first(), before)                # not read per request
+    rospy.set_param('/trajectory_server/color_map', 'nonsense')
+    answer = reload()
+    assert not answer.success and "'nonsense' is not one of" in answer.message
+    assert np.allclose(colour_of_first(), before)                # the old value stays
+    rospy.set_param('/trajectory_server/color_map', 'poured')
+    assert reload().success
+    if first['valid']:
+        # one motion: the middle of its own 10 g wide range, half way from yellow to red
+        assert np.allclose(colour_of_first(), [1.0, 0.45, 0.05])
+    rospy.set_param('/trajectory_server/color_map', 'time')
+    assert reload().success

@@ -79,9 +79,10 @@ class PourParameters:
                      'min_plan_completion', 'point_skip')
 
     @classmethod
-    def from_service(cls, values, **defaults) -> 'PourParameters':
-        """From Pour.srv's ``parameters`` (empty: defaults; else all six, in the thesis' order)."""
-        base = cls(**defaults)
+    def from_service(cls, values, base: Optional['PourParameters'] = None) -> 'PourParameters':
+        """From Pour.srv's ``parameters``: empty, ``base`` (default: the defaults); else all six,
+        in the thesis' order, replacing those of ``base``."""
+        base = base if base is not None else cls()
         values = list(values)
         if not values:
             return base

@@ -41,9 +41,15 @@ def main(argv=None) -> None:
 
     from tams_pour.msg import ShowTrajectoryGoal
     from tams_pour.ros.show_client import ShowClient
+    from tams_pour.core.errors import ConfigError
+    from tams_pour.ros.server_config import set_server_params
     rospy.init_node('analyzer', anonymous=True, disable_signals=True)
-    rospy.set_param(args.server + '/color_map', args.color)
-    rospy.set_param(args.server + '/view', 'arrows' if args.arrows else 'line')
+    try:
+        set_server_params(args.server, {'color_map': args.color,
+                                        'view': 'arrows' if args.arrows else 'line'},
+                          args.timeout)
+    except ConfigError as err:
+        sys.exit(f'analyzer: {err} (is the trajectory_server running?)')
     client = ShowClient('/showTrajectory')
     if not client.wait_for_server(args.timeout):
         sys.exit('analyzer: no /showTrajectory server (is the trajectory_server running?)')

@@ -4,7 +4,7 @@
     rosrun tams_pour pour_batch --count 20 --kernels 0 20 [--out results.json]
 
 Calls /pour for valid motions (every configuration in turn), with each kernel count in turn
-(set as /trajectory_server/planner/kernels), and collects /tams_pour/pour_result: the human's
+(set as /trajectory_server/planner/kernels, then ``/trajectory_server/reload``), and collects /tams_pour/pour_result: the human's
 and the robot's poured grams (liquid model on the executed joint states), spilled grams,
 duration ratio and synchronised deviation, and whether the executed samples stayed inside the
 limits. Prints the table and its medians; runs in real time on the (simulated) arm.
@@ -40,7 +40,9 @@ def run(args: argparse.Namespace) -> None:
     import rospy
 
     from ..core.files import write_text_atomic
+    from ..core.errors import ConfigError
     from ..ros.pour_client import PourClient
+    from ..ros.server_config import set_server_params
     from ..ros.motion_msgs import load_motions
     cli.wait_for_master('pour_batch', args.timeout)
     rospy.init_node('pour_batch', anonymous=True, disable_signals=True)
@@ -61,7 +63,10 @@ def run(args: argparse.Namespace) -> None:
         sys.exit(f'pour_batch: {err} (is pour.launch running?)')
     rows = []
     for kernels in args.kernels:
-        rospy.set_param('/trajectory_server/planner/kernels', kernels)
+        try:
+            set_server_params('/trajectory_server', {'planner/kernels': kernels}, args.timeout)
+        except ConfigError as err:
+            sys.exit(f'pour_batch: {err}')
         for k, m in enumerate(chosen, 1):
             ok, report = client.pour(m.meta.id)
             row = {'motion': m.meta.id, 'kernels': kernels, 'success': ok}

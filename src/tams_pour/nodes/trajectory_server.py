@@ -11,26 +11,28 @@ Loads a bag of ``tams_pour/Trajectory`` (``~trajectories``) once and serves, in 
   ``/gripperControl`` (``tams_pour/GripperControl``): the pourer (6.4, 6.7), see
   :mod:`tams_pour.ros.pour_service`.
 
-Parameters (private): trajectories (bag path), marker_topic (``/tams_pour/markers``),
-color_map (time|tilt|direction|initial|poured; read again for every goal), view (line|arrows),
-arrow_every (3), lab_config (scene markers of the recordings' lab); action_ns (the arm's
+Parameters (private, read once into :class:`tams_pour.ros.server_config.ServerConfig`; the
+service ``~reload`` (std_srvs/Trigger) reads them again, refusing bad values with the reason):
+trajectories (bag path), marker_topic (``/tams_pour/markers``), color_map
+(time|tilt|direction|initial|poured), view (line|arrows), arrow_every (3), lab_config (scene
+markers of the recordings' lab); action_ns (the arm's
 FollowJointTrajectory), gripper_service (``/gripper/control``), glass_pose_frame (frame of
 PourHumanly's glassPose, ``table_top``), planner/<name> (PourParameters: kernels, angle_step,
 max_distance, min_tilt, min_plan_completion, point_skip, eef_step ...), cell_config,
 bottles_config.
 
-Safety (private, read once; :class:`tams_pour.core.safety.SafetyConfig`): max_glass_tilt (deg, 5),
+Safety (:class:`tams_pour.core.safety.SafetyConfig`): max_glass_tilt (deg, 5),
 allow_invalid_motions (false), min_acceleration (rad/s^2, 0.1), min_velocity (rad/s, 0.05),
 release_height (m, 0.01), release_tilt (deg, 10), smooth_max_poses (20000),
 smooth_max_kernels (200), check_bottle_held (true), driver_timeout (s, 1.5).
 """
 from __future__ import annotations
 
-import math
 import threading
 
 import actionlib
 import rospy
+from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import MarkerArray
 
 from tams_pour.msg import (ShowTrajectoryAction, ShowTrajectoryFeedback, ShowTrajectoryResult)
@@ -42,22 +44,21 @@ from ..core.smoothing import smooth
 from ..ros.bag_io import BagError
 from ..ros.markers import arrow_markers, motion_markers, scene_markers
 from ..ros.motion_msgs import load_motions, motion_from_poses, poses_from_motion
-from ..core.planning import PourParameters
-from ..core.safety import SafetyConfig, check_smooth_request
-from ..ros.params import load_cell_from_params, param
+from ..core.errors import ConfigError
+from ..core.safety import check_smooth_request
+from ..ros.params import load_cell_from_params
+from ..ros.server_config import ServerConfig, read_server_config
 from ..ros.pour_service import PourService
 
 
 class TrajectoryServer:
-    def __init__(self) -> None:
-        path = param('trajectories', '')
-        if not path:
-            raise ValueError('~trajectories: the bag of extracted motions is not set')
-        self.motions = load_motions(path, rospy.logwarn)
+    def __init__(self, config: ServerConfig) -> None:
+        self.config = config
+        self.motions = load_motions(config.trajectories, rospy.logwarn)
         self.lock = threading.Lock()
-        self.marker_pub = rospy.Publisher(param('marker_topic', '/tams_pour/markers'),
-                                          MarkerArray, queue_size=2, latch=True)
-        lab = load_lab(param('lab_config', '') or None)
+        self.marker_pub = rospy.Publisher(config.marker_topic, MarkerArray, queue_size=2,
+                                          latch=True)
+        lab = load_lab(config.lab_config or None)
         glass = lab.cell.raw['glass']
         self.scene = scene_markers(
             'glass', float(glass['outer_radius']), float(glass['height']),
@@ -67,25 +68,36 @@ class TrajectoryServer:
         self.show = actionlib.SimpleActionServer('/showTrajectory', ShowTrajectoryAction,
                                                  self.on_show, auto_start=False)
         self.show.start()
-        from dataclasses import fields
-        planner = {f.name: rospy.get_param('~planner/' + f.name) for f in fields(PourParameters)
-                   if rospy.has_param('~planner/' + f.name)}
-        PourParameters(**planner)                      # refuses unknown or bad values early
-        self.safety = safety_config()
-        self.pour = PourService(load_cell_from_params(), self.motions, {
-            'action_ns': param('action_ns',
-                               '/scaled_pos_joint_traj_controller/follow_joint_trajectory'),
-            'gripper_service': param('gripper_service', '/gripper/control'),
-            'glass_pose_frame': param('glass_pose_frame', 'table_top'),
-            'planner': planner}, self.safety)
+        self.pour = PourService(load_cell_from_params(), self.motions, config)
+        self.reload_service = rospy.Service('~reload', Trigger, self.on_reload)
         rospy.loginfo('trajectory_server: %d motions from %s (%d valid)', len(self.motions),
-                      path, sum(m.meta.valid for m in self.motions))
+                      config.trajectories, sum(m.meta.valid for m in self.motions))
+
+    def on_reload(self, request) -> TriggerResponse:
+        """Read the private parameters again (the explicit way to change them at run time);
+        bad values are refused with the reason and the old ones kept."""
+        try:
+            config = read_server_config()
+        except ConfigError as err:
+            rospy.logwarn('trajectory_server: ~reload refused: %s', err)
+            return TriggerResponse(success=False, message=f'refused: {err}')
+        fixed = [name for name in ('trajectories', 'marker_topic', 'lab_config', 'action_ns',
+                                   'gripper_service')
+                 if getattr(config, name) != getattr(self.config, name)]
+        if fixed:
+            return TriggerResponse(success=False, message=f'refused: {fixed} only take effect '
+                                                          f'at start; restart the server')
+        self.config = config
+        self.pour.set_config(config)
+        rospy.loginfo('trajectory_server: parameters reloaded')
+        return TriggerResponse(success=True, message='reloaded')
 
     # -- /smooth ---------------------------------------------------------------------------------
 
     def on_smooth(self, request) -> SmoothResponse:
         try:
-            check_smooth_request(len(request.inputPoses), int(request.kernels), self.safety)
+            check_smooth_request(len(request.inputPoses), int(request.kernels),
+                                 self.config.safety)
             motion = motion_from_poses(request.inputPoses)
             result = smooth(motion, int(request.kernels))
         except ValueError as err:
@@ -108,8 +120,8 @@ class TrajectoryServer:
                     feedback.task_state = analysis.task_state('selecting', done, total)
                     self.show.publish_feedback(feedback)
             chosen = analysis.select(self.motions, selection, progress)
-            color_map = rospy.get_param('~color_map', 'time')
-            markers = motion_markers(chosen, color_map)
+            config = self.config
+            markers = motion_markers(chosen, config.color_map)
         except ValueError as err:
             # the final feedback says why: clients read the stage, listing 6.5 has no reason
             feedback.task_state = analysis.task_state(f'error: {err}', 0, 0)
@@ -117,42 +129,21 @@ class TrajectoryServer:
             rospy.logwarn('trajectory_server: /showTrajectory refused: %s', err)
             self.show.set_aborted(ShowTrajectoryResult(success=False), str(err))
             return
-        if rospy.get_param('~view', 'line') == 'arrows':
-            markers.markers += arrow_markers(chosen, int(rospy.get_param('~arrow_every', 3)))
+        if config.view == 'arrows':
+            markers.markers += arrow_markers(chosen, config.arrow_every)
         markers.markers += self.scene
         self.marker_pub.publish(markers)
         feedback.task_state = analysis.task_state('shown', len(chosen), len(chosen), chosen)
         self.show.publish_feedback(feedback)
         self.show.set_succeeded(ShowTrajectoryResult(success=True),
-                                f'{len(chosen)} motions shown ({color_map})')
-
-
-def safety_config() -> SafetyConfig:
-    """The safety parameters (private, degrees where angles), read once."""
-    d = SafetyConfig()
-    config = SafetyConfig(
-        max_glass_tilt=math.radians(param('max_glass_tilt', math.degrees(d.max_glass_tilt))),
-        allow_invalid_motions=param('allow_invalid_motions', d.allow_invalid_motions),
-        min_acceleration=param('min_acceleration', d.min_acceleration),
-        min_velocity=param('min_velocity', d.min_velocity),
-        release_height=param('release_height', d.release_height),
-        release_tilt=math.radians(param('release_tilt', math.degrees(d.release_tilt))),
-        smooth_max_poses=param('smooth_max_poses', d.smooth_max_poses),
-        smooth_max_kernels=param('smooth_max_kernels', d.smooth_max_kernels),
-        check_bottle_held=param('check_bottle_held', d.check_bottle_held),
-        driver_timeout=param('driver_timeout', d.driver_timeout))
-    for name in ('max_glass_tilt', 'min_acceleration', 'min_velocity', 'release_height',
-                 'release_tilt', 'driver_timeout'):
-        if not getattr(config, name) > 0:
-            raise ValueError(f'~{name}: must be > 0, got {getattr(config, name)}')
-    return config
+                                f'{len(chosen)} motions shown ({config.color_map})')
 
 
 def main() -> None:
     rospy.init_node('trajectory_server')
     try:
-        TrajectoryServer()
-    except (ValueError, TypeError, BagError) as err:
+        TrajectoryServer(read_server_config())
+    except (ValueError, BagError) as err:
         rospy.logfatal('trajectory_server: %s', err)
         raise SystemExit(1) from err
     rospy.spin()

@@ -47,6 +47,7 @@ from ..core.timing import PlanningTimeError
 from .arm_client import ArmClient, ExecutionError, TrajectoryRefused
 from .conversions import msg_from_joint_trajectory, transform_from_pose, transform_from_transform_msg
 from .markers import delete_all, line_strip
+from .server_config import ServerConfig
 
 __all__ = ['PourService', 'choose_motion']
 
@@ -64,18 +65,17 @@ def choose_motion(motions, poured: float, initial: float) -> Motion:
 
 
 class PourService:
-    def __init__(self, cell: Cell, motions: list[Motion], params: dict,
-                 safety: SafetyConfig = SafetyConfig()) -> None:
+    def __init__(self, cell: Cell, motions: list[Motion], config: ServerConfig) -> None:
         self.cell = cell
         self.motions = {m.meta.id: m for m in motions}
-        self.params = params
-        self.safety = safety
+        self.config = config
+        safety = config.safety
         self.pourer = Pourer(cell)
         self.kin = self.pourer.kin
         self.lock = threading.Lock()
         self.buffer = tf2_ros.Buffer()
         self.listener = tf2_ros.TransformListener(self.buffer)
-        self.arm = ArmClient(cell.joint_names, cell.limits, params['action_ns'],
+        self.arm = ArmClient(cell.joint_names, cell.limits, config.action_ns,
                              driver_timeout=safety.driver_timeout)
         self.fingers = FingerGeometry.from_cell(cell)
         self.finger_joints = list(cell.raw['gripper']['finger']['joints'])
@@ -91,20 +91,20 @@ class PourService:
                                         queue_size=2, latch=True)
         self.result_pub = rospy.Publisher('/tams_pour/pour_result', String, queue_size=10,
                                           latch=True)
-        self.gripper = rospy.ServiceProxy(params['gripper_service'], GripperControl)
+        self.gripper = rospy.ServiceProxy(config.gripper_service, GripperControl)
         self.services = [rospy.Service('/pour', Pour, self.on_pour),
                          rospy.Service('/pourHumanly', PourHumanly, self.on_pour_humanly),
                          rospy.Service('/gripperControl', GripperControl, self.on_gripper),
                          rospy.Service('/gripperControl/force_open', Trigger, self.on_force_open)]
 
-    def planner(self) -> dict:
-        """The planner parameters (~planner/<name>), read for every request."""
-        from dataclasses import fields
-        values = dict(self.params['planner'])
-        for f in fields(PourParameters):
-            if rospy.has_param('~planner/' + f.name):
-                values[f.name] = rospy.get_param('~planner/' + f.name)
-        return values
+    @property
+    def safety(self) -> SafetyConfig:
+        return self.config.safety
+
+    def set_config(self, config: ServerConfig) -> None:
+        """New parameters (from ``~reload``) for the requests from now on."""
+        self.config = config
+        self.arm.driver_timeout = config.safety.driver_timeout
 
     # -- state of the cell ----------------------------------------------------------------------
 
@@ -191,7 +191,7 @@ class PourService:
             ok = self.gripper(close).success
         except (rospy.ServiceException, rospy.ROSException) as err:
             rospy.logerr('gripper: the driver did not answer: %s', err)
-            return False, f'the gripper driver ({self.params["gripper_service"]}) did not answer: {err}'
+            return False, f'the gripper driver ({self.config.gripper_service}) did not answer: {err}'
         return ok, ('closed' if close else 'opened') if ok else 'the gripper driver reported failure'
 
     def on_pour(self, request) -> PourResponse:
@@ -203,7 +203,7 @@ class PourService:
             motion = self.motions[request.id]
             check_motion_valid(motion.meta.id, motion.meta.valid, motion.meta.failure,
                                self.safety.allow_invalid_motions)
-            params = PourParameters.from_service(request.parameters, **self.planner())
+            params = PourParameters.from_service(request.parameters, self.config.planner)
             check_planning_limits(params.max_acceleration, params.max_velocity, self.safety)
             table = self.cell.frame('table')
             glass = self.table2glass(self.lookup(table, self.cell.frame('glass')),
@@ -216,7 +216,7 @@ class PourService:
 
     def on_pour_humanly(self, request) -> PourHumanlyResponse:
         name = '/pourHumanly'
-        frame = rospy.get_param('~glass_pose_frame', self.params['glass_pose_frame'])
+        frame = self.config.glass_pose_frame
         try:
             frame2glass = transform_from_pose(request.glassPose, 'glassPose')
             if abs(request.glassPose.position.z) < 1e-9:          # on the table, as the cell's
@@ -230,7 +230,7 @@ class PourService:
             self.check_bottle_held()
             motion = choose_motion(self.motions.values(), request.pouredAmount,
                                    request.initialAmount)
-            params = PourParameters(**self.planner())
+            params = self.config.planner
         except (ValueError, tf2_ros.TransformException) as err:
             return self._refuse(name, err, PourHumanlyResponse,
                                 {'poured_amount_g': request.pouredAmount,

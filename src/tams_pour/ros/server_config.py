@@ -1,0 +1,119 @@
+"""The trajectory server's parameters, read once into a typed record.
+
+Nothing reads ROS parameters per request: the server reads :class:`ServerConfig` in ``main()``
+and again only when ``~reload`` (std_srvs/Trigger) is called, which checks the new values and
+answers with the reason when they are bad (the old ones stay). Angles are degrees on the
+parameter server and radians in the record.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import rospy
+
+from ..core.errors import ConfigError
+from ..core.colormaps import COLOR_MAPS
+from ..core.planning import PourParameters
+from ..core.safety import SafetyConfig
+from .params import param
+
+__all__ = ['ServerConfig', 'read_server_config', 'read_planner', 'read_safety',
+           'set_server_params']
+
+VIEWS = ('line', 'arrows')
+
+
+@dataclass(frozen=True)
+class ServerConfig:
+    """Private parameters of the trajectory server (see its module docstring)."""
+
+    trajectories: str
+    marker_topic: str = '/tams_pour/markers'
+    color_map: str = 'time'
+    view: str = 'line'
+    arrow_every: int = 3
+    lab_config: str = ''
+    action_ns: str = '/scaled_pos_joint_traj_controller/follow_joint_trajectory'
+    gripper_service: str = '/gripper/control'
+    glass_pose_frame: str = 'table_top'
+    planner: PourParameters = PourParameters()
+    safety: SafetyConfig = SafetyConfig()
+
+
+def read_planner() -> PourParameters:
+    """``~planner/<name>`` for the fields of PourParameters (degrees as there); an unknown name
+    is refused."""
+    known = {f.name for f in fields(PourParameters)}
+    given = rospy.get_param('~planner', {}) or {}
+    if not isinstance(given, dict):
+        raise ConfigError(f'~planner: expected a mapping, got {given!r}')
+    unknown = sorted(set(given) - known)
+    if unknown:
+        raise ConfigError(f'~planner: unknown parameters {unknown} (known: {sorted(known)})')
+    try:
+        return PourParameters(**given)
+    except TypeError as err:
+        raise ConfigError(f'~planner: {err}') from err
+
+
+def read_safety() -> SafetyConfig:
+    d = SafetyConfig()
+    config = SafetyConfig(
+        max_glass_tilt=math.radians(param('max_glass_tilt', math.degrees(d.max_glass_tilt))),
+        allow_invalid_motions=param('allow_invalid_motions', d.allow_invalid_motions),
+        min_acceleration=param('min_acceleration', d.min_acceleration),
+        min_velocity=param('min_velocity', d.min_velocity),
+        release_height=param('release_height', d.release_height),
+        release_tilt=math.radians(param('release_tilt', math.degrees(d.release_tilt))),
+        smooth_max_poses=param('smooth_max_poses', d.smooth_max_poses),
+        smooth_max_kernels=param('smooth_max_kernels', d.smooth_max_kernels),
+        check_bottle_held=param('check_bottle_held', d.check_bottle_held),
+        driver_timeout=param('driver_timeout', d.driver_timeout))
+    for name in ('max_glass_tilt', 'min_acceleration', 'min_velocity', 'release_height',
+                 'release_tilt', 'driver_timeout'):
+        if not getattr(config, name) > 0:
+            raise ConfigError(f'~{name}: must be > 0, got {getattr(config, name)}')
+    return config
+
+
+def read_server_config() -> ServerConfig:
+    """Every private parameter of the server, checked; raises ConfigError naming the bad one."""
+    d = ServerConfig('')
+    try:
+        config = ServerConfig(
+            trajectories=param('trajectories', ''), marker_topic=param('marker_topic',
+                                                                        d.marker_topic),
+            color_map=param('color_map', d.color_map), view=param('view', d.view),
+            arrow_every=param('arrow_every', d.arrow_every),
+            lab_config=param('lab_config', d.lab_config),
+            action_ns=param('action_ns', d.action_ns),
+            gripper_service=param('gripper_service', d.gripper_service),
+            glass_pose_frame=param('glass_pose_frame', d.glass_pose_frame),
+            planner=read_planner(), safety=read_safety())
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
+    if not config.trajectories:
+        raise ConfigError('~trajectories: the bag of extracted motions is not set')
+    if config.color_map not in COLOR_MAPS:
+        raise ConfigError(f'~color_map: {config.color_map!r} is not one of {COLOR_MAPS}')
+    if config.view not in VIEWS:
+        raise ConfigError(f'~view: {config.view!r} is not one of {VIEWS}')
+    if config.arrow_every < 1:
+        raise ConfigError(f'~arrow_every: must be >= 1, got {config.arrow_every}')
+    return config
+
+
+def set_server_params(server: str, values: dict, timeout: float = 10.0) -> None:
+    """Set private parameters of a running trajectory server (``server`` is its node name) and
+    make it read them: ``<server>/reload``. Raises ConfigError with the server's reason."""
+    from std_srvs.srv import Trigger
+    for name, value in values.items():
+        rospy.set_param(f'{server}/{name}', value)
+    try:
+        rospy.wait_for_service(f'{server}/reload', timeout)
+        answer = rospy.ServiceProxy(f'{server}/reload', Trigger)()
+    except (rospy.ROSException, rospy.ServiceException) as err:
+        raise ConfigError(f'{server}/reload: {err}') from err
+    if not answer.success:
+        raise ConfigError(f'{server}/reload: {answer.message}')
