@@ -3,7 +3,7 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ONCE ?=
 
-.PHONY: help setup build test test-core test-ros demo bench screenshot clean
+.PHONY: help setup build test test-lint test-core test-ros demo bench screenshot clean
 
 help:
 	@echo "make demo      set up, build and run the demo (ONCE=1: exit when done)"
@@ -21,6 +21,9 @@ build: setup
 
 test: build
 	@tools/run_tests.sh
+
+test-lint: build
+	@tools/run_tests.sh lint
 
 test-core: build
 	@tools/run_tests.sh core

@@ -1,14 +1,21 @@
 #!/usr/bin/env bash
-# Every test: the pytest suites without a master (test/core, test/ros), then each rostest
+# Every test: the lint and type gate (ruff, mypy), the pytest suites without a master
+# (test/core, test/ros), then each rostest
 # suite (test/*.test) with its own master. Prints each runner's summary; non-zero on failure.
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
-what=${1:-all}
+what=${1:-all}                     # all | lint | core | ros
 results=$root/.ws/test_results
 rm -rf "$results"; mkdir -p "$results"
 export ROS_HOME=$root/.ws/ros_home
 failed=()
+
+if [ "$what" = all ] || [ "$what" = lint ]; then
+  echo "== lint: ruff check src, mypy (configuration in pyproject.toml)"
+  ./env.sh ruff check src --output-format concise || failed+=("ruff")
+  ./env.sh mypy --no-error-summary || failed+=("mypy")
+fi
 
 if [ "$what" = all ] || [ "$what" = core ]; then
   echo "== pytest: test/core test/ros (no master)"

@@ -12,7 +12,7 @@ import os
 import signal
 import sys
 import time
-from typing import Callable
+from collections.abc import Callable
 
 __all__ = ['count', 'positive', 'in_range', 'existing_file', 'existing_folder', 'output_file',
            'output_folder', 'interruptible', 'wait_for_master']

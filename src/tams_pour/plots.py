@@ -7,8 +7,8 @@ test) can check what the figure holds. Views are in the glass frame, metres: a s
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Sequence
 
 import matplotlib
 
@@ -42,7 +42,7 @@ def _draw_glass(side, top, glass: GlassDrawing) -> None:
 
 def motions_figure(motions: Sequence[Motion], title: str, color: str = 'time',
                    glass: GlassDrawing = GlassDrawing(), amount_range=None,
-                   out_of_range: Optional[Sequence[np.ndarray]] = None):
+                   out_of_range: Sequence[np.ndarray] | None = None):
     """Side and top view of ``motions`` with a colour bar in units; returns (figure, lines
     drawn). ``amount_range`` (kg): default the selection's own (colormaps.amount_range)."""
     if amount_range is None:
@@ -150,7 +150,7 @@ def smoothing_figures(original: Motion, result: SmoothingResult, kernels: int):
 
 
 def table_figure(header: Sequence[str], rows: Sequence[Sequence[str]], title: str,
-                 best: Optional[int] = None):
+                 best: int | None = None):
     fig, ax = plt.subplots(figsize=(10, 0.45 * (len(rows) + 2) + 0.6))
     ax.axis('off')
     table = ax.table(cellText=[list(r) for r in rows], colLabels=list(header), loc='center',

@@ -12,8 +12,8 @@ way to the glass than on the way back.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -69,7 +69,7 @@ def _matches(m: Motion, s: Selection) -> bool:
 
 
 def select(motions: Sequence[Motion], s: Selection,
-           progress: Optional[Callable[[int, int], None]] = None) -> list[Motion]:
+           progress: Callable[[int, int], None] | None = None) -> list[Motion]:
     """The selected motions, their poses filtered; ``progress(done, total)`` while working."""
     if s.filter:
         chosen = [m for m in motions if _matches(m, s)]

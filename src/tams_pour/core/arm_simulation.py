@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import enum
 import threading
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Optional, Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 from ruckig import ControlInterface, InputParameter, Result, Ruckig, Trajectory
@@ -53,7 +54,8 @@ class ArmState:
 
 
 class _Motion(Protocol):
-    end: float
+    @property
+    def end(self) -> float: ...
 
     def sample(self, t) -> tuple[Array, Array, Array]: ...
 
@@ -160,7 +162,7 @@ class SimulatedArm:
         return np.array([names.index(n) for n in self.joint_names])
 
     def execute(self, names: Sequence[str], traj: JointTrajectory, start: float,
-                now: float, clock: Optional[Callable[[], float]] = None) -> Spline:
+                now: float, clock: Callable[[], float] | None = None) -> Spline:
         """Replace the current motion by ``traj`` starting at clock time ``start``.
 
         Points whose time lies before ``now`` are dropped, as JTC does. Returns the motion
@@ -222,7 +224,7 @@ class SimulatedArm:
                 self._motion = _Braking(ArmState(q, qd, qdd), now, self.limits)
             return self._motion.end
 
-    def hold(self, q: Optional[Array] = None, now: float = 0.0) -> None:
+    def hold(self, q: Array | None = None, now: float = 0.0) -> None:
         """Stand still at ``q`` (default: where the arm is at ``now``)."""
         with self._lock:
             if q is None:

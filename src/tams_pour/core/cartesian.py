@@ -12,13 +12,17 @@ is returned with the reason it stopped.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
 from .collision import CollisionModel
-from .geometry import (Array, matrix_from_quaternion, quaternion_from_matrix,
-                       quaternion_multiply, quaternion_conjugate)
+from .geometry import (
+    Array,
+    matrix_from_quaternion,
+    quaternion_conjugate,
+    quaternion_from_matrix,
+    quaternion_multiply,
+)
 from .kinematics import TWO_PI, UR5Kinematics
 from .safety import Deadline
 
@@ -58,7 +62,8 @@ def _slerp(q0: Array, q1: Array, s: Array) -> Array:
         out = q0[None] + s[:, None] * (q1 - q0)[None]
     else:
         theta = np.arccos(dot)
-        out = (np.sin((1 - s) * theta)[:, None] * q0 + np.sin(s * theta)[:, None] * q1) / np.sin(theta)
+        out = (np.sin((1 - s) * theta)[:, None] * q0
+               + np.sin(s * theta)[:, None] * q1) / np.sin(theta)
     return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
@@ -89,7 +94,7 @@ def interpolate_poses(t: Array, poses: Array, eef_step: float = 0.01,
 
 def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, times: Array,
                     max_joint_step: float = 0.35, jump_threshold: float = 5.0,
-                    deadline: Optional[Deadline] = None) -> tuple[Array, Array, list[str]]:
+                    deadline: Deadline | None = None) -> tuple[Array, Array, list[str]]:
     """Follow poses (n, 4, 4) from each IK start (k, 6) of the first one at once.
 
     At every pose each start takes the solution nearest to its previous state (2 pi
@@ -151,10 +156,10 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
 
 
 def cartesian_path(kin: UR5Kinematics, base2tool: Array, t: Array, q_start: Array,
-                   collision: Optional[CollisionModel] = None, link: str = 's_model_tool0',
+                   collision: CollisionModel | None = None, link: str = 's_model_tool0',
                    eef_step: float = 0.01, jump_threshold: float = 5.0,
                    max_joint_step: float = 0.35,
-                   deadline: Optional[Deadline] = None) -> CartesianPath:
+                   deadline: Deadline | None = None) -> CartesianPath:
     """Follow tool poses (n, 4, 4) at times t (n,) from the IK solution ``q_start`` (6,) of
     the first pose (see the module docstring). ``max_joint_step`` (rad) is the absolute jump
     threshold per joint between consecutive poses."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 import yaml
@@ -70,7 +70,7 @@ class ArmLimits:
     effort: Array
 
     def scaled(self, velocity: float = 1.0, acceleration: float = 1.0,
-               jerk: float = 1.0) -> 'ArmLimits':
+               jerk: float = 1.0) -> ArmLimits:
         """Limits with the velocity, acceleration and jerk bounds multiplied by factors."""
         for name, factor in (('velocity', velocity), ('acceleration', acceleration),
                              ('jerk', jerk)):
@@ -150,7 +150,7 @@ def _read_yaml(path: str) -> dict:
     return data
 
 
-def load_bottles(path: Optional[str] = None) -> dict[str, Bottle]:
+def load_bottles(path: str | None = None) -> dict[str, Bottle]:
     """The bottle table, by name."""
     path = path or os.path.join(CONFIG_DIR, 'bottles.yaml')
     bottles = {}
@@ -171,7 +171,7 @@ def load_bottles(path: Optional[str] = None) -> dict[str, Bottle]:
     return bottles
 
 
-def load_cell(path: Optional[str] = None, bottles_path: Optional[str] = None) -> Cell:
+def load_cell(path: str | None = None, bottles_path: str | None = None) -> Cell:
     """Read the cell description (defaults: the package's ``config/cell.yaml``)."""
     path = path or os.path.join(CONFIG_DIR, 'cell.yaml')
     raw = _read_yaml(path)
@@ -361,8 +361,8 @@ def _environment(cell: Cell) -> tuple[list[Link], list[Joint]]:
               Origin.from_dict(scale['origin'])),
         Joint(glass['frame'] + '_joint', 'fixed', top, glass['frame'],
               Origin.from_dict(glass['origin'])),
-        Joint(cell.prefix + 'mount_plate_joint', 'fixed', ur5['parent'], cell.prefix + 'mount_plate',
-              ur5_origin),
+        Joint(cell.prefix + 'mount_plate_joint', 'fixed', ur5['parent'],
+              cell.prefix + 'mount_plate', ur5_origin),
         Joint(cell.prefix + 'base_joint', 'fixed', cell.prefix + 'mount_plate', cell.base_frame),
         Joint(cam['frame'] + '_joint', 'fixed', world, cam['frame'], cam_origin),
         Joint('camera_tripod_joint', 'fixed', world, 'camera_tripod',

@@ -11,12 +11,11 @@ fingers on the bottle they hold).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
 from .cell import Cell
-from .geometry import Array, invert_transform
+from .geometry import Array, Mask, invert_transform
 from .kinematics import UR5Kinematics
 from .robot_model import Shape, Tree
 
@@ -150,15 +149,15 @@ class CollisionModel:
     """
 
     def __init__(self, kinematics: UR5Kinematics, cell: Cell, tree: Tree, base2table: Array,
-                 base2glass: Optional[Array] = None, margin: float = 0.01) -> None:
+                 base2glass: Array | None = None, margin: float = 0.01) -> None:
         self.kin = kinematics
         self.margin = margin
         self.table2base = invert_transform(base2table)
         p = cell.prefix
         capsules: list[Capsule] = []
         chain_links = [j.child for j in tree.chain(cell.base_frame, cell.tool_frame)]
-        finger_links = [j.child for j in tree.joints if j.parent == cell.raw['gripper']['palm_frame']
-                        and j.kind == 'revolute']
+        palm = cell.raw['gripper']['palm_frame']
+        finger_links = [j.child for j in tree.joints if j.parent == palm and j.kind == 'revolute']
         for link in [cell.base_frame] + chain_links + finger_links:
             for k, shape in enumerate(tree.link(link).visuals if tree.link(link).collision else ()):
                 capsules.append(_capsule_of(link, shape, f'{link}/{k}'))
@@ -187,8 +186,9 @@ class CollisionModel:
         plate = cell.raw['ur5']['mount_plate']
         base_in_table = self.table2base[:3, 3]
         self.cylinders.append(VerticalCylinder(
-            'pedestal', *base_in_table[:2], float(np.hypot(*plate['size'][:2]) / 2), -0.01,
-            float(plate['size'][2]) - 0.02, (p + 'upper_arm_link',), 0.005))
+            'pedestal', float(base_in_table[0]), float(base_in_table[1]),
+            float(np.hypot(*plate['size'][:2]) / 2), -0.01, float(plate['size'][2]) - 0.02,
+            (p + 'upper_arm_link',), 0.005))
         if base2glass is not None:
             self.set_glass(base2glass, cell)
 
@@ -263,6 +263,6 @@ class CollisionModel:
     def _self_name(self, pair: int) -> str:
         return f'self ({self.self_pair_names[pair]})'
 
-    def colliding(self, q: Array) -> Array:
+    def colliding(self, q: Array) -> Mask:
         """Mask (m,) of configurations closer than the margin to something."""
         return self.clearance(q)[0] < self.margin

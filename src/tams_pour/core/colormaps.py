@@ -4,7 +4,8 @@ Every map returns RGBA (n, 4) in [0, 1] for the n poses of a motion.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Optional, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -88,7 +89,7 @@ def amount_range(motions: Sequence[Motion], color_map: str) -> tuple[float, floa
 
 
 def motion_colors(motion: Motion, color_map: str = 'time',
-                  out_of_range: Optional[np.ndarray] = None,
+                  out_of_range: np.ndarray | None = None,
                   amount_range: tuple[float, float] = (0.0, 0.7)) -> np.ndarray:
     """RGBA (n, 4) of a motion's poses: failed motions black with their out-of-area poses
     red (from ``out_of_range`` or the motion's own x-limit), valid ones by ``color_map`` (time,

@@ -7,8 +7,6 @@ message names the input and the reason.
 """
 from __future__ import annotations
 
-from typing import Optional
-
 __all__ = ['PourError', 'ConfigError', 'ExtractionError', 'RequestRefused', 'PlanningError',
            'ExecutionError']
 
@@ -32,7 +30,7 @@ class RequestRefused(PourError, ValueError):
 class PlanningError(PourError, RuntimeError):
     """No plan; ``attempts`` says what was tried and why each failed."""
 
-    def __init__(self, message: str, attempts: Optional[list] = None) -> None:
+    def __init__(self, message: str, attempts: list | None = None) -> None:
         super().__init__(message)
         self.attempts = attempts or []
 

@@ -29,18 +29,22 @@ Failure checks (6.1.2), counted in the priority order of 7.1.1
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
-from .geometry import (Array, invert_transform, matrix_from_quaternion, quaternion_from_matrix,
-                       tilt_angle)
+from .geometry import (
+    Array,
+    invert_transform,
+    matrix_from_quaternion,
+    quaternion_from_matrix,
+    tilt_angle,
+)
 from .motion import Motion, MotionMeta
 from .recording import CONFIGURATIONS, FAILURE_LETTERS, Failure, MotionSummary, Recording
 
 __all__ = ['ExtractionParams', 'StableWeight', 'stable_weights', 'ExtractedMotion',
-           'extract_recording', 'summary_of', 'ExtractionStats', 'statistics', 'repeat_crossings', 'classify',
-           'match_labels', 'LabelAgreement']
+           'extract_recording', 'summary_of', 'ExtractionStats', 'statistics', 'repeat_crossings',
+           'classify', 'match_labels', 'LabelAgreement']
 
 
 @dataclass(frozen=True)
@@ -57,7 +61,8 @@ class ExtractionParams:
 
     def __post_init__(self) -> None:
         if self.min_weight_repetition < 1:
-            raise ValueError(f'min_weight_repetition must be >= 1, got {self.min_weight_repetition}')
+            raise ValueError('min_weight_repetition must be >= 1, got '
+                             f'{self.min_weight_repetition}')
         if self.max_weight_diff <= 0 or self.bottle_weight <= 0:
             raise ValueError('max_weight_diff and bottle_weight must be positive')
 
@@ -106,7 +111,7 @@ def stable_weights(weight: Array, params: ExtractionParams) -> list[StableWeight
 
 
 def classify(max_x: float, max_tilt: float, poured: float, crossings: int,
-             params: ExtractionParams) -> Optional[Failure]:
+             params: ExtractionParams) -> Failure | None:
     """The first failed check in the priority order of thesis 7.1.1, or None (valid)."""
     if max_x > params.x_limit:
         return Failure.OUT_OF_RANGE
@@ -138,7 +143,7 @@ class ExtractedMotion:
     """A motion cut from a recording, in the glass frame."""
 
     motion: Motion
-    failure: Optional[Failure]
+    failure: Failure | None
     out_of_range: Array                 # (n,) bool: poses beyond the x-limit
     crossings: int
     max_tilt: float                     # deg
@@ -152,7 +157,7 @@ class ExtractedMotion:
         return summary_of(self.motion, self.failure)
 
 
-def summary_of(motion: Motion, failure: Optional[Failure] = None) -> MotionSummary:
+def summary_of(motion: Motion, failure: Failure | None = None) -> MotionSummary:
     """The summary JSON entry of a motion (amounts in grams, times in s of bag time)."""
     m = motion.meta
     if failure is None and m.failure:

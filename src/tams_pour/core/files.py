@@ -5,7 +5,7 @@ import contextlib
 import os
 import shutil
 import tempfile
-from typing import Iterator
+from collections.abc import Iterator
 
 __all__ = ['atomic_path', 'write_text_atomic', 'OutputSet']
 
@@ -87,7 +87,7 @@ class OutputSet:
                 os.unlink(tmp)
         self._staged = []
 
-    def __enter__(self) -> 'OutputSet':
+    def __enter__(self) -> OutputSet:
         return self
 
     def __exit__(self, kind, value, traceback) -> None:

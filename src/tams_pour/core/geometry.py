@@ -16,8 +16,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
+Mask = NDArray[np.bool_]          # boolean masks (n,)
+Index = NDArray[np.intp]          # integer indices (n,)
 
 __all__ = [
+    'Array', 'Mask', 'Index',
     'check_transform', 'check_quaternion', 'transform_from', 'transform_from_xyz_rpy',
     'transform_from_pq', 'pq_from_transform', 'invert_transform', 'matrix_from_quaternion',
     'quaternion_from_matrix', 'quaternion_from_rpy', 'rpy_from_quaternion', 'rpy_from_matrix',
@@ -93,10 +96,10 @@ def invert_transform(A2B: ArrayLike) -> Array:
 
 def matrix_from_quaternion(q: ArrayLike) -> Array:
     """Rotation matrices (..., 3, 3) of quaternions (..., 4) (x, y, z, w); normalises."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    R = np.empty(q.shape[:-1] + (3, 3))
+    unit = np.asarray(q, dtype=float)
+    unit = unit / np.linalg.norm(unit, axis=-1, keepdims=True)
+    x, y, z, w = unit[..., 0], unit[..., 1], unit[..., 2], unit[..., 3]
+    R = np.empty(unit.shape[:-1] + (3, 3))
     R[..., 0, 0] = 1 - 2 * (y * y + z * z)
     R[..., 0, 1] = 2 * (x * y - z * w)
     R[..., 0, 2] = 2 * (x * z + y * w)
@@ -132,13 +135,13 @@ def quaternion_from_matrix(R: ArrayLike) -> Array:
             q[m] = np.stack([(Rm[:, 2, 1] - Rm[:, 1, 2]) / s, (Rm[:, 0, 2] - Rm[:, 2, 0]) / s,
                              (Rm[:, 1, 0] - Rm[:, 0, 1]) / s, 0.25 * s], axis=1)
             continue
-        i, j, l = k, (k + 1) % 3, (k + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + Rm[:, i, i] - Rm[:, j, j] - Rm[:, l, l])
+        i, j, n = k, (k + 1) % 3, (k + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + Rm[:, i, i] - Rm[:, j, j] - Rm[:, n, n])
         qk = np.empty((Rm.shape[0], 4))
         qk[:, i] = 0.25 * s
         qk[:, j] = (Rm[:, j, i] + Rm[:, i, j]) / s
-        qk[:, l] = (Rm[:, l, i] + Rm[:, i, l]) / s
-        qk[:, 3] = (Rm[:, l, j] - Rm[:, j, l]) / s
+        qk[:, n] = (Rm[:, n, i] + Rm[:, i, n]) / s
+        qk[:, 3] = (Rm[:, n, j] - Rm[:, j, n]) / s
         q[m] = qk
     q *= np.where(q[:, 3:4] < 0, -1.0, 1.0)
     q /= np.linalg.norm(q, axis=1, keepdims=True)
@@ -205,11 +208,11 @@ def rpy_from_quaternion(q: ArrayLike) -> Array:
 
 def rotation_about_axis(axis: ArrayLike, angle: ArrayLike) -> Array:
     """Rotation matrices (..., 3, 3) about a unit ``axis`` (3,) by ``angle`` (...,) rad."""
-    axis = np.asarray(axis, dtype=float)
-    axis = axis / np.linalg.norm(axis)
-    angle = np.asarray(angle, dtype=float)
-    c, s = np.cos(angle)[..., None, None], np.sin(angle)[..., None, None]
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    u = np.asarray(axis, dtype=float)
+    u = u / np.linalg.norm(u)
+    a = np.asarray(angle, dtype=float)
+    c, s = np.cos(a)[..., None, None], np.sin(a)[..., None, None]
+    K = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
     return np.eye(3) + s * K + (1 - c) * (K @ K)
 
 
@@ -257,9 +260,9 @@ def rotate_about_z(glass2pose: ArrayLike, angle: float) -> Array:
 def tilt_angle(q: ArrayLike) -> Array:
     """Tilt (...,) in rad of bottles with orientation ``q`` (..., 4): the angle between the
     bottle axis (local +z) and the vertical, ``arccos(v . k)`` of thesis 6.5."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    axis_z = 1 - 2 * (q[..., 0] ** 2 + q[..., 1] ** 2)      # R[2, 2]
+    unit = np.asarray(q, dtype=float)
+    unit = unit / np.linalg.norm(unit, axis=-1, keepdims=True)
+    axis_z = 1 - 2 * (unit[..., 0] ** 2 + unit[..., 1] ** 2)      # R[2, 2]
     return np.arccos(np.clip(axis_z, -1.0, 1.0))
 
 

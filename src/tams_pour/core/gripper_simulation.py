@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -28,7 +27,7 @@ class FingerGeometry:
     length: float           # m
 
     @classmethod
-    def from_cell(cls, cell: Cell) -> 'FingerGeometry':
+    def from_cell(cls, cell: Cell) -> FingerGeometry:
         f = cell.raw['gripper']['finger']
         offset = float(np.mean([abs(xyz[1]) for xyz in f['base_xyz']]))
         return cls(float(f['open']), float(f['closed']), float(f['velocity']), offset,
@@ -101,7 +100,7 @@ class SimulatedGripper:
         self._from, self._to, self._t0 = self.finger_angle(t), target, t
         return self.held
 
-    def open(self, t: float, table2tool: Array) -> Optional[Array]:
+    def open(self, t: float, table2tool: Array) -> Array | None:
         """Start opening at ``t``; returns table2bottle where a held bottle was put down."""
         released = None
         if self.held:

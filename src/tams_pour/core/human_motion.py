@@ -26,14 +26,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
-
 from scipy.signal import lfilter
 
-from .geometry import (Array, matrix_from_rotation_vector, quaternion_from_matrix,
-                       rotation_about_axis, rotation_z)
+from .geometry import (
+    Array,
+    matrix_from_rotation_vector,
+    quaternion_from_matrix,
+    rotation_about_axis,
+    rotation_z,
+)
 from .liquid import BottleModel, GlassGeometry, PourState
 from .recording import Configuration
 
@@ -63,7 +66,7 @@ class PourIntent:
 
     target: float
     configuration: Configuration
-    failure: Optional[str] = None
+    failure: str | None = None
 
 
 @dataclass
@@ -139,7 +142,9 @@ def tremor(rng: np.random.Generator, t: Array, person: Person) -> tuple[Array, A
 class _Pourer:
     """State of one synthesis (see :func:`synthesize_pour`)."""
 
-    def __init__(self, rng, person, intent, model, glass, scale_top, liquid, dt):
+    def __init__(self, rng: np.random.Generator, person: Person, intent: PourIntent,
+                 model: BottleModel, glass: GlassGeometry, scale_top: Array, liquid: float,
+                 dt: float) -> None:
         self.rng, self.person, self.intent = rng, person, intent
         self.model, self.glass, self.dt = model, glass, dt
         cfg = intent.configuration
@@ -220,7 +225,8 @@ class _Pourer:
         self.travel(points, duration * self.rng.uniform(0.9, 1.1), 0.0, self.theta_pre, 0.55, 1.0)
 
     def pour(self, target: float) -> None:
-        """Closed-loop tilting until ``target`` kg more are in the glass (or the bottle is empty)."""
+        """Closed-loop tilting until ``target`` kg more are in the glass (or the bottle is
+        empty)."""
         dt = self.dt
         q_want = (0.018 if self.slow else 0.040) * self.person.speed * self.rng.uniform(0.85, 1.15)
         w_up = (30 if self.slow else 55) * DEG * self.person.speed
@@ -305,7 +311,8 @@ class _Pourer:
         end = 25 * DEG
         while theta > end:
             theta = max(end, theta - w_down * dt)
-            hand = hand0 - np.array([0, 0, 1.0]) * (1 - f) * self.L * (math.cos(theta) - math.cos(theta0))
+            drop = (1 - f) * self.L * (math.cos(theta) - math.cos(theta0))
+            hand = hand0 - np.array([0, 0, 1.0]) * drop
             p = hand + self.L * self.axis(theta)
             self.state.step(self.pose(p, theta), dt)
             self.emit(p, theta)

@@ -12,7 +12,6 @@ knot, not only at the given points: a spline between admissible points can overs
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -37,8 +36,8 @@ class JointTrajectory:
 
     time: Array
     q: Array
-    qd: Optional[Array] = None
-    qdd: Optional[Array] = None
+    qd: Array | None = None
+    qdd: Array | None = None
 
     def __post_init__(self) -> None:
         check_joint_trajectory(self)
@@ -137,7 +136,7 @@ def _segment_coefficients(T: Array, p0, v0, a0, p1, v1, a1, quintic: Array) -> A
 
 
 def spline_through(traj: JointTrajectory, t0: float = 0.0,
-                   start: Optional[tuple[Array, Array, Array]] = None) -> Spline:
+                   start: tuple[Array, Array, Array] | None = None) -> Spline:
     """The motion an arm executes for ``traj`` started at clock time ``t0``.
 
     ``start`` = (q, qd, qdd) of shape (6,) is the arm's state at ``t0``; when given and the
@@ -150,8 +149,8 @@ def spline_through(traj: JointTrajectory, t0: float = 0.0,
     q = traj.q
     has_v = traj.qd is not None
     has_a = traj.qdd is not None
-    qd = traj.qd if has_v else np.zeros_like(q)
-    qdd = traj.qdd if has_a else np.zeros_like(q)
+    qd: Array = traj.qd if traj.qd is not None else np.zeros_like(q)
+    qdd: Array = traj.qdd if traj.qdd is not None else np.zeros_like(q)
     point_has_acc = np.full(n, has_a or not has_v)
     times = t0 + traj.time
     if start is not None and traj.time[0] > 0:
@@ -198,7 +197,7 @@ def sample_uniform(spline: Spline, dt: float) -> Array:
 
 
 def check_limits(spline: Spline, limits: ArmLimits, dt: float = 1e-3,
-                 tolerance: float = 1e-6) -> Optional[LimitViolation]:
+                 tolerance: float = 1e-6) -> LimitViolation | None:
     """First violation of the position, velocity or acceleration limits, or None.
 
     The motion is sampled every ``dt`` s and at each knot, from both sides of it (the
@@ -239,5 +238,6 @@ def check_limits(spline: Spline, limits: ArmLimits, dt: float = 1e-3,
             joint = int(np.argmax(bad[first]))
             value = float(values[first, joint])
             limit = float(high[joint] if value > 0 else low[joint])
-            return LimitViolation(kind, joint, value, abs(limit), float(times[first] - spline.start))
+            return LimitViolation(kind, joint, value, abs(limit),
+                                  float(times[first] - spline.start))
     return None

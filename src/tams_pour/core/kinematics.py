@@ -24,13 +24,12 @@ distance to the seed.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .cell import DH, ArmLimits, Cell, cell_tree
-from .geometry import Array, check_transform, invert_transform
+from .geometry import Array, Index, Mask, check_transform, invert_transform
 from .robot_model import Joint, Tree
 
 __all__ = ['IKSolutions', 'UR5Kinematics', 'NO_SOLUTION_REASONS']
@@ -98,7 +97,7 @@ def _mul(*mats: Array) -> Array:
     return out
 
 
-def ik_dh(T06: Array, dh: DH, q6_free: Array) -> tuple[Array, Array, Array]:
+def ik_dh(T06: Array, dh: DH, q6_free: Array) -> tuple[Array, Mask, Index]:
     """All 8 branches of the analytic IK of DH frame-6 poses.
 
     Parameters
@@ -190,7 +189,7 @@ class UR5Kinematics:
         self._tips: dict[str, Array] = {}
 
     @classmethod
-    def from_cell(cls, cell: Cell, tree: Optional[Tree] = None) -> 'UR5Kinematics':
+    def from_cell(cls, cell: Cell, tree: Tree | None = None) -> UR5Kinematics:
         return cls(tree or cell_tree(cell), cell.joint_names, cell.dh, cell.limits,
                    cell.base_frame, cell.prefix + 'base', cell.prefix + 'tool0')
 
@@ -254,7 +253,7 @@ class UR5Kinematics:
     # -- inverse kinematics ------------------------------------------------------------------
 
     def ik(self, base2link: ArrayLike, link: str = 's_model_tool0',
-           seed: Optional[ArrayLike] = None) -> IKSolutions:
+           seed: ArrayLike | None = None) -> IKSolutions:
         """All IK solutions of poses (n, 4, 4) or (4, 4) of ``link`` in the base frame.
 
         ``seed`` (6,) or (n, 6), rad, chooses the angle representation (within the limits) and
@@ -280,7 +279,7 @@ class UR5Kinematics:
         return IKSolutions(q, valid.sum(axis=1), reason)
 
     def ik_nearest(self, base2link: ArrayLike, seed: ArrayLike,
-                   link: str = 's_model_tool0') -> Optional[Array]:
+                   link: str = 's_model_tool0') -> Array | None:
         """The solution (6,) nearest to ``seed`` for one pose, or None."""
         sol = self.ik(base2link, link, seed)
         return sol.q[0, 0].copy() if sol.count[0] else None
@@ -298,7 +297,7 @@ class UR5Kinematics:
         return q
 
     @staticmethod
-    def _duplicates(q: Array, valid: Array, tolerance: float = 1e-7) -> Array:
+    def _duplicates(q: Array, valid: Mask, tolerance: float = 1e-7) -> Mask:
         """Mask (n, 8) of valid solutions equal to an earlier valid one (singular poses).
 
         Branch k = 4 shoulder + 2 wrist + elbow; at a singularity the two choices of one sign

@@ -17,15 +17,13 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 import yaml
 
 from .cell import CONFIG_DIR, Cell, load_cell
 from .errors import ConfigError
-from .geometry import (Array, matrix_from_quaternion, quaternion_from_matrix,
-                       transform_from_xyz_rpy)
+from .geometry import Array, matrix_from_quaternion, quaternion_from_matrix, transform_from_xyz_rpy
 from .human_motion import HumanMotion, Person, PourIntent, synthesize_pour
 from .liquid import BottleModel, GlassGeometry
 from .recording import CONFIGURATIONS, MotionSummary, Recording
@@ -64,7 +62,7 @@ class Lab:
         return np.array(self.raw['scale_in_glass'], dtype=float) + [0, 0, self.cell.bottle.height]
 
 
-def load_lab(path: Optional[str] = None, cell: Optional[Cell] = None) -> Lab:
+def load_lab(path: str | None = None, cell: Cell | None = None) -> Lab:
     path = path or os.path.join(CONFIG_DIR, 'lab.yaml')
     try:
         with open(path) as f:
@@ -100,8 +98,8 @@ class RecordingPlan:
 
 
 def plan_recordings(lab: Lab, seed: int, n_bags: int = 13,
-                    configurations: Optional[list[int]] = None,
-                    n_people: Optional[int] = None) -> list[RecordingPlan]:
+                    configurations: list[int] | None = None,
+                    n_people: int | None = None) -> list[RecordingPlan]:
     """The data set: ``n_bags`` recordings cycling through the configurations and people."""
     rec = lab.raw['recordings']
     configs = [c for c in rec['configurations'] if not configurations or c in configurations]
@@ -203,7 +201,7 @@ def _scale_readings(lab: Lab, rng: np.random.Generator, load: list, t0: float,
         tau = t[inside] - a
         value[inside] += kg * 0.25 * np.exp(-tau / (settle / 3)) * np.cos(2 * np.pi * 7 * tau)
     # lifting: the hand takes over part of the weight during the last 0.15 s
-    for (a, b, kg, _), nxt in zip(load[:-1], np.append(starts[1:], np.inf)):
+    for (_, b, _kg, _), nxt in zip(load[:-1], np.append(starts[1:], np.inf)):
         if nxt > b + 1e-9:
             inside = (t >= b - 0.15) & (t < b)
             value[inside] *= (b - t[inside]) / 0.15

@@ -209,8 +209,8 @@ class BottleModel:
         area = np.pi * r * r
         dry = max(area - wetted, 0.0)
         D = 2 * r
-        q_air = (np.sqrt(GRAVITY * D) * (p.glug_coefficient * area * (1 + p.inclination_gain * s * s)
-                                         + p.air_gap_coefficient * dry))
+        opening = p.glug_coefficient * area * (1 + p.inclination_gain * s * s)
+        q_air = np.sqrt(GRAVITY * D) * (opening + p.air_gap_coefficient * dry)
         if q_air < q_lip:
             return float(q_air), wetted, True
         return q_lip, wetted, False

@@ -8,12 +8,11 @@ from __future__ import annotations
 import csv
 import io
 from dataclasses import dataclass, field, replace
-from typing import Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .geometry import Array, check_quaternion, tilt_angle, transform_from_pq
+from .geometry import Array, Mask, check_quaternion, tilt_angle, transform_from_pq
 
 __all__ = ['Motion', 'MotionMeta', 'central_velocities', 'CSV_COLUMNS', 'csv_name',
            'unique_names']
@@ -31,7 +30,7 @@ class MotionMeta:
     initial_mass: float = 0.0
     poured_mass: float = 0.0
     valid: bool = True
-    failure: Optional[str] = None
+    failure: str | None = None
     source_bag: str = ''
     bag_index: int = -1
     start_time: float = 0.0
@@ -84,7 +83,7 @@ class Motion:
 
     @classmethod
     def from_arrays(cls, time: ArrayLike, position: ArrayLike, quaternion: ArrayLike,
-                    frame: str = 'glass', meta: Optional[MotionMeta] = None) -> 'Motion':
+                    frame: str = 'glass', meta: MotionMeta | None = None) -> Motion:
         q = np.array(quaternion, dtype=float)
         q /= np.linalg.norm(q, axis=1, keepdims=True)
         return cls(np.array(time, dtype=float), np.array(position, dtype=float), q, frame,
@@ -105,7 +104,7 @@ class Motion:
         """Tilt (n,) rad of the bottle axis from the vertical (thesis 6.5)."""
         return tilt_angle(self.quaternion)
 
-    def out_of_range(self) -> Array:
+    def out_of_range(self) -> Mask:
         """Mask (n,) of poses beyond the x-limit the extraction judged the motion with (thesis
         6.1.1; all False when it is unknown)."""
         if self.meta.x_limit <= 0:
@@ -120,22 +119,22 @@ class Motion:
         """Distance (n,) m of the mouth from the frame origin (the glass, thesis 6.5)."""
         return np.linalg.norm(self.position, axis=1)
 
-    def select(self, mask: ArrayLike) -> 'Motion':
+    def select(self, mask: ArrayLike) -> Motion:
         mask = np.asarray(mask)
         return replace(self, time=self.time[mask], position=self.position[mask],
                        quaternion=self.quaternion[mask])
 
     # -- filters (thesis 6.5) --------------------------------------------------------------------
 
-    def tilt_filter(self, min_tilt: float) -> 'Motion':
+    def tilt_filter(self, min_tilt: float) -> Motion:
         """Keep poses tilted more than ``min_tilt`` rad."""
         return self.select(self.tilt() > min_tilt)
 
-    def distance_filter(self, max_distance: float) -> 'Motion':
+    def distance_filter(self, max_distance: float) -> Motion:
         """Keep poses at most ``max_distance`` m from the glass."""
         return self.select(self.distance_to_origin() <= max_distance)
 
-    def point_skip(self, skip: int) -> 'Motion':
+    def point_skip(self, skip: int) -> Motion:
         """Keep every ``skip``-th pose (1 keeps all); the last pose is kept too."""
         if not isinstance(skip, (int, np.integer)) or skip < 1:
             raise ValueError(f'point skip must be an integer >= 1, got {skip!r}')
@@ -144,7 +143,7 @@ class Motion:
             index = np.append(index, len(self) - 1)
         return self.select(index)
 
-    def rebased(self) -> 'Motion':
+    def rebased(self) -> Motion:
         """Times starting at zero."""
         return replace(self, time=self.time - (self.time[0] if len(self) else 0.0))
 
@@ -164,7 +163,7 @@ class Motion:
         return out.getvalue()
 
     @classmethod
-    def from_csv(cls, text: str, frame: str = 'glass') -> 'Motion':
+    def from_csv(cls, text: str, frame: str = 'glass') -> Motion:
         rows = list(csv.DictReader(io.StringIO(text)))
         if not rows:
             raise ValueError('CSV has no poses')

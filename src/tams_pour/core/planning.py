@@ -26,24 +26,30 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Callable, Optional
 
 import numpy as np
 
 from .cartesian import CartesianPath, cartesian_path
 from .cell import ArmLimits, Cell, cell_tree
 from .collision import CollisionModel
-from .geometry import Array, invert_transform, rotate_about_z
+from .errors import PlanningError
+from .geometry import Array, Mask, invert_transform, rotate_about_z
 from .gripper_simulation import grasp_transform
 from .joint_trajectory import check_limits, spline_through
 from .kinematics import UR5Kinematics
-from .errors import PlanningError
 from .motion import Motion
 from .safety import BudgetExceeded, Deadline
 from .smoothing import smooth
-from .timing import (PlanningTimeError, TimedPath, concatenate, duration_bound, follow_timeline,
-                     move_to)
+from .timing import (
+    PlanningTimeError,
+    TimedPath,
+    concatenate,
+    duration_bound,
+    follow_timeline,
+    move_to,
+)
 
 __all__ = ['PourParameters', 'PourPlan', 'PlanningError', 'Pourer', 'Fidelity',
            'pour_segment', 'regrasp']
@@ -57,8 +63,8 @@ class PourParameters:
     limits); max_distance (m), min_tilt (deg), min_plan_completion (0-1), point_skip (>= 1).
     """
 
-    max_acceleration: Optional[float] = None
-    max_velocity: Optional[float] = None
+    max_acceleration: float | None = None
+    max_velocity: float | None = None
     max_distance: float = 0.25
     min_tilt: float = 35.0               # deg: below, the upright bottle nears the table
     min_plan_completion: float = 1.0
@@ -79,7 +85,7 @@ class PourParameters:
                      'min_plan_completion', 'point_skip')
 
     @classmethod
-    def from_service(cls, values, base: Optional['PourParameters'] = None) -> 'PourParameters':
+    def from_service(cls, values, base: PourParameters | None = None) -> PourParameters:
         """From Pour.srv's ``parameters``: empty, ``base`` (default: the defaults); else all six,
         in the thesis' order, replacing those of ``base``."""
         base = base if base is not None else cls()
@@ -109,7 +115,8 @@ class PourParameters:
             if value is not None and np.any(value > hard + 1e-9):
                 raise ValueError(f'{name} {value} exceeds the arm limit {hard.min():.4g}')
         vel = np.full(6, self.max_velocity) if self.max_velocity else cell_limits.velocity
-        acc = np.full(6, self.max_acceleration) if self.max_acceleration else cell_limits.acceleration
+        acc = (np.full(6, self.max_acceleration) if self.max_acceleration
+               else cell_limits.acceleration)
         share = self.limit_share
         return ArmLimits(cell_limits.lower, cell_limits.upper, vel * share, acc * share,
                          cell_limits.jerk * share, cell_limits.effort)
@@ -192,13 +199,13 @@ class PourPlan:
         return float(self.approach.t[-1])
 
 
-Check = Callable[[Array], Array]
+Check = Callable[[Array], Mask]
 
 
 class Pourer:
     """Plans pours for the cell (see the module docstring)."""
 
-    def __init__(self, cell: Cell, base2glass: Optional[Array] = None) -> None:
+    def __init__(self, cell: Cell, base2glass: Array | None = None) -> None:
         self.cell = cell
         self.tree = cell_tree(cell)
         self.kin = UR5Kinematics.from_cell(cell, self.tree)
@@ -217,7 +224,7 @@ class Pourer:
 
     # -- constraints ----------------------------------------------------------------------------
 
-    def transport_ok(self, q: Array, tolerance: float, max_height: float) -> Array:
+    def transport_ok(self, q: Array, tolerance: float, max_height: float) -> Mask:
         """Mask (m,): bottle upright within ``tolerance`` rad of the table vertical, the tool
         between the table top and ``max_height`` m above it, no collision (which keeps the
         bottle itself clear of the table)."""
@@ -256,13 +263,13 @@ class Pourer:
 
     def cartesian_for_rotation(self, segment: Motion, angle: float, params: PourParameters,
                                seed: Array, side: float = 1.0,
-                               deadline: Optional[Deadline] = None):
+                               deadline: Deadline | None = None):
         """All IK starts of one rotation: (glass2mouth, [(q_start, CartesianPath or None,
         reason)] best first, why the first pose is unreachable or '')."""
         glass2mouth = regrasp(rotate_about_z(segment.transforms(), angle), side)
         poses = self.tool_poses(glass2mouth)
         starts = self.kin.ik(poses[0], self.tool, seed=seed)
-        results = []
+        results: list[tuple[Array, CartesianPath | None, str]] = []
         for q0 in starts.solutions(0):
             if self.collision.colliding(q0[None])[0]:
                 results.append((q0, None, 'the first pose collides'))
@@ -275,7 +282,7 @@ class Pourer:
         return glass2mouth, results, ''
 
     def plan(self, motion: Motion, q_current: Array, params: PourParameters = PourParameters(),
-             progress: Optional[Callable[[str], None]] = None,
+             progress: Callable[[str], None] | None = None,
              clock: Callable[[], float] = time.perf_counter) -> PourPlan:
         """The first complete plan in the rotation order; raises PlanningError (also when the
         time budget ``params.time_budget`` runs out, checked inside the rotation work)."""
@@ -298,7 +305,7 @@ class Pourer:
     def _search(self, motion: Motion, segment: Motion, q_current: Array, limits: ArmLimits,
                 params: PourParameters, attempts: list, deadline: Deadline,
                 rng: np.random.Generator,
-                progress: Optional[Callable[[str], None]]) -> PourPlan:
+                progress: Callable[[str], None] | None) -> PourPlan:
         for k, angle in enumerate(self.rotations(segment, q_current, params)):
             deadline.check(f'rotation {math.degrees(angle):.0f} deg')
             for side in (1.0, -1.0):
@@ -350,6 +357,7 @@ class Pourer:
             if violation is None:
                 break
         else:
+            assert violation is not None                # the loop ends on a violation
             raise PlanningError('timed pour breaks a limit: '
                                 f'{violation.message(self.kin.joint_names)}')
         approach = self._transport(q_current, pour, limits, params, True, deadline, rng)
@@ -363,7 +371,8 @@ class Pourer:
                                 (whole.q[0], np.zeros(6), np.zeros(6)))
         violation = check_limits(spline, limits)
         if violation is not None:
-            raise PlanningError(f'timed plan breaks a limit: {violation.message(self.kin.joint_names)}')
+            raise PlanningError('timed plan breaks a limit: '
+                                f'{violation.message(self.kin.joint_names)}')
         if self.collision.colliding(whole.q).any():
             raise PlanningError('the timed plan collides')
         human_t = segment.time
@@ -383,7 +392,7 @@ class Pourer:
 
     def _transport(self, home: Array, pour: TimedPath, limits: ArmLimits, params: PourParameters,
                    to_pour: bool, deadline: Deadline,
-                   rng: np.random.Generator) -> Optional[TimedPath]:
+                   rng: np.random.Generator) -> TimedPath | None:
         """Approach (to_pour) from ``home`` (6,) to the pour's first state, or return from its
         last state to ``home``, at rest at both ends, checked on the timed samples."""
         if to_pour:                        # ends at rest exactly at the first pour state
@@ -397,7 +406,7 @@ class Pourer:
         tilt_b = self._tilt(b)
         tolerance = max(params.upright_tolerance, tilt_a + 0.05, tilt_b + 0.05)
 
-        def ok(q: Array) -> Array:
+        def ok(q: Array) -> Mask:
             return self.transport_ok(q, tolerance, params.max_height)
         candidates = (lambda: self._straight(a, b, ok), lambda: self._rrt(a, b, ok, deadline, rng))
         for candidate in candidates:         # RRT-Connect only where the straight line fails
@@ -427,11 +436,11 @@ class Pourer:
         s = np.linspace(0, 1, n)[:, None]
         return a + s * (b - a)
 
-    def _straight(self, a: Array, b: Array, ok: Check) -> Optional[list]:
+    def _straight(self, a: Array, b: Array, ok: Check) -> list | None:
         return [a, b] if np.all(ok(self._edge(a, b))) else None
 
     def _rrt(self, a: Array, b: Array, ok: Check, deadline: Deadline, rng: np.random.Generator,
-             iterations: int = 600, step: float = 0.3) -> Optional[list]:
+             iterations: int = 600, step: float = 0.3) -> list | None:
         """RRT-Connect in joint space with the constraint check on every edge, shortcut."""
         lower = np.maximum(self.cell.limits.lower, np.minimum(a, b) - 1.5)
         upper = np.minimum(self.cell.limits.upper, np.maximum(a, b) + 1.5)

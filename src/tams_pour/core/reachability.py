@@ -10,15 +10,15 @@ continuity and jump tests of the Cartesian path); collisions are checked on ever
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable, Optional
 
 import numpy as np
 
 from .cartesian import follow_branches, interpolate_poses
 from .geometry import Array, rotate_about_z
 from .motion import Motion
-from .planning import PourParameters, Pourer, regrasp
+from .planning import Pourer, PourParameters, regrasp
 
 __all__ = ['RotationResult', 'Scan', 'scan_rotations']
 
@@ -36,7 +36,7 @@ class RotationResult:
 class Scan:
     motion_id: int
     results: list = field(default_factory=list)
-    path_xy: Optional[Array] = None        # (n, 2) the unrotated pour path, glass frame
+    path_xy: Array | None = None        # (n, 2) the unrotated pour path, glass frame
 
     @property
     def reachable(self) -> list:
@@ -61,7 +61,7 @@ class Scan:
 def scan_rotations(pourer: Pourer, motion: Motion, q_seed: Array,
                    params: PourParameters = PourParameters(), step_deg: float = 1.0,
                    collision_stride: int = 3,
-                   progress: Optional[Callable[[int, int], None]] = None) -> Scan:
+                   progress: Callable[[int, int], None] | None = None) -> Scan:
     """Completion of the motion's pour segment for rotations 0, step, ... < 360 deg."""
     segment = pourer.prepare(motion, params)
     scan = Scan(motion.meta.id, path_xy=segment.position[:, :2].copy())

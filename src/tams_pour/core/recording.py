@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import enum
 from dataclasses import asdict, dataclass, field
-from typing import Optional
-
 
 from .geometry import Array
 
@@ -37,7 +35,7 @@ class Recording:
     weight_time: Array
     weight: Array
     world2glass: Array
-    world2table: Optional[Array] = None
+    world2table: Array | None = None
     frames: tuple[str, str, str] = ('world', 'table_top', 'glass')
 
     def __post_init__(self) -> None:
@@ -73,7 +71,7 @@ class MotionSummary:
     poured_amount: float
     configuration: int
     valid: bool
-    failure: Optional[str]
+    failure: str | None
     extra: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
@@ -83,7 +81,7 @@ class MotionSummary:
         return d
 
     @classmethod
-    def from_json(cls, d: dict) -> 'MotionSummary':
+    def from_json(cls, d: dict) -> MotionSummary:
         known = {k: d[k] for k in ('bag', 'index', 'start', 'end', 'initial_amount',
                                    'poured_amount', 'configuration', 'valid', 'failure')}
         extra = {k: v for k, v in d.items() if k not in known}

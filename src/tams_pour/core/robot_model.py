@@ -7,12 +7,16 @@ the planner computes with cannot drift apart.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
-from .geometry import (Array, invert_transform, rotation_about_axis, transform_from,
-                       transform_from_xyz_rpy)
+from .geometry import (
+    Array,
+    invert_transform,
+    rotation_about_axis,
+    transform_from,
+    transform_from_xyz_rpy,
+)
 
 __all__ = ['Origin', 'Shape', 'Link', 'JointLimit', 'Joint', 'Tree']
 
@@ -25,7 +29,7 @@ class Origin:
     rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @classmethod
-    def from_dict(cls, d: Optional[dict]) -> 'Origin':
+    def from_dict(cls, d: dict | None) -> Origin:
         d = d or {}
         return cls(tuple(float(v) for v in d.get('xyz', (0, 0, 0))),   # type: ignore[arg-type]
                    tuple(float(v) for v in d.get('rpy', (0, 0, 0))))   # type: ignore[arg-type]
@@ -78,7 +82,7 @@ class Joint:
     child: str
     origin: Origin = Origin()
     axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    limit: Optional[JointLimit] = None
+    limit: JointLimit | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in ('fixed', 'revolute'):

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 
@@ -183,5 +183,5 @@ class Deadline:
                                  f'({doing})')
 
     @classmethod
-    def never(cls) -> 'Deadline':
+    def never(cls) -> Deadline:
         return cls(math.inf)

@@ -29,7 +29,6 @@ Notation: n samples, K kernels; ``weights_`` (K, 7) in the column order x, y, z,
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Optional
 
 import numpy as np
 
@@ -76,8 +75,8 @@ class SmoothingResult:
     """The smoothed motion, the kernel weights (K, 7) and the basis (thesis figs. 6.7, 6.8)."""
 
     motion: Motion
-    weights_: Optional[Array]
-    basis: Optional[KernelBasis]
+    weights_: Array | None
+    basis: KernelBasis | None
 
     def kernel_curves(self, column: int) -> Array:
         """Each kernel's contribution (n, K) to one column (0-2 position, 3-6 quaternion);

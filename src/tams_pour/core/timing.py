@@ -26,17 +26,16 @@ i.e. straight lines in joint space, exactly the lines that were checked.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Sequence
 
 import numpy as np
+from ruckig import InputParameter, Result, Ruckig, RuckigError, Synchronization, Trajectory
 from scipy.interpolate import CubicSpline
-from ruckig import (InputParameter, Result, Ruckig, RuckigError,
-                    Synchronization, Trajectory)
 
 from .cell import ArmLimits
-from .geometry import Array
 from .errors import PlanningError
+from .geometry import Array
 from .joint_trajectory import JointTrajectory
 from .safety import Deadline
 
@@ -95,7 +94,7 @@ def _segment(limits: ArmLimits, *args, **kwargs) -> Trajectory:
     return traj
 
 
-def _sample(segments: Sequence[Trajectory], dt: float, deadline: Optional[Deadline] = None):
+def _sample(segments: Sequence[Trajectory], dt: float, deadline: Deadline | None = None):
     """Sample chained segments on one uniform grid (every dt s, plus the very end)."""
     ends = np.cumsum([seg.duration for seg in segments])
     starts = ends - np.array([seg.duration for seg in segments])
@@ -255,7 +254,7 @@ def duration_bound(s: Array, q: Array, limits: ArmLimits) -> float:
 
 def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
                     catch_up: float = 0.5, segment: float = 0.05,
-                    deadline: Optional[Deadline] = None) -> TimedPath:
+                    deadline: Deadline | None = None) -> TimedPath:
     """Time the path q (n, 6) given at human times s (n,) s (see the module docstring).
 
     Starts and ends at rest. ``arrival`` holds the robot time at which each path sample is
@@ -377,7 +376,7 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
 
 
 def move_to(path: Sequence[Array], limits: ArmLimits, start: tuple[Array, Array, Array],
-            dt: float = 0.008, deadline: Optional[Deadline] = None) -> TimedPath:
+            dt: float = 0.008, deadline: Deadline | None = None) -> TimedPath:
     """Time a joint path (vertices (k, 6)) from the state ``start`` (q, qd, qdd), at rest at
     every vertex (phase-synchronised: straight lines in joint space between them)."""
     state = tuple(np.asarray(x, dtype=float) for x in start)

@@ -39,10 +39,10 @@ def main(argv=None) -> None:
     cli.wait_for_master('analyzer', args.timeout)
     import rospy
 
-    from tams_pour.msg import ShowTrajectoryGoal
-    from tams_pour.ros.show_client import ShowClient
     from tams_pour.core.errors import ConfigError
+    from tams_pour.msg import ShowTrajectoryGoal
     from tams_pour.ros.server_config import set_server_params
+    from tams_pour.ros.show_client import ShowClient
     rospy.init_node('analyzer', anonymous=True, disable_signals=True)
     try:
         set_server_params(args.server, {'color_map': args.color,

@@ -11,7 +11,6 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Optional
 
 import numpy as np
 
@@ -26,9 +25,9 @@ class SimulatedCellLaunch:
 
     def __init__(self, rviz: bool) -> None:
         self.rviz = rviz
-        self.process: Optional[subprocess.Popen] = None
+        self.process: subprocess.Popen | None = None
 
-    def __enter__(self) -> "SimulatedCellLaunch":
+    def __enter__(self) -> SimulatedCellLaunch:
         log = os.path.join(os.environ.get('ROS_HOME', '/tmp'), 'demo_roslaunch.log')
         os.makedirs(os.path.dirname(log), exist_ok=True)
         self.log = open(log, 'w')

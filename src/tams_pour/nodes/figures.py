@@ -103,7 +103,8 @@ def main(argv=None) -> None:
         print(f'  {key:8s}: {pattern.motions:3d} motions, mouth {pattern.going:.3f} m going, '
               f'{pattern.returning:.3f} m returning: difference {pattern.difference * 100:+.1f} cm;'
               f' lowest pour points {np.median(radius):.3f} m from the glass axis '
-              f'(outer radius {glass.outer_radius} m), {np.median(lowest[:, 2]) if len(lowest) else np.nan:.3f} m high')
+              f'(outer radius {glass.outer_radius} m), '
+              f'{np.median(lowest[:, 2]) if len(lowest) else np.nan:.3f} m high')
 
 
 def table_png(args, motions, plots) -> str:
@@ -141,7 +142,7 @@ def table_png(args, motions, plots) -> str:
 
 def pour_pngs(args, motions, plots) -> None:
     from ..core.cell import load_cell
-    from ..core.planning import PlanningError, PourParameters, Pourer
+    from ..core.planning import PlanningError, Pourer, PourParameters
     by_id = {m.meta.id: m for m in motions}
     if args.pour not in by_id:
         sys.exit(f'figures: unknown motion id {args.pour}')

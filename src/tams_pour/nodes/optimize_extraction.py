@@ -17,8 +17,13 @@ import sys
 from dataclasses import replace
 
 from .. import cli
-from ..core.extraction import (ExtractionParams, classify, extract_recording, match_labels,
-                               statistics)
+from ..core.extraction import (
+    ExtractionParams,
+    classify,
+    extract_recording,
+    match_labels,
+    statistics,
+)
 from ..core.recording import MotionSummary, configuration_from_path
 from ..ros.extraction_run import ExtractorConfig, find_bags
 

@@ -9,7 +9,8 @@ the least ratio the limits allow on the planned path (a bound: the arm no faster
 velocity and acceleration limits admit at any point) and the time-synchronised deviation of the
 bottle mouth. ``--acceleration`` (rad/s^2) sets the
 joint acceleration limit for planning and checking (default: the cell's, 3.0; the thesis text
-states no value; the jerk limit scales along). Prints the medians per configuration and overall. No master.
+states no value; the jerk limit scales along). Prints the medians per configuration and
+overall. No master.
 """
 from __future__ import annotations
 
@@ -21,10 +22,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from .. import cli
 from ..core.cell import ArmLimits, load_cell
 from ..core.files import write_text_atomic
-from ..core.planning import PlanningError, PourParameters, Pourer
-from .. import cli
+from ..core.planning import PlanningError, Pourer, PourParameters
 
 FITS = 1.05         # the issue's goal: within 5 % of the human's duration
 

@@ -4,7 +4,8 @@
     rosrun tams_pour pour_batch --count 20 --kernels 0 20 [--out results.json]
 
 Calls /pour for valid motions (every configuration in turn), with each kernel count in turn
-(set as /trajectory_server/planner/kernels, then ``/trajectory_server/reload``), and collects /tams_pour/pour_result: the human's
+(set as /trajectory_server/planner/kernels, then ``/trajectory_server/reload``), and collects
+/tams_pour/pour_result: the human's
 and the robot's poured grams (liquid model on the executed joint states), spilled grams,
 duration ratio and synchronised deviation, and whether the executed samples stayed inside the
 limits. Prints the table and its medians; runs in real time on the (simulated) arm.
@@ -39,11 +40,11 @@ def main(argv=None) -> None:
 def run(args: argparse.Namespace) -> None:
     import rospy
 
-    from ..core.files import write_text_atomic
     from ..core.errors import ConfigError
+    from ..core.files import write_text_atomic
+    from ..ros.motion_msgs import load_motions
     from ..ros.pour_client import PourClient
     from ..ros.server_config import set_server_params
-    from ..ros.motion_msgs import load_motions
     cli.wait_for_master('pour_batch', args.timeout)
     rospy.init_node('pour_batch', anonymous=True, disable_signals=True)
     bag = args.trajectories or rospy.get_param('/trajectory_server/trajectories')
@@ -91,7 +92,7 @@ def run(args: argparse.Namespace) -> None:
             print(f'{kernels:>7} no pour executed')
             continue
 
-        def med(key: str) -> float:                   # null (not finite) values left out
+        def med(key: str, done: list = done) -> float:      # null (not finite) values left out
             return float(np.median([r[key] for r in done if r[key] is not None]))
         error = float(np.median([abs(r['robot_poured_g'] - r['human_poured_g']) for r in done]))
         print(f'{kernels:>7} {len([r for r in rows if r["kernels"] == kernels]):>5} '

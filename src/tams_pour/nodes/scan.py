@@ -24,7 +24,7 @@ from .. import cli
 from ..core.cell import load_cell
 from ..core.files import write_text_atomic
 from ..core.geometry import rotation_z
-from ..core.planning import PourParameters, Pourer
+from ..core.planning import Pourer, PourParameters
 from ..core.reachability import scan_rotations
 
 

@@ -16,13 +16,15 @@ cell_config, bottles_config : str, paths of the cell description
 from __future__ import annotations
 
 import threading
-from typing import Optional
 
 import actionlib
 import numpy as np
 import rospy
-from control_msgs.msg import (FollowJointTrajectoryAction, FollowJointTrajectoryFeedback,
-                              FollowJointTrajectoryResult)
+from control_msgs.msg import (
+    FollowJointTrajectoryAction,
+    FollowJointTrajectoryFeedback,
+    FollowJointTrajectoryResult,
+)
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectoryPoint
 
@@ -50,7 +52,7 @@ class SimArmNode:
                                 start_tolerance=param('start_tolerance', 1e-3))
         self.names = list(cell.joint_names)
         self._lock = threading.Lock()
-        self._active: Optional[actionlib.ServerGoalHandle] = None
+        self._active: actionlib.ServerGoalHandle | None = None
         self._stopping = False
         self._feedback_period = 1.0 / param('feedback_rate', 25.0)
         self._last_feedback = 0.0

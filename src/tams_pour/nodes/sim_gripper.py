@@ -23,8 +23,8 @@ from sensor_msgs.msg import JointState
 from tams_pour.srv import GripperControl, GripperControlResponse
 
 from ..core.cell import Cell, cell_tree
-from ..core.gripper_simulation import FingerGeometry, SimulatedGripper
 from ..core.geometry import transform_from
+from ..core.gripper_simulation import FingerGeometry, SimulatedGripper
 from ..ros.conversions import stamped_transform, transform_from_transform_msg
 from ..ros.params import load_cell_from_params, param
 

@@ -36,7 +36,7 @@ def parse_configs(text: str) -> list[int]:
 
 def _simulate(args: tuple) -> tuple[str, list, int, float]:
     plan, lab_path, out = args
-    from ..ros.bag_io import write_recording      # rosbag in the worker only
+    from ..ros.bag_io import write_recording  # rosbag in the worker only
     lab = load_lab(lab_path)
     started = time.time()
     recording, truths = simulate_recording(plan, lab)

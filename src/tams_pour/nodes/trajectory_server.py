@@ -35,20 +35,20 @@ import rospy
 from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import MarkerArray
 
-from tams_pour.msg import (ShowTrajectoryAction, ShowTrajectoryFeedback, ShowTrajectoryResult)
+from tams_pour.msg import ShowTrajectoryAction, ShowTrajectoryFeedback, ShowTrajectoryResult
 from tams_pour.srv import Smooth, SmoothResponse
 
 from ..core import analysis
+from ..core.errors import ConfigError
 from ..core.lab import load_lab
+from ..core.safety import check_smooth_request
 from ..core.smoothing import smooth
 from ..ros.bag_io import BagError
 from ..ros.markers import arrow_markers, motion_markers, scene_markers
 from ..ros.motion_msgs import load_motions, motion_from_poses, poses_from_motion
-from ..core.errors import ConfigError
-from ..core.safety import check_smooth_request
 from ..ros.params import load_cell_from_params
-from ..ros.server_config import ServerConfig, read_server_config
 from ..ros.pour_service import PourService
+from ..ros.server_config import ServerConfig, read_server_config
 
 
 class TrajectoryServer:

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Sequence
 
 import actionlib
 import numpy as np
@@ -68,8 +68,8 @@ class ArmClient:
         self._status_sub = rospy.Subscriber(action_ns + '/status', GoalStatusArray,
                                             self._on_status, queue_size=5)
         self.limits = limits
-        self._q: Optional[Array] = None
-        self._record: Optional[list] = None
+        self._q: Array | None = None
+        self._record: list | None = None
         self._lock = threading.Lock()
         self._sub = rospy.Subscriber(joint_states, JointState, self._on_joint_states,
                                      queue_size=50)
@@ -114,11 +114,11 @@ class ArmClient:
                 raise ExecutionError('no /joint_states with the arm joints')
             rospy.sleep(0.02)
 
-    def current(self) -> Optional[Array]:
+    def current(self) -> Array | None:
         with self._lock:
             return None if self._q is None else self._q.copy()
 
-    def check(self, traj: JointTrajectory, start: Optional[Array] = None) -> None:
+    def check(self, traj: JointTrajectory, start: Array | None = None) -> None:
         """Raise TrajectoryRefused if the motion from ``start`` (default: the current state,
         at rest) through ``traj`` breaks a position, velocity or acceleration limit."""
         q0 = self.current() if start is None else start

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 import struct
-from typing import Iterable, Optional, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 import rosbag
@@ -110,7 +110,7 @@ def _static_transforms(bag: rosbag.Bag) -> dict[tuple[str, str], Array]:
     return found
 
 
-def _chain(transforms: dict, parent: str, child: str) -> Optional[Array]:
+def _chain(transforms: dict, parent: str, child: str) -> Array | None:
     """parent2child through the transforms, searched breadth first (either direction)."""
     edges: dict[str, list[tuple[str, Array]]] = {}
     for (a, b), T in transforms.items():
@@ -131,7 +131,7 @@ def _chain(transforms: dict, parent: str, child: str) -> Optional[Array]:
 
 def read_recording(path: str, pose_topic: str = '/bottle/pose',
                    weight_topic: str = '/scale/weight', weight_unit: str = 'kg',
-                   glass_calibration: Optional[str] = None, world_frame: str = 'world',
+                   glass_calibration: str | None = None, world_frame: str = 'world',
                    table_frame: str = 'table_top', glass_frame: str = 'glass',
                    allow_nan: bool = False) -> Recording:
     """Read a recording; raises :class:`BagError` naming the bag and what is wrong."""
@@ -214,7 +214,7 @@ def write_messages(path: str, topic: str, messages: Iterable, stamps: Sequence[r
                 bag.write(topic, msg, stamp)
 
 
-def read_messages(path: str, topic: Optional[str] = None) -> list:
+def read_messages(path: str, topic: str | None = None) -> list:
     """All messages (of ``topic``, or of every topic) of a bag."""
     bag = _open(path)
     try:

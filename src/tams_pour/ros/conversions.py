@@ -1,7 +1,7 @@
 """Messages <-> numpy arrays (poses, transforms, joint trajectories, joint states)."""
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import rospy
@@ -47,7 +47,7 @@ def transform_msg_from_transform(A2B: Array) -> Transform:
 
 
 def stamped_transform(parent: str, child: str, A2B: Array,
-                      stamp: Optional[rospy.Time] = None) -> TransformStamped:
+                      stamp: rospy.Time | None = None) -> TransformStamped:
     msg = TransformStamped()
     msg.header.frame_id = parent
     msg.header.stamp = stamp if stamp is not None else rospy.Time.now()
@@ -57,7 +57,7 @@ def stamped_transform(parent: str, child: str, A2B: Array,
 
 
 def point_array(points: Sequence[JointTrajectoryPoint], field: str, n_joints: int,
-                required: bool) -> Optional[Array]:
+                required: bool) -> Array | None:
     """Stack one field of the points into (n, n_joints); None when every point leaves it empty."""
     rows = [list(getattr(p, field)) for p in points]
     if not required and all(len(r) == 0 for r in rows):
@@ -84,7 +84,7 @@ def joint_trajectory_from_msg(msg: JointTrajectoryMsg) -> tuple[list[str], Joint
 
 
 def msg_from_joint_trajectory(names: Sequence[str], traj: JointTrajectory,
-                              stamp: Optional[rospy.Time] = None) -> JointTrajectoryMsg:
+                              stamp: rospy.Time | None = None) -> JointTrajectoryMsg:
     msg = JointTrajectoryMsg()
     msg.header.stamp = stamp if stamp is not None else rospy.Time(0)
     msg.joint_names = list(names)

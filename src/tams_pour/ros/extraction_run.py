@@ -12,11 +12,16 @@ import glob
 import json
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable, Optional
 
-from ..core.extraction import (ExtractedMotion, ExtractionParams, ExtractionStats,
-                               extract_recording, statistics)
+from ..core.extraction import (
+    ExtractedMotion,
+    ExtractionParams,
+    ExtractionStats,
+    extract_recording,
+    statistics,
+)
 from ..core.files import OutputSet
 from ..core.motion import csv_name, unique_names
 from ..core.recording import configuration_from_path
@@ -56,7 +61,7 @@ class ExtractorConfig:
 class ExtractionRun:
     motions: list[ExtractedMotion] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
-    stats: Optional[ExtractionStats] = None
+    stats: ExtractionStats | None = None
     bags: list[str] = field(default_factory=list)
 
 
@@ -74,7 +79,7 @@ def find_bags(folder: str, patterns) -> list[str]:
 
 
 def run_extraction(config: ExtractorConfig, report: Callable[[str], None] = print,
-                   show: Optional[Callable[[str, list[ExtractedMotion]], None]] = None,
+                   show: Callable[[str, list[ExtractedMotion]], None] | None = None,
                    write: bool = True) -> ExtractionRun:
     """Extract every bag; a bad bag is reported and skipped. Outputs are written at the end,
     each atomically."""

@@ -11,13 +11,13 @@ from ..core.geometry import Array
 __all__ = ['tree_from_urdf', 'chain_from_urdf', 'fk_kdl']
 
 
-def _frame(origin) -> 'kdl.Frame':
+def _frame(origin) -> kdl.Frame:
     xyz = origin.xyz if origin is not None and origin.xyz is not None else [0.0, 0.0, 0.0]
     rpy = origin.rpy if origin is not None and origin.rpy is not None else [0.0, 0.0, 0.0]
     return kdl.Frame(kdl.Rotation.RPY(*rpy), kdl.Vector(*xyz))
 
 
-def _joint(joint) -> 'kdl.Joint':
+def _joint(joint) -> kdl.Joint:
     origin = _frame(joint.origin)
     if joint.type == 'fixed':
         return kdl.Joint(joint.name)
@@ -29,7 +29,7 @@ def _joint(joint) -> 'kdl.Joint':
     raise ValueError(f'joint {joint.name}: type {joint.type} is not supported')
 
 
-def tree_from_urdf(urdf_xml: str) -> 'kdl.Tree':
+def tree_from_urdf(urdf_xml: str) -> kdl.Tree:
     """KDL tree of a URDF document (str); frames as kdl_parser builds them."""
     robot = urdf_parser.URDF.from_xml_string(urdf_xml)
     tree = kdl.Tree(robot.get_root())
@@ -46,11 +46,11 @@ def tree_from_urdf(urdf_xml: str) -> 'kdl.Tree':
     return tree
 
 
-def chain_from_urdf(urdf_xml: str, base: str, tip: str) -> 'kdl.Chain':
+def chain_from_urdf(urdf_xml: str, base: str, tip: str) -> kdl.Chain:
     return tree_from_urdf(urdf_xml).getChain(base, tip)
 
 
-def fk_kdl(chain: 'kdl.Chain', q: Array) -> Array:
+def fk_kdl(chain: kdl.Chain, q: Array) -> Array:
     """base2tip (4, 4) of one joint configuration (n_joints,) with KDL's recursive solver."""
     solver = kdl.ChainFkSolverPos_recursive(chain)
     joints = kdl.JntArray(chain.getNrOfJoints())

@@ -5,7 +5,7 @@ selection replaces the old one (a DELETEALL marker comes first).
 """
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import rospy
@@ -26,7 +26,7 @@ def delete_all(frame: str) -> Marker:
 
 
 def line_strip(motion: Motion, colors: np.ndarray, marker_id: int, ns: str = 'motions',
-               width: float = 0.002, stamp: Optional[rospy.Time] = None) -> Marker:
+               width: float = 0.002, stamp: rospy.Time | None = None) -> Marker:
     m = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, id=marker_id, ns=ns)
     m.header.frame_id = motion.frame
     m.header.stamp = stamp or rospy.Time(0)
@@ -38,7 +38,7 @@ def line_strip(motion: Motion, colors: np.ndarray, marker_id: int, ns: str = 'mo
 
 
 def motion_markers(motions: Sequence[Motion], color_map: str = 'time',
-                   out_of_range: Optional[Sequence[np.ndarray]] = None,
+                   out_of_range: Sequence[np.ndarray] | None = None,
                    frame: str = 'glass') -> MarkerArray:
     """DELETEALL, then one line strip per motion (id = position in ``motions``); amount colours
     spread over the selection's amounts, with a text marker (ns ``legend``) naming the range."""
@@ -93,8 +93,8 @@ def arrow_markers(motions: Sequence[Motion], every: int = 3, ns: str = 'arrows',
 
 
 def scene_markers(frame: str, glass_radius: float, glass_height: float,
-                  glass_bottom: float, table_z: Optional[float] = None,
-                  scale_xyz: Optional[Sequence[float]] = None,
+                  glass_bottom: float, table_z: float | None = None,
+                  scale_xyz: Sequence[float] | None = None,
                   scale_size: Sequence[float] = (0.16, 0.16, 0.03)) -> list[Marker]:
     """The glass (translucent cylinder), the table plane and the scale, in ``frame``."""
     def marker(kind, marker_id, xyz, size, rgba):

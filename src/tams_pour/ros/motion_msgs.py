@@ -1,7 +1,7 @@
 """Motion (core) <-> tams_pour/Trajectory, PoseStampedArray and Pose lists."""
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import rospy

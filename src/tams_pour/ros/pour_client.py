@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import threading
-from typing import Optional, Sequence, Tuple
+from collections.abc import Sequence
 
 import rospy
 from std_msgs.msg import String
@@ -31,7 +31,7 @@ class PourClient:
             self._arrived.notify_all()
 
     def pour(self, motion: int, parameters: Sequence[float] = (),
-             timeout: float = 10.0) -> Tuple[bool, Optional[dict]]:
+             timeout: float = 10.0) -> tuple[bool, dict | None]:
         """Pour motion ``motion``; (service success, its report or refusal with the reason,
         None if none came)."""
         with self._arrived:

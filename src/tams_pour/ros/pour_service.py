@@ -18,7 +18,6 @@ from __future__ import annotations
 import json
 import threading
 import time
-from typing import Optional
 
 import numpy as np
 import rospy
@@ -29,8 +28,14 @@ from std_srvs.srv import Trigger, TriggerResponse
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from visualization_msgs.msg import MarkerArray
 
-from tams_pour.srv import (GripperControl, GripperControlResponse, Pour, PourHumanly,
-                           PourHumanlyResponse, PourResponse)
+from tams_pour.srv import (
+    GripperControl,
+    GripperControlResponse,
+    Pour,
+    PourHumanly,
+    PourHumanlyResponse,
+    PourResponse,
+)
 
 from ..core import colormaps
 from ..core.cell import Cell
@@ -39,13 +44,25 @@ from ..core.geometry import Array, transform_from
 from ..core.gripper_simulation import FingerGeometry
 from ..core.liquid import GlassGeometry
 from ..core.motion import Motion
-from ..core.planning import PlanningError, PourParameters, Pourer, PourPlan
-from ..core.safety import (RequestRefused, SafetyConfig, Surface, bottle_held, check_amounts,
-                           check_motion_valid, check_planning_limits, check_release,
-                           upright_glass)
+from ..core.planning import PlanningError, Pourer, PourParameters, PourPlan
+from ..core.safety import (
+    RequestRefused,
+    SafetyConfig,
+    Surface,
+    bottle_held,
+    check_amounts,
+    check_motion_valid,
+    check_planning_limits,
+    check_release,
+    upright_glass,
+)
 from ..core.timing import PlanningTimeError
 from .arm_client import ArmClient, ExecutionError, TrajectoryRefused
-from .conversions import msg_from_joint_trajectory, transform_from_pose, transform_from_transform_msg
+from .conversions import (
+    msg_from_joint_trajectory,
+    transform_from_pose,
+    transform_from_transform_msg,
+)
 from .markers import delete_all, line_strip
 from .server_config import ServerConfig
 
@@ -191,8 +208,11 @@ class PourService:
             ok = self.gripper(close).success
         except (rospy.ServiceException, rospy.ROSException) as err:
             rospy.logerr('gripper: the driver did not answer: %s', err)
-            return False, f'the gripper driver ({self.config.gripper_service}) did not answer: {err}'
-        return ok, ('closed' if close else 'opened') if ok else 'the gripper driver reported failure'
+            return False, (f'the gripper driver ({self.config.gripper_service}) did not answer: '
+                           f'{err}')
+        if not ok:
+            return False, 'the gripper driver reported failure'
+        return True, 'closed' if close else 'opened'
 
     def on_pour(self, request) -> PourResponse:
         name = '/pour'
@@ -240,12 +260,12 @@ class PourService:
                       motion.meta.poured_mass * 1000, motion.meta.initial_mass * 1000)
         return PourHumanlyResponse(success=self.pour(motion, base2glass, params, name))
 
-    def _refuse(self, name: str, err, response, extra: Optional[dict] = None):
+    def _refuse(self, name: str, err, response, extra: dict | None = None):
         rospy.logerr('%s refused: %s', name, err)
         self.publish(name, False, f'refused: {err}', extra)
         return response(success=False)
 
-    def publish(self, name: str, success: bool, reason: str, report: Optional[dict] = None) -> None:
+    def publish(self, name: str, success: bool, reason: str, report: dict | None = None) -> None:
         """One outcome on the result topic (strict JSON for the web page)."""
         out = {'service': name, 'success': bool(success), 'reason': str(reason),
                'stamp': rospy.get_time()}
@@ -299,9 +319,9 @@ class PourService:
                            f'{result.error_string}'), report
         report = self.evaluate(motion, plan, t, q, qd)
         report['seconds'] = round(time.time() - started, 2)
-        return True, (f'poured {report["robot_poured_g"]:.1f} g (human {report["human_poured_g"]:.1f}'
-                      f' g), spilled {report["robot_spilled_g"]:.1f} g; executed within the limits: '
-                      f'{report["executed_within_limits"]}'), report
+        return True, (f'poured {report["robot_poured_g"]:.1f} g (human '
+                      f'{report["human_poured_g"]:.1f} g), spilled {report["robot_spilled_g"]:.1f}'
+                      f' g; executed within the limits: {report["executed_within_limits"]}'), report
 
     def evaluate(self, motion: Motion, plan: PourPlan, t, q, qd) -> dict:
         limits = executed_limits(t, q, qd, self.cell.limits)
@@ -339,7 +359,8 @@ class PourService:
         human = Motion.from_arrays(plan.human_time, plan.human_mouth,
                                    np.tile([0, 0, 0, 1.0], (len(plan.human_time), 1)), base)
         robot_q = plan.trajectory.q
-        robot_mouth = (self.kin.fk(robot_q, self.cell.tool_frame) @ self.pourer.tool2mouth)[:, :3, 3]
+        tool = self.kin.fk(robot_q, self.cell.tool_frame)
+        robot_mouth = (tool @ self.pourer.tool2mouth)[:, :3, 3]
         robot = Motion.from_arrays(plan.trajectory.t, robot_mouth,
                                    np.tile([0, 0, 0, 1.0], (len(robot_q), 1)), base)
         array = MarkerArray(markers=[delete_all(base)])

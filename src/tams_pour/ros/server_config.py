@@ -12,8 +12,8 @@ from dataclasses import dataclass, fields
 
 import rospy
 
-from ..core.errors import ConfigError
 from ..core.colormaps import COLOR_MAPS
+from ..core.errors import ConfigError
 from ..core.planning import PourParameters
 from ..core.safety import SafetyConfig
 from .params import param

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import threading
-from typing import Callable, List, Optional, Tuple
+from collections.abc import Callable
 
 import actionlib
 import rospy
@@ -63,8 +63,8 @@ class ShowClient:
             listener(state)
 
     def show(self, goal: ShowTrajectoryGoal, timeout: float,
-             on_state: Optional[Callable[[dict], None]] = None,
-             final_wait: float = 3.0) -> Tuple[object, List[dict]]:
+             on_state: Callable[[dict], None] | None = None,
+             final_wait: float = 3.0) -> tuple[object, list[dict]]:
         """Send ``goal``, wait for its result and its final feedback.
 
         Returns
@@ -87,7 +87,7 @@ class ShowClient:
                 self._lock.wait(0.05)
         return self.client.get_result(), self._pop(goal_id)
 
-    def _pop(self, goal_id: str) -> List[dict]:
+    def _pop(self, goal_id: str) -> list[dict]:
         with self._lock:
             self._listeners.pop(goal_id, None)
             return self._states.pop(goal_id, [])
