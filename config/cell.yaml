@@ -71,7 +71,8 @@ ur5:
                6.283185307179586, 6.283185307179586, 6.283185307179586]   # +- rad
     velocity: [3.141592653589793, 3.141592653589793, 3.141592653589793,
                3.141592653589793, 3.141592653589793, 3.141592653589793]   # rad/s
-    # Not published by Universal Robots; the thesis prototype used 3.0 rad/s^2.
+    # Not published by Universal Robots; 3.0 rad/s^2 is this cell's default (the thesis text
+    # states no value).
     acceleration: [3.0, 3.0, 3.0, 3.0, 3.0, 3.0]                         # rad/s^2
     jerk: [40.0, 40.0, 40.0, 40.0, 40.0, 40.0]                            # rad/s^3
     effort: [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]                       # N m

@@ -15,9 +15,9 @@ from tams_pour.core.liquid import BottleModel, GlassGeometry
 
 @pytest.fixture(scope='module')
 def setup(cell):
-    g = cell.raw['glass']
-    glass = GlassGeometry(np.eye(4), float(g['inner_radius']),
-                          float(g['height']) - float(g['bottom_thickness']))
+    # the cell's glass, written out: inner radius 34 mm, rim 107 mm above the glass bottom
+    glass = GlassGeometry(np.eye(4), 0.034, 0.107)
+    assert glass.capacity == pytest.approx(GlassGeometry.of(np.eye(4), cell.glass).capacity)
     return BottleModel(cell.bottle), glass
 
 

@@ -145,10 +145,12 @@ def test_the_same_request_gives_the_same_plan_whatever_came_before(pourer, motio
     first = pourer.plan(motions[0], q0)
     pourer.plan(motions[1], q0)                        # another request in between
     again = pourer.plan(motions[0], q0)
-    assert np.array_equal(first.trajectory.q, again.trajectory.q)
-    assert np.array_equal(first.trajectory.t, again.trajectory.t)
+    # the same to 1e-9 rad (multi-threaded BLAS may differ in the last bit, 1e-16)
+    assert first.trajectory.q.shape == again.trajectory.q.shape
+    assert np.allclose(first.trajectory.q, again.trajectory.q, rtol=0, atol=1e-9)
+    assert np.allclose(first.trajectory.t, again.trajectory.t, rtol=0, atol=1e-9)
     # the approach is really sampled (RRT-Connect: the straight joint line breaks the transport
     # constraints here), so another seed gives another approach
     other = pourer.plan(motions[0], q0, PourParameters(seed=1))
-    assert not np.array_equal(first.approach.q[len(first.approach.q) // 2],
-                              other.approach.q[len(other.approach.q) // 2])
+    middle = first.approach.q[len(first.approach.q) // 2]
+    assert np.abs(middle - other.approach.q[len(other.approach.q) // 2]).max() > 1e-3

@@ -8,9 +8,10 @@ from tams_pour.core.cell import cell_tree
 from tams_pour.core.geometry import rotation_z, transform_from
 from tams_pour.core.gripper_simulation import FingerGeometry, grasp_transform
 from tams_pour.core.kinematics import UR5Kinematics
-from tams_pour.core.safety import (RequestRefused, SafetyConfig, Surface, bottle_held,
+from tams_pour.core.safety import (RequestRefused, SafetyConfig, bottle_held,
                                    check_amounts, check_motion_valid, check_planning_limits,
-                                   check_release, check_smooth_request, upright_glass)
+                                   check_release, check_smooth_request, release_surfaces,
+                                   upright_glass)
 
 
 def rotation_x(angle):
@@ -74,12 +75,10 @@ def test_fingers_on_the_bottle_hold_it(cell):
 
 def release_setup(cell):
     tree = cell_tree(cell)
-    table = cell.frame('table')
-    t, sc = cell.raw['table'], cell.raw['scale']
-    surfaces = [Surface('table', np.eye(4), t['size'][0] / 2, t['size'][1] / 2),
-                Surface('scale', tree.fixed_transform(table, cell.frame('scale')),
-                        sc['size'][0] / 2, sc['size'][1] / 2)]
-    glass = tree.fixed_transform(table, cell.frame('glass'))
+    surfaces = release_surfaces(cell, tree)
+    assert [(s.name, s.half_x, s.half_y) for s in surfaces] == [('table', 0.40, 0.50),
+                                                                ('scale', 0.08, 0.08)]
+    glass = tree.fixed_transform(cell.table.frame, cell.glass.frame)
     return tree, surfaces, [('glass', glass[0, 3], glass[1, 3], 0.04)]
 
 

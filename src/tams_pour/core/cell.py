@@ -19,7 +19,8 @@ from .errors import ConfigError
 from .geometry import Array
 from .robot_model import Joint, JointLimit, Link, Origin, Shape, Tree
 
-__all__ = ['CONFIG_DIR', 'DH', 'ArmLimits', 'Bottle', 'Cell', 'load_cell', 'load_bottles',
+__all__ = ['CONFIG_DIR', 'DH', 'ArmLimits', 'Bottle', 'Cell', 'GlassConfig', 'PlateConfig',
+           'FingerConfig', 'GripperConfig', 'BottleMount', 'load_cell', 'load_bottles',
            'cell_tree', 'bottle_tree']
 
 
@@ -112,13 +113,87 @@ class Bottle:
 
 
 @dataclass(frozen=True)
+class GlassConfig:
+    """The glass: frame at the inside bottom centre, z up (thesis 5.2, 5.4); metres."""
+
+    frame: str
+    outer_radius: float
+    inner_radius: float
+    height: float                 # outer height above the table (or its stand)
+    bottom_thickness: float
+    stand_height: float           # the upside-down cup it stands on (0: none)
+    stand_radius: float
+    markers: tuple[float, ...]    # pour markers 1-3: liquid heights above the glass frame
+
+    @property
+    def inner_height(self) -> float:
+        """Height of the rim above the glass frame (m)."""
+        return self.height - self.bottom_thickness
+
+    @property
+    def capacity(self) -> float:
+        """Volume (m^3) up to the rim."""
+        return math.pi * self.inner_radius ** 2 * self.inner_height
+
+    @property
+    def footprint_radius(self) -> float:
+        """Radius (m) of what stands on the table: the glass or its stand."""
+        return max(self.outer_radius, self.stand_radius)
+
+
+@dataclass(frozen=True)
+class PlateConfig:
+    """A horizontal plate: its frame on the top surface, z up; ``size`` (x, y, z) in m."""
+
+    frame: str
+    size: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class FingerConfig:
+    """The three fingers of the gripper: joints, angles (rad), speed (rad/s), geometry (m)."""
+
+    joints: tuple[str, ...]
+    open: float
+    closed: float
+    velocity: float
+    base_xyz: tuple[tuple[float, float, float], ...]   # finger bases in the palm frame
+    length: float
+
+
+@dataclass(frozen=True)
+class GripperConfig:
+    palm_frame: str
+    tool_frame: str
+    finger: FingerConfig
+
+
+@dataclass(frozen=True)
+class BottleMount:
+    """How the cell's bottle is held and where it stands when free."""
+
+    frame: str                    # the bottle frame on tf (its mouth)
+    home_frame: str               # stands upright on this frame's plate when free
+    grasp_tolerance: float        # m, gripper to grasp point for a grasp
+
+
+@dataclass(frozen=True)
 class Cell:
+    """The cell description, parsed once (``raw`` is the YAML, for the URDF generator)."""
+
     raw: dict
     bottle: Bottle
     joint_names: tuple[str, ...]
     limits: ArmLimits
     dh: DH
     prefix: str
+    world_frame: str
+    table: PlateConfig            # size (x, y, thickness)
+    scale: PlateConfig
+    glass: GlassConfig
+    gripper: GripperConfig
+    bottle_mount: BottleMount
+    mount_plate: PlateConfig      # the arm's pedestal, its frame at the base of the arm
 
     @property
     def base_frame(self) -> str:
@@ -126,7 +201,7 @@ class Cell:
 
     @property
     def tool_frame(self) -> str:
-        return str(self.raw['gripper']['tool_frame'])
+        return self.gripper.tool_frame
 
     @property
     def named_states(self) -> dict[str, Array]:
@@ -191,14 +266,44 @@ def load_cell(path: str | None = None, bottles_path: str | None = None) -> Cell:
         prefix = str(ur5.get('prefix', ''))
         joint_names = tuple(prefix + j for j in ur5['joints'])
         bottle_type = raw['bottle']['type']
-    except (KeyError, TypeError) as err:
+        parts = _parts(raw, prefix)
+    except (KeyError, TypeError, ValueError) as err:
         raise ConfigError(f'{path}: missing or bad entry {err}') from err
     bottles = load_bottles(bottles_path)
     if bottle_type not in bottles:
         raise ConfigError(f'{path}: bottle type {bottle_type!r} is not in the bottle table '
                          f'({sorted(bottles)})')
     return Cell(raw=raw, bottle=bottles[bottle_type], joint_names=joint_names, limits=limits,
-                dh=dh, prefix=prefix)
+                dh=dh, prefix=prefix, **parts)
+
+
+def _floats(values) -> tuple:
+    return tuple(float(v) for v in values)
+
+
+def _parts(raw: dict, prefix: str) -> dict:
+    """The typed parts of the cell YAML (KeyError/TypeError/ValueError where one is bad)."""
+    t, sc, g, gr, b = raw['table'], raw['scale'], raw['glass'], raw['gripper'], raw['bottle']
+    f = gr['finger']
+    plate = raw['ur5']['mount_plate']
+    return {
+        'world_frame': str(raw['world_frame']),
+        'table': PlateConfig(str(t['frame']), (float(t['size'][0]), float(t['size'][1]),
+                                               float(t['thickness']))),
+        'scale': PlateConfig(str(sc['frame']), _floats(sc['size'])),  # type: ignore[arg-type]
+        'glass': GlassConfig(str(g['frame']), float(g['outer_radius']), float(g['inner_radius']),
+                             float(g['height']), float(g['bottom_thickness']),
+                             float(g.get('stand_height', 0.0)),
+                             float(g.get('stand_radius', g['outer_radius'])),
+                             _floats(g.get('markers', ()))),
+        'gripper': GripperConfig(str(gr['palm_frame']), str(gr['tool_frame']), FingerConfig(
+            tuple(str(j) for j in f['joints']), float(f['open']), float(f['closed']),
+            float(f['velocity']), tuple(_floats(xyz) for xyz in f['base_xyz']),
+            float(f['link_size'][2]))),
+        'bottle_mount': BottleMount(str(b['frame']), str(b.get('home_frame', 'scale')),
+                                    float(b.get('grasp_tolerance', 0.03))),
+        'mount_plate': PlateConfig(prefix + 'mount_plate', _floats(plate['size'])),  # type: ignore[arg-type]
+    }
 
 
 # --------------------------------------------------------------------------------------------

@@ -156,7 +156,7 @@ class CollisionModel:
         p = cell.prefix
         capsules: list[Capsule] = []
         chain_links = [j.child for j in tree.chain(cell.base_frame, cell.tool_frame)]
-        palm = cell.raw['gripper']['palm_frame']
+        palm = cell.gripper.palm_frame
         finger_links = [j.child for j in tree.joints if j.parent == palm and j.kind == 'revolute']
         for link in [cell.base_frame] + chain_links + finger_links:
             for k, shape in enumerate(tree.link(link).visuals if tree.link(link).collision else ()):
@@ -183,27 +183,26 @@ class CollisionModel:
                            and frozenset((self.classes[i], self.classes[j])) not in SELF_EXCLUDED]
         self.self_pair_names = [f'{self.classes[i]}-{self.classes[j]}' for i, j in self.self_pairs]
         self.cylinders: list[VerticalCylinder] = []
-        plate = cell.raw['ur5']['mount_plate']
+        plate = cell.mount_plate.size
         base_in_table = self.table2base[:3, 3]
         self.cylinders.append(VerticalCylinder(
             'pedestal', float(base_in_table[0]), float(base_in_table[1]),
-            float(np.hypot(*plate['size'][:2]) / 2), -0.01, float(plate['size'][2]) - 0.02,
+            float(np.hypot(*plate[:2]) / 2), -0.01, plate[2] - 0.02,
             (p + 'upper_arm_link',), 0.005))
         if base2glass is not None:
             self.set_glass(base2glass, cell)
 
     def set_glass(self, base2glass: Array, cell: Cell) -> None:
-        g = cell.raw['glass']
+        g = cell.glass
         table2glass = self.table2base @ base2glass
         x, y, z = table2glass[:3, 3]
         self.cylinders = [c for c in self.cylinders if c.name != 'glass']
-        bottom = float(z - g['bottom_thickness'] - g.get('stand_height', 0.0))   # its stand
+        bottom = float(z - g.bottom_thickness - g.stand_height)          # its stand
         # hollow, open at the top: a neck over the opening is clear of it; humans pour with
         # the neck just over the rim, hence the small margin
         self.cylinders.append(VerticalCylinder(
-            'glass', float(x), float(y), float(g['outer_radius']), bottom,
-            float(z - g['bottom_thickness'] + g['height']), (), 0.003,
-            float(g['inner_radius']), float(z)))
+            'glass', float(x), float(y), g.outer_radius, bottom, float(z + g.inner_height), (),
+            0.003, g.inner_radius, float(z)))
 
     def segments(self, q: Array) -> tuple[Array, Array, Array]:
         """Capsule end points in the table frame (m, c, 3) twice and radii (c,)."""

@@ -28,10 +28,9 @@ class FingerGeometry:
 
     @classmethod
     def from_cell(cls, cell: Cell) -> FingerGeometry:
-        f = cell.raw['gripper']['finger']
-        offset = float(np.mean([abs(xyz[1]) for xyz in f['base_xyz']]))
-        return cls(float(f['open']), float(f['closed']), float(f['velocity']), offset,
-                   float(f['link_size'][2]))
+        f = cell.gripper.finger
+        offset = float(np.mean([abs(xyz[1]) for xyz in f.base_xyz]))
+        return cls(f.open, f.closed, f.velocity, offset, f.length)
 
     def contact_angle(self, radius: float) -> float:
         """Finger angle (rad) at which the tips touch a body of ``radius`` m."""

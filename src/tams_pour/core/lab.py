@@ -38,7 +38,19 @@ BAG_EPOCH = 1527840000.0             # 2018-06-01 08:00 UTC, the recordings' clo
 
 
 @dataclass(frozen=True)
+class ScaleModel:
+    """The lab's USB scale (kg, s): 1 g steps, a bias per recording, noise, a bounce."""
+
+    resolution: float
+    bias: float
+    noise: float
+    settle_time: float
+
+
+@dataclass(frozen=True)
 class Lab:
+    """The simulated recording lab of config/lab.yaml, parsed once (``raw`` is the YAML)."""
+
     raw: dict
     cell: Cell
     people: tuple[Person, ...]
@@ -46,6 +58,19 @@ class Lab:
     table2glass: Array
     glass: GlassGeometry                # in its own frame (world2glass = identity)
     markers: tuple[float, ...]
+    frames: tuple[str, str, str]        # world, table, glass
+    topics: tuple[str, str]             # pose, weight
+    pose_rate: float                    # Hz
+    weight_rate: float                  # Hz
+    scale: ScaleModel
+    scale_in_glass: tuple[float, float, float]   # m, the weighing plate in the glass frame
+    motion_capture_noise: float         # m
+    fill: tuple[float, float]           # kg of liquid after a refill
+    empty_below: float                  # kg: a bottle with less is refilled
+    rest: tuple[float, float]           # s on the scale between pours
+    configurations: tuple[int, ...]     # of the recordings, in turn
+    bottles: tuple[int, ...]            # emptied per recording, in turn
+    failures: tuple[tuple[str, float], ...]   # (kind, probability per pour)
 
     @property
     def world2glass(self) -> Array:
@@ -59,7 +84,7 @@ class Lab:
     @property
     def scale_top(self) -> Array:
         """Mouth of the bottle standing on the scale, in the glass frame."""
-        return np.array(self.raw['scale_in_glass'], dtype=float) + [0, 0, self.cell.bottle.height]
+        return np.array(self.scale_in_glass) + [0, 0, self.cell.bottle.height]
 
 
 def load_lab(path: str | None = None, cell: Cell | None = None) -> Lab:
@@ -70,19 +95,33 @@ def load_lab(path: str | None = None, cell: Cell | None = None) -> Lab:
     except (OSError, yaml.YAMLError) as err:
         raise ConfigError(f'{path}: cannot read the lab description ({err})') from err
     cell = cell or load_cell()
-    g = cell.raw['glass']
     try:
         people = tuple(Person(**p) for p in raw['people'])
         w2t = raw['world_to_table']
         t2g = raw['table_to_glass']
         world2table = transform_from_xyz_rpy(w2t['xyz'], w2t['rpy'])
         table2glass = transform_from_xyz_rpy(t2g['xyz'], t2g['rpy'])
-    except (KeyError, TypeError) as err:
+        s, rec = raw['scale'], raw['recordings']
+        return Lab(raw, cell, people, world2table, table2glass,
+                   GlassGeometry.of(np.eye(4), cell.glass), cell.glass.markers,
+                   frames=(str(raw['frames']['world']), str(raw['frames']['table']),
+                           str(raw['frames']['glass'])),
+                   topics=(str(raw['topics']['pose']), str(raw['topics']['weight'])),
+                   pose_rate=float(raw['pose_rate']), weight_rate=float(raw['weight_rate']),
+                   scale=ScaleModel(float(s['resolution']), float(s['bias']), float(s['noise']),
+                                    float(s['settle_time'])),
+                   scale_in_glass=(float(raw['scale_in_glass'][0]),
+                                   float(raw['scale_in_glass'][1]),
+                                   float(raw['scale_in_glass'][2])),
+                   motion_capture_noise=float(raw['motion_capture_noise']),
+                   fill=(float(raw['fill'][0]), float(raw['fill'][1])),
+                   empty_below=float(raw['empty_below']),
+                   rest=(float(raw['rest'][0]), float(raw['rest'][1])),
+                   configurations=tuple(int(c) for c in rec['configurations']),
+                   bottles=tuple(int(b) for b in rec['bottles']),
+                   failures=tuple((str(k), float(v)) for k, v in raw['failures'].items()))
+    except (KeyError, TypeError, ValueError, IndexError) as err:
         raise ConfigError(f'{path}: missing or bad entry {err}') from err
-    inner_height = float(g['height']) - float(g['bottom_thickness'])
-    glass = GlassGeometry(np.eye(4), float(g['inner_radius']), inner_height)
-    return Lab(raw, cell, people, world2table, table2glass, glass,
-               tuple(float(m) for m in g['markers']))
 
 
 @dataclass(frozen=True)
@@ -101,8 +140,7 @@ def plan_recordings(lab: Lab, seed: int, n_bags: int = 13,
                     configurations: list[int] | None = None,
                     n_people: int | None = None) -> list[RecordingPlan]:
     """The data set: ``n_bags`` recordings cycling through the configurations and people."""
-    rec = lab.raw['recordings']
-    configs = [c for c in rec['configurations'] if not configurations or c in configurations]
+    configs = [c for c in lab.configurations if not configurations or c in configurations]
     if configurations:
         unknown = sorted(set(configurations) - set(CONFIGURATIONS))
         if unknown:
@@ -113,7 +151,7 @@ def plan_recordings(lab: Lab, seed: int, n_bags: int = 13,
     people = lab.people[:n_people] if n_people else lab.people
     if not people:
         raise ValueError('at least one person is needed')
-    bottles = rec['bottles']
+    bottles = lab.bottles
     children = np.random.SeedSequence(seed).spawn(n_bags)
     plans = []
     used: dict[str, int] = {}
@@ -185,8 +223,8 @@ class _Timeline:
 def _scale_readings(lab: Lab, rng: np.random.Generator, load: list, t0: float,
                     t1: float) -> tuple[Array, Array]:
     """10 Hz readings (kg) of the load intervals, with bounce, bias, noise and resolution."""
-    s = lab.raw['scale']
-    rate = float(lab.raw['weight_rate'])
+    s = lab.scale
+    rate = lab.weight_rate
     t = np.arange(t0 + rng.uniform(0, 1 / rate), t1, 1 / rate)
     value = np.zeros_like(t)
     starts = np.array([iv[0] for iv in load])
@@ -194,7 +232,7 @@ def _scale_readings(lab: Lab, rng: np.random.Generator, load: list, t0: float,
         inside = (t >= a) & (t < b)
         value[inside] = kg + extra
     # putting the bottle down: a short bounce at the start of each rest that follows a lift
-    settle = float(s['settle_time'])
+    settle = s.settle_time
     lifted = [(a, kg) for (a, b, kg, _), prev in zip(load[1:], load[:-1]) if prev[1] < a - 1e-9]
     for a, kg in lifted:
         inside = (t >= a) & (t < a + settle)
@@ -205,11 +243,11 @@ def _scale_readings(lab: Lab, rng: np.random.Generator, load: list, t0: float,
         if nxt > b + 1e-9:
             inside = (t >= b - 0.15) & (t < b)
             value[inside] *= (b - t[inside]) / 0.15
-    bias = rng.uniform(-1, 1) * float(s['bias'])
-    noisy = value + bias + rng.normal(0, float(s['noise']), len(t))
-    resolution = float(s['resolution'])
+    bias = rng.uniform(-1, 1) * s.bias
+    noisy = value + bias + rng.normal(0, s.noise, len(t))
+    resolution = s.resolution
     reading = np.round(noisy / resolution) * resolution
-    reading[value == 0] = np.round(rng.normal(0, float(s['noise']), int(np.sum(value == 0)))
+    reading[value == 0] = np.round(rng.normal(0, s.noise, int(np.sum(value == 0)))
                                    / resolution) * resolution
     return t, reading
 
@@ -220,12 +258,12 @@ def simulate_recording(plan: RecordingPlan, lab: Lab) -> tuple[Recording, list[M
     cfg = CONFIGURATIONS[plan.configuration]
     bottle = lab.cell.bottle
     model = BottleModel(bottle, spout=cfg.spout)
-    dt = 1.0 / float(lab.raw['pose_rate'])
+    dt = 1.0 / lab.pose_rate
     timeline = _Timeline(dt, plan.start)
     home = lab.scale_top
-    fill_low, fill_high = lab.raw['fill']
-    rest_low, rest_high = lab.raw['rest']
-    fail = lab.raw['failures']
+    fill_low, fill_high = lab.fill
+    rest_low, rest_high = lab.rest
+    fail = dict(lab.failures)
     empty_mass = bottle.empty_mass
     liquid = rng.uniform(fill_low, fill_high)
     timeline.rest(home, 2.0, empty_mass + liquid)
@@ -247,7 +285,7 @@ def simulate_recording(plan: RecordingPlan, lab: Lab) -> tuple[Recording, list[M
         intent = PourIntent(math.inf if last else target, cfg,
                             None if failure == 'scale_bump' else failure)
         motion = synthesize_pour(rng, plan.person, intent, model, lab.glass,
-                                 home, liquid, float(lab.raw['pose_rate']))
+                                 home, liquid, lab.pose_rate)
         start, end = timeline.motion(motion)
         liquid = motion.liquid_after
         on_scale = empty_mass + liquid
@@ -272,7 +310,7 @@ def simulate_recording(plan: RecordingPlan, lab: Lab) -> tuple[Recording, list[M
                    'person': plan.person.name, 'last_of_bottle': bool(last),
                    'unusual': failure == 'unusual', 'scale_bump': failure == 'scale_bump',
                    'max_tilt_deg': round(math.degrees(motion.max_tilt), 1)}))
-        if liquid < float(lab.raw['empty_below']) or last:
+        if liquid < lab.empty_below or last:
             emptied += 1
             if emptied < plan.bottles:
                 new = rng.uniform(fill_low, fill_high)
@@ -283,7 +321,7 @@ def simulate_recording(plan: RecordingPlan, lab: Lab) -> tuple[Recording, list[M
     t = np.concatenate(timeline.times)
     glass2mouth_p = np.vstack(timeline.pos)
     glass2mouth_q = np.vstack(timeline.quat)
-    noise = float(lab.raw['motion_capture_noise'])
+    noise = lab.motion_capture_noise
     glass2mouth_p = glass2mouth_p + rng.normal(0, noise, glass2mouth_p.shape)
     world2glass = lab.world2glass
     R = world2glass[:3, :3]
@@ -292,5 +330,5 @@ def simulate_recording(plan: RecordingPlan, lab: Lab) -> tuple[Recording, list[M
     weight_time, weight = _scale_readings(lab, rng, timeline.load, plan.start, timeline.now)
     recording = Recording(t, np.hstack([position, quaternion]), weight_time, weight,
                           world2glass, lab.world2table,
-                          tuple(lab.raw['frames'][k] for k in ('world', 'table', 'glass')))
+                          lab.frames)
     return recording, truths

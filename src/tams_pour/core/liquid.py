@@ -67,7 +67,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .cell import Bottle
+from .cell import Bottle, GlassConfig
 from .geometry import Array
 
 __all__ = ['LiquidParameters', 'GlassGeometry', 'BottleModel', 'PourResult', 'simulate_pour',
@@ -98,6 +98,11 @@ class GlassGeometry:
     @property
     def capacity(self) -> float:
         return float(np.pi * self.inner_radius ** 2 * self.height)
+
+    @classmethod
+    def of(cls, world2glass: Array, glass: GlassConfig) -> GlassGeometry:
+        """The cell's glass (its inner radius and rim height) at ``world2glass`` (4, 4)."""
+        return cls(np.asarray(world2glass, dtype=float), glass.inner_radius, glass.inner_height)
 
 
 @functools.lru_cache(maxsize=16)

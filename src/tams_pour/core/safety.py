@@ -14,13 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .cell import Cell
 from .errors import PourError, RequestRefused
 from .geometry import Array, rotation_z
 from .gripper_simulation import FingerGeometry
+from .robot_model import Tree
 
 __all__ = ['RequestRefused', 'SafetyConfig', 'Surface', 'Deadline', 'BudgetExceeded',
            'upright_glass', 'check_amounts', 'check_motion_valid', 'check_release',
-           'bottle_held', 'check_planning_limits', 'check_smooth_request']
+           'bottle_held', 'check_planning_limits', 'check_smooth_request', 'release_surfaces']
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,14 @@ def check_motion_valid(motion_id: int, valid: bool, failure: str, allow: bool) -
     if not valid and not allow:
         raise RequestRefused(f'motion {motion_id} is marked invalid by the extractor '
                              f'({failure or "no reason"}); set ~allow_invalid_motions to replay it')
+
+
+def release_surfaces(cell: Cell, tree: Tree) -> list[Surface]:
+    """Where the cell's bottle can stand: the table top and the scale's weighing plate."""
+    table, scale = cell.table, cell.scale
+    return [Surface('table', np.eye(4), table.size[0] / 2, table.size[1] / 2),
+            Surface('scale', tree.fixed_transform(table.frame, scale.frame), scale.size[0] / 2,
+                    scale.size[1] / 2)]
 
 
 def check_release(table2bottom: Array, surfaces: Sequence[Surface], keep_out: Sequence[tuple],

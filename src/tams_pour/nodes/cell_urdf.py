@@ -27,7 +27,7 @@ def main(argv=None) -> None:
         cell = load_cell(args.cell_config, args.bottles_config)
     except ValueError as err:
         sys.exit(f'cell_urdf: {err}')
-    tree = bottle_tree(cell.bottle, cell.raw['bottle']['frame']) if args.bottle else cell_tree(cell)
+    tree = bottle_tree(cell.bottle, cell.bottle_mount.frame) if args.bottle else cell_tree(cell)
     text = urdf_from_tree(tree)
     if args.output:
         write_text_atomic(args.output, text)

@@ -59,9 +59,9 @@ def main(argv=None) -> None:
     if args.pour is not None:
         pour_pngs(args, motions, plots)
         return
-    glass_cfg = load_lab().cell.raw['glass']
-    glass = plots.GlassDrawing(float(glass_cfg['outer_radius']), float(glass_cfg['height']),
-                               float(glass_cfg['bottom_thickness']))
+    glass_cfg = load_lab().cell.glass
+    glass = plots.GlassDrawing(glass_cfg.outer_radius, glass_cfg.height,
+                               glass_cfg.bottom_thickness)
     written = []
     for bag in sorted({m.meta.source_bag for m in motions}):
         chosen = [m for m in motions if m.meta.source_bag == bag]

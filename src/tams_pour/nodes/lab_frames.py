@@ -22,7 +22,7 @@ def main() -> None:
         rospy.logfatal('lab_frames: %s', err)
         raise SystemExit(1) from err
     cell = lab.cell
-    world, table, glass = cell.raw['world_frame'], cell.frame('table'), cell.frame('glass')
+    world, table, glass = cell.world_frame, cell.table.frame, cell.glass.frame
     broadcaster = tf2_ros.StaticTransformBroadcaster()
     stamp = rospy.Time.now()
     broadcaster.sendTransform([stamped_transform(world, table, lab.world2table, stamp),

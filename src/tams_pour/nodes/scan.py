@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> None:
     pourer = Pourer(cell)
     q0 = cell.named_states['pour_default']
     params = PourParameters(kernels=args.kernels)
-    glass_radius = float(cell.raw['glass']['outer_radius'])
+    glass_radius = cell.glass.outer_radius
     if args.id is not None:
         if args.id not in motions:
             sys.exit(f'scan: unknown motion id {args.id}')

@@ -40,16 +40,16 @@ class SimGripperNode:
         self.cell = cell
         self.table = cell.frame('table')
         self.tool = cell.tool_frame
-        self.bottle_frame = cell.raw['bottle']['frame']
-        self.fingers = list(cell.raw['gripper']['finger']['joints'])
+        self.bottle_frame = cell.bottle_mount.frame
+        self.fingers = list(cell.gripper.finger.joints)
         self.buffer = tf2_ros.Buffer()
         self.listener = tf2_ros.TransformListener(self.buffer)
-        home_frame = cell.raw['bottle'].get('home_frame', 'scale')
+        home_frame = cell.bottle_mount.home_frame
         table2home = cell_tree(cell).fixed_transform(self.table, cell.frame(home_frame))
         self.sim = SimulatedGripper(
             FingerGeometry.from_cell(cell), cell.bottle, self.table, self.tool,
             _bottle_home(cell, table2home), grasped=param('start_grasped', True),
-            grasp_tolerance=float(cell.raw['bottle'].get('grasp_tolerance', 0.03)))
+            grasp_tolerance=cell.bottle_mount.grasp_tolerance)
         self._lock = threading.Lock()
         self.joint_pub = rospy.Publisher('joint_states', JointState, queue_size=10)
         self.tf_pub = tf2_ros.TransformBroadcaster()

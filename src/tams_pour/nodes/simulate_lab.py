@@ -40,8 +40,7 @@ def _simulate(args: tuple) -> tuple[str, list, int, float]:
     lab = load_lab(lab_path)
     started = time.time()
     recording, truths = simulate_recording(plan, lab)
-    write_recording(os.path.join(out, plan.path), recording, lab.raw['topics']['pose'],
-                    lab.raw['topics']['weight'])
+    write_recording(os.path.join(out, plan.path), recording, *lab.topics)
     return plan.path, [t.to_json() for t in truths], len(recording.pose_time), time.time() - started
 
 

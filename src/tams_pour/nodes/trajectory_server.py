@@ -59,11 +59,10 @@ class TrajectoryServer:
         self.marker_pub = rospy.Publisher(config.marker_topic, MarkerArray, queue_size=2,
                                           latch=True)
         lab = load_lab(config.lab_config or None)
-        glass = lab.cell.raw['glass']
-        self.scene = scene_markers(
-            'glass', float(glass['outer_radius']), float(glass['height']),
-            float(glass['bottom_thickness']), table_z=-float(lab.raw['table_to_glass']['xyz'][2]),
-            scale_xyz=lab.raw['scale_in_glass'])
+        glass = lab.cell.glass
+        self.scene = scene_markers(glass.frame, glass.outer_radius, glass.height,
+                                   glass.bottom_thickness, table_z=-float(lab.table2glass[2, 3]),
+                                   scale_xyz=lab.scale_in_glass)
         self.smooth_service = rospy.Service('/smooth', Smooth, self.on_smooth)
         self.show = actionlib.SimpleActionServer('/showTrajectory', ShowTrajectoryAction,
                                                  self.on_show, auto_start=False)

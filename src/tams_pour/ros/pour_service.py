@@ -48,12 +48,12 @@ from ..core.planning import PlanningError, Pourer, PourParameters, PourPlan
 from ..core.safety import (
     RequestRefused,
     SafetyConfig,
-    Surface,
     bottle_held,
     check_amounts,
     check_motion_valid,
     check_planning_limits,
     check_release,
+    release_surfaces,
     upright_glass,
 )
 from ..core.timing import PlanningTimeError
@@ -95,13 +95,11 @@ class PourService:
         self.arm = ArmClient(cell.joint_names, cell.limits, config.action_ns,
                              driver_timeout=safety.driver_timeout)
         self.fingers = FingerGeometry.from_cell(cell)
-        self.finger_joints = list(cell.raw['gripper']['finger']['joints'])
+        self.finger_joints = list(cell.gripper.finger.joints)
         self._finger_angles: dict = {}
         self._finger_sub = rospy.Subscriber('/joint_states', JointState, self._on_joint_states,
                                             queue_size=20)
-        g = cell.raw['glass']
-        self.glass_capacity_g = GlassGeometry(np.eye(4), float(g['inner_radius']), float(
-            g['height']) - float(g['bottom_thickness'])).capacity * 1e6     # water, g
+        self.glass_capacity_g = cell.glass.capacity * 1e6                  # of water, g
         self.marker_pub = rospy.Publisher('/tams_pour/pour_markers', MarkerArray, queue_size=2,
                                           latch=True)
         self.plan_pub = rospy.Publisher('/tams_pour/planned_trajectory', JointTrajectoryMsg,
@@ -158,16 +156,10 @@ class PourService:
         bottle = self.cell.bottle
         table2bottom = table2tool @ self.pourer.tool2mouth @ transform_from(
             np.eye(3), [0.0, 0.0, -bottle.height])
-        tree = self.pourer.tree
-        table = self.cell.frame('table')
-        t, sc = self.cell.raw['table'], self.cell.raw['scale']
-        surfaces = [Surface('table', np.eye(4), t['size'][0] / 2, t['size'][1] / 2),
-                    Surface('scale', tree.fixed_transform(table, self.cell.frame('scale')),
-                            sc['size'][0] / 2, sc['size'][1] / 2)]
         glass = self.pourer.table2base @ self.pourer.base2glass
-        g = self.cell.raw['glass']
-        radius = float(max(g['outer_radius'], g.get('stand_radius', 0.0)))
-        return check_release(table2bottom, surfaces, [('glass', glass[0, 3], glass[1, 3], radius)],
+        return check_release(table2bottom, release_surfaces(self.cell, self.pourer.tree),
+                             [('glass', glass[0, 3], glass[1, 3],
+                               self.cell.glass.footprint_radius)],
                              bottle.body_radius, self.safety.release_height,
                              self.safety.release_tilt)
 
@@ -325,11 +317,9 @@ class PourService:
 
     def evaluate(self, motion: Motion, plan: PourPlan, t, q, qd) -> dict:
         limits = executed_limits(t, q, qd, self.cell.limits)
-        world2base = self.lookup(self.cell.raw['world_frame'], self.cell.base_frame)
+        world2base = self.lookup(self.cell.world_frame, self.cell.base_frame)
         world2glass = world2base @ self.pourer.base2glass
-        g = self.cell.raw['glass']
-        glass = GlassGeometry(world2glass, float(g['inner_radius']),
-                              float(g['height']) - float(g['bottom_thickness']))
+        glass = GlassGeometry.of(world2glass, self.cell.glass)
         path = mouth_path(self.kin, q, world2base, self.pourer.tool2mouth, self.cell.tool_frame)
         initial = max(motion.meta.initial_mass, 0.0)
         model = poured_with(self.cell.bottle, motion)
