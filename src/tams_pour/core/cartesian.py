@@ -26,7 +26,8 @@ from .geometry import (
 from .kinematics import TWO_PI, UR5Kinematics
 from .safety import Deadline
 
-__all__ = ['CartesianPath', 'interpolate_poses', 'follow_branches', 'cartesian_path']
+__all__ = ['CartesianPath', 'interpolate_poses', 'follow_branches', 'cartesian_paths',
+           'cartesian_path']
 
 
 @dataclass(frozen=True)
@@ -155,30 +156,44 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
     return last, q, reasons
 
 
+def cartesian_paths(kin: UR5Kinematics, base2tool: Array, t: Array, starts: Array,
+                    collision: CollisionModel | None = None, link: str = 's_model_tool0',
+                    eef_step: float = 0.01, jump_threshold: float = 5.0,
+                    max_joint_step: float = 0.35,
+                    deadline: Deadline | None = None) -> list[CartesianPath]:
+    """Follow tool poses (n, 4, 4) at times t (n,) from each IK solution ``starts`` (k, 6) of
+    the first pose at once (see the module docstring), every state checked for collisions.
+    ``max_joint_step`` (rad) is the absolute jump threshold per joint between consecutive
+    poses. The planner and the reachability scan both judge a rotation with this function."""
+    times, poses, source = interpolate_poses(t, base2tool, eef_step)
+    ends, followed, reasons = follow_branches(kin, link, poses, np.atleast_2d(starts), times,
+                                              max_joint_step, jump_threshold, deadline)
+    paths = []
+    for j, (last, reason) in enumerate(zip(ends, reasons)):
+        last = int(last)
+        q = followed[j, :last + 1]
+        if collision is not None and len(q):
+            hit = collision.colliding(q)
+            if hit.any():
+                first = int(np.argmax(hit))
+                clearance, what = collision.clearance(q[first:first + 1])
+                reason = (f'collision with the {what[0]} at t = {times[first]:.3f} s '
+                          f'(clearance {clearance[0] * 1000:.0f} mm)')
+                last = first - 1
+                q = q[:max(last + 1, 1)]
+        achieved = source[:last + 1]
+        reached = int(achieved[achieved >= 0].max()) if np.any(achieved >= 0) else 0
+        fraction = reached / max(len(t) - 1, 1)
+        paths.append(CartesianPath(times[:len(q)], q, source[:len(q)], float(fraction),
+                                   '' if fraction >= 1 else reason))
+    return paths
+
+
 def cartesian_path(kin: UR5Kinematics, base2tool: Array, t: Array, q_start: Array,
                    collision: CollisionModel | None = None, link: str = 's_model_tool0',
                    eef_step: float = 0.01, jump_threshold: float = 5.0,
                    max_joint_step: float = 0.35,
                    deadline: Deadline | None = None) -> CartesianPath:
-    """Follow tool poses (n, 4, 4) at times t (n,) from the IK solution ``q_start`` (6,) of
-    the first pose (see the module docstring). ``max_joint_step`` (rad) is the absolute jump
-    threshold per joint between consecutive poses."""
-    times, poses, source = interpolate_poses(t, base2tool, eef_step)
-    ends, followed, reasons = follow_branches(kin, link, poses, np.asarray(q_start)[None], times,
-                                              max_joint_step, jump_threshold, deadline)
-    last, reason = int(ends[0]), reasons[0]
-    q = followed[0, :last + 1]
-    if collision is not None and len(q):
-        hit = collision.colliding(q)
-        if hit.any():
-            first = int(np.argmax(hit))
-            clearance, what = collision.clearance(q[first:first + 1])
-            reason = (f'collision with the {what[0]} at t = {times[first]:.3f} s '
-                      f'(clearance {clearance[0] * 1000:.0f} mm)')
-            last = first - 1
-            q = q[:max(last + 1, 1)]
-    achieved = source[:last + 1]
-    reached = int(achieved[achieved >= 0].max()) if np.any(achieved >= 0) else 0
-    fraction = reached / max(len(t) - 1, 1)
-    return CartesianPath(times[:len(q)], q, source[:len(q)], float(fraction),
-                         '' if fraction >= 1 else reason)
+    """The Cartesian path from one IK solution ``q_start`` (6,) of the first pose."""
+    return cartesian_paths(kin, base2tool, t, np.asarray(q_start)[None], collision, link,
+                           eef_step, jump_threshold, max_joint_step, deadline)[0]

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .cartesian import CartesianPath, cartesian_path
+from .cartesian import CartesianPath, cartesian_paths
 from .cell import ArmLimits, Cell, cell_tree
 from .collision import CollisionModel
 from .errors import PlanningError
@@ -50,6 +50,7 @@ from .timing import (
     follow_timeline,
     move_to,
 )
+from .transport import rrt_connect, straight_path
 
 __all__ = ['PourParameters', 'PourPlan', 'PlanningError', 'Pourer', 'Fidelity',
            'pour_segment', 'regrasp']
@@ -199,9 +200,6 @@ class PourPlan:
         return float(self.approach.t[-1])
 
 
-Check = Callable[[Array], Mask]
-
-
 class Pourer:
     """Plans pours for the cell (see the module docstring)."""
 
@@ -265,20 +263,25 @@ class Pourer:
                                seed: Array, side: float = 1.0,
                                deadline: Deadline | None = None):
         """All IK starts of one rotation: (glass2mouth, [(q_start, CartesianPath or None,
-        reason)] best first, why the first pose is unreachable or '')."""
+        reason)] best first, why the first pose is unreachable or ''). The one judgement of a
+        rotation, used by the planner and the reachability scan alike."""
         glass2mouth = regrasp(rotate_about_z(segment.transforms(), angle), side)
         poses = self.tool_poses(glass2mouth)
-        starts = self.kin.ik(poses[0], self.tool, seed=seed)
+        ik = self.kin.ik(poses[0], self.tool, seed=seed)
+        starts = ik.solutions(0)
+        if not len(starts):
+            return glass2mouth, [], f'first pose unreachable: {ik.why(0)}'
+        free = ~self.collision.colliding(starts)
+        paths = iter(cartesian_paths(self.kin, poses, segment.time, starts[free], self.collision,
+                                     self.tool, params.eef_step, deadline=deadline)
+                     if free.any() else [])
         results: list[tuple[Array, CartesianPath | None, str]] = []
-        for q0 in starts.solutions(0):
-            if self.collision.colliding(q0[None])[0]:
+        for q0, ok in zip(starts, free):
+            if not ok:
                 results.append((q0, None, 'the first pose collides'))
                 continue
-            path = cartesian_path(self.kin, poses, segment.time, q0, self.collision, self.tool,
-                                  params.eef_step, deadline=deadline)
+            path = next(paths)
             results.append((q0, path, path.reason))
-        if not len(starts.solutions(0)):
-            return glass2mouth, [], f'first pose unreachable: {starts.why(0)}'
         return glass2mouth, results, ''
 
     def plan(self, motion: Motion, q_current: Array, params: PourParameters = PourParameters(),
@@ -408,7 +411,10 @@ class Pourer:
 
         def ok(q: Array) -> Mask:
             return self.transport_ok(q, tolerance, params.max_height)
-        candidates = (lambda: self._straight(a, b, ok), lambda: self._rrt(a, b, ok, deadline, rng))
+        lower = np.maximum(self.cell.limits.lower, np.minimum(a, b) - 1.5)
+        upper = np.minimum(self.cell.limits.upper, np.maximum(a, b) + 1.5)
+        candidates = (lambda: straight_path(a, b, ok),
+                      lambda: rrt_connect(a, b, ok, lower, upper, rng, deadline))
         for candidate in candidates:         # RRT-Connect only where the straight line fails
             path = candidate()
             if path is None:
@@ -429,74 +435,3 @@ class Pourer:
     def _tilt(self, q: Array) -> float:
         """Angle (rad) of the bottle axis (tool z) from the table vertical."""
         return float(np.arccos(np.clip(self._table2tool(q)[2, 2], -1, 1)))
-
-    @staticmethod
-    def _edge(a: Array, b: Array, resolution: float = 0.02) -> Array:
-        n = max(2, int(np.ceil(np.abs(b - a).max() / resolution)) + 1)
-        s = np.linspace(0, 1, n)[:, None]
-        return a + s * (b - a)
-
-    def _straight(self, a: Array, b: Array, ok: Check) -> list | None:
-        return [a, b] if np.all(ok(self._edge(a, b))) else None
-
-    def _rrt(self, a: Array, b: Array, ok: Check, deadline: Deadline, rng: np.random.Generator,
-             iterations: int = 600, step: float = 0.3) -> list | None:
-        """RRT-Connect in joint space with the constraint check on every edge, shortcut."""
-        lower = np.maximum(self.cell.limits.lower, np.minimum(a, b) - 1.5)
-        upper = np.minimum(self.cell.limits.upper, np.maximum(a, b) + 1.5)
-        trees = [([a], [-1]), ([b], [-1])]
-
-        def extend(tree, target):
-            nodes, parents = tree
-            near = int(np.argmin(np.abs(np.asarray(nodes) - target).max(axis=1)))
-            delta = target - nodes[near]
-            dist = np.abs(delta).max()
-            new = target if dist <= step else nodes[near] + delta * (step / dist)
-            if not np.all(ok(self._edge(nodes[near], new))):
-                return None
-            nodes.append(new)
-            parents.append(near)
-            return len(nodes) - 1
-
-        def branch(tree, index):
-            nodes, parents = tree
-            out = []
-            while index != -1:
-                out.append(nodes[index])
-                index = parents[index]
-            return out
-
-        for k in range(iterations):
-            deadline.check('searching a transport path (RRT-Connect)')
-            sample = rng.uniform(lower, upper)
-            grow, other = trees[k % 2], trees[(k + 1) % 2]
-            new = extend(grow, sample)
-            if new is None:
-                continue
-            target = grow[0][new]
-            while True:                                   # connect the other tree greedily
-                reached = extend(other, target)
-                if reached is None:
-                    break
-                if np.abs(other[0][reached] - target).max() < 1e-9:
-                    first = branch(grow, new)[::-1]
-                    second = branch(other, reached)
-                    path = first + second[1:]
-                    if k % 2 == 1:
-                        path = path[::-1]
-                    return self._shortcut(path, ok, rng)
-        return None
-
-    def _shortcut(self, path: list, ok: Check, rng: np.random.Generator,
-                  tries: int = 60) -> list:
-        path = list(path)
-        for _ in range(tries):
-            if len(path) <= 2:
-                break
-            i, j = sorted(rng.choice(len(path), 2, replace=False))
-            if j - i < 2:
-                continue
-            if np.all(ok(self._edge(path[i], path[j]))):
-                path = path[:i + 1] + path[j:]
-        return path
-

@@ -4,8 +4,9 @@ For every rotation of the motion about the glass axis (0-359 deg): can the arm r
 pose, and how much of the motion does the Cartesian path achieve from the best IK solution of
 it (plan completion). All IK solutions of a rotation come from one vectorised solve and all
 starts are followed at once (:func:`~tams_pour.core.cartesian.follow_branches`, the branch
-continuity and jump tests of the Cartesian path); collisions are checked on every
-``collision_stride``-th pose of the followed paths.
+continuity and jump tests of the Cartesian path), and every state is checked for collisions:
+each rotation is judged by the planner's own :meth:`~tams_pour.core.planning.Pourer.
+cartesian_for_rotation`, so the scan and the planner agree on every rotation.
 """
 from __future__ import annotations
 
@@ -15,10 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cartesian import follow_branches, interpolate_poses
-from .geometry import Array, rotate_about_z
+from .geometry import Array
 from .motion import Motion
-from .planning import Pourer, PourParameters, regrasp
+from .planning import Pourer, PourParameters
 
 __all__ = ['RotationResult', 'Scan', 'scan_rotations']
 
@@ -60,7 +60,6 @@ class Scan:
 
 def scan_rotations(pourer: Pourer, motion: Motion, q_seed: Array,
                    params: PourParameters = PourParameters(), step_deg: float = 1.0,
-                   collision_stride: int = 3,
                    progress: Callable[[int, int], None] | None = None) -> Scan:
     """Completion of the motion's pour segment for rotations 0, step, ... < 360 deg."""
     segment = pourer.prepare(motion, params)
@@ -69,25 +68,16 @@ def scan_rotations(pourer: Pourer, motion: Motion, q_seed: Array,
     for k, angle in enumerate(angles):
         best_completion, best_achieved, reachable = 0.0, np.zeros(len(segment), dtype=bool), False
         for side in (1.0, -1.0):
-            glass2mouth = regrasp(rotate_about_z(segment.transforms(), angle), side)
-            tool = pourer.tool_poses(glass2mouth)
-            times, poses, source = interpolate_poses(segment.time, tool, params.eef_step)
-            starts = pourer.kin.ik(poses[0], pourer.tool, seed=q_seed).solutions(0)
-            if len(starts):
-                starts = starts[~pourer.collision.colliding(starts)]
-            if not len(starts):
-                continue
-            reachable = True
-            last, q, _ = follow_branches(pourer.kin, pourer.tool, poses, starts, times)
-            for j in range(len(starts)):
-                check = np.arange(0, last[j] + 1, collision_stride)
-                hit = pourer.collision.colliding(q[j, check])
-                end = int(check[np.argmax(hit)]) - 1 if hit.any() else int(last[j])
-                reached = source[:end + 1]
-                done = int(reached[reached >= 0].max()) if np.any(reached >= 0) else 0
-                completion = done / max(len(segment) - 1, 1)
-                if completion > best_completion:
-                    best_completion = completion
+            _, results, _ = pourer.cartesian_for_rotation(segment, float(angle), params, q_seed,
+                                                          side)
+            for _, path, _ in results:
+                if path is None:
+                    continue
+                reachable = True
+                reached = path.source[path.source >= 0]
+                done = int(reached.max()) if len(reached) else 0
+                if path.fraction > best_completion:
+                    best_completion = path.fraction
                     best_achieved = np.arange(len(segment)) <= done
         scan.results.append(RotationResult(float(angle), reachable, best_completion,
                                            best_achieved))

@@ -1,0 +1,75 @@
+"""The reachability scan (thesis 7.3, figs. 7.10-7.12) agrees with the planner on every
+rotation: its completions equal a slow reference that follows each IK start alone with the
+planner's Cartesian path, collisions checked on every state."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from tams_pour.core.cartesian import cartesian_path
+from tams_pour.core.extraction import extract_recording
+from tams_pour.core.geometry import rotate_about_z
+from tams_pour.core.lab import load_lab, plan_recordings, simulate_recording
+from tams_pour.core.planning import Pourer, PourParameters, regrasp
+from tams_pour.core.reachability import scan_rotations
+
+
+@pytest.fixture(scope='module')
+def setup(cell):
+    lab = load_lab()
+    plan = plan_recordings(lab, 3, 1, [1])[0]
+    rec, _ = simulate_recording(replace(plan, bottles=1), lab)
+    motion = next(m.motion for m in extract_recording(rec, bag=plan.path, configuration=1)
+                  if m.valid)
+    pourer = Pourer(cell)
+    # the glass 0.35 m along the table's x, near the edge of the arm's reach: some rotations
+    # cannot be completed there
+    shift = np.eye(4)
+    shift[0, 3] = 0.35
+    pourer.set_glass(pourer.base2table @ shift @ pourer.table2base @ pourer.base2glass)
+    return pourer, motion
+
+
+def reference(pourer, segment, angle, params, seed):
+    """Best completion of one rotation, every IK start followed on its own."""
+    best, reachable = 0.0, False
+    for side in (1.0, -1.0):
+        poses = pourer.tool_poses(regrasp(rotate_about_z(segment.transforms(), angle), side))
+        for q0 in pourer.kin.ik(poses[0], pourer.tool, seed=seed).solutions(0):
+            if pourer.collision.colliding(q0[None])[0]:
+                continue
+            reachable = True
+            path = cartesian_path(pourer.kin, poses, segment.time, q0, pourer.collision,
+                                  pourer.tool, params.eef_step)
+            best = max(best, path.fraction)
+    return reachable, best
+
+
+def test_the_scan_agrees_with_a_start_by_start_reference(setup, cell):
+    pourer, motion = setup
+    params = PourParameters()
+    q0 = cell.named_states['pour_default']
+    scan = scan_rotations(pourer, motion, q0, params, step_deg=30.0)
+    assert len(scan.results) == 12
+    segment = pourer.prepare(motion, params)
+    for result in scan.results:
+        reachable, best = reference(pourer, segment, result.angle, params, q0)
+        assert result.reachable == reachable, np.degrees(result.angle)
+        assert result.completion == pytest.approx(best, abs=1e-12), np.degrees(result.angle)
+    assert 0.0 <= scan.average <= scan.best <= 1.0
+    assert any(r.completion < 1.0 for r in scan.results)      # not trivially all complete
+
+
+def test_a_complete_rotation_is_one_the_planner_accepts(setup, cell):
+    # where the scan says 100 %, the planner's rotation search finds a complete path there
+    pourer, motion = setup
+    params = PourParameters()
+    q0 = cell.named_states['pour_default']
+    scan = scan_rotations(pourer, motion, q0, params, step_deg=45.0)
+    segment = pourer.prepare(motion, params)
+    for result in scan.results:
+        fractions = [path.fraction for side in (1.0, -1.0)
+                     for _, path, _ in pourer.cartesian_for_rotation(segment, result.angle,
+                                                                     params, q0, side)[1]
+                     if path is not None]
+        assert max(fractions, default=0.0) == pytest.approx(result.completion, abs=1e-12)
