@@ -136,7 +136,7 @@ def test_the_time_budget_is_checked_inside_the_rotation_work(pourer, motions, ce
         pourer.plan(motions[0], cell.named_states['pour_default'], params,
                     clock=lambda: float(next(looks)))
     assert 'following the Cartesian path' in str(caught.value)
-    assert len({a[0] for a in caught.value.attempts}) <= 1       # within the first rotation
+    assert len({a.angle for a in caught.value.attempts}) <= 1       # within the first rotation
     assert next(looks) < 45                                       # it stopped right there
 
 

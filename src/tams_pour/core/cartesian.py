@@ -12,6 +12,7 @@ is returned with the reason it stopped.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
@@ -26,8 +27,17 @@ from .geometry import (
 from .kinematics import TWO_PI, UR5Kinematics
 from .safety import Deadline
 
-__all__ = ['CartesianPath', 'interpolate_poses', 'follow_branches', 'cartesian_paths',
+__all__ = ['CartesianPath', 'Stop', 'interpolate_poses', 'follow_branches', 'cartesian_paths',
            'cartesian_path']
+
+
+class Stop(Enum):
+    """Why a Cartesian path ended."""
+
+    COMPLETE = 'complete'
+    NO_IK = 'no IK solution'
+    JOINT_JUMP = 'joint jump'
+    COLLISION = 'collision'
 
 
 @dataclass(frozen=True)
@@ -44,6 +54,7 @@ class CartesianPath:
     source: Array
     fraction: float
     reason: str
+    stop: Stop = Stop.COMPLETE
 
     @property
     def complete(self) -> bool:
@@ -95,7 +106,8 @@ def interpolate_poses(t: Array, poses: Array, eef_step: float = 0.01,
 
 def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, times: Array,
                     max_joint_step: float = 0.35, jump_threshold: float = 5.0,
-                    deadline: Deadline | None = None) -> tuple[Array, Array, list[str]]:
+                    deadline: Deadline | None = None
+                    ) -> tuple[Array, Array, list[Stop], list[str]]:
     """Follow poses (n, 4, 4) from each IK start (k, 6) of the first one at once.
 
     At every pose each start takes the solution nearest to its previous state (2 pi
@@ -108,7 +120,8 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
     -------
     last : (k,) index of the last pose each start reaches
     q : (k, n, 6) rad, the joint states up to ``last``
-    reasons : why each start stopped ('' when it reached the end), with the time of ``times``
+    stops : why each start stopped (Stop.COMPLETE when it reached the end)
+    reasons : the same in words, with the time of ``times`` ('' when it reached the end)
     """
     n, k = len(poses), len(starts)
     sols = kin.ik(poses, link, seed=np.broadcast_to(starts[0], (n, 6)))
@@ -118,6 +131,7 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
     last = np.zeros(k, dtype=int)
     mean_step = np.zeros(k)
     reasons = [''] * k
+    stops = [Stop.COMPLETE] * k
     lower, upper = kin.limits.lower, kin.limits.upper
     for i in range(1, n):
         if not np.any(alive):
@@ -128,6 +142,7 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
         if sols.count[i] == 0:
             for j in idx:
                 reasons[j] = f'no IK solution at t = {times[i]:.3f} s ({sols.why(i)})'
+                stops[j] = Stop.NO_IK
             break
         cand = sols.q[i, :sols.count[i]]                   # (c, 6)
         prev = q[idx, i - 1][:, None, :]                   # (a, 1, 6)
@@ -146,6 +161,7 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
         alive[idx[~ok]] = False
         for a in np.flatnonzero(~ok):
             j = idx[a]
+            stops[j] = Stop.JOINT_JUMP
             if absolute[a]:
                 reasons[j] = (f'joint jump at t = {times[i]:.3f} s: '
                               f'{kin.joint_names[int(np.argmax(step[a]))]} would move '
@@ -153,7 +169,7 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
             else:
                 reasons[j] = (f'joint jump at t = {times[i]:.3f} s: step {norm[a]:.3f} rad is '
                               f'more than {jump_threshold} x the mean step')
-    return last, q, reasons
+    return last, q, stops, reasons
 
 
 def cartesian_paths(kin: UR5Kinematics, base2tool: Array, t: Array, starts: Array,
@@ -166,10 +182,11 @@ def cartesian_paths(kin: UR5Kinematics, base2tool: Array, t: Array, starts: Arra
     ``max_joint_step`` (rad) is the absolute jump threshold per joint between consecutive
     poses. The planner and the reachability scan both judge a rotation with this function."""
     times, poses, source = interpolate_poses(t, base2tool, eef_step)
-    ends, followed, reasons = follow_branches(kin, link, poses, np.atleast_2d(starts), times,
-                                              max_joint_step, jump_threshold, deadline)
+    ends, followed, stops, reasons = follow_branches(kin, link, poses, np.atleast_2d(starts),
+                                                     times, max_joint_step, jump_threshold,
+                                                     deadline)
     paths = []
-    for j, (last, reason) in enumerate(zip(ends, reasons)):
+    for j, (last, stop, reason) in enumerate(zip(ends, stops, reasons)):
         last = int(last)
         q = followed[j, :last + 1]
         if collision is not None and len(q):
@@ -179,13 +196,16 @@ def cartesian_paths(kin: UR5Kinematics, base2tool: Array, t: Array, starts: Arra
                 clearance, what = collision.clearance(q[first:first + 1])
                 reason = (f'collision with the {what[0]} at t = {times[first]:.3f} s '
                           f'(clearance {clearance[0] * 1000:.0f} mm)')
+                stop = Stop.COLLISION
                 last = first - 1
                 q = q[:max(last + 1, 1)]
         achieved = source[:last + 1]
         reached = int(achieved[achieved >= 0].max()) if np.any(achieved >= 0) else 0
         fraction = reached / max(len(t) - 1, 1)
+        complete = fraction >= 1
         paths.append(CartesianPath(times[:len(q)], q, source[:len(q)], float(fraction),
-                                   '' if fraction >= 1 else reason))
+                                   '' if complete else reason,
+                                   Stop.COMPLETE if complete else stop))
     return paths
 
 

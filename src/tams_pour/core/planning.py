@@ -28,10 +28,11 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from enum import Enum
 
 import numpy as np
 
-from .cartesian import CartesianPath, cartesian_paths
+from .cartesian import CartesianPath, Stop, cartesian_paths
 from .cell import ArmLimits, Cell, cell_tree
 from .collision import CollisionModel
 from .errors import PlanningError
@@ -52,7 +53,8 @@ from .timing import (
 )
 from .transport import rrt_connect, straight_path
 
-__all__ = ['PourParameters', 'PourPlan', 'PlanningError', 'Pourer', 'Fidelity',
+__all__ = ['PourParameters', 'PourPlan', 'PlanningError', 'Pourer', 'Fidelity', 'Attempt',
+           'Outcome',
            'pour_segment', 'regrasp']
 
 
@@ -177,6 +179,33 @@ class Fidelity:
                 f'largest lag {self.lag_max:.3f} s')
 
 
+class Outcome(Enum):
+    """What became of one attempt (a rotation, a side and an IK start of its first pose)."""
+
+    PLANNED = 'planned'
+    UNREACHABLE = 'first pose unreachable'
+    FIRST_POSE_COLLIDES = 'the first pose collides'
+    NO_IK = 'no IK solution'
+    JOINT_JUMP = 'joint jump'
+    COLLISION = 'collision'
+    INCOMPLETE = 'below the plan completion asked for'
+    TIMING = 'no timing or transport'
+
+
+_STOP_OUTCOME = {Stop.NO_IK: Outcome.NO_IK, Stop.JOINT_JUMP: Outcome.JOINT_JUMP,
+                 Stop.COLLISION: Outcome.COLLISION, Stop.COMPLETE: Outcome.INCOMPLETE}
+
+
+@dataclass(frozen=True)
+class Attempt:
+    angle: float                    # rad about the glass axis
+    side: float                     # +-1: the grip's side about the bottle axis
+    q_start: Array | None           # (6,) rad, the IK start; None when there was none
+    fraction: float                 # share of the motion the Cartesian path achieved
+    outcome: Outcome
+    detail: str = ''                # the reason in words (time, joint, obstacle)
+
+
 @dataclass
 class PourPlan:
     """A complete plan; ``trajectory`` is approach + pour + return, sampled."""
@@ -192,7 +221,7 @@ class PourPlan:
     human_mouth: Array              # (k, 3) mouth positions in the base frame
     robot_mouth: Array              # (k, 3) robot mouth at the same times
     fidelity: Fidelity
-    attempts: list = field(default_factory=list)
+    attempts: list[Attempt] = field(default_factory=list)
     planning_time: float = 0.0
 
     @property
@@ -294,7 +323,7 @@ class Pourer:
         q_current = self.kin.check_q(q_current, 'current joint state')
         limits = params.limits(self.cell.limits)
         segment = self.prepare(motion, params)
-        attempts: list = []
+        attempts: list[Attempt] = []
         rng = np.random.default_rng(params.seed)
         try:
             plan = self._search(motion, segment, q_current, limits, params, attempts, deadline,
@@ -306,7 +335,7 @@ class Pourer:
         return plan
 
     def _search(self, motion: Motion, segment: Motion, q_current: Array, limits: ArmLimits,
-                params: PourParameters, attempts: list, deadline: Deadline,
+                params: PourParameters, attempts: list[Attempt], deadline: Deadline,
                 rng: np.random.Generator,
                 progress: Callable[[str], None] | None) -> PourPlan:
         for k, angle in enumerate(self.rotations(segment, q_current, params)):
@@ -315,29 +344,34 @@ class Pourer:
                 glass2mouth, results, why = self.cartesian_for_rotation(
                     segment, angle, params, q_current, side, deadline)
                 if why:
-                    attempts.append((angle, side, None, 0.0, why))
+                    attempts.append(Attempt(angle, side, None, 0.0, Outcome.UNREACHABLE, why))
                     continue
                 for q0, path, reason in results:
-                    fraction = path.fraction if path is not None else 0.0
-                    attempts.append((angle, side, q0, fraction, reason))
-                    if path is None or fraction < params.min_plan_completion:
+                    if path is None:
+                        attempts.append(Attempt(angle, side, q0, 0.0,
+                                                Outcome.FIRST_POSE_COLLIDES, reason))
+                        continue
+                    if path.fraction < params.min_plan_completion:
+                        attempts.append(Attempt(angle, side, q0, path.fraction,
+                                                _STOP_OUTCOME[path.stop], reason))
                         continue
                     try:
                         plan = self._time(segment, glass2mouth, angle, path, q_current, limits,
                                           params, deadline, rng)
                     except (PlanningError, PlanningTimeError) as err:
-                        attempts[-1] = (angle, side, q0, fraction, str(err))
+                        attempts.append(Attempt(angle, side, q0, path.fraction, Outcome.TIMING,
+                                                str(err)))
                         continue
+                    attempts.append(Attempt(angle, side, q0, path.fraction, Outcome.PLANNED))
                     plan.attempts = attempts
                     return plan
             if progress:
                 progress(f'rotation {math.degrees(angle):.0f} deg: no plan yet '
                          f'({k + 1} rotations tried)')
-        best = max((a[3] for a in attempts), default=0.0)
+        best = max((a.fraction for a in attempts), default=0.0)
         counts: dict[str, int] = {}
         for a in attempts:
-            key = a[4].split(' at t =')[0] if a[4] else 'complete'
-            counts[key] = counts.get(key, 0) + 1
+            counts[a.outcome.value] = counts.get(a.outcome.value, 0) + 1
         common = sorted(counts.items(), key=lambda kv: -kv[1])[:3]
         raise PlanningError(f'no plan for motion {motion.meta.id} in {len(attempts)} attempts '
                             f'(best completion {best:.0%}; most often: '
