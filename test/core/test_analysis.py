@@ -85,3 +85,22 @@ def test_colour_maps():
                                                                       colormaps.RED)
     failed = colormaps.failed_colors(m.position[:, 1] > 0.25)
     assert np.allclose(failed[0], colormaps.RED) and np.allclose(failed[50], colormaps.BLACK)
+
+
+def test_choose_motion_picks_the_valid_motion_closest_in_amounts():
+    from tams_pour.core.analysis import choose_motion
+    from tams_pour.core.motion import Motion, MotionMeta
+    t = np.linspace(0, 1, 10)
+    pos = np.zeros((10, 3))
+    quat = np.tile([0, 0, 0, 1.0], (10, 1))
+
+    def motion(i, poured, initial, valid=True):
+        return Motion.from_arrays(t, pos, quat, meta=MotionMeta(
+            id=i, poured_mass=poured / 1000, initial_mass=initial / 1000, valid=valid))
+    motions = [motion(0, 50, 600), motion(1, 80, 600), motion(2, 52, 300),
+               motion(3, 55, 600, valid=False)]
+    assert choose_motion(motions, 54, 590).meta.id == 0       # the invalid one is never taken
+    assert choose_motion(motions, 52, 310).meta.id == 2
+    assert choose_motion(motions, 79, 400).meta.id == 1       # poured weighs more
+    with pytest.raises(ValueError, match='no valid motion'):
+        choose_motion(motions[3:], 50, 600)

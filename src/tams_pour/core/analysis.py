@@ -12,7 +12,7 @@ way to the glass than on the way back.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +20,7 @@ import numpy as np
 from .motion import Motion
 
 __all__ = ['Selection', 'select', 'motion_rows', 'task_state', 'elevation_difference',
-           'lowest_points']
+           'lowest_points', 'choose_motion']
 
 
 @dataclass(frozen=True)
@@ -153,3 +153,16 @@ def lowest_points(motions: Sequence[Motion], min_tilt: float = np.radians(60)) -
             p = m.position[tilted]
             points.append(p[np.argmin(p[:, 2])])
     return np.array(points).reshape(-1, 3)
+
+
+def choose_motion(motions: Iterable[Motion], poured: float, initial: float) -> Motion:
+    """The valid motion whose poured and initial amounts (grams) best fit the request (the
+    thesis' PourHumanly, 6.7); amounts count relative to their spread in the data (poured
+    weighs four times initial)."""
+    valid = [m for m in motions if m.meta.valid]
+    if not valid:
+        raise ValueError('there is no valid motion to choose from')
+    p = np.array([m.meta.poured_mass * 1000 for m in valid])
+    i = np.array([m.meta.initial_mass * 1000 for m in valid])
+    cost = (4 * ((p - poured) / max(p.std(), 1.0)) ** 2 + ((i - initial) / max(i.std(), 1.0)) ** 2)
+    return valid[int(np.argmin(cost))]

@@ -11,14 +11,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cell import ArmLimits, Bottle
+from .cell import ArmLimits, Bottle, GlassConfig
 from .geometry import Array
 from .kinematics import UR5Kinematics
 from .liquid import BottleModel, GlassGeometry, simulate_pour
 from .motion import Motion
+from .planning import Fidelity, PourPlan
 
 __all__ = ['ExecutedLimits', 'executed_limits', 'PourScore', 'score_pour', 'mouth_path',
-           'poured_with']
+           'poured_with', 'PourReport', 'report_pour']
 
 
 @dataclass(frozen=True)
@@ -76,3 +77,57 @@ def score_pour(model: BottleModel, t: Array, world2mouth: Array, initial: float,
                            glass)
     return PourScore(result.poured, float(result.spilled[-1]), float(result.bottle[-1]),
                      result.outflow_duration)
+
+
+@dataclass(frozen=True)
+class PourReport:
+    """What one executed pour did: the human's and the robot's amounts, the plan's fidelity,
+    the limits on the executed samples (thesis table 7.2's columns, and the result topic's)."""
+
+    motion: int
+    configuration: int
+    spout: bool
+    initial: float                  # kg in the bottle before the pour
+    human_poured: float             # kg the person poured
+    score: PourScore                # what the robot poured, from the executed joint states
+    rotation: float                 # rad about the glass axis
+    planning_time: float            # s
+    fidelity: Fidelity
+    executed_samples: int
+    limits: ExecutedLimits
+
+    def to_json(self) -> dict:
+        """Grams, millimetres, degrees, rounded: the keys of ``/tams_pour/pour_result``."""
+        f, lim = self.fidelity, self.limits
+        return {'motion': self.motion, 'configuration': self.configuration,
+                'spout': self.spout, 'initial_g': round(self.initial * 1000, 1),
+                'human_poured_g': round(self.human_poured * 1000, 1),
+                'robot_poured_g': round(self.score.poured * 1000, 1),
+                'robot_spilled_g': round(self.score.spilled * 1000, 1),
+                'rotation_deg': round(float(np.degrees(self.rotation)), 1),
+                'planning_s': round(self.planning_time, 3),
+                'duration_ratio': round(f.duration_ratio, 4),
+                'duration_ratio_bound': round(f.ratio_bound, 4),
+                'deviation_median_mm': round(f.deviation_median * 1000, 2),
+                'deviation_max_mm': round(f.deviation_max * 1000, 2),
+                'executed_samples': self.executed_samples,
+                'executed_within_limits': lim.within,
+                'executed_limit_shares': {'position': round(lim.position, 4),
+                                          'velocity': round(lim.velocity, 4),
+                                          'acceleration': round(lim.acceleration, 4)}}
+
+
+def report_pour(motion: Motion, plan: PourPlan, t: Array, q: Array, qd: Array,
+                limits: ArmLimits, kin: UR5Kinematics, world2base: Array, base2glass: Array,
+                tool2mouth: Array, tool: str, bottle: Bottle, glass: GlassConfig) -> PourReport:
+    """Score an executed pour: joint states at times t (k,) s, q and qd (k, 6), the arm base
+    and the glass in the world (4, 4); the person's bottle model (spout or not)."""
+    executed = executed_limits(t, q, qd, limits)
+    path = mouth_path(kin, q, world2base, tool2mouth, tool)
+    initial = max(motion.meta.initial_mass, 0.0)
+    model = poured_with(bottle, motion)
+    score = score_pour(model, t - t[0], path, min(initial, model.capacity * 1000),
+                       GlassGeometry.of(world2base @ base2glass, glass))
+    return PourReport(motion.meta.id, motion.meta.configuration, bool(motion.meta.spout),
+                      initial, motion.meta.poured_mass, score, plan.rotation,
+                      plan.planning_time, plan.fidelity, len(t), executed)

@@ -38,11 +38,11 @@ from tams_pour.srv import (
 )
 
 from ..core import colormaps
+from ..core.analysis import choose_motion
 from ..core.cell import Cell
-from ..core.evaluation import executed_limits, mouth_path, poured_with, score_pour
+from ..core.evaluation import report_pour
 from ..core.geometry import Array, transform_from
 from ..core.gripper_simulation import FingerGeometry
-from ..core.liquid import GlassGeometry
 from ..core.motion import Motion
 from ..core.planning import PlanningError, Pourer, PourParameters, PourPlan
 from ..core.safety import (
@@ -66,19 +66,7 @@ from .conversions import (
 from .markers import delete_all, line_strip
 from .server_config import ServerConfig
 
-__all__ = ['PourService', 'choose_motion']
-
-
-def choose_motion(motions, poured: float, initial: float) -> Motion:
-    """The valid motion whose poured and initial amounts (grams) best fit the request;
-    amounts count relative to their spread in the data (poured weighs four times initial)."""
-    valid = [m for m in motions if m.meta.valid]
-    if not valid:
-        raise ValueError('there is no valid motion to choose from')
-    p = np.array([m.meta.poured_mass * 1000 for m in valid])
-    i = np.array([m.meta.initial_mass * 1000 for m in valid])
-    cost = (4 * ((p - poured) / max(p.std(), 1.0)) ** 2 + ((i - initial) / max(i.std(), 1.0)) ** 2)
-    return valid[int(np.argmin(cost))]
+__all__ = ['PourService']
 
 
 class PourService:
@@ -316,32 +304,10 @@ class PourService:
                       f' g; executed within the limits: {report["executed_within_limits"]}'), report
 
     def evaluate(self, motion: Motion, plan: PourPlan, t, q, qd) -> dict:
-        limits = executed_limits(t, q, qd, self.cell.limits)
         world2base = self.lookup(self.cell.world_frame, self.cell.base_frame)
-        world2glass = world2base @ self.pourer.base2glass
-        glass = GlassGeometry.of(world2glass, self.cell.glass)
-        path = mouth_path(self.kin, q, world2base, self.pourer.tool2mouth, self.cell.tool_frame)
-        initial = max(motion.meta.initial_mass, 0.0)
-        model = poured_with(self.cell.bottle, motion)
-        score = score_pour(model, t - t[0], path, min(initial, model.capacity * 1000), glass)
-        f = plan.fidelity
-        return {'motion': motion.meta.id, 'configuration': motion.meta.configuration,
-                'spout': bool(motion.meta.spout),
-                'initial_g': round(initial * 1000, 1),
-                'human_poured_g': round(motion.meta.poured_mass * 1000, 1),
-                'robot_poured_g': round(score.poured * 1000, 1),
-                'robot_spilled_g': round(score.spilled * 1000, 1),
-                'rotation_deg': round(float(np.degrees(plan.rotation)), 1),
-                'planning_s': round(plan.planning_time, 3),
-                'duration_ratio': round(f.duration_ratio, 4),
-                'duration_ratio_bound': round(f.ratio_bound, 4),
-                'deviation_median_mm': round(f.deviation_median * 1000, 2),
-                'deviation_max_mm': round(f.deviation_max * 1000, 2),
-                'executed_samples': len(t),
-                'executed_within_limits': limits.within,
-                'executed_limit_shares': {'position': round(limits.position, 4),
-                                          'velocity': round(limits.velocity, 4),
-                                          'acceleration': round(limits.acceleration, 4)}}
+        return report_pour(motion, plan, t, q, qd, self.cell.limits, self.kin, world2base,
+                           self.pourer.base2glass, self.pourer.tool2mouth, self.cell.tool_frame,
+                           self.cell.bottle, self.cell.glass).to_json()
 
     def show(self, plan: PourPlan) -> None:
         """The human pour segment (blue) and the planned robot mouth (red), in the base frame."""
