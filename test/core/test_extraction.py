@@ -43,11 +43,12 @@ def test_repeat_check_counts_crossings_but_not_jitter():
 
 
 def test_failure_priority_order_of_7_1_1():
-    assert classify(0.25, 10, -0.01, 5, P) == Failure.OUT_OF_RANGE
-    assert classify(0.10, 10, -0.01, 5, P) == Failure.NOT_TILTED
-    assert classify(0.10, 90, -0.01, 5, P) == Failure.NEGATIVE_AMOUNT
-    assert classify(0.10, 90, 0.05, 5, P) == Failure.REPEATED
-    assert classify(0.10, 90, 0.05, 2, P) is None
+    low, high = np.radians(10), np.radians(90)                 # tilts in rad, as the core's
+    assert classify(0.25, low, -0.01, 5, P) == Failure.OUT_OF_RANGE
+    assert classify(0.10, low, -0.01, 5, P) == Failure.NOT_TILTED
+    assert classify(0.10, high, -0.01, 5, P) == Failure.NEGATIVE_AMOUNT
+    assert classify(0.10, high, 0.05, 5, P) == Failure.REPEATED
+    assert classify(0.10, high, 0.05, 2, P) is None
 
 
 def synthetic_recording(tilt_deg=100.0, x_out=0.0, scale_after=0.680):
@@ -80,7 +81,7 @@ def test_extracts_one_motion_in_the_glass_frame_with_amounts_and_rebased_times()
     # positions are back in the glass frame: the closest point is 4 cm in front of the glass
     assert np.min(m.motion.position[:, 1]) == pytest.approx(0.04, abs=1e-3)
     assert np.allclose(m.motion.position[:, 2], 0.2)
-    assert m.max_tilt == pytest.approx(100, abs=0.5)
+    assert np.degrees(m.max_tilt) == pytest.approx(100, abs=0.5)
 
 
 @pytest.mark.parametrize('kwargs, failure', [

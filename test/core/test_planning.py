@@ -105,9 +105,9 @@ def test_unreachable_glass_and_bad_motions_are_refused(pourer, motions, cell):
         [[1, 0, 0, 2.0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]))
     with pytest.raises(PlanningError, match='no plan for motion'):
         far.plan(motions[0], cell.named_states['pour_default'],
-                 PourParameters(angle_step=45))
+                 PourParameters(angle_step=np.radians(45)))
     with pytest.raises(ValueError, match='no part is tilted more than'):
-        pour_segment(motions[0], PourParameters(min_tilt=179))
+        pour_segment(motions[0], PourParameters(min_tilt=np.radians(179)))
     with pytest.raises(ValueError, match='current joint state'):
         pourer.plan(motions[0], np.full(6, np.nan))
 
@@ -117,7 +117,8 @@ def test_service_parameters():
     assert p == PourParameters()
     p = PourParameters.from_service([2.0, 1.5, 0.3, 40, 0.9, 2])
     assert (p.max_acceleration, p.max_velocity, p.max_distance, p.min_tilt,
-            p.min_plan_completion, p.point_skip) == (2.0, 1.5, 0.3, 40, 0.9, 2)
+            p.min_plan_completion, p.point_skip) == (2.0, 1.5, 0.3, pytest.approx(np.radians(40)),
+                                                     0.9, 2)     # the service says degrees
     with pytest.raises(ValueError, match='expected 0 or 6 values'):
         PourParameters.from_service([1.0])
     with pytest.raises(ValueError, match='point skip'):

@@ -28,6 +28,7 @@ Failure checks (6.1.2), counted in the priority order of 7.1.1
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,12 +50,12 @@ __all__ = ['ExtractionParams', 'StableWeight', 'stable_weights', 'ExtractedMotio
 
 @dataclass(frozen=True)
 class ExtractionParams:
-    """The parameters of thesis 6.1 (units: m, deg, kg); defaults from table 7.1's best row."""
+    """The parameters of thesis 6.1 (units: m, rad, kg); defaults from table 7.1's best row."""
 
     bottle_weight: float = 0.126
     x_limit: float = 0.20
     y_toggle: float = 0.18
-    min_tilt: float = 50.0
+    min_tilt: float = math.radians(50.0)
     max_weight_diff: float = 0.045
     min_weight_repetition: int = 2
     repeat_min_step: float = 0.005
@@ -68,7 +69,7 @@ class ExtractionParams:
 
     def table_row(self) -> str:
         """The parameter column of table 7.1: X (cm), T (deg), W (g), R."""
-        return (f'{self.x_limit * 100:.0f}, {self.min_tilt:.0f}, '
+        return (f'{self.x_limit * 100:.0f}, {math.degrees(self.min_tilt):.0f}, '
                 f'{self.max_weight_diff * 1000:03.0f}, {self.min_weight_repetition}')
 
 
@@ -146,7 +147,7 @@ class ExtractedMotion:
     failure: Failure | None
     out_of_range: Array                 # (n,) bool: poses beyond the x-limit
     crossings: int
-    max_tilt: float                     # deg
+    max_tilt: float                     # rad
     max_x: float                        # m, farthest mouth position along the glass x axis
 
     @property
@@ -196,7 +197,7 @@ def extract_recording(rec: Recording, params: ExtractionParams = ExtractionParam
         initial = older.value_end - params.bottle_weight
         times = rec.pose_time[i0:i1] - rec.pose_time[i0]
         out = position[:, 0] > params.x_limit
-        tilt = float(np.degrees(tilt_angle(quaternion).max()))
+        tilt = float(tilt_angle(quaternion).max())
         crossings = repeat_crossings(position[:, 1], position, params.y_toggle,
                                      params.repeat_min_step)
         failure = classify(float(position[:, 0].max()), tilt, poured, crossings, params)

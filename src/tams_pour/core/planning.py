@@ -63,17 +63,18 @@ class PourParameters:
     """The parameters of Pour.srv (thesis 6.7) and the planner's own.
 
     max_acceleration (rad/s^2) and max_velocity (rad/s) bound every joint (None: the cell's
-    limits); max_distance (m), min_tilt (deg), min_plan_completion (0-1), point_skip (>= 1).
+    limits); max_distance (m), min_tilt (rad), min_plan_completion (0-1), point_skip (>= 1);
+    angles in radians (Pour.srv and the parameter server say degrees: converted at the edge).
     """
 
     max_acceleration: float | None = None
     max_velocity: float | None = None
     max_distance: float = 0.25
-    min_tilt: float = 35.0               # deg: below, the upright bottle nears the table
+    min_tilt: float = math.radians(35.0)  # rad: below, the upright bottle nears the table
     min_plan_completion: float = 1.0
     point_skip: int = 1
     kernels: int = 20
-    angle_step: float = 10.0            # deg
+    angle_step: float = math.radians(10.0)  # rad between the rotations tried
     eef_step: float = 0.01              # m
     timing_segment: float = 0.05        # s of human time per Ruckig segment of the pour
     upright_tolerance: float = 0.65     # rad
@@ -108,7 +109,8 @@ class PourParameters:
         if acc <= 0 or vel <= 0 or dist <= 0:
             raise ValueError('parameters: max acceleration, velocity and distance must be > 0')
         return replace(base, max_acceleration=acc, max_velocity=vel, max_distance=dist,
-                       min_tilt=tilt, min_plan_completion=completion, point_skip=int(skip))
+                       min_tilt=math.radians(tilt), min_plan_completion=completion,
+                       point_skip=int(skip))
 
     def limits(self, cell_limits: ArmLimits) -> ArmLimits:
         """The limits to plan with; refuses values above the arm's limits."""
@@ -130,11 +132,12 @@ def pour_segment(motion: Motion, params: PourParameters) -> Motion:
     within ``max_distance`` of the glass; point skip; times from its start."""
     if len(motion) < 2:
         raise ValueError(f'motion {motion.meta.id}: has {len(motion)} poses')
-    keep = (motion.tilt() > math.radians(params.min_tilt)) & (
+    keep = (motion.tilt() > params.min_tilt) & (
         motion.distance_to_origin() <= params.max_distance)
     if keep.sum() < 2:
         raise ValueError(f'motion {motion.meta.id}: no part is tilted more than '
-                         f'{params.min_tilt} deg within {params.max_distance} m of the glass')
+                         f'{math.degrees(params.min_tilt):g} deg within {params.max_distance} m '
+                         f'of the glass')
     index = np.flatnonzero(keep)
     segment = motion.select(np.arange(index[0], index[-1] + 1))
     return segment.point_skip(params.point_skip).rebased()
@@ -279,7 +282,7 @@ class Pourer:
         glass2tool = invert_transform(self.base2glass) @ self.kin.fk(q_current, self.tool)
         E, P = glass2tool[:3, 3], segment.position[0]
         towards = math.atan2(E[1], E[0]) - math.atan2(P[1], P[0])
-        step = math.radians(params.angle_step)
+        step = params.angle_step
         n = int(round(2 * math.pi / step))
         angles = [towards]
         for iteration in range(1, n // 2 + 1):

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import math
 import sys
 from dataclasses import replace
 
@@ -67,12 +68,12 @@ def main(argv=None) -> None:
     groups = list(itertools.product(args.weight_diffs, args.repetitions))
     for k, (w, r) in enumerate(groups, 1):
         base = ExtractionParams(args.bottle_weight, max(args.x_limits), args.y_toggle,
-                                min(args.tilts), w, r)
+                                math.radians(min(args.tilts)), w, r)
         motions = []
         for rel, rec in recordings.items():
             motions += extract_recording(rec, base, rel, configuration_from_path(rel))
         for x, t in itertools.product(args.x_limits, args.tilts):
-            params = replace(base, x_limit=x, min_tilt=t)
+            params = replace(base, x_limit=x, min_tilt=math.radians(t))
             reclassified = [replace(m, failure=classify(m.max_x, m.max_tilt,
                                                         m.motion.meta.poured_mass,
                                                         m.crossings, params))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import fnmatch
 import glob
 import json
+import math
 import os
 import time
 from collections.abc import Callable
@@ -41,7 +42,7 @@ class ExtractorConfig:
     bottle_weight: float = ExtractionParams.bottle_weight
     x_limit: float = ExtractionParams.x_limit
     y_toggle: float = ExtractionParams.y_toggle
-    min_tilt: float = ExtractionParams.min_tilt
+    min_tilt: float = math.degrees(ExtractionParams.min_tilt)      # deg, as the node's
     max_weight_diff: float = ExtractionParams.max_weight_diff
     min_weight_repetition: int = ExtractionParams.min_weight_repetition
     show_whole_bag: bool = True
@@ -53,7 +54,8 @@ class ExtractorConfig:
     allow_nan: bool = False
 
     def params(self) -> ExtractionParams:
-        return ExtractionParams(self.bottle_weight, self.x_limit, self.y_toggle, self.min_tilt,
+        return ExtractionParams(self.bottle_weight, self.x_limit, self.y_toggle,
+                                math.radians(self.min_tilt),
                                 self.max_weight_diff, self.min_weight_repetition)
 
 

@@ -22,6 +22,7 @@ __all__ = ['ServerConfig', 'read_server_config', 'read_planner', 'read_safety',
            'set_server_params']
 
 VIEWS = ('line', 'arrows')
+DEGREES = ('min_tilt', 'angle_step')          # ~planner/<name> given in degrees
 
 
 @dataclass(frozen=True)
@@ -51,9 +52,13 @@ def read_planner() -> PourParameters:
     unknown = sorted(set(given) - known)
     if unknown:
         raise ConfigError(f'~planner: unknown parameters {unknown} (known: {sorted(known)})')
+    values = dict(given)
+    for name in DEGREES:                      # degrees on the parameter server, as Pour.srv
+        if name in values:
+            values[name] = math.radians(float(values[name]))
     try:
-        return PourParameters(**given)
-    except TypeError as err:
+        return PourParameters(**values)
+    except (TypeError, ValueError) as err:
         raise ConfigError(f'~planner: {err}') from err
 
 
