@@ -162,11 +162,11 @@ def summary_of(motion: Motion, failure: Failure | None = None) -> MotionSummary:
     """The summary JSON entry of a motion (amounts in grams, times in s of bag time)."""
     m = motion.meta
     if failure is None and m.failure:
-        failure = Failure(m.failure)
+        failure = m.failure
     return MotionSummary(m.source_bag, m.bag_index, round(m.start_time, 4),
                          round(m.end_time, 4), round(m.initial_mass * 1000, 2),
                          round(m.poured_mass * 1000, 2), m.configuration, failure is None,
-                         failure.value if failure else None,
+                         failure,
                          {'max_tilt_deg': round(float(np.degrees(motion.tilt().max())), 1),
                           'poses': len(motion)})
 
@@ -202,7 +202,7 @@ def extract_recording(rec: Recording, params: ExtractionParams = ExtractionParam
                                      params.repeat_min_step)
         failure = classify(float(position[:, 0].max()), tilt, poured, crossings, params)
         meta = MotionMeta(first_id + len(motions), configuration, initial, poured,
-                          valid=failure is None, failure=failure.value if failure else None,
+                          valid=failure is None, failure=failure,
                           source_bag=bag, bag_index=len(motions), start_time=start,
                           end_time=end, spout=bool(cfg and cfg.spout),
                           high=bool(cfg and cfg.high), slow=bool(cfg and cfg.slow),

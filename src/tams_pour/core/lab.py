@@ -26,14 +26,16 @@ from .errors import ConfigError
 from .geometry import Array, matrix_from_quaternion, quaternion_from_matrix, transform_from_xyz_rpy
 from .human_motion import HumanMotion, Person, PourIntent, synthesize_pour
 from .liquid import BottleModel, GlassGeometry
-from .recording import CONFIGURATIONS, MotionSummary, Recording
+from .recording import CONFIGURATIONS, Failure, MotionSummary, Recording
 
 __all__ = ['Lab', 'RecordingPlan', 'load_lab', 'plan_recordings', 'simulate_recording',
            'FAILURE_LABELS', 'BAG_EPOCH']
 
-#: How a drawn failure shows in the extraction (thesis 7.1.1); ``unusual`` stays valid.
-FAILURE_LABELS = {'spill': 'out_of_range', 'aborted': 'not_tilted',
-                  'scale_bump': 'negative_amount', 'repeated': 'repeated', 'unusual': None}
+#: How a drawn failure (the person's intent) shows in the extraction (thesis 7.1.1);
+#: ``unusual`` stays valid.
+FAILURE_LABELS: dict[str, Failure | None] = {
+    'spill': Failure.OUT_OF_RANGE, 'aborted': Failure.NOT_TILTED,
+    'scale_bump': Failure.NEGATIVE_AMOUNT, 'repeated': Failure.REPEATED, 'unusual': None}
 BAG_EPOCH = 1527840000.0             # 2018-06-01 08:00 UTC, the recordings' clock
 
 

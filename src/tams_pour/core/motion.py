@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .geometry import Array, Mask, check_quaternion, tilt_angle, transform_from_pq
+from .recording import Failure
 
 __all__ = ['Motion', 'MotionMeta', 'central_velocities', 'CSV_COLUMNS', 'csv_name',
            'unique_names']
@@ -30,7 +31,7 @@ class MotionMeta:
     initial_mass: float = 0.0
     poured_mass: float = 0.0
     valid: bool = True
-    failure: str | None = None
+    failure: Failure | None = None
     source_bag: str = ''
     bag_index: int = -1
     start_time: float = 0.0

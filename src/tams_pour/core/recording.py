@@ -53,6 +53,10 @@ class Failure(str, enum.Enum):
     NOT_TILTED = 'not_tilted'
     NEGATIVE_AMOUNT = 'negative_amount'
     REPEATED = 'repeated'
+    UNKNOWN = 'unknown'             # invalid, but the source does not say why (thesis bags)
+
+    def __str__(self) -> str:       # in messages, names and JSON: the value
+        return self.value
 
 
 FAILURE_LETTERS = {Failure.OUT_OF_RANGE: 'X', Failure.NOT_TILTED: 'T',
@@ -71,7 +75,7 @@ class MotionSummary:
     poured_amount: float
     configuration: int
     valid: bool
-    failure: str | None
+    failure: Failure | None
     extra: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
@@ -85,6 +89,7 @@ class MotionSummary:
         known = {k: d[k] for k in ('bag', 'index', 'start', 'end', 'initial_amount',
                                    'poured_amount', 'configuration', 'valid', 'failure')}
         extra = {k: v for k, v in d.items() if k not in known}
+        known['failure'] = Failure(known['failure']) if known['failure'] else None
         return cls(**known, extra=extra)
 
 

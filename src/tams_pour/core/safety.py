@@ -96,7 +96,7 @@ def check_amounts(poured: float, initial: float, bottle_capacity: float,
                              f'({glass_capacity:.0f} g)')
 
 
-def check_motion_valid(motion_id: int, valid: bool, failure: str, allow: bool) -> None:
+def check_motion_valid(motion_id: int, valid: bool, failure: object, allow: bool) -> None:
     """Refuse a motion the extractor marked invalid unless replaying them is allowed."""
     if not valid and not allow:
         raise RequestRefused(f'motion {motion_id} is marked invalid by the extractor '

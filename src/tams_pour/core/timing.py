@@ -252,6 +252,140 @@ def duration_bound(s: Array, q: Array, limits: ArmLimits) -> float:
     return clock
 
 
+@dataclass(frozen=True)
+class _Stretches:
+    """The path cut at waypoints every ``segment`` s of human time, with per stretch the speed
+    cap, the jerk limit mapped onto the path, and the path derivatives for the s'' bounds."""
+
+    s: Array                            # (n,) human times of the path samples, from 0
+    index: list[int]                    # waypoint sample indices, first and last included
+    caps: list[float]                   # largest path speed s' per stretch
+    jerks: list[float]                  # largest path jerk per stretch
+    derivatives: list[tuple[Array, Array]]   # q' and q'' (m, 6) of each stretch
+    amax: Array                         # (6,) rad/s^2 the s'' bounds are taken for
+
+    def gap(self, k: int) -> float:
+        return float(self.s[self.index[k + 1]] - self.s[self.index[k]])
+
+    def bounds(self, k: int, top_speed: float) -> tuple[float, float]:
+        """s'' bounds on stretch k for every speed up to ``top_speed`` (not the cap: near rest
+        the path allows far more)."""
+        return _bounds_up_to(*self.derivatives[k], top_speed ** 2, self.amax)
+
+
+def _stretches(s: Array, d1: Array, d2: Array, limits: ArmLimits, catch_up: float,
+               segment: float) -> _Stretches:
+    # a reserve for what the sampled time scaling does between its cycles
+    vmax, amax, jmax = limits.velocity * 0.97, limits.acceleration * 0.9, limits.jerk
+    with np.errstate(divide='ignore'):
+        x_cap = np.minimum(np.min((vmax / np.abs(d1)) ** 2, axis=1),
+                           np.min(0.7 * amax / np.abs(d2), axis=1))           # s'^2
+    v_point = np.sqrt(np.minimum(x_cap, (1 + catch_up) ** 2))
+    index = [0]
+    for i in range(1, len(s)):
+        if s[i] - s[index[-1]] >= segment or i == len(s) - 1:
+            index.append(i)
+    caps, jerks, derivatives = [], [], []
+    for i0, i1 in zip(index[:-1], index[1:]):
+        caps.append(float(v_point[i0:i1 + 1].min()))
+        grad = np.abs(d1[i0:i1 + 1]).max(axis=0)
+        jerks.append(float(np.clip(np.min(np.where(grad > 1e-9, jmax / np.maximum(grad, 1e-9),
+                                                   np.inf)), 1.0, 2000.0)))
+        derivatives.append((d1[i0:i1 + 1], d2[i0:i1 + 1]))
+    return _Stretches(s, index, caps, jerks, derivatives, amax)
+
+
+def _backward_pass(st: _Stretches) -> Array:
+    """The fastest path speed (waypoints,) from which the arm can still slow down to every
+    later waypoint (S-curve deceleration within the stretch's bounds and jerk); 0 at both
+    ends (rest)."""
+    ceiling = np.zeros(len(st.index))
+    for k in range(len(st.index) - 2, -1, -1):
+        top = min(st.caps[k], st.caps[k - 1] if k else st.caps[k])
+        lo, hi = float(ceiling[k + 1]), max(top, float(ceiling[k + 1]))
+        for _ in range(24):                  # largest v whose braking fits, bounds taken up to v
+            mid = 0.5 * (lo + hi)
+            if _speed_change_distance(mid, ceiling[k + 1] - mid, -st.bounds(k, mid)[0],
+                                      st.jerks[k]) <= 0.9 * st.gap(k):
+                lo = mid
+            else:
+                hi = mid
+        ceiling[k] = min(top, lo)
+    ceiling[0] = 0.0                                   # starts at rest
+    return ceiling
+
+
+def _forward_pass(st: _Stretches, ceiling: Array, catch_up: float,
+                  deadline: Deadline | None) -> list[Trajectory]:
+    """One 1-D Ruckig segment of s per stretch, towards the human's speed (faster while
+    behind, up to ``1 + catch_up``), under the ceiling, at rest at the end."""
+    s = st.s
+    otg = Ruckig(1)
+    segments: list[Trajectory] = []
+    state = (0.0, 0.0, 0.0)
+    clock = 0.0
+    for k, (i0, i1) in enumerate(zip(st.index[:-1], st.index[1:])):
+        if deadline is not None:
+            deadline.check(f'timing the pour at s = {s[i0]:.3f} s')
+        gap = st.gap(k)
+        behind = clock - float(s[i0])                    # robot time - human time
+        wanted = 1.0 + float(np.clip(2.0 * behind, 0.0, catch_up))
+        guess = max(state[1], min(wanted, ceiling[k + 1]))
+        low, high = st.bounds(k, guess)
+        fastest = _reachable(state[1], 0.9 * gap, high, st.jerks[k], up=True)
+        slowest = _reachable(state[1], 0.9 * gap, -low, st.jerks[k], up=False)
+        desired = min(wanted, ceiling[k + 1], fastest)
+        # a jerk-limited slow-down covers less ground the more it takes off beyond 2/3 of the
+        # speed, so the slowest end speed found from below is not the only one reachable: the
+        # ceiling the backward pass planned for is tried as such
+        if desired < slowest and _speed_change_distance(
+                state[1], desired - state[1], -low, st.jerks[k]) <= 0.9 * gap:
+            slowest = desired
+        target_speed = float(max(desired, slowest))
+        if k == len(st.index) - 2:
+            target_speed = 0.0
+        top_speed = max(state[1], target_speed)
+        low, high = st.bounds(k, top_speed)
+        traj = _stretch_segment(otg, state, float(s[i1]), target_speed, top_speed, low, high,
+                                st.jerks[k], float(s[i1] - clock))
+        if traj is None:
+            raise PlanningTimeError(f'Ruckig found no time scaling at s = {s[i0]:.3f} s '
+                                    f'(speed {state[1]:.3f} -> {target_speed:.3f})')
+        segments.append(traj)
+        clock += traj.duration
+        state = (float(s[i1]), target_speed, 0.0)
+    return segments
+
+
+def _stretch_segment(otg: Ruckig, state: tuple[float, float, float], target: float,
+                     target_speed: float, top_speed: float, low: float, high: float,
+                     jerk: float, time_left: float) -> Trajectory | None:
+    """The Ruckig segment of one stretch; where its bounds (conservative: the worst speed over
+    the stretch) leave no solution, wider ones are tried: the limit check of the result has
+    the last word. ``time_left``: until the human reaches the waypoint."""
+    for widen in (1.0, 1.5, 2.5, 4.0):
+        inp = InputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = (
+            [state[0]], [state[1]], [state[2]])
+        inp.target_position, inp.target_velocity, inp.target_acceleration = (
+            [target], [target_speed], [0.0])
+        inp.max_velocity = [top_speed + 1e-9]       # the bounds hold up to this speed
+        inp.min_velocity = [0.0]
+        inp.max_acceleration = [min(high * widen, 100.0)]
+        inp.min_acceleration = [max(low * widen, -100.0)]
+        inp.max_jerk = [jerk * widen]
+        if time_left > 1e-4:
+            inp.minimum_duration = time_left
+        candidate = Trajectory(1)
+        try:
+            result = otg.calculate(inp, candidate)
+        except RuckigError:
+            continue
+        if result in (Result.Working, Result.Finished):
+            return candidate
+    return None
+
+
 def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
                     catch_up: float = 0.5, segment: float = 0.05,
                     deadline: Deadline | None = None) -> TimedPath:
@@ -259,112 +393,17 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
 
     Starts and ends at rest. ``arrival`` holds the robot time at which each path sample is
     reached; robot time minus human time is the lag, which the arm makes up at up to
-    ``1 + catch_up`` times the human's speed.
+    ``1 + catch_up`` times the human's speed. The passes: waypoints and their bounds
+    (:func:`_stretches`), the backward pass (:func:`_backward_pass`), the forward pass of
+    Ruckig segments (:func:`_forward_pass`), then the sampled s(t) mapped onto the path.
     """
     s = np.asarray(s, dtype=float) - float(s[0])
     S = float(s[-1])
     if S <= 0 or len(s) < 3:
         raise PlanningTimeError('the pour path needs at least three poses over a positive time')
     path = _path_spline(s, q)
-    d1, d2 = path(s, 1), path(s, 2)
-    # a reserve for what the sampled time scaling does between its cycles
-    vmax, amax, jmax = limits.velocity * 0.97, limits.acceleration * 0.9, limits.jerk
-    with np.errstate(divide='ignore'):
-        x_cap = np.minimum(np.min((vmax / np.abs(d1)) ** 2, axis=1),
-                           np.min(0.7 * amax / np.abs(d2), axis=1))           # s'^2
-    v_point = np.sqrt(np.minimum(x_cap, (1 + catch_up) ** 2))
-    # waypoints along the path every ``segment`` s of human time
-    index = [0]
-    for i in range(1, len(s)):
-        if s[i] - s[index[-1]] >= segment or i == len(s) - 1:
-            index.append(i)
-    # per segment: speed cap, the jerk limit mapped onto the path; the bounds of s'' are
-    # taken for the speeds the arm actually passes through there (up to the larger of the
-    # segment's end speeds), not for the cap: near rest the path allows far more
-    caps, jerks, stretches = [], [], []
-    for i0, i1 in zip(index[:-1], index[1:]):
-        caps.append(float(v_point[i0:i1 + 1].min()))
-        grad = np.abs(d1[i0:i1 + 1]).max(axis=0)
-        jerks.append(float(np.clip(np.min(np.where(grad > 1e-9, jmax / np.maximum(grad, 1e-9),
-                                                   np.inf)), 1.0, 2000.0)))
-        stretches.append((d1[i0:i1 + 1], d2[i0:i1 + 1]))
-
-    def bounds(k: int, top_speed: float) -> tuple[float, float]:
-        return _bounds_up_to(*stretches[k], top_speed ** 2, amax)
-
-    # backward pass: the fastest speed at each waypoint from which the arm can still slow down
-    # to every later one (S-curve deceleration within the segment's bounds and jerk)
-    ceiling = np.zeros(len(index))
-    for k in range(len(index) - 2, -1, -1):
-        gap = float(s[index[k + 1]] - s[index[k]])
-        top = min(caps[k], caps[k - 1] if k else caps[k])
-        lo, hi = float(ceiling[k + 1]), max(top, float(ceiling[k + 1]))
-        for _ in range(24):                  # largest v whose braking fits, bounds taken up to v
-            mid = 0.5 * (lo + hi)
-            if _speed_change_distance(mid, ceiling[k + 1] - mid, -bounds(k, mid)[0],
-                                      jerks[k]) <= 0.9 * gap:
-                lo = mid
-            else:
-                hi = mid
-        ceiling[k] = min(top, lo)
-    ceiling[0] = 0.0                                   # starts at rest
-    otg = Ruckig(1)
-    segments: list[Trajectory] = []
-    state = (0.0, 0.0, 0.0)
-    clock = 0.0
-    for k, (i0, i1) in enumerate(zip(index[:-1], index[1:])):
-        if deadline is not None:
-            deadline.check(f'timing the pour at s = {s[i0]:.3f} s')
-        gap = float(s[i1] - s[i0])
-        behind = clock - float(s[i0])                    # robot time - human time
-        wanted = 1.0 + float(np.clip(2.0 * behind, 0.0, catch_up))
-        guess = max(state[1], min(wanted, ceiling[k + 1]))
-        low, high = bounds(k, guess)
-        fastest = _reachable(state[1], 0.9 * gap, high, jerks[k], up=True)
-        slowest = _reachable(state[1], 0.9 * gap, -low, jerks[k], up=False)
-        desired = min(wanted, ceiling[k + 1], fastest)
-        # a jerk-limited slow-down covers less ground the more it takes off beyond 2/3 of the
-        # speed, so the slowest end speed found from below is not the only one reachable: the
-        # ceiling the backward pass planned for is tried as such
-        if desired < slowest and _speed_change_distance(
-                state[1], desired - state[1], -low, jerks[k]) <= 0.9 * gap:
-            slowest = desired
-        target_speed = float(max(desired, slowest))
-        if k == len(index) - 2:
-            target_speed = 0.0
-        top_speed = max(state[1], target_speed)
-        low, high = bounds(k, top_speed)
-        traj = None
-        # where these bounds (conservative: the worst speed over the stretch) leave no
-        # solution, wider ones are tried: the limit check of the result has the last word
-        for widen in (1.0, 1.5, 2.5, 4.0):
-            inp = InputParameter(1)
-            inp.current_position, inp.current_velocity, inp.current_acceleration = (
-                [state[0]], [state[1]], [state[2]])
-            inp.target_position, inp.target_velocity, inp.target_acceleration = (
-                [float(s[i1])], [target_speed], [0.0])
-            inp.max_velocity = [top_speed + 1e-9]       # the bounds hold up to this speed
-            inp.min_velocity = [0.0]
-            inp.max_acceleration = [min(high * widen, 100.0)]
-            inp.min_acceleration = [max(low * widen, -100.0)]
-            inp.max_jerk = [jerks[k] * widen]
-            # the human reaches this waypoint at s[i1]; the robot's clock says what time is left
-            if s[i1] - clock > 1e-4:
-                inp.minimum_duration = float(s[i1] - clock)
-            candidate = Trajectory(1)
-            try:
-                result = otg.calculate(inp, candidate)
-            except RuckigError:
-                continue
-            if result in (Result.Working, Result.Finished):
-                traj = candidate
-                break
-        if traj is None:
-            raise PlanningTimeError(f'Ruckig found no time scaling at s = {s[i0]:.3f} s '
-                                    f'(speed {state[1]:.3f} -> {target_speed:.3f})')
-        segments.append(traj)
-        clock += traj.duration
-        state = (float(s[i1]), target_speed, 0.0)
+    st = _stretches(s, path(s, 1), path(s, 2), limits, catch_up, segment)
+    segments = _forward_pass(st, _backward_pass(st), catch_up, deadline)
     times, *profile, _ = _sample(segments, dt, deadline)
     sp = np.concatenate(profile, axis=1)               # (k, 3) s, s', s''
     sp[-1] = (S, 0.0, 0.0)

@@ -22,7 +22,7 @@ import numpy as np
 from .. import cli
 from ..core import analysis
 from ..core.lab import load_lab
-from ..core.recording import FAILURE_LETTERS, Failure
+from ..core.recording import FAILURE_LETTERS
 from ..core.smoothing import smooth
 
 GROUPS = {'regular': ((1, 2, 3), 'fig_7_5_regular', 'Configurations 1, 2, 3 (regular)'),
@@ -120,8 +120,8 @@ def table_png(args, motions, plots) -> str:
     else:
         counts = {letter: 0 for letter in 'XTPR'}
         for m in motions:
-            if m.meta.failure:
-                counts[FAILURE_LETTERS[Failure(m.meta.failure)]] += 1
+            if m.meta.failure in FAILURE_LETTERS:            # not UNKNOWN (thesis bags)
+                counts[FAILURE_LETTERS[m.meta.failure]] += 1
         valid = sum(m.meta.valid for m in motions)
         rows = [['as extracted', len(motions), valid, len(motions) - valid,
                  ', '.join(str(counts[c]) for c in 'XTPR')]]

@@ -10,7 +10,7 @@ from geometry_msgs.msg import Pose, PoseStamped
 from tams_pour.msg import PoseStampedArray, Trajectory
 
 from ..core.motion import Motion, MotionMeta
-from ..core.recording import CONFIGURATIONS, configuration_from_flags
+from ..core.recording import CONFIGURATIONS, Failure, configuration_from_flags
 from .bag_io import BagError, read_messages
 
 __all__ = ['trajectory_from_motion', 'motion_from_trajectory', 'poses_from_motion',
@@ -46,7 +46,7 @@ def trajectory_from_motion(motion: Motion) -> Trajectory:
     msg.pouredAmount = int(round(m.poured_mass * 1000))
     msg.id = m.id
     msg.configuration = m.configuration
-    msg.failure = m.failure or ''
+    msg.failure = m.failure.value if m.failure else ''
     msg.sourceBag = m.source_bag
     msg.bagIndex = m.bag_index
     msg.startTime = rospy.Time.from_sec(m.start_time)
@@ -72,7 +72,8 @@ def motion_from_trajectory(msg: Trajectory, index: int = -1) -> Motion:
     meta = MotionMeta(id=msg.id, configuration=msg.configuration,
                       initial_mass=msg.initialMass or msg.initialAmount / 1000.0,
                       poured_mass=msg.pouredMass or msg.pouredAmount / 1000.0, valid=msg.valid,
-                      failure=msg.failure or None, source_bag=msg.sourceBag,
+                      failure=Failure(msg.failure) if msg.failure else None,
+                      source_bag=msg.sourceBag,
                       bag_index=msg.bagIndex, start_time=msg.startTime.to_sec(),
                       end_time=msg.endTime.to_sec(), spout=msg.bottleSpout, high=msg.high,
                       slow=msg.slow, x_limit=getattr(msg, 'xLimit', 0.0))  # older bags: none
@@ -96,7 +97,7 @@ def _motion_from_thesis_trajectory(msg, index: int) -> Motion:
                           msg.bottleSpout, msg.high, msg.slow),
                       initial_mass=msg.initialAmount / 1000.0,
                       poured_mass=msg.pouredAmount / 1000.0, valid=msg.valid,
-                      failure=None if msg.valid else 'unknown', start_time=float(t[0]),
+                      failure=None if msg.valid else Failure.UNKNOWN, start_time=float(t[0]),
                       end_time=float(t[-1]), spout=msg.bottleSpout, high=msg.high,
                       slow=msg.slow)
     return Motion.from_arrays(t - t[0], pos, quat, msg.stampedPoses.header.frame_id or 'glass',
