@@ -45,7 +45,7 @@ def test_by_properties(kwargs, ids):
 def test_pose_filters_and_progress():
     seen = []
     chosen = analysis.select(MOTIONS, analysis.Selection(
-        filter=True, min_angle=60, max_distance=0.25, skip=2), lambda d, t: seen.append((d, t)))
+        filter=True, min_angle=np.radians(60), max_distance=0.25, skip=2), lambda d, t: seen.append((d, t)))
     assert seen[-1] == (5, 5)
     for m in chosen:
         assert np.all(np.degrees(m.tilt()) > 60) and np.all(m.distance_to_origin() <= 0.25)

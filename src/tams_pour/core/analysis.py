@@ -2,7 +2,8 @@
 
 A :class:`Selection` holds the fields of the ShowTrajectory goal (listing 6.5): either ids
 (``filter`` false) or property filters (``filter`` true): configurations, poured and initial
-amount ranges (grams; 0 = no bound). ``min_angle`` (deg), ``max_distance`` (m) and ``skip``
+amount ranges (grams; 0 = no bound). ``min_angle`` (rad; the goal's degrees are converted by
+the server), ``max_distance`` (m) and ``skip``
 then thin out the poses of every selected motion with the helper's filters (6.5); a motion left
 without poses is dropped.
 
@@ -32,7 +33,7 @@ class Selection:
     initial_amount_max: int = 0
     pour_amount_min: int = 0
     initial_amount_min: int = 0
-    min_angle: int = 0
+    min_angle: float = 0.0              # rad
     skip: int = 1
     max_distance: float = 0.0
     valid_only: bool = False
@@ -83,7 +84,7 @@ def select(motions: Sequence[Motion], s: Selection,
     out = []
     for k, m in enumerate(chosen):
         if s.min_angle:
-            m = m.tilt_filter(np.radians(s.min_angle))
+            m = m.tilt_filter(s.min_angle)
         if s.max_distance:
             m = m.distance_filter(s.max_distance)
         if len(m) and s.skip > 1:

@@ -28,6 +28,7 @@ smooth_max_kernels (200), check_bottle_held (true), driver_timeout (s, 1.5).
 """
 from __future__ import annotations
 
+import math
 import threading
 
 import actionlib
@@ -112,7 +113,8 @@ class TrajectoryServer:
             selection = analysis.Selection(
                 tuple(goal.trajectory_ids), tuple(goal.configurationFilters), goal.filter,
                 goal.pour_amount_max, goal.initial_amount_max, goal.pour_amount_min,
-                goal.initial_amount_min, goal.min_angle, max(goal.skip, 1), goal.max_distance)
+                goal.initial_amount_min, math.radians(goal.min_angle), max(goal.skip, 1),
+                goal.max_distance)
 
             def progress(done: int, total: int) -> None:
                 if done == total or done % 25 == 0:
