@@ -52,8 +52,9 @@ def test_csv_round_trip_and_pandas():
 def test_csv_names_like_the_thesis_with_suffix_on_collision():
     meta = MotionMeta(initial_mass=0.6404, poured_mass=0.0557, configuration=3)
     assert csv_name(meta) == 'init_640_pour_56_config_3.csv'
+    from tams_pour.core.recording import Failure
     failed = MotionMeta(initial_mass=0.6404, poured_mass=0.0557, configuration=3, valid=False,
-                        failure='out_of_range')
+                        failure=Failure.OUT_OF_RANGE)
     assert csv_name(failed) == 'init_640_pour_56_config_3_out_of_range.csv'
     assert unique_names(['a.csv', 'a.csv', 'b.csv', 'a.csv']) == ['a.csv', 'a_2.csv', 'b.csv',
                                                                  'a_3.csv']

@@ -42,12 +42,13 @@ def test_figures_tool_on_extracted_motions(tmp_path, small_lab):
 def failed_and_valid():
     from dataclasses import replace
     from tams_pour.core.motion import MotionMeta
+    from tams_pour.core.recording import Failure
     t = np.linspace(0, 3, 100)
     x = np.linspace(0.0, 0.3, 100)                     # crosses the 0.2 m x-limit at 2/3
     pos = np.column_stack([x, 0 * t, 0.2 + 0 * t])
     quat = np.tile([0, 0, 0, 1.0], (100, 1))
     failed = Motion.from_arrays(t, pos, quat, meta=MotionMeta(
-        id=0, valid=False, failure='out_of_range', x_limit=0.2, poured_mass=0.0))
+        id=0, valid=False, failure=Failure.OUT_OF_RANGE, x_limit=0.2, poured_mass=0.0))
     light = Motion.from_arrays(t, pos * 0.5, quat, meta=MotionMeta(id=1, poured_mass=0.040,
                                                                    x_limit=0.2))
     heavy = replace(light, meta=replace(light.meta, id=2, poured_mass=0.110))

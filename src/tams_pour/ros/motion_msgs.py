@@ -46,7 +46,7 @@ def trajectory_from_motion(motion: Motion) -> Trajectory:
     msg.pouredAmount = int(round(m.poured_mass * 1000))
     msg.id = m.id
     msg.configuration = m.configuration
-    msg.failure = m.failure.value if m.failure else ''
+    msg.failure = str(m.failure) if m.failure else ''       # Failure's str is its value
     msg.sourceBag = m.source_bag
     msg.bagIndex = m.bag_index
     msg.startTime = rospy.Time.from_sec(m.start_time)
