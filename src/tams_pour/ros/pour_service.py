@@ -297,7 +297,10 @@ class PourService:
         if not result.succeeded:
             return False, (f'the arm reported {result.state_name} ({result.error_code}): '
                            f'{result.error_string}'), report
-        report = self.evaluate(motion, plan, t, q, qd)
+        try:
+            report = self.evaluate(motion, plan, t, q, qd)
+        except (ValueError, tf2_ros.TransformException) as err:     # e.g. no joint states
+            return False, f'executed, but not scored: {err}', report
         report['seconds'] = round(time.time() - started, 2)
         return True, (f'poured {report["robot_poured_g"]:.1f} g (human '
                       f'{report["human_poured_g"]:.1f} g), spilled {report["robot_spilled_g"]:.1f}'
