@@ -71,3 +71,19 @@ def test_bad_config_is_named(tmp_path):
     bad.write_text('[1, 2')
     with pytest.raises(ValueError, match='not valid YAML'):
         load_cell(str(bad))
+
+
+def test_the_typed_configuration_has_the_yaml_numbers(cell):
+    # config/cell.yaml, written out: the records are what the code reads
+    g = cell.glass
+    assert (g.frame, g.outer_radius, g.inner_radius, g.height, g.bottom_thickness) == (
+        'glass', 0.037, 0.034, 0.115, 0.008)
+    assert g.inner_height == pytest.approx(0.107)
+    assert g.capacity * 1e6 == pytest.approx(388.6, abs=0.1)      # cm^3 (g of water)
+    assert g.footprint_radius == pytest.approx(0.04)                # the cup it stands on
+    assert cell.table.size == (0.80, 1.00, 0.03) and cell.scale.size == (0.16, 0.16, 0.035)
+    assert cell.gripper.finger.joints[0] == 's_model_finger_1_joint'
+    assert (cell.gripper.finger.open, cell.gripper.finger.closed) == (0.05, 0.60)
+    assert cell.bottle_mount.home_frame == 'scale' and cell.bottle_mount.grasp_tolerance == 0.03
+    assert cell.camera.optical_frame == 'camera_color_optical_frame'
+    assert cell.world_frame == 'world' and cell.mount_plate.size == (0.16, 0.16, 0.40)

@@ -20,8 +20,8 @@ from .geometry import Array
 from .robot_model import Joint, JointLimit, Link, Origin, Shape, Tree
 
 __all__ = ['CONFIG_DIR', 'DH', 'ArmLimits', 'Bottle', 'Cell', 'GlassConfig', 'PlateConfig',
-           'FingerConfig', 'GripperConfig', 'BottleMount', 'load_cell', 'load_bottles',
-           'cell_tree', 'bottle_tree']
+           'FingerConfig', 'GripperConfig', 'BottleMount', 'CameraConfig', 'load_cell',
+           'load_bottles', 'cell_tree', 'bottle_tree']
 
 
 
@@ -169,6 +169,14 @@ class GripperConfig:
 
 
 @dataclass(frozen=True)
+class CameraConfig:
+    """The RGB-D camera on its tripod: its body frame and its optical frame (z forward)."""
+
+    frame: str
+    optical_frame: str
+
+
+@dataclass(frozen=True)
 class BottleMount:
     """How the cell's bottle is held and where it stands when free."""
 
@@ -194,6 +202,7 @@ class Cell:
     gripper: GripperConfig
     bottle_mount: BottleMount
     mount_plate: PlateConfig      # the arm's pedestal, its frame at the base of the arm
+    camera: CameraConfig
 
     @property
     def base_frame(self) -> str:
@@ -303,6 +312,7 @@ def _parts(raw: dict, prefix: str) -> dict:
         'bottle_mount': BottleMount(str(b['frame']), str(b.get('home_frame', 'scale')),
                                     float(b.get('grasp_tolerance', 0.03))),
         'mount_plate': PlateConfig(prefix + 'mount_plate', _floats(plate['size'])),  # type: ignore[arg-type]
+        'camera': CameraConfig(str(raw['camera']['frame']), str(raw['camera']['optical_frame'])),
     }
 
 
