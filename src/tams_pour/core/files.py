@@ -12,18 +12,10 @@ __all__ = ['atomic_path', 'write_text_atomic', 'OutputSet']
 
 @contextlib.contextmanager
 def atomic_path(path: str) -> Iterator[str]:
-    """Yield a temporary path in the target's folder; renamed to ``path`` only on success."""
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', dir=folder)
-    os.close(fd)
-    os.chmod(tmp, 0o666 & ~_umask())       # mkstemp makes 0600; give the usual permissions
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    """Yield a temporary path in the target's folder; renamed to ``path`` only on success
+    (an output set of one file)."""
+    with OutputSet() as out:
+        yield out.file(path)
 
 
 def write_text_atomic(path: str, text: str) -> None:
@@ -51,7 +43,7 @@ class OutputSet:
         os.makedirs(folder, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', dir=folder)
         os.close(fd)
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, 0o666 & ~_umask())   # mkstemp makes 0600; give the usual permissions
         self._staged.append((tmp, path, False))
         return tmp
 
