@@ -1,0 +1,61 @@
+"""The rosbridge v2 WebSocket server (``rosrun tams_pour bridge``; ``launch/web.launch``).
+
+Private parameters (read once, see :class:`tams_pour.bridge.config.BridgeConfig`): address
+(127.0.0.1), port (9090), topics_glob, services_glob, params_glob (rosbridge_suite's syntax,
+e.g. ``"[/joint_states, /tams_pour/*]"``; default: this package's interfaces), max_message_size
+(bytes), max_rate (operations/s per client), rate_burst, default_queue_length,
+max_queue_length, max_pending_calls, service_threads, ping_interval (s), linger (s).
+"""
+from __future__ import annotations
+
+import signal
+from dataclasses import fields
+
+import rospy
+
+from ..bridge.config import BridgeConfig, Whitelist, parse_globs
+from ..ros.params import param
+
+GLOBS = {'topics': 'topics_glob', 'services': 'services_glob', 'params': 'params_glob'}
+
+
+def read_bridge_config() -> BridgeConfig:
+    """``~<name>`` for every field of :class:`BridgeConfig`; the whitelists from ``~*_glob``."""
+    defaults = BridgeConfig()
+    values = {}
+    for f in fields(BridgeConfig):
+        if f.name in GLOBS:
+            given = rospy.get_param('~' + GLOBS[f.name], None)
+            values[f.name] = (getattr(defaults, f.name) if given is None
+                              else Whitelist(parse_globs(given, '~' + GLOBS[f.name])))
+        else:
+            values[f.name] = param(f.name, getattr(defaults, f.name))
+    return BridgeConfig(**values)
+
+
+def main() -> None:
+    import tornado.ioloop
+
+    from ..bridge.server import BridgeServer
+    rospy.init_node('bridge', disable_signals=True)
+    try:
+        config = read_bridge_config()
+        server = BridgeServer(config)
+    except (ValueError, OSError) as err:
+        rospy.logfatal('bridge: %s', err)
+        raise SystemExit(1) from err
+    loop = tornado.ioloop.IOLoop.current()
+
+    def stop(*_) -> None:
+        loop.add_callback_from_signal(loop.stop)
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+    rospy.on_shutdown(lambda: loop.add_callback(loop.stop))
+    rospy.loginfo('bridge: rosbridge v2 on ws://%s:%d (topics %s, services %s, params %s)',
+                  config.address, config.port, list(config.topics.globs),
+                  list(config.services.globs), list(config.params.globs))
+    try:
+        loop.start()
+    finally:
+        server.stop()
+        rospy.signal_shutdown('bridge stopped')
