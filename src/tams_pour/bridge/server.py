@@ -49,7 +49,10 @@ class BridgeSocket(tornado.websocket.WebSocketHandler):
 
     def on_message(self, message: str | bytes) -> None:
         if self.session is not None:
-            self.session.receive(message)
+            try:
+                self.session.receive(message)     # answers bad requests itself
+            except Exception as err:              # a bug must not close the connection
+                rospy.logerr('bridge: %s: %r', self.session.name, err)
 
     def on_close(self) -> None:
         if self.session is not None:

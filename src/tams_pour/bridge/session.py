@@ -134,7 +134,7 @@ class Session:
             return
         try:
             request = json.loads(text)
-        except ValueError as err:
+        except (ValueError, RecursionError) as err:     # RecursionError: nested too deep
             self.status('error', f'malformed JSON ({err}): {_preview(text)}')
             return
         if not isinstance(request, dict):
@@ -228,14 +228,20 @@ class Session:
                                    f'{request.get("compression")!r} is not supported, sending '
                                    f'plain JSON', request.get('id'))
         sub = self.subscriptions.get(topic)
-        if sub is None:
-            self.context.subscribers.add(topic, cls, self)   # raises on a type mismatch
-            sub = self.subscriptions[topic] = _Subscription({}, deque())
-        elif self.context.subscribers.message_class(topic) is not cls:
+        if sub is not None and self.context.subscribers.message_class(topic) is not cls:
             raise RequestError(f'{topic} is subscribed as '
                                f'{self.context.subscribers.message_class(topic)._type}')
+        fresh = sub is None
+        if sub is None:
+            sub = self.subscriptions[topic] = _Subscription({}, deque())
         sub.ids[request.get('id')] = (throttle, length or self.config.default_queue_length)
         sub.resize()
+        if fresh:                # after the entry exists: a latched message is delivered now
+            try:
+                self.context.subscribers.add(topic, cls, self)   # raises on a type mismatch
+            except GraphError:
+                del self.subscriptions[topic]
+                raise
 
     def _type_from_master(self, topic: str) -> type:
         import rostopic

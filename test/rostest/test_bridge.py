@@ -1,0 +1,393 @@
+"""The rosbridge v2 server with real clients (runs under test/bridge.test).
+
+roslibpy (the Python twin of roslibjs) against the bridge for topics, services, parameters and
+the /showTrajectory action of a real trajectory server; bare WebSocket clients for malformed
+and hostile input, 100 clients at once, a storm of 200 reconnects and a client that stops
+reading a high-rate topic.
+"""
+import asyncio
+import json
+import threading
+import time
+
+import numpy as np
+import pytest
+import roslibpy
+import rospy
+from geometry_msgs.msg import Pose, PoseStamped
+from roslibpy.ros1.actionlib import ActionClient, Goal
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Int32, String
+from std_srvs.srv import SetBool, SetBoolResponse
+
+from tams_pour.srv import Smooth
+
+from extracted import extracted_lab, trajectory_server
+from ws_client import Client, alive, bridge_pid, resident_kib, run
+
+
+@pytest.fixture(scope='module')
+def system(tmp_path_factory):
+    bag, summary = extracted_lab(tmp_path_factory, 4, 1, '1')
+    process = trajectory_server(bag)
+    rospy.init_node('test_bridge', anonymous=True, disable_signals=True)
+    calls = []
+
+    def echo(request):
+        calls.append(request.data)
+        return SetBoolResponse(success=request.data, message=f'echo {request.data}')
+    rospy.Service('/tams_pour/test/echo', SetBool, echo)
+    rospy.wait_for_service('/smooth', 60)
+    ros = roslibpy.Ros('127.0.0.1', 9090)
+    ros.run(timeout=20)
+    yield ros, json.loads(summary.read_text()), calls
+    ros.close()
+    process.terminate()
+    process.wait(10)
+
+
+def wait_for(predicate, timeout=10.0):
+    deadline = time.time() + timeout
+    while not predicate():
+        assert time.time() < deadline, 'timed out'
+        time.sleep(0.02)
+
+
+def random_poses(n, seed=0):
+    rng = np.random.default_rng(seed)
+    poses = []
+    for x in rng.normal(0, 0.1, (n, 7)):
+        p = Pose()
+        p.position.x, p.position.y, p.position.z = x[:3]
+        q = x[3:] / np.linalg.norm(x[3:])
+        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
+        poses.append(p)
+    return poses
+
+
+def pose_json(p):
+    return {'position': {'x': p.position.x, 'y': p.position.y, 'z': p.position.z},
+            'orientation': {'x': p.orientation.x, 'y': p.orientation.y, 'z': p.orientation.z,
+                            'w': p.orientation.w}}
+
+
+# -- roslibpy: topics, services, parameters, an action ---------------------------------------
+
+def test_a_client_publishes_to_ros_and_ros_publishes_to_the_client(system):
+    ros, _, _ = system
+    from_client = []
+    rospy.Subscriber('/tams_pour/test/in', PoseStamped, from_client.append)
+    out = rospy.Publisher('/tams_pour/test/out', JointState, queue_size=10)
+    to_client = []
+    listener = roslibpy.Topic(ros, '/tams_pour/test/out', 'sensor_msgs/JointState')
+    listener.subscribe(to_client.append)
+    talker = roslibpy.Topic(ros, '/tams_pour/test/in', 'geometry_msgs/PoseStamped')
+    talker.advertise()
+    wait_for(lambda: out.get_num_connections() > 0)
+    talker.publish(roslibpy.Message({'header': {'frame_id': 'glass', 'stamp': {'secs': 12,
+                                                                               'nsecs': 5}},
+                                     'pose': {'position': {'x': 0.125, 'z': -0.5}}}))
+    out.publish(JointState(name=['a', 'b'], position=[0.5, -1.25], velocity=[float('nan'), 0]))
+    wait_for(lambda: from_client and to_client)
+    got = from_client[0]
+    assert got.header.frame_id == 'glass' and got.header.stamp == rospy.Time(12, 5)
+    assert (got.pose.position.x, got.pose.position.y, got.pose.position.z) == (0.125, 0, -0.5)
+    assert got.pose.orientation.w == 0.0                  # missing fields keep the default
+    assert to_client[0]['name'] == ['a', 'b'] and to_client[0]['position'] == [0.5, -1.25]
+    assert to_client[0]['velocity'] == [None, 0.0]        # NaN as null: JSON a browser parses
+    listener.unsubscribe()
+    talker.unadvertise()
+
+
+def test_smooth_through_the_bridge_equals_the_direct_call(system):
+    ros, _, _ = system
+    poses = random_poses(60)
+    direct = rospy.ServiceProxy('/smooth', Smooth)(5, poses).outputPoses
+    service = roslibpy.Service(ros, '/smooth', 'tams_pour/Smooth')
+    bridged = service.call(roslibpy.ServiceRequest(
+        {'kernels': 5, 'inputPoses': [pose_json(p) for p in poses]}), timeout=30)
+    assert len(bridged['outputPoses']) == len(direct) == 60
+    for a, b in zip(bridged['outputPoses'], direct):
+        assert a['position']['x'] == pytest.approx(b.position.x, abs=1e-12)
+        assert a['orientation']['w'] == pytest.approx(b.orientation.w, abs=1e-12)
+
+
+def test_a_service_error_reaches_the_caller_with_the_servers_reason(system):
+    ros, _, _ = system
+    service = roslibpy.Service(ros, '/smooth', 'tams_pour/Smooth')
+    with pytest.raises(roslibpy.core.ServiceException, match='~smooth_max_kernels'):
+        service.call(roslibpy.ServiceRequest({'kernels': 6000, 'inputPoses': [
+            pose_json(p) for p in random_poses(6000)]}), timeout=30)
+
+
+def test_service_arguments_as_a_list_are_the_request_fields_in_order(system):
+    async def check():
+        client = await Client.connect()
+        answer = await client.call('/tams_pour/test/echo', [True], 'list')
+        assert answer['result'] and answer['values'] == {'success': True, 'message': 'echo True'}
+        answer = await client.call('/tams_pour/test/echo', [True, 2], 'too many')
+        assert not answer['result'] and '2 arguments for std_srvs/SetBoolRequest' in answer['values']
+        client.close()
+    run(check())
+
+
+def test_parameters_through_rosapi(system):
+    ros, _, _ = system
+    ros.set_param('/tams_pour/test/limits', {'velocity': [1.5, 3.0], 'name': 'ur5'})
+    assert rospy.get_param('/tams_pour/test/limits') == {'velocity': [1.5, 3.0], 'name': 'ur5'}
+    assert ros.get_param('/tams_pour/test/limits')['velocity'] == [1.5, 3.0]
+    assert ros.get_param('/trajectory_server/trajectories').endswith('trajectories.bag')
+    names = ros.get_params()
+    assert '/tams_pour/test/limits/name' in names and '/run_id' not in names
+    with pytest.raises(Exception, match="parameter /run_id is not in the bridge's params_glob"):
+        ros.get_param('/run_id')
+    topics = ros.get_topics()
+    assert '/client_count' in topics and '/rosout' not in topics     # outside topics_glob
+    assert '/smooth' in ros.get_services() and '/rosout/get_loggers' not in ros.get_services()
+    assert ros.get_topic_type('/client_count') == 'std_msgs/Int32'
+    servers = []
+    ros.get_action_servers(servers.append)
+    wait_for(lambda: servers)
+    assert '/showTrajectory' in servers[0]['action_servers']
+
+
+def test_show_trajectory_action_through_its_topics(system):
+    ros, summary, _ = system
+    client = ActionClient(ros, '/showTrajectory', 'tams_pour/ShowTrajectoryAction')
+    feedback = []
+    goal = Goal(client, roslibpy.Message({'trajectory_ids': [2, 0], 'max_distance': 0.5}))
+    goal.on('feedback', lambda f: feedback.append(json.loads(f['task_state'])))
+    goal.send()
+    result = goal.wait(60)
+    assert result == {'success': True}
+    assert goal.status['status'] == 3                      # SUCCEEDED
+    wait_for(lambda: feedback and feedback[-1]['stage'] == 'shown', 5)
+    assert [m['id'] for m in feedback[-1]['motions']] == [2, 0]
+    assert feedback[-1]['motions'][0]['configuration'] == summary[2]['configuration']
+    client.dispose()
+
+
+# -- refusals and bad input ------------------------------------------------------------------
+
+def test_names_outside_the_whitelists_are_refused_with_the_reason(system):
+    async def check():
+        client = await Client.connect()
+        client.send({'op': 'subscribe', 'topic': '/rosout', 'type': 'rosgraph_msgs/Log',
+                     'id': 's1'})
+        status = await client.until(lambda f: f['op'] == 'status')
+        assert status['id'] == 's1' and "/rosout is not in the bridge's topics_glob" in status['msg']
+        answer = await client.call('/gripperControl/force_open', {}, 'c1')
+        assert answer['result'] is False and 'services_glob' in answer['values']
+        client.send({'op': 'publish', 'topic': '/scaled_pos_joint_traj_controller/'
+                     'follow_joint_trajectory/cancel', 'msg': {}, 'id': 'p1'})
+        status = await client.until(lambda f: f['op'] == 'status' and f.get('id') == 'p1')
+        assert status['id'] == 'p1' and 'topics_glob' in status['msg']
+        client.close()
+    run(check())
+
+
+def test_malformed_and_wrong_messages_get_a_status_and_the_connection_survives(system):
+    async def check():
+        client = await Client.connect()
+        cases = [('not json at all', 'malformed JSON'),
+                 ('{"op": "publish", ', 'malformed JSON'),
+                 ('[1, 2, 3]', 'expected a JSON object with "op"'),
+                 ('[' * 100000 + ']' * 100000, 'malformed JSON'),
+                 (json.dumps({'op': 'explode', 'id': 'x'}), "unknown or unsupported op 'explode'"),
+                 (json.dumps({'op': 'subscribe', 'topic': 'relative', 'id': 'x'}),
+                  'absolute name'),
+                 (json.dumps({'op': 'subscribe', 'topic': '/tams_pour/x', 'type': 'no/Type',
+                              'id': 'x'}), "unknown message type 'no/Type'"),
+                 (json.dumps({'op': 'subscribe', 'topic': '/tams_pour/x', 'type': 'std_msgs/Int32',
+                              'queue_length': 'many', 'id': 'x'}), '"queue_length" as an integer'),
+                 (json.dumps({'op': 'publish', 'topic': '/tams_pour/test/in', 'id': 'x',
+                              'type': 'geometry_msgs/PoseStamped',
+                              'msg': {'pose': {'position': {'x': 'left'}}}}),
+                  'pose.position.x: expected a number (float64), got "left"'),
+                 (json.dumps({'op': 'call_service', 'service': '/tams_pour/test/echo', 'id': 'x',
+                              'args': {'data': 'yes'}}), 'data: expected true or false')]
+        for text, reason in cases:
+            client.send(text)
+            status = await client.until(lambda f: f['op'] == 'status')
+            assert reason in status['msg'], (text[:40], status)
+        answer = await client.call('/tams_pour/test/echo', {'data': True}, 'after')
+        assert answer['result'] and answer['values']['success'] is True
+        client.close()
+    run(check())
+
+
+def test_one_clients_bad_requests_do_not_disturb_another(system):
+    """rosbridge_suite #249: a bad request of one client broke the others."""
+    ros, _, _ = system
+    out = rospy.Publisher('/tams_pour/test/steady', Int32, queue_size=100)
+
+    async def check():
+        good, bad = await Client.connect(), await Client.connect()
+        good.send({'op': 'subscribe', 'topic': '/tams_pour/test/steady', 'type': 'std_msgs/Int32'})
+        await asyncio.sleep(0.5)
+        stop = threading.Event()
+
+        def publish():
+            i = 0
+            while not stop.is_set():
+                out.publish(Int32(i))
+                i += 1
+                time.sleep(0.01)
+        threading.Thread(target=publish, daemon=True).start()
+        for i in range(50):
+            bad.send('{"op": "call_service", "service": 7}')
+            bad.send({'op': 'subscribe', 'topic': '/tams_pour/test/steady', 'type': 'std_msgs/String'})
+            bad.send({'op': 'advertise', 'topic': '/tams_pour/test/steady', 'type': 'std_msgs/String'})
+        seen = [f for f in [await good.until(lambda f: f['op'] == 'publish') for _ in range(50)]]
+        answer = await good.call('/tams_pour/test/echo', {'data': True}, 'good')
+        statuses = [await bad.until(lambda f: f['op'] == 'status') for _ in range(3)]
+        stop.set()
+        values = [f['msg']['data'] for f in seen]
+        assert values == sorted(values) and len(set(values)) == 50
+        assert answer['result']
+        assert any('subscribed as std_msgs/Int32' in s['msg'] for s in statuses), statuses
+        good.close()
+        bad.close()
+    run(check())
+
+
+def test_a_frame_larger_than_the_limit_closes_only_that_connection(system):
+    pid = bridge_pid()
+
+    async def check():
+        other = await Client.connect()
+        huge = await Client.connect()
+        huge.send(json.dumps({'op': 'publish', 'topic': '/tams_pour/test/in',
+                              'msg': {'header': {'frame_id': 'x' * (17 * 2 ** 20)}}}))
+        assert await huge.receive(30) is None               # closed by the bridge (1009)
+        answer = await other.call('/tams_pour/test/echo', {'data': False}, 'still')
+        assert answer['result'] and answer['values']['success'] is False
+        other.close()
+    run(check())
+    assert alive(pid)
+
+
+def test_a_flood_of_operations_is_rate_limited_and_answered(system):
+    async def check():
+        client = await Client.connect()
+        for i in range(1200):
+            client.send({'op': 'call_service', 'service': '/tams_pour/test/nothing', 'id': i})
+        answers = [await client.until(lambda f: f['op'] == 'service_response', 60)
+                   for _ in range(1200)]
+        assert sorted(a['id'] for a in answers) == list(range(1200))   # every call answered
+        reasons = [a['values'] for a in answers]
+        assert any('too fast' in r for r in reasons)
+        assert any('unanswered' in r or 'not available' in r for r in reasons)
+        client.close()
+    run(check())
+
+
+# -- many clients, reconnect storms, slow clients -------------------------------------------
+
+def client_count():
+    return rospy.wait_for_message('/client_count', Int32, 5).data
+
+
+def test_100_clients_at_once_each_subscribe_and_call_without_a_lost_reply(system):
+    """rosbridge_suite #403, #425: hangs under many concurrent clients."""
+    _, _, calls = system
+    out = rospy.Publisher('/tams_pour/test/broadcast', String, queue_size=10, latch=True)
+    out.publish(String('hello'))
+    calls.clear()
+
+    async def one(i):
+        client = await Client.connect()
+        client.send({'op': 'subscribe', 'topic': '/tams_pour/test/broadcast',
+                     'type': 'std_msgs/String', 'id': f'sub{i}'})
+        answer = await client.call('/tams_pour/test/echo', {'data': i % 2 == 0}, f'call{i}', 60)
+        message = await client.until(lambda f: f['op'] == 'publish', 30)
+        return client, answer, message
+
+    async def check():
+        results = await asyncio.wait_for(asyncio.gather(*(one(i) for i in range(100))), 90)
+        assert client_count() >= 100
+        for i, (client, answer, message) in enumerate(results):
+            assert answer['result'] and answer['values']['success'] is (i % 2 == 0)
+            assert message['msg'] == {'data': 'hello'}        # the latched message, to each
+            client.close()
+    run(check())
+    assert len(calls) == 100
+    wait_for(lambda: client_count() <= 1, 10)                # roslibpy's own connection stays
+
+
+def test_200_connect_disconnect_cycles_in_20_seconds(system):
+    """rosbridge_suite #783: a storm of page refreshes crashed it."""
+    pid = bridge_pid()
+
+    async def refresh(i):
+        client = await Client.connect()
+        client.send({'op': 'subscribe', 'topic': '/showTrajectory/status',
+                     'type': 'actionlib_msgs/GoalStatusArray'})
+        client.send({'op': 'advertise', 'topic': '/showTrajectory/goal',
+                     'type': 'tams_pour/ShowTrajectoryActionGoal'})
+        client.send({'op': 'call_service', 'service': '/rosapi/get_param', 'id': i,
+                     'args': {'name': '/trajectory_server/trajectories'}})
+        if i % 2:                                   # half wait for the answer, half leave early
+            await client.until(lambda f: f['op'] == 'service_response')
+        client.close()
+
+    async def check():
+        started = time.monotonic()
+        for first in range(0, 200, 10):
+            await asyncio.gather(*(refresh(i) for i in range(first, first + 10)))
+        return time.monotonic() - started
+    elapsed = run(check())
+    assert elapsed < 20, f'200 cycles took {elapsed:.1f} s'
+    assert alive(pid)
+    wait_for(lambda: client_count() <= 1, 10)
+
+    async def after():
+        client = await Client.connect()
+        answer = await client.call('/rosapi/get_param', {'name': '/trajectory_server/trajectories'},
+                                   'after')
+        assert answer['result'] and answer['values']['value'].endswith('trajectories.bag"')
+        client.close()
+    run(after())
+
+
+def test_a_client_that_stops_reading_a_fast_topic_costs_bounded_memory(system):
+    """rosbridge_suite #192: memory grew without bound behind a slow client (short version;
+    bench/bridge_soak.py runs it for 60 s)."""
+    pid = bridge_pid()
+    out = rospy.Publisher('/tams_pour/test/fast', JointState, queue_size=1000)
+    names = [f'joint_{i}' for i in range(100)]
+    stop = threading.Event()
+
+    def publish():
+        message = JointState(name=names, position=list(np.linspace(0, 1, 100)))
+        while not stop.is_set():
+            out.publish(message)                               # about 1 kHz, 4 kB each in JSON
+            time.sleep(0.001)
+
+    async def check():
+        slow, fast = await Client.connect(), await Client.connect()
+        for client in (slow, fast):
+            client.send({'op': 'subscribe', 'topic': '/tams_pour/test/fast',
+                         'type': 'sensor_msgs/JointState', 'queue_length': 10})
+        threading.Thread(target=publish, daemon=True).start()
+        await slow.until(lambda f: f['op'] == 'publish')       # then never reads again
+        samples, received = [], 0
+        loop = asyncio.get_running_loop()
+        end = loop.time() + 14
+        next_sample = loop.time() + 4                          # after the kernel buffers fill
+        while loop.time() < end:
+            frame = await fast.receive(5)
+            received += frame is not None and frame['op'] == 'publish'
+            if loop.time() >= next_sample:
+                samples.append(resident_kib(pid))
+                next_sample += 1
+        stop.set()
+        slow.close()
+        fast.close()
+        return samples, received
+    samples, received = run(check())
+    growth = max(samples) - samples[0]
+    print(f'bridge RSS {samples[0] / 1024:.1f} .. {max(samples) / 1024:.1f} MiB over '
+          f'{len(samples)} s, the reading client got {received} messages')
+    assert received > 3000                                    # the other client keeps up
+    assert growth < 8 * 1024, samples                         # flat: bounded queues
