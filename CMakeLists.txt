@@ -8,7 +8,7 @@ find_package(catkin REQUIRED COMPONENTS
 catkin_python_setup()
 
 add_message_files(FILES PoseStampedArray.msg Trajectory.msg)
-add_service_files(FILES GripperControl.srv Smooth.srv Pour.srv PourHumanly.srv)
+add_service_files(FILES GripperControl.srv Smooth.srv Pour.srv PourHumanly.srv GetMotion.srv)
 add_action_files(FILES ShowTrajectory.action)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs actionlib_msgs)
 

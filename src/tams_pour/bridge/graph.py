@@ -58,7 +58,7 @@ class Subscriber(Protocol):
 class _Shared:
     """A rospy publisher or subscriber with the clients using it and its linger timer."""
 
-    def __init__(self, handle: Any, message_class: type) -> None:
+    def __init__(self, handle: Any, message_class: Any) -> None:
         self.handle = handle
         self.message_class = message_class
         self.users: set = set()
@@ -75,7 +75,7 @@ class TopicSubscribers:
         self._latched: dict[str, str] = {}       # topic -> last frame from a latched publisher
         self._lock = threading.Lock()            # _latched is written from rospy's threads
 
-    def add(self, topic: str, message_class: type, client: Subscriber) -> None:
+    def add(self, topic: str, message_class: Any, client: Subscriber) -> None:
         shared = self.topics.get(topic)
         if shared is not None and shared.message_class is not message_class:
             raise GraphError(f'{topic} is subscribed as {shared.message_class._type}, not '
@@ -101,7 +101,7 @@ class TopicSubscribers:
         if not shared.users and shared.linger is None:
             shared.linger = self.loop.call_later(self.linger, self._retire, topic)
 
-    def message_class(self, topic: str) -> type | None:
+    def message_class(self, topic: str) -> Any:
         shared = self.topics.get(topic)
         return shared.message_class if shared else None
 
@@ -135,7 +135,7 @@ class TopicSubscribers:
 
 
 class _Publisher(_Shared):
-    def __init__(self, handle: rospy.Publisher, message_class: type, expected: int) -> None:
+    def __init__(self, handle: rospy.Publisher, message_class: Any, expected: int) -> None:
         super().__init__(handle, message_class)
         self.expected = expected                 # subscribers on the master at advertise time
         self.created = time.monotonic()
@@ -156,7 +156,7 @@ class TopicPublishers:
         self.master = rosgraph.Master(caller_id)
         self.topics: dict[str, _Publisher] = {}
 
-    def add(self, topic: str, message_class: type, client: object, latch: bool,
+    def add(self, topic: str, message_class: Any, client: object, latch: bool,
             queue_size: int) -> None:
         shared = self.topics.get(topic)
         if shared is not None and shared.message_class is not message_class:
@@ -176,7 +176,7 @@ class TopicPublishers:
         shared = self.topics.get(topic)
         return shared is not None and client in shared.users
 
-    def message_class(self, topic: str) -> type | None:
+    def message_class(self, topic: str) -> Any:
         shared = self.topics.get(topic)
         return shared.message_class if shared else None
 
@@ -236,10 +236,10 @@ class ServiceTypes:
     call from a worker thread)."""
 
     def __init__(self) -> None:
-        self._known: dict[str, type] = {}
+        self._known: dict[str, Any] = {}
         self._lock = threading.Lock()
 
-    def lookup(self, name: str) -> type:
+    def lookup(self, name: str) -> Any:
         with self._lock:
             known = self._known.get(name)
         if known is not None:

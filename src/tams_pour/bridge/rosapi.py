@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from typing import Any
 
 import rosgraph
 import rospy
@@ -112,7 +111,8 @@ class Rosapi:
         return {'action_servers': sorted(
             s for s in spaces
             if {f'{s}/feedback', f'{s}/result'} <= published
-            and {f'{s}/goal', f'{s}/cancel'} <= subscribed and self.config.topics.allows(s + '/goal'))}
+            and {f'{s}/goal', f'{s}/cancel'} <= subscribed
+            and self.config.topics.allows(s + '/goal'))}
 
     def publishers(self, args: dict) -> dict:
         topic = _text(args, 'topic')

@@ -41,7 +41,7 @@ class BridgeSocket(tornado.websocket.WebSocketHandler):
         # rosbridge_suite (whose default also accepts every origin)
         return True
 
-    def open(self, *args: str) -> None:
+    def open(self, *args: str, **kwargs: str) -> None:
         name = f'{self.request.remote_ip}#{next(self.server.numbers)}'
         self.session = Session(self.server.context, name, self._wake.set)
         self.server.opened(self.session)

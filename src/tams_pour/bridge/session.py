@@ -48,7 +48,7 @@ class RequestError(ValueError):
     """A client's request that cannot be served: the reason goes back in a status message."""
 
 
-def message_class(type_name: str) -> type:
+def message_class(type_name: Any) -> Any:
     """The genpy class of ``pkg/Type`` (also ``pkg/msg/Type``, as ROS 2 clients write it)."""
     if not isinstance(type_name, str) or type_name.count('/') not in (1, 2):
         raise RequestError(f'expected a message type "package/Type", got {type_name!r}')
@@ -243,7 +243,7 @@ class Session:
                 del self.subscriptions[topic]
                 raise
 
-    def _type_from_master(self, topic: str) -> type:
+    def _type_from_master(self, topic: str) -> Any:
         import rostopic
         name, _, _ = rostopic.get_topic_type(topic, blocking=False)
         if not name:

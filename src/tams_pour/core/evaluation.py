@@ -95,6 +95,8 @@ class PourReport:
     fidelity: Fidelity
     executed_samples: int
     limits: ExecutedLimits
+    timeline: tuple[Array, Array] = (np.zeros(0), np.zeros(0))
+    # s: the human's and the robot's clock at (at most 200 of) the timed waypoints (fig. 7.16)
 
     def to_json(self) -> dict:
         """Grams, millimetres, degrees, rounded: the keys of ``/tams_pour/pour_result``."""
@@ -114,7 +116,9 @@ class PourReport:
                 'executed_within_limits': lim.within,
                 'executed_limit_shares': {'position': round(lim.position, 4),
                                           'velocity': round(lim.velocity, 4),
-                                          'acceleration': round(lim.acceleration, 4)}}
+                                          'acceleration': round(lim.acceleration, 4)},
+                'timeline': {'human_s': [round(float(t), 3) for t in self.timeline[0]],
+                             'robot_s': [round(float(t), 3) for t in self.timeline[1]]}}
 
 
 def report_pour(motion: Motion, plan: PourPlan, t: Array, q: Array, qd: Array,
@@ -128,6 +132,8 @@ def report_pour(motion: Motion, plan: PourPlan, t: Array, q: Array, qd: Array,
     model = poured_with(bottle, motion)
     score = score_pour(model, t - t[0], path, min(initial, model.capacity * 1000),
                        GlassGeometry.of(world2base @ base2glass, glass))
+    every = max(1, -(-len(plan.waypoint_time) // 200))
+    timeline = (plan.waypoint_time[::every], plan.pour.arrival[::every])
     return PourReport(motion.meta.id, motion.meta.configuration, bool(motion.meta.spout),
                       initial, motion.meta.poured_mass, score, plan.rotation,
-                      plan.planning_time, plan.fidelity, len(t), executed)
+                      plan.planning_time, plan.fidelity, len(t), executed, timeline)

@@ -224,6 +224,8 @@ class PourPlan:
     human_mouth: Array              # (k, 3) mouth positions in the base frame
     robot_mouth: Array              # (k, 3) robot mouth at the same times
     fidelity: Fidelity
+    waypoint_time: Array = field(default_factory=lambda: np.zeros(0))
+    # (w,) s, the human's clock at each timed waypoint; pour.arrival is the robot's (fig. 7.16)
     attempts: list[Attempt] = field(default_factory=list)
     planning_time: float = 0.0
 
@@ -428,7 +430,8 @@ class Pourer:
                             float(max(lag.max(), 0.0)),
                             duration_bound(t_src, q_src, self.cell.limits) / human_duration)
         return PourPlan(replace(segment, position=glass2mouth[:, :3, 3]), angle, path, approach,
-                        pour, retreat, whole, human_t, human_mouth, robot_mouth, fidelity)
+                        pour, retreat, whole, human_t, human_mouth, robot_mouth, fidelity,
+                        t_src - t_src[0])
 
     def _transport(self, home: Array, pour: TimedPath, limits: ArmLimits, params: PourParameters,
                    to_pour: bool, deadline: Deadline,

@@ -20,8 +20,13 @@ from ..core.joint_trajectory import JointTrajectory
 from ..core.kinematics import UR5Kinematics
 
 
+PAGE = 'http://localhost:8000/'
+BRIDGE = 'ws://localhost:9090'
+
+
 class SimulatedCellLaunch:
-    """roslaunch of sim.launch in a child process, stopped on exit."""
+    """roslaunch of web.launch (the cell, the pourer, the bridge and the page) in a child
+    process, stopped on exit."""
 
     def __init__(self, rviz: bool) -> None:
         self.rviz = rviz
@@ -33,11 +38,12 @@ class SimulatedCellLaunch:
         self.log = open(log, 'w')
         trajectories = os.path.join(CACHE, 'trajectories.bag')
         self.process = subprocess.Popen(
-            ['roslaunch', 'tams_pour', 'pour.launch', f'rviz:={str(self.rviz).lower()}',
+            ['roslaunch', 'tams_pour', 'web.launch', f'rviz:={str(self.rviz).lower()}',
              f'trajectories:={trajectories}'],
             stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
-        print(f'[demo] roslaunch tams_pour pour.launch rviz:={str(self.rviz).lower()} '
-              f'(the simulated cell and the trajectory server; log: {log})')
+        print(f'[demo] roslaunch tams_pour web.launch rviz:={str(self.rviz).lower()} '
+              f'(the simulated cell, the trajectory server, the bridge and the web page; '
+              f'log: {log})')
         return self
 
     def __exit__(self, *exc) -> None:
@@ -149,6 +155,41 @@ def extract_motions() -> bool:
     return not run.errors and agreement.share >= 0.99
 
 
+def check_page() -> bool:
+    """The page is served and the bridge answers a rosapi call, as the page's first one."""
+    import asyncio
+    import json
+    import urllib.request
+
+    from tornado.websocket import websocket_connect
+
+    async def topics() -> list:
+        connection = await asyncio.wait_for(websocket_connect(BRIDGE), 10)
+        connection.write_message(json.dumps({'op': 'call_service', 'id': 'demo',
+                                             'service': '/rosapi/topics'}))
+        answer = json.loads(await asyncio.wait_for(connection.read_message(), 10))
+        connection.close()
+        return answer['values']['topics'] if answer.get('result') else []
+    deadline = time.time() + 30
+    while True:
+        try:
+            with urllib.request.urlopen(PAGE, timeout=5) as reply:
+                page = reply.read().decode()
+            served = asyncio.run(topics())
+            if '/tams_pour/pour_result' in served:      # the trajectory server is up too
+                break
+            problem = 'the bridge does not list /tams_pour/pour_result yet'
+        except (OSError, asyncio.TimeoutError) as err:
+            problem = f'the web page or the bridge does not answer: {err}'
+        if time.time() > deadline:
+            print(f'[demo] {problem}')
+            return False
+        time.sleep(0.5)
+    print(f'[demo] web page: {PAGE} ({len(page)} bytes), bridge {BRIDGE} lists '
+          f'{len(served)} topics, e.g. {", ".join(served[:3])}')
+    return '<title>tams_pour' in page
+
+
 def pour_one() -> bool:
     """/pour one valid motion of configuration 1 and print what the pourer did."""
     import json
@@ -205,13 +246,14 @@ def main(argv=None) -> None:
             rospy.init_node('tams_pour_demo', anonymous=True, disable_signals=True)
             print('[demo] 3/4 moving the simulated UR5 through '
                   '/scaled_pos_joint_traj_controller/follow_joint_trajectory')
-            ok = move_arm(cell_desc)
+            ok = move_arm(cell_desc) and check_page()
             if ok:
                 print('[demo] 4/4 the pourer: a recorded human motion on the simulated UR5')
                 ok = pour_one()
             print(f'[demo] {"done" if ok else "FAILED"}')
             if not args.once:
-                print('[demo] the cell keeps running (rviz: rviz/cell.rviz); Ctrl-C to quit')
+                print(f'[demo] the cell keeps running: open the web page {PAGE} (rviz: '
+                      f'rviz/pour.rviz); Ctrl-C to quit')
                 try:
                     signal.pause()
                 except KeyboardInterrupt:

@@ -7,6 +7,9 @@ Loads a bag of ``tams_pour/Trajectory`` (``~trajectories``) once and serves, in 
   motions by id or by properties, feedback ``task_state`` is JSON with the progress and the
   selectable list of matching motions, and the visualizer (6.3) shows them as markers.
 
+- ``/tams_pour/motion`` (``tams_pour/GetMotion``): one motion's time, tilt, mouth speed and
+  mouth poses, optionally smoothed, for plots (the web page);
+
 - ``/pour`` (``tams_pour/Pour``), ``/pourHumanly`` (``tams_pour/PourHumanly``) and
   ``/gripperControl`` (``tams_pour/GripperControl``): the pourer (6.4, 6.7), see
   :mod:`tams_pour.ros.pour_service`.
@@ -32,12 +35,13 @@ import math
 import threading
 
 import actionlib
+import numpy as np
 import rospy
 from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import MarkerArray
 
 from tams_pour.msg import ShowTrajectoryAction, ShowTrajectoryFeedback, ShowTrajectoryResult
-from tams_pour.srv import Smooth, SmoothResponse
+from tams_pour.srv import GetMotion, GetMotionResponse, Smooth, SmoothResponse
 
 from ..core import analysis
 from ..core.errors import ConfigError
@@ -65,6 +69,8 @@ class TrajectoryServer:
                                    glass.bottom_thickness, table_z=-float(lab.table2glass[2, 3]),
                                    scale_xyz=lab.scale_in_glass)
         self.smooth_service = rospy.Service('/smooth', Smooth, self.on_smooth)
+        self.motion_service = rospy.Service('/tams_pour/motion', GetMotion, self.on_motion)
+        self.glass = glass
         self.show = actionlib.SimpleActionServer('/showTrajectory', ShowTrajectoryAction,
                                                  self.on_show, auto_start=False)
         self.show.start()
@@ -104,6 +110,28 @@ class TrajectoryServer:
             rospy.logwarn('trajectory_server: /smooth refused: %s', err)
             raise rospy.ServiceException(f'/smooth: {err}') from err
         return SmoothResponse(outputPoses=poses_from_motion(result.motion))
+
+    # -- /tams_pour/motion ------------------------------------------------------------------------
+
+    def on_motion(self, request) -> GetMotionResponse:
+        try:
+            if not 0 <= request.id < len(self.motions):
+                raise ValueError(f'no motion {request.id} (there are {len(self.motions)})')
+            check_smooth_request(len(self.motions[request.id]), int(request.kernels),
+                                 self.config.safety)
+            motion = self.motions[request.id]
+            if request.kernels > 0:
+                motion = smooth(motion, int(request.kernels)).motion
+            if len(motion) < 2:
+                raise ValueError(f'motion {request.id} has {len(motion)} poses')
+        except ValueError as err:
+            return GetMotionResponse(success=False, reason=f'/tams_pour/motion: {err}')
+        t = motion.time - motion.time[0]
+        speed = np.linalg.norm(motion.velocities(), axis=1)
+        return GetMotionResponse(
+            success=True, time=t.tolist(), tilt=np.degrees(motion.tilt()).tolist(),
+            speed=speed.tolist(), poses=poses_from_motion(motion),
+            glass_radius=self.glass.outer_radius, glass_height=self.glass.height)
 
     # -- /showTrajectory ---------------------------------------------------------------------------
 

@@ -1,0 +1,167 @@
+"""The web page in headless Chromium against the running simulated system (test/web_page.test).
+
+Debian's chromium and chromedriver, driven by Selenium: the page connects through the bridge,
+shows trajectories (ShowTrajectory with progress), selects a motion with the keyboard, plots it,
+smooths it, pours it on the simulated arm and shows the success with the pourer's report;
+then it sees a refusal's reason, and reconnects by itself when the bridge restarts.
+"""
+import json
+import os
+import re
+import subprocess
+
+import pytest
+import rospy
+from selenium import webdriver
+from selenium.common.exceptions import TimeoutException
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.by import By
+from selenium.webdriver.common.keys import Keys
+from selenium.webdriver.support.ui import WebDriverWait
+from std_msgs.msg import String
+
+from extracted import extracted_lab, trajectory_server
+
+PAGE = 'http://127.0.0.1:8000/'
+SCREENSHOT = os.environ.get('WEB_SCREENSHOT', '')
+
+
+@pytest.fixture(scope='module')
+def browser(tmp_path_factory):
+    bag, _ = extracted_lab(tmp_path_factory, 6, 1, '1')
+    server = trajectory_server(bag)
+    rospy.init_node('test_web_page', anonymous=True, disable_signals=True)
+    rospy.wait_for_service('/pour', 120)
+    options = webdriver.ChromeOptions()
+    options.binary_location = '/usr/bin/chromium'
+    for flag in ('--headless=new', '--no-sandbox', '--disable-dev-shm-usage', '--disable-gpu',
+                 '--window-size=1400,1300'):
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service('/usr/bin/chromedriver'), options=options)
+    driver.get(PAGE)
+    yield driver
+    logs = driver.get_log('browser')
+    # the refused WebSocket while the bridge restarts is expected; nothing else
+    errors = [e for e in logs if e['level'] == 'SEVERE'
+              and 'ERR_CONNECTION_REFUSED' not in e['message']]
+    driver.quit()
+    server.terminate()
+    server.wait(10)
+    assert not errors, errors                        # no script errors on the page
+
+
+def text_of(driver, element_id):
+    return driver.find_element(By.ID, element_id).text
+
+
+def wait_text(driver, element_id, pattern, timeout=30):
+    """Until the element's text matches ``pattern``; its text."""
+    try:
+        WebDriverWait(driver, timeout, 0.1).until(
+            lambda d: re.search(pattern, text_of(d, element_id)))
+    except TimeoutException:
+        raise AssertionError(f'#{element_id} is {text_of(driver, element_id)!r}, never '
+                             f'matched {pattern!r} in {timeout} s') from None
+    return text_of(driver, element_id)
+
+
+def fill(driver, element_id, value):
+    field = driver.find_element(By.ID, element_id)
+    field.clear()
+    field.send_keys(str(value))
+
+
+def press(driver, element_id):
+    """The button, scrolled into view, clicked as a user would."""
+    button = driver.find_element(By.ID, element_id)
+    driver.execute_script('arguments[0].scrollIntoView({block: "center", behavior: "instant"})', button)
+    WebDriverWait(driver, 10, 0.1).until(lambda d: button.is_enabled())
+    button.click()
+
+
+def test_the_page_connects_through_the_bridge(browser):
+    assert wait_text(browser, 'connection', '^connected$') == 'connected'
+    assert 'connected to ws://127.0.0.1:9090' in text_of(browser, 'status')
+
+
+def test_show_trajectories_fills_the_list_with_progress(browser):
+    fill(browser, 'show-configs', '1')
+    press(browser, 'show-btn')
+    status = wait_text(browser, 'status', r'show trajectories: (success|failed)', 60)
+    assert re.match(r'show trajectories: success: \d+ motions shown', status), status
+    rows = browser.find_elements(By.CSS_SELECTOR, '#motion-table tbody tr')
+    shown = int(re.search(r'(\d+) motions', status).group(1))
+    assert len(rows) == shown > 5
+    assert text_of(browser, 'motion-count') == str(shown)
+    assert browser.find_element(By.ID, 'show-progress').text == '100 %'
+    configs = {r.find_elements(By.TAG_NAME, 'td')[1].text for r in rows}
+    assert configs == {'1'}
+
+
+def select_first_valid(browser):
+    """With the keyboard: focus the first row, arrow down to the first valid one, Enter."""
+    rows = browser.find_elements(By.CSS_SELECTOR, '#motion-table tbody tr')
+    index = next(i for i, r in enumerate(rows) if r.find_elements(By.TAG_NAME, 'td')[5].text == 'yes')
+    browser.execute_script('arguments[0].focus()', rows[0])
+    for _ in range(index):
+        browser.switch_to.active_element.send_keys(Keys.ARROW_DOWN)
+    browser.switch_to.active_element.send_keys(Keys.ENTER)
+    return int(rows[index].get_attribute('data-id'))
+
+
+def test_selecting_a_motion_plots_it_and_smooth_overlays_the_smoothed_one(browser):
+    motion = select_first_valid(browser)
+    assert wait_text(browser, 'selected-id', rf'^{motion} \(configuration 1').startswith(str(motion))
+    title = wait_text(browser, 'plot-title', rf'^{motion}: \d+ poses')
+    poses = int(re.search(r': (\d+) poses', title).group(1))
+    counts = browser.execute_script(
+        'return [plots.charts.tilt.data.datasets[0].data.length,'
+        ' plots.charts.top.data.datasets.length]')
+    assert counts == [poses, 2]                        # the mouth path and the glass
+    fill(browser, 'smooth-kernels', 20)
+    press(browser, 'smooth-btn')
+    status = wait_text(browser, 'status', r'smooth: (success|failed)', 30)
+    assert status == f'smooth: success: {poses} poses with 20 kernels'
+    labels = browser.execute_script('return plots.charts.tilt.data.datasets.map(d => d.label)')
+    assert labels == ['person', 'smoothed, 20 kernels']
+
+
+def test_pouring_the_selected_motion_shows_success_and_the_report(browser):
+    reports = []
+    rospy.Subscriber('/tams_pour/pour_result', String, lambda m: reports.append(json.loads(m.data)))
+    motion = int(text_of(browser, 'selected-id').split()[0])
+    press(browser, 'pour-btn')
+    status = wait_text(browser, 'status', rf'pour motion {motion}: (success|failed)', 240)
+    assert status.startswith(f'pour motion {motion}: success: robot poured'), status
+    mine = [r for r in reports if r['service'] == '/pour']
+    assert mine and mine[-1]['motion'] == motion and mine[-1]['success']
+    shown = float(re.search(r'robot poured ([\d.]+) g', status).group(1))
+    assert shown == mine[-1]['robot_poured_g'] > 5
+    points = browser.execute_script('return plots.charts.timeline.data.datasets[0].data.length')
+    assert points == len(mine[-1]['timeline']['human_s']) > 10
+    assert f'Last pour, motion {motion}' in text_of(browser, 'pour-report')
+    if SCREENSHOT:
+        browser.execute_script('window.scrollTo(0, 0)')
+        browser.save_screenshot(SCREENSHOT)
+
+
+def test_a_refusal_shows_the_pourers_reason(browser):
+    fill(browser, 'humanly-poured', 600)
+    fill(browser, 'humanly-initial', 100)
+    press(browser, 'humanly-btn')
+    status = wait_text(browser, 'status', r'pour humanly 600 g from 100 g: (success|failed)', 60)
+    assert 'failed: refused: poured amount 600 g is more than the bottle holds now' in status
+    assert 'failure' in browser.find_element(By.ID, 'status').get_attribute('class')
+
+
+def test_the_page_reconnects_by_itself_when_the_bridge_restarts(browser):
+    """bridge.launch respawns the bridge; the page notices the close and connects again."""
+    subprocess.run(['rosnode', 'kill', '/bridge'], check=True, capture_output=True)
+    wait_text(browser, 'connection', 'disconnected', 30)
+    wait_text(browser, 'connection', '^connected$', 60)
+    fill(browser, 'show-ids', '3, 1')
+    press(browser, 'show-btn')
+    wait_text(browser, 'status', r'show trajectories: success: 2 motions shown', 60)
+    ids = [r.get_attribute('data-id') for r in
+           browser.find_elements(By.CSS_SELECTOR, '#motion-table tbody tr')]
+    assert ids == ['3', '1']
