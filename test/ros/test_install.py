@@ -39,5 +39,6 @@ def test_install_into_a_prefix_and_run_from_there(tmp_path):
     assert lines[2] == str(prefix / 'share' / 'tams_pour' / 'config')
     assert lines[3] == '6'
     assert run(['check_urdf', str(tmp_path / 'cell.urdf')]).returncode == 0
-    for data in ('config/cell.yaml', 'launch/pour.launch', 'rviz/pour.rviz'):
+    for data in ('config/cell.yaml', 'launch/pour.launch', 'rviz/pour.rviz', 'launch/web.launch',
+                 'web/index.html', 'web/node_modules/roslib/build/roslib.min.js'):
         assert (prefix / 'share' / 'tams_pour' / data).is_file(), data

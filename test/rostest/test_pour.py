@@ -50,6 +50,10 @@ def test_pour_executes_within_the_limits_and_scores_the_liquid(server):
     assert report['motion'] == motion and report['executed_within_limits']
     assert report['robot_poured_g'] > 5 and report['robot_spilled_g'] < 5
     assert 1.0 <= report['duration_ratio_bound'] <= report['duration_ratio']
+    human, robot = np.array(report['timeline']['human_s']), np.array(report['timeline']['robot_s'])
+    assert len(human) == len(robot) > 10 and np.all(np.diff(human) > 0)
+    assert np.all(np.diff(robot) >= 0) and np.all(robot >= human - 1e-3)   # never ahead
+    assert robot[-1] / human[-1] == pytest.approx(report['duration_ratio'], rel=0.05)
 
 
 def nothing_moves(states, call):

@@ -131,3 +131,33 @@ def test_parameters_change_only_through_reload_and_bad_ones_are_refused(server):
         assert np.allclose(colour_of_first(), [1.0, 0.45, 0.05])
     rospy.set_param('/trajectory_server/color_map', 'time')
     assert reload().success
+
+
+def test_motion_service_gives_the_samples_the_page_plots(server):
+    from tams_pour.srv import GetMotion
+    _, summary, _ = server
+    rospy.wait_for_service('/tams_pour/motion', 10)
+    call = rospy.ServiceProxy('/tams_pour/motion', GetMotion)
+    raw = call(2, 0)
+    assert raw.success and raw.reason == ''
+    n = len(raw.time)
+    assert len(raw.tilt) == len(raw.speed) == len(raw.poses) == n > 50
+    assert raw.time[0] == 0.0
+    assert raw.time[-1] == pytest.approx(summary[2]['end'] - summary[2]['start'], abs=0.05)
+    q = np.array([[p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]
+                  for p in raw.poses])
+    tilt = np.degrees(np.arccos(np.clip(1 - 2 * (q[:, 0] ** 2 + q[:, 1] ** 2), -1, 1)))
+    assert np.allclose(raw.tilt, tilt, atol=0.1)                    # 0.1 deg
+    x = np.array([[p.position.x, p.position.y, p.position.z] for p in raw.poses])
+    t = np.array(raw.time)
+    central = np.linalg.norm(x[2:] - x[:-2], axis=1) / (t[2:] - t[:-2])
+    assert np.allclose(raw.speed[1:-1], central, atol=1e-9) and raw.speed[0] == 0.0
+    assert 0.02 < raw.glass_radius < 0.1 and 0.05 < raw.glass_height < 0.3
+    smoothed = call(2, 20)
+    assert smoothed.success and len(smoothed.time) == n
+    assert np.std(np.diff(smoothed.speed)) < np.std(np.diff(raw.speed))   # smoother
+    for bad, reason in ((len(summary), f'no motion {len(summary)}'), (-1, 'no motion -1')):
+        answer = call(bad, 0)
+        assert not answer.success and reason in answer.reason
+    answer = call(0, 6000)
+    assert not answer.success and '~smooth_max_kernels' in answer.reason

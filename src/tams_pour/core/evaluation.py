@@ -132,8 +132,9 @@ def report_pour(motion: Motion, plan: PourPlan, t: Array, q: Array, qd: Array,
     model = poured_with(bottle, motion)
     score = score_pour(model, t - t[0], path, min(initial, model.capacity * 1000),
                        GlassGeometry.of(world2base @ base2glass, glass))
-    every = max(1, -(-len(plan.waypoint_time) // 200))
-    timeline = (plan.waypoint_time[::every], plan.pour.arrival[::every])
+    n = len(plan.waypoint_time)
+    keep = np.unique(np.r_[np.arange(0, n, max(1, -(-n // 200))), n - 1]) if n else []
+    timeline = (plan.waypoint_time[keep], plan.pour.arrival[keep])
     return PourReport(motion.meta.id, motion.meta.configuration, bool(motion.meta.spout),
                       initial, motion.meta.poured_mass, score, plan.rotation,
                       plan.planning_time, plan.fidelity, len(t), executed, timeline)
