@@ -11,7 +11,7 @@ help:
 	@echo "make setup     Debian packages + PyPI venv (idempotent)"
 	@echo "make build     catkin workspace in .ws/"
 	@echo "make bench     benchmarks in bench/"
-	@echo "make screenshot  rviz under Xvfb -> docs/cell.png, docs/analysis.png"
+	@echo "make screenshot  rviz under Xvfb -> docs/cell.png, docs/analysis.png; the page -> docs/web.png"
 
 setup:
 	@tools/setup.sh
@@ -39,6 +39,7 @@ screenshot: build
 	@[ -f .cache/trajectories.bag ] || ./env.sh rosrun tams_pour demo --once
 	@SCREENSHOT_WAIT=8 SCREENSHOT_THEN='rosrun tams_pour analyzer --configs 1 2 3 --max-distance 0.5 --color direction' \
 	  tools/screenshot.sh docs/analysis.png analysis.launch trajectories:=$(CURDIR)/.cache/trajectories.bag
+	@WEB_SCREENSHOT=$(CURDIR)/docs/web.png ./env.sh rostest tams_pour web_page.test >/dev/null && echo "screenshot: docs/web.png"
 
 bench: build
 	@for b in bench/*.py; do echo "== $$b"; ./env.sh python3 $$b || exit 1; done

@@ -84,6 +84,19 @@ def test_the_page_connects_through_the_bridge(browser):
     assert 'connected to ws://127.0.0.1:9090' in text_of(browser, 'status')
 
 
+def test_a_narrow_window_stacks_the_cards_without_sideways_scrolling(browser):
+    browser.set_window_size(420, 1000)
+    try:
+        WebDriverWait(browser, 5, 0.1).until(lambda d: d.execute_script(
+            "return document.getElementById('motion-table').getBoundingClientRect().top"
+            " > document.getElementById('show-form').getBoundingClientRect().bottom"))
+        width, inner = browser.execute_script(
+            'return [document.documentElement.scrollWidth, window.innerWidth]')
+        assert width <= inner                            # nothing sticks out sideways
+    finally:
+        browser.set_window_size(1400, 1300)
+
+
 def test_show_trajectories_fills_the_list_with_progress(browser):
     fill(browser, 'show-configs', '1')
     press(browser, 'show-btn')
@@ -141,7 +154,7 @@ def test_pouring_the_selected_motion_shows_success_and_the_report(browser):
     assert points == len(mine[-1]['timeline']['human_s']) > 10
     assert f'Last pour, motion {motion}' in text_of(browser, 'pour-report')
     if SCREENSHOT:
-        browser.execute_script('window.scrollTo(0, 0)')
+        browser.execute_script("window.scrollTo({top: 0, behavior: 'instant'})")
         browser.save_screenshot(SCREENSHOT)
 
 
