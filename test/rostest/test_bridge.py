@@ -167,6 +167,43 @@ def test_show_trajectory_action_through_its_topics(system):
     client.dispose()
 
 
+def test_throttle_rate_sends_at_most_one_message_per_period_and_the_newest(system):
+    out = rospy.Publisher('/tams_pour/test/counter', Int32, queue_size=100)
+    stop = threading.Event()
+    sent = []
+
+    def publish():
+        i = 0
+        while not stop.is_set():
+            out.publish(Int32(i))
+            sent.append((time.monotonic(), i))
+            i += 1
+            time.sleep(0.01)                                  # 100 Hz
+
+    async def check():
+        client = await Client.connect()
+        client.send({'op': 'subscribe', 'topic': '/tams_pour/test/counter',
+                     'type': 'std_msgs/Int32', 'throttle_rate': 250, 'id': 'slow'})
+        await asyncio.sleep(0.5)
+        threading.Thread(target=publish, daemon=True).start()
+        await client.until(lambda f: f['op'] == 'publish')
+        loop = asyncio.get_running_loop()
+        arrivals = []
+        end = loop.time() + 3.0
+        while loop.time() < end:
+            frame = await client.until(lambda f: f['op'] == 'publish', 2)
+            arrivals.append((loop.time(), frame['msg']['data']))
+        stop.set()
+        client.close()
+        return arrivals
+    arrivals = run(check())
+    times = np.array([t for t, _ in arrivals])
+    assert len(arrivals) >= 10                                # 3 s at one per 250 ms
+    assert np.all(np.diff(times) > 0.2) and 0.24 < np.median(np.diff(times)) < 0.27
+    values = [v for _, v in arrivals]
+    assert values == sorted(values) and np.all(np.diff(values) >= 15)   # the newest, not the next
+
+
 # -- refusals and bad input ------------------------------------------------------------------
 
 def test_names_outside_the_whitelists_are_refused_with_the_reason(system):

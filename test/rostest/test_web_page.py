@@ -165,6 +165,9 @@ def test_a_refusal_shows_the_pourers_reason(browser):
     status = wait_text(browser, 'status', r'pour humanly 600 g from 100 g: (success|failed)', 60)
     assert 'failed: refused: poured amount 600 g is more than the bottle holds now' in status
     assert 'failure' in browser.find_element(By.ID, 'status').get_attribute('class')
+    press(browser, 'gripper-open')                      # the bottle is held in the air
+    status = wait_text(browser, 'status', r'open the gripper: (success|failed)', 30)
+    assert 'failed: refused: not opening: the bottle is held' in status, status
 
 
 def test_the_page_reconnects_by_itself_when_the_bridge_restarts(browser):

@@ -282,6 +282,9 @@ class Session:
                 sub.flush = self.context.loop.call_later(
                     sub.last_sent + throttle - now, self._flush_held, topic)
             return
+        if sub.flush is not None:                # the period ended before its timer: this
+            self.context.loop.remove_timeout(sub.flush)   # newer frame replaces the held one
+            sub.flush, sub.held = None, None
         self._enqueue(topic, sub, frame, now)
 
     def _flush_held(self, topic: str) -> None:
