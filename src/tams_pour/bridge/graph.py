@@ -65,13 +65,46 @@ class _Shared:
         self.linger: object | None = None
 
 
-class TopicSubscribers:
-    """rospy subscribers shared by all clients (see the module docstring)."""
+class _SharedTopics:
+    """Topic -> a shared rospy handle, retired ``linger`` s after its last client left."""
 
     def __init__(self, loop: Loop, linger: float) -> None:
         self.loop = loop
         self.linger = linger
-        self.topics: dict[str, _Shared] = {}
+        self.topics: dict[str, Any] = {}
+
+    def _use(self, shared: _Shared, client: object) -> None:
+        if shared.linger is not None:
+            self.loop.remove_timeout(shared.linger)
+            shared.linger = None
+        shared.users.add(client)
+
+    def remove(self, topic: str, client: object) -> None:
+        shared = self.topics.get(topic)
+        if shared is None:
+            return
+        shared.users.discard(client)
+        if not shared.users and shared.linger is None:
+            shared.linger = self.loop.call_later(self.linger, self._retire, topic)
+
+    def message_class(self, topic: str) -> Any:
+        shared = self.topics.get(topic)
+        return shared.message_class if shared else None
+
+    def _retire(self, topic: str) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        for shared in self.topics.values():
+            shared.handle.unregister()
+        self.topics.clear()
+
+
+class TopicSubscribers(_SharedTopics):
+    """rospy subscribers shared by all clients (see the module docstring)."""
+
+    def __init__(self, loop: Loop, linger: float) -> None:
+        super().__init__(loop, linger)
         self._latched: dict[str, str] = {}       # topic -> last frame from a latched publisher
         self._lock = threading.Lock()            # _latched is written from rospy's threads
 
@@ -84,26 +117,11 @@ class TopicSubscribers:
             handle = rospy.Subscriber(topic, message_class, self._on_message, topic,
                                       queue_size=100)
             shared = self.topics[topic] = _Shared(handle, message_class)
-        if shared.linger is not None:
-            self.loop.remove_timeout(shared.linger)
-            shared.linger = None
-        shared.users.add(client)
+        self._use(shared, client)
         with self._lock:
             latched = self._latched.get(topic)
         if latched is not None:
             client.deliver(topic, latched)
-
-    def remove(self, topic: str, client: Subscriber) -> None:
-        shared = self.topics.get(topic)
-        if shared is None:
-            return
-        shared.users.discard(client)
-        if not shared.users and shared.linger is None:
-            shared.linger = self.loop.call_later(self.linger, self._retire, topic)
-
-    def message_class(self, topic: str) -> Any:
-        shared = self.topics.get(topic)
-        return shared.message_class if shared else None
 
     def _retire(self, topic: str) -> None:
         shared = self.topics.get(topic)
@@ -128,11 +146,6 @@ class TopicSubscribers:
         for client in list(shared.users if shared else ()):
             client.deliver(topic, frame)
 
-    def close(self) -> None:
-        for shared in self.topics.values():
-            shared.handle.unregister()
-        self.topics.clear()
-
 
 class _Publisher(_Shared):
     def __init__(self, handle: rospy.Publisher, message_class: Any, expected: int) -> None:
@@ -147,14 +160,12 @@ class _Publisher(_Shared):
                 or time.monotonic() - self.created > CONNECT_WAIT)
 
 
-class TopicPublishers:
+class TopicPublishers(_SharedTopics):
     """rospy publishers shared by all clients (see the module docstring)."""
 
     def __init__(self, loop: Loop, linger: float, caller_id: str) -> None:
-        self.loop = loop
-        self.linger = linger
+        super().__init__(loop, linger)
         self.master = rosgraph.Master(caller_id)
-        self.topics: dict[str, _Publisher] = {}
 
     def add(self, topic: str, message_class: Any, client: object, latch: bool,
             queue_size: int) -> None:
@@ -167,18 +178,7 @@ class TopicPublishers:
                                      queue_size=max(1, queue_size))
             shared = self.topics[topic] = _Publisher(handle, message_class,
                                                      self._subscribers_of(topic))
-        if shared.linger is not None:
-            self.loop.remove_timeout(shared.linger)
-            shared.linger = None
-        shared.users.add(client)
-
-    def advertised_by(self, topic: str, client: object) -> bool:
-        shared = self.topics.get(topic)
-        return shared is not None and client in shared.users
-
-    def message_class(self, topic: str) -> Any:
-        shared = self.topics.get(topic)
-        return shared.message_class if shared else None
+        self._use(shared, client)
 
     def publish(self, topic: str, message: Any) -> None:
         shared = self.topics[topic]
@@ -201,14 +201,6 @@ class TopicPublishers:
         for message in waiting:
             shared.handle.publish(message)
 
-    def remove(self, topic: str, client: object) -> None:
-        shared = self.topics.get(topic)
-        if shared is None:
-            return
-        shared.users.discard(client)
-        if not shared.users and shared.linger is None:
-            shared.linger = self.loop.call_later(self.linger, self._retire, topic)
-
     def _retire(self, topic: str) -> None:
         shared = self.topics.get(topic)
         if shared is not None and not shared.users:
@@ -224,11 +216,6 @@ class TopicPublishers:
         except (OSError, rosgraph.MasterException):
             return 0
         return next((len(nodes) for name, nodes in subscribers if name == topic), 0)
-
-    def close(self) -> None:
-        for shared in self.topics.values():
-            shared.handle.unregister()
-        self.topics.clear()
 
 
 class ServiceTypes:
