@@ -19,7 +19,6 @@ from ..core.geometry import rpy_from_matrix
 from ..core.joint_trajectory import JointTrajectory
 from ..core.kinematics import UR5Kinematics
 
-
 PAGE = 'http://localhost:8000/'
 BRIDGE = 'ws://localhost:9090'
 
@@ -179,7 +178,7 @@ def check_page() -> bool:
             if '/tams_pour/pour_result' in served:      # the trajectory server is up too
                 break
             problem = 'the bridge does not list /tams_pour/pour_result yet'
-        except (OSError, asyncio.TimeoutError) as err:
+        except (TimeoutError, OSError) as err:
             problem = f'the web page or the bridge does not answer: {err}'
         if time.time() > deadline:
             print(f'[demo] {problem}')
