@@ -1,17 +1,22 @@
 """Planning time: one complete pour and a full 360 deg scan, against a per-pose IK baseline.
 
-    ./env.sh python3 bench/plan.py [--motions 10] [--step 1]
+    ./env.sh python3 bench/plan.py [--motions 10] [--step 1] [--profile 25]
 
 Prints the median time to plan one complete pour (rotation search, IK, Cartesian path,
 collision checks, Ruckig timing, approach and return) over the first valid motions of the demo
 data set, the time of a 360 deg reachability scan of one motion with our vectorised IK, and
 the same scan with the C++ ``ur-analytic-ik`` called once per pose as the IK (the baseline),
 with their ratio. Both scans run in this process on the same motion and give the same result.
+``--profile N`` also prints the N functions with the most own time (cProfile) of the plans and
+of our scan, to see where the time goes before optimising.
 """
 from __future__ import annotations
 
 import argparse
+import cProfile
+import contextlib
 import os
+import pstats
 import statistics
 import time
 
@@ -49,30 +54,50 @@ class PerPoseIK(UR5Kinematics):
         return IKSolutions(q, valid.sum(axis=1), np.where(valid.any(axis=1), 0, 2))
 
 
+@contextlib.contextmanager
+def profiled(what: str, top: int):
+    """cProfile around the block; prints the ``top`` entries by own time (0: no profiling)."""
+    if not top:
+        yield
+        return
+    profile = cProfile.Profile()
+    profile.enable()
+    try:
+        yield
+    finally:
+        profile.disable()
+        print(f'-- profile of {what}: {top} functions with the most own time')
+        pstats.Stats(profile).sort_stats('tottime').print_stats(top)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--trajectories', default=os.path.join(ROOT, '.cache', 'trajectories.bag'))
     parser.add_argument('--motions', type=int, default=10)
     parser.add_argument('--step', type=float, default=1.0)
+    parser.add_argument('--profile', type=int, default=0, metavar='N',
+                        help='print the N functions with the most own time (cProfile)')
     args = parser.parse_args()
     cell = load_cell()
     q0 = cell.named_states['pour_default']
     valid = [m for m in load_motions(args.trajectories) if m.meta.valid][:args.motions]
     pourer = Pourer(cell)
     times = []
-    for m in valid:
-        t0 = time.perf_counter()
-        try:
-            pourer.plan(m, q0)
-            times.append(time.perf_counter() - t0)
-        except PlanningError:
-            pass
+    with profiled(f'{len(valid)} complete pour plans', args.profile):
+        for m in valid:
+            t0 = time.perf_counter()
+            try:
+                pourer.plan(m, q0)
+                times.append(time.perf_counter() - t0)
+            except PlanningError:
+                pass
     print(f'complete pour plans: {len(times)} of {len(valid)} motions, median '
           f'{statistics.median(times):.3f} s (min {min(times):.3f}, max {max(times):.3f})')
     motion = valid[0]
-    t0 = time.perf_counter()
-    ours = scan_rotations(pourer, motion, q0, PourParameters(), args.step)
-    t_ours = time.perf_counter() - t0
+    with profiled('the 360 deg scan', args.profile):
+        t0 = time.perf_counter()
+        ours = scan_rotations(pourer, motion, q0, PourParameters(), args.step)
+        t_ours = time.perf_counter() - t0
     baseline = Pourer(cell)
     baseline.kin = PerPoseIK(baseline.tree, cell.joint_names, cell.dh, cell.limits,
                              cell.base_frame, cell.prefix + 'base', cell.prefix + 'tool0')
