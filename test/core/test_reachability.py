@@ -73,3 +73,41 @@ def test_a_complete_rotation_is_one_the_planner_accepts(setup, cell):
                                                                      params, q0, side)[1]
                      if path is not None]
         assert max(fractions, default=0.0) == pytest.approx(result.completion, abs=1e-12)
+
+
+def regrasp_loop(glass2mouth, side=1.0):
+    """The pose-by-pose definition regrasp was written from (the reference)."""
+    out = np.array(glass2mouth, dtype=float)
+    prev = None
+    for k in range(len(out)):
+        z = out[k, :3, 2]
+        h = np.cross([0.0, 0.0, 1.0], z) * side
+        norm = np.linalg.norm(h)
+        if norm < 1e-3:
+            h = prev if prev is not None else out[k, :3, 0]
+        else:
+            h = h / norm
+        if prev is not None and h @ prev < 0:
+            h = -h
+        y = np.cross(z, h)
+        out[k, :3, 0], out[k, :3, 1] = h, y / np.linalg.norm(y)
+        prev = h
+    return out
+
+
+@pytest.mark.parametrize('side', [1.0, -1.0])
+def test_vectorised_regrasp_equals_the_pose_by_pose_definition(side):
+    from tams_pour.core.geometry import matrix_from_rpy
+    rng = np.random.default_rng(3)
+    n = 400
+    rpy = np.cumsum(rng.normal(0, 0.15, (n, 3)), axis=0)
+    frames = np.tile(np.eye(4), (n, 1, 1))
+    frames[:, :3, :3] = [matrix_from_rpy(a) for a in rpy]
+    frames[:30, :3, :3] = np.eye(3)                    # upright at the start ...
+    frames[200:220, :3, :3] = np.eye(3)               # ... and later
+    frames[:, :3, 3] = rng.normal(0, 0.1, (n, 3))
+    expected = regrasp_loop(frames, side)
+    got = regrasp(frames, side)
+    assert np.allclose(got, expected, atol=1e-12)
+    assert np.allclose(got[:, :3, 2], frames[:, :3, 2])            # the bottle axis is kept
+    assert regrasp(frames[:0], side).shape == (0, 4, 4)

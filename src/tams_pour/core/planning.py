@@ -145,22 +145,34 @@ def pour_segment(motion: Motion, params: PourParameters) -> Motion:
 
 def regrasp(glass2mouth: Array, side: float = 1.0) -> Array:
     """Mouth frames (n, 4, 4) with the same bottle axis (z) and x on the horizontal tilt axis
-    ``side * (z_world x axis)``, kept continuous; where the bottle is upright the previous x."""
+    ``side * (z_world x axis)``, kept continuous; where the bottle is upright the previous x.
+
+    Vectorised over the poses (the scan calls it for every rotation and side): the tilt axes
+    are computed at once, upright poses take the last tilted pose's axis (the first pose's own
+    x before any), and the sign that keeps consecutive axes within 90 deg is a running product.
+    """
     out = np.array(glass2mouth, dtype=float)
-    prev = None
-    for k in range(len(out)):
-        z = out[k, :3, 2]
-        h = np.cross([0.0, 0.0, 1.0], z) * side
-        norm = np.linalg.norm(h)
-        if norm < 1e-3:
-            h = prev if prev is not None else out[k, :3, 0]
-        else:
-            h = h / norm
-        if prev is not None and h @ prev < 0:
-            h = -h
-        y = np.cross(z, h)
-        out[k, :3, 0], out[k, :3, 1] = h, y / np.linalg.norm(y)
-        prev = h
+    n = len(out)
+    if n == 0:
+        return out
+    z = out[:, :3, 2]
+    h = np.stack([-z[:, 1], z[:, 0], np.zeros(n)], axis=1) * side     # (0, 0, 1) x z
+    norm = np.linalg.norm(h, axis=1)
+    tilted = norm >= 1e-3
+    h[tilted] /= norm[tilted, None]
+    # upright: the last tilted axis before it (forward fill), or pose 0's own x
+    last = np.where(tilted, np.arange(n), -1)
+    np.maximum.accumulate(last, out=last)
+    h = np.where((last >= 0)[:, None], h[np.maximum(last, 0)], out[0, :3, 0])
+    dots = np.einsum('ij,ij->i', h[1:], h[:-1])
+    flips = np.where(dots < 0, -1.0, 1.0)
+    signs = np.concatenate([[1.0], np.cumprod(flips)])
+    # an exactly perpendicular successor starts over with +1 (the loop's h @ prev < 0 test)
+    for k in np.flatnonzero(dots == 0) + 1:
+        signs[k:] *= 1.0 / signs[k]
+    h *= signs[:, None]
+    y = np.cross(z, h)
+    out[:, :3, 0], out[:, :3, 1] = h, y / np.linalg.norm(y, axis=1, keepdims=True)
     return out
 
 
