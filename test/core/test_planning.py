@@ -100,6 +100,64 @@ def test_interpolation_keeps_steps_short_and_the_start_once():
     assert np.allclose(np.diff(out[:, 0, 3]), 0.01)
 
 
+def interpolate_pose_by_pose(t, poses, eef_step=0.01, max_angle=np.radians(4)):
+    """The step-by-step definition the vectorised interpolation was written from."""
+    from tams_pour.core.geometry import (matrix_from_quaternion, quaternion_conjugate,
+                                         quaternion_from_matrix, quaternion_multiply)
+
+    def slerp(q0, q1, s):
+        dot = float(np.dot(q0, q1))
+        if dot < 0:
+            q1, dot = -q1, -dot
+        if dot > 0.9995:
+            out = q0[None] + s[:, None] * (q1 - q0)[None]
+        else:
+            theta = np.arccos(dot)
+            out = (np.sin((1 - s) * theta)[:, None] * q0
+                   + np.sin(s * theta)[:, None] * q1) / np.sin(theta)
+        return out / np.linalg.norm(out, axis=1, keepdims=True)
+    p = poses[:, :3, 3]
+    q = quaternion_from_matrix(poses[:, :3, :3])
+    out_t, out_T, out_src = [t[:1]], [poses[:1]], [np.zeros(1, dtype=int)]
+    for i in range(1, len(t)):
+        dist = float(np.linalg.norm(p[i] - p[i - 1]))
+        rel = quaternion_multiply(quaternion_conjugate(q[i - 1]), q[i])
+        angle = 2 * np.arccos(min(1.0, abs(float(rel[3]))))
+        n = max(1, int(np.ceil(max(dist / eef_step, angle / max_angle))))
+        s = np.arange(1, n + 1) / n
+        T = np.tile(np.eye(4), (n, 1, 1))
+        T[:, :3, 3] = p[i - 1] + s[:, None] * (p[i] - p[i - 1])
+        T[:, :3, :3] = matrix_from_quaternion(slerp(q[i - 1], q[i], s))
+        T[-1] = poses[i]
+        src = np.full(n, -1)
+        src[-1] = i
+        out_t.append(t[i - 1] + s * (t[i] - t[i - 1]))
+        out_T.append(T)
+        out_src.append(src)
+    return np.concatenate(out_t), np.concatenate(out_T), np.concatenate(out_src)
+
+
+def test_vectorised_interpolation_equals_the_step_by_step_one(motions):
+    for motion in motions[:3]:
+        poses = motion.transforms()
+        poses[::7, :3, 3] += 0.03                        # long steps: several inserted poses
+        expected = interpolate_pose_by_pose(motion.time, poses)
+        got = interpolate_poses(motion.time, poses)
+        assert len(got[0]) == len(expected[0]) > len(motion)
+        assert np.array_equal(got[2], expected[2])
+        assert np.allclose(got[0], expected[0], atol=1e-12)
+        assert np.allclose(got[1], expected[1], atol=1e-12)
+    from tams_pour.core.geometry import matrix_from_rpy
+    turns = np.tile(np.eye(4), (6, 1, 1))                 # 30-170 deg per step: slerp's arcs
+    turns[:, :3, :3] = [matrix_from_rpy(a) for a in np.radians(
+        [[0, 0, 0], [30, 0, 0], [30, 40, 0], [30, 40, 170], [-60, 40, 170], [-60, 40, 175]])]
+    t = np.arange(6.0)
+    expected, got = interpolate_pose_by_pose(t, turns), interpolate_poses(t, turns)
+    assert len(got[0]) == len(expected[0]) > 60
+    assert np.array_equal(got[2], expected[2])
+    assert np.allclose(got[1], expected[1], atol=1e-12)
+
+
 def test_unreachable_glass_and_bad_motions_are_refused(pourer, motions, cell):
     far = Pourer(cell, base2glass=pourer.base2glass @ np.array(
         [[1, 0, 0, 2.0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]))

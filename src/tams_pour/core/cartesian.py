@@ -67,41 +67,45 @@ class CartesianPath:
 
 
 def _slerp(q0: Array, q1: Array, s: Array) -> Array:
-    dot = float(np.dot(q0, q1))
-    if dot < 0:
-        q1, dot = -q1, -dot
-    if dot > 0.9995:
-        out = q0[None] + s[:, None] * (q1 - q0)[None]
-    else:
-        theta = np.arccos(dot)
-        out = (np.sin((1 - s) * theta)[:, None] * q0
-               + np.sin(s * theta)[:, None] * q1) / np.sin(theta)
+    """Unit quaternions (m, 4) at fractions s (m,) between rows of q0 and q1 (m, 4), the short
+    way round; nearly equal ends are interpolated linearly (then normalised)."""
+    dot = np.einsum('ij,ij->i', q0, q1)
+    q1 = np.where((dot < 0)[:, None], -q1, q1)
+    dot = np.abs(dot)
+    linear = dot > 0.9995
+    theta = np.arccos(np.where(linear, 0.5, dot))             # 0.5: any value, not used
+    curved = ((np.sin((1 - s) * theta)[:, None] * q0 + np.sin(s * theta)[:, None] * q1)
+              / np.sin(theta)[:, None])
+    out = np.where(linear[:, None], q0 + s[:, None] * (q1 - q0), curved)
     return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
 def interpolate_poses(t: Array, poses: Array, eef_step: float = 0.01,
                       max_angle: float = np.radians(4)) -> tuple[Array, Array, Array]:
     """Poses (m, 4, 4) at most ``eef_step`` m / ``max_angle`` rad apart, their times and source
-    indices (-1 for inserted poses). The first pose appears once (no duplicated start)."""
+    indices (-1 for inserted poses). The first pose appears once (no duplicated start).
+
+    All segments at once: each source step i-1 -> i gets n_i poses at fractions 1/n_i .. 1,
+    the last one the source pose itself.
+    """
     p = poses[:, :3, 3]
     q = quaternion_from_matrix(poses[:, :3, :3])
-    out_t, out_T, out_src = [t[:1]], [poses[:1]], [np.zeros(1, dtype=int)]
-    for i in range(1, len(t)):
-        dist = float(np.linalg.norm(p[i] - p[i - 1]))
-        rel = quaternion_multiply(quaternion_conjugate(q[i - 1]), q[i])
-        angle = 2 * np.arccos(min(1.0, abs(float(rel[3]))))
-        n = max(1, int(np.ceil(max(dist / eef_step, angle / max_angle))))
-        s = np.arange(1, n + 1) / n
-        T = np.tile(np.eye(4), (n, 1, 1))
-        T[:, :3, 3] = p[i - 1] + s[:, None] * (p[i] - p[i - 1])
-        T[:, :3, :3] = matrix_from_quaternion(_slerp(q[i - 1], q[i], s))
-        T[-1] = poses[i]
-        src = np.full(n, -1)
-        src[-1] = i
-        out_t.append(t[i - 1] + s * (t[i] - t[i - 1]))
-        out_T.append(T)
-        out_src.append(src)
-    return np.concatenate(out_t), np.concatenate(out_T), np.concatenate(out_src)
+    dist = np.linalg.norm(p[1:] - p[:-1], axis=1)
+    rel = quaternion_multiply(quaternion_conjugate(q[:-1]), q[1:])
+    angle = 2 * np.arccos(np.minimum(1.0, np.abs(rel[:, 3])))
+    counts = np.maximum(1, np.ceil(np.maximum(dist / eef_step, angle / max_angle))).astype(int)
+    segment = np.repeat(np.arange(len(counts)), counts)    # source step of each new pose
+    ends = np.cumsum(counts) - 1                           # where each step's last pose is
+    s = (np.arange(len(segment)) - (ends - counts + 1)[segment] + 1) / counts[segment]
+    T = np.tile(np.eye(4), (len(segment), 1, 1))
+    T[:, :3, 3] = p[segment] + s[:, None] * (p[segment + 1] - p[segment])
+    T[:, :3, :3] = matrix_from_quaternion(_slerp(q[segment], q[segment + 1], s))
+    T[ends] = poses[1:]
+    source = np.full(len(segment), -1)
+    source[ends] = np.arange(1, len(poses))
+    times = t[segment] + s * (t[segment + 1] - t[segment])
+    return (np.concatenate([t[:1], times]), np.concatenate([poses[:1], T]),
+            np.concatenate([np.zeros(1, dtype=int), source]))
 
 
 def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, times: Array,
