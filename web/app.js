@@ -201,7 +201,7 @@ function showTrajectories(event) {
   const finish = () => {
     if (!result || !final) return;
     button.disabled = false;
-    if (result.success) {
+    if (result.success && final.stage === 'shown') {
       setStatus(`show trajectories: success: ${final.motions.length} motions shown`, 'success');
     } else {
       setStatus(`show trajectories: failed: ${final.stage}`, 'failure');
@@ -216,7 +216,16 @@ function showTrajectories(event) {
       finish();
     }
   });
-  goal.on('result', (r) => { result = r; finish(); });
+  goal.on('result', (r) => {
+    result = r;
+    finish();
+    // the final feedback travels on its own topic; should it never come, say so
+    setTimeout(() => {
+      if (final) return;
+      final = {stage: 'no final feedback with the selection', motions: []};
+      finish();
+    }, RESULT_WAIT_MS);
+  });
   goal.on('timeout', () => {
     button.disabled = false;
     setStatus('show trajectories: failed: no answer from /showTrajectory', 'failure');
