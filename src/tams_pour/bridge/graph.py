@@ -92,7 +92,11 @@ class _SharedTopics:
         return shared.message_class if shared else None
 
     def _retire(self, topic: str) -> None:
-        raise NotImplementedError
+        """The linger timer: unregister the handle if no client came back meanwhile."""
+        shared = self.topics.get(topic)
+        if shared is not None and not shared.users:
+            shared.handle.unregister()
+            del self.topics[topic]
 
     def close(self) -> None:
         for shared in self.topics.values():
@@ -124,10 +128,8 @@ class TopicSubscribers(_SharedTopics):
             client.deliver(topic, latched)
 
     def _retire(self, topic: str) -> None:
-        shared = self.topics.get(topic)
-        if shared is not None and not shared.users:
-            shared.handle.unregister()
-            del self.topics[topic]
+        super()._retire(topic)
+        if topic not in self.topics:
             with self._lock:
                 self._latched.pop(topic, None)
 
@@ -203,12 +205,11 @@ class TopicPublishers(_SharedTopics):
 
     def _retire(self, topic: str) -> None:
         shared = self.topics.get(topic)
-        if shared is not None and not shared.users:
-            if shared.waiting:                   # still connecting: retire after the flush
-                shared.linger = self.loop.call_later(CONNECT_WAIT, self._retire, topic)
-                return
-            shared.handle.unregister()
-            del self.topics[topic]
+        if shared is not None and not shared.users and shared.waiting:
+            # still connecting: retire after the flush
+            shared.linger = self.loop.call_later(CONNECT_WAIT, self._retire, topic)
+            return
+        super()._retire(topic)
 
     def _subscribers_of(self, topic: str) -> int:
         try:
