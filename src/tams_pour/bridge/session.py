@@ -142,10 +142,8 @@ class Session:
             return
         op, rid = request.get('op'), request.get('id')
         if not self._take_token():
-            self.status('error', f'{op}: refused, more than {self.config.max_rate:g} '
-                                 f'operations per second', rid)
-            if op == 'call_service':
-                self._service_failed(request, 'refused: the client sends too fast')
+            self._refuse(request, f'{op}: refused, more than {self.config.max_rate:g} '
+                                  f'operations per second', 'refused: the client sends too fast')
             return
         handler = self.operations.get(op) if isinstance(op, str) else None
         if handler is None:
@@ -155,14 +153,17 @@ class Session:
         try:
             handler(request)
         except (RequestError, ConversionError, GraphError, rospy.ROSException) as err:
-            self.status('error', f'{op}: {err}', rid)
-            if op == 'call_service':
-                self._service_failed(request, str(err))
+            self._refuse(request, f'{op}: {err}', str(err))
         except Exception as err:                 # a hostile request must not end the session
             self.context.log(f'bridge: {self.name}: {op} failed: {err!r}')
-            self.status('error', f'{op}: internal error: {err!r}', rid)
-            if op == 'call_service':
-                self._service_failed(request, f'internal error: {err!r}')
+            self._refuse(request, f'{op}: internal error: {err!r}', f'internal error: {err!r}')
+
+    def _refuse(self, request: dict, text: str, reason: str) -> None:
+        """A request that failed: a status with its id and ``text``; a call also gets its
+        failed ``service_response`` with ``reason`` (roslibjs's failure callback)."""
+        self.status('error', text, request.get('id'))
+        if request.get('op') == 'call_service':
+            self._service_failed(request, reason)
 
     def _take_token(self) -> bool:
         now = time.monotonic()
@@ -359,8 +360,7 @@ class Session:
         try:
             values = done.result()
         except (RosapiError, ConversionError, GraphError, rospy.ROSException) as err:
-            self._service_failed(request, str(err))
-            self.status('error', f'call_service {request["service"]}: {err}', request.get('id'))
+            self._refuse(request, f'call_service {request["service"]}: {err}', str(err))
             return
         except Exception as err:
             self.context.log(f'bridge: {self.name}: {request["service"]} failed: {err!r}')
