@@ -8,7 +8,6 @@ max_queue_length, max_pending_calls, service_threads, ping_interval (s), linger 
 """
 from __future__ import annotations
 
-import signal
 from dataclasses import fields
 
 import rospy
@@ -34,9 +33,8 @@ def read_bridge_config() -> BridgeConfig:
 
 
 def main() -> None:
-    import tornado.ioloop
-
     from ..bridge.server import BridgeServer
+    from ..ros.event_loop import spin_event_loop
     rospy.init_node('bridge', disable_signals=True)
     try:
         config = read_bridge_config()
@@ -44,18 +42,11 @@ def main() -> None:
     except (ValueError, OSError) as err:
         rospy.logfatal('bridge: %s', err)
         raise SystemExit(1) from err
-    loop = tornado.ioloop.IOLoop.current()
-
-    def stop(*_) -> None:
-        loop.add_callback_from_signal(loop.stop)
-    signal.signal(signal.SIGINT, stop)
-    signal.signal(signal.SIGTERM, stop)
-    rospy.on_shutdown(lambda: loop.add_callback(loop.stop))
     rospy.loginfo('bridge: rosbridge v2 on ws://%s:%d (topics %s, services %s, params %s)',
                   config.address, config.port, list(config.topics.globs),
                   list(config.services.globs), list(config.params.globs))
     try:
-        loop.start()
+        spin_event_loop()
     finally:
         server.stop()
         rospy.signal_shutdown('bridge stopped')

@@ -8,7 +8,6 @@ space). The page connects to the bridge on its own host, port 9090, unless the a
 from __future__ import annotations
 
 import os
-import signal
 
 import rospkg
 import rospy
@@ -21,8 +20,9 @@ def web_root() -> str:
 
 
 def main() -> None:
-    import tornado.ioloop
     import tornado.web
+
+    from ..ros.event_loop import spin_event_loop
     rospy.init_node('web_page', disable_signals=True)
     address, port = param('address', '127.0.0.1'), param('port', 8000)
     root = param('root', '') or web_root()
@@ -39,9 +39,5 @@ def main() -> None:
     except OSError as err:
         rospy.logfatal('web_page: cannot listen on %s:%d: %s', address, port, err)
         raise SystemExit(1) from err
-    loop = tornado.ioloop.IOLoop.current()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: loop.add_callback_from_signal(loop.stop))
-    rospy.on_shutdown(lambda: loop.add_callback(loop.stop))
     rospy.loginfo('web_page: http://%s:%d/ serves %s', address, port, root)
-    loop.start()
+    spin_event_loop()
