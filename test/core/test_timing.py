@@ -62,3 +62,54 @@ def test_bound_stays_a_bound_on_a_jittery_path():
     bound = duration_bound(s, q, limits())
     timed = follow_timeline(s, q, limits())
     assert 2.0 < bound <= timed.duration
+
+
+
+
+def test_timing_is_never_ahead_of_the_human_and_within_the_limits():
+    # a fast start and a slow middle: the arm falls behind, then catches up, never ahead
+    s = np.linspace(0.0, 3.0, 721)                           # 240 Hz
+    q = np.zeros((721, 6))
+    q[:, 0] = np.where(s < 1.0, 1.5 * s, 1.5 + 0.2 * (s - 1.0))
+    q[:, 0] = np.convolve(np.pad(q[:, 0], 30, mode='edge'), np.ones(61) / 61, mode='valid')
+    lim = limits(velocity=1.0, acceleration=3.0, jerk=40.0)
+    timed = follow_timeline(s, q, lim)
+    lag = timed.arrival - s
+    assert lag.min() >= -1e-3                                # s, never ahead of the human
+    assert lag.max() > 0.2                                   # it did fall behind
+    assert lag[-100] < 0.5 * lag.max()                       # and caught up
+    assert np.abs(timed.qd).max() <= 1.0 + 1e-6
+    assert np.abs(timed.qdd).max() <= 3.0 + 1e-6
+    assert np.allclose(timed.qd[[0, -1]], 0.0) and np.allclose(timed.q[-1], q[-1], atol=1e-6)
+
+
+def test_timing_of_a_line_is_close_to_the_time_optimal_bound():
+    s = np.linspace(0.0, 2.0, 481)
+    q = np.zeros((481, 6))
+    q[:, 0] = 2.0 * s                                        # twice the velocity limit
+    timed = follow_timeline(s, q, limits(jerk=400.0))
+    bound = duration_bound(s, q, limits())                   # 13/3 s, see above
+    # the jerk ramps at start and stop cost a/j each, the averaging window at most 0.2 s
+    assert bound <= timed.duration <= bound + 0.25
+
+
+def test_total_jerk_keeps_every_sample_within_the_jerk_limit():
+    from tams_pour.core.timing import executed_jerk
+    s = np.linspace(0.0, 2.0, 481)
+    q = np.zeros((481, 6))
+    q[:, 5] = 0.8 * np.sin(2 * np.pi * s)                    # a whipping wrist: q''' to 200
+    q[:, 0] = 0.3 * s
+    lim = limits(velocity=6.0, acceleration=10.0, jerk=40.0)
+    total = follow_timeline(s, q, lim, jerk='total')
+    assert executed_jerk(total).max() <= 40.0 * (1 + 1e-6)
+    scaling = follow_timeline(s, q, lim, jerk='scaling')
+    # the path's own jerk at speed is left to the scaling mode: faster, more jerk
+    assert scaling.duration < total.duration
+    assert executed_jerk(scaling).max() > 40.0
+
+
+def test_unknown_jerk_scope_is_refused():
+    import pytest
+    s = np.linspace(0.0, 1.0, 50)
+    with pytest.raises(ValueError, match='jerk: expected one of scaling, total'):
+        follow_timeline(s, np.zeros((50, 6)), limits(), jerk='none')

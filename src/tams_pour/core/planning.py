@@ -44,16 +44,20 @@ from .motion import Motion
 from .safety import BudgetExceeded, Deadline
 from .smoothing import smooth
 from .timing import (
+    JERK_SCOPES,
     PlanningTimeError,
     TimedPath,
     concatenate,
     duration_bound,
+    executed_jerk,
     follow_timeline,
     move_to,
 )
 from .transport import rrt_connect, straight_path
 
-__all__ = ['PourParameters', 'PourPlan', 'PlanningError', 'Pourer', 'Fidelity', 'Attempt',
+ROTATION_CHOICES = ('best', 'first')
+
+__all__ = ['PourParameters', 'ROTATION_CHOICES', 'PourPlan', 'PlanningError', 'Pourer', 'Fidelity', 'Attempt',
            'Outcome',
            'pour_segment', 'regrasp']
 
@@ -76,7 +80,6 @@ class PourParameters:
     kernels: int = 20
     angle_step: float = math.radians(10.0)  # rad between the rotations tried
     eef_step: float = 0.01              # m
-    timing_segment: float = 0.05        # s of human time per Ruckig segment of the pour
     upright_tolerance: float = 0.65     # rad
     max_height: float = 1.0             # m above the table
     limit_share: float = 0.95           # plan within this share of the limits
@@ -84,6 +87,19 @@ class PourParameters:
     seed: int = 0                       # of the transport planner's random samples, per plan:
                                         # the same request gives the same plan, whatever came
                                         # before it
+    rotation_choice: str = 'best'       # 'best': of all rotations with a complete path the one
+                                        # the arm times closest to the human; 'first': the
+                                        # first in the thesis' search order (6.4.2)
+    jerk: str = 'scaling'               # what the jerk limit bounds in the pour: 'scaling',
+                                        # the time scaling's own jerk; 'total', all of it
+                                        # (timing.follow_timeline)
+
+    def __post_init__(self) -> None:
+        if self.rotation_choice not in ROTATION_CHOICES:
+            raise ValueError(f'rotation_choice: expected one of {", ".join(ROTATION_CHOICES)}, '
+                             f'got {self.rotation_choice!r}')
+        if self.jerk not in JERK_SCOPES:
+            raise ValueError(f'jerk: expected one of {", ".join(JERK_SCOPES)}, got {self.jerk!r}')
 
     SERVICE_ORDER = ('max_acceleration', 'max_velocity', 'max_distance', 'min_tilt',
                      'min_plan_completion', 'point_skip')
@@ -186,12 +202,14 @@ class Fidelity:
     lag_max: float                  # s, largest delay reaching a waypoint
     ratio_bound: float = 1.0        # the least duration ratio the arm's limits allow this path
                                     # (rest to rest, jerk and reserves left out)
+    jerk_share: float = 0.0         # largest joint jerk of the timed pour / the cell's limit
+                                    # (finite differences of the samples sent)
 
     def line(self) -> str:
         return (f'duration ratio robot/human {self.duration_ratio:.3f} (the limits allow '
                 f'{self.ratio_bound:.3f} at best), time-synchronised mouth deviation median '
                 f'{self.deviation_median * 1000:.1f} mm, max {self.deviation_max * 1000:.1f} mm, '
-                f'largest lag {self.lag_max:.3f} s')
+                f'largest lag {self.lag_max:.3f} s, jerk {self.jerk_share:.2f} of the limit')
 
 
 class Outcome(Enum):
@@ -398,11 +416,11 @@ class Pourer:
               q_current: Array, limits: ArmLimits, params: PourParameters,
               deadline: Deadline, rng: np.random.Generator) -> PourPlan:
         t_src, q_src, _ = path.at_sources()
-        # the pour's time scaling keeps a reserve below the limits; where the sampled result
-        # still touches one, it is timed again with a larger reserve
-        for share in (1.0, 0.85, 0.7):
+        # the timing checks its own samples; where the motion the controller interpolates
+        # between them still breaks a limit, it is timed again with a reserve
+        for share in (1.0, 0.9, 0.8):
             pour = follow_timeline(t_src, q_src, limits.scaled(share, share, share),
-                                   segment=params.timing_segment, deadline=deadline)
+                                   jerk=params.jerk, deadline=deadline)
             spline = spline_through(pour.joint_trajectory(), 0.0,
                                     (pour.q[0], np.zeros(6), np.zeros(6)))
             # against the planning limits (a share of the arm's): the margin absorbs what the
@@ -440,7 +458,8 @@ class Pourer:
         fidelity = Fidelity(pour.duration / human_duration,
                             float(np.median(deviation)), float(deviation.max()),
                             float(max(lag.max(), 0.0)),
-                            duration_bound(t_src, q_src, self.cell.limits) / human_duration)
+                            duration_bound(t_src, q_src, self.cell.limits) / human_duration,
+                            float((executed_jerk(pour) / self.cell.limits.jerk).max()))
         return PourPlan(replace(segment, position=glass2mouth[:, :3, 3]), angle, path, approach,
                         pour, retreat, whole, human_t, human_mouth, robot_mouth, fidelity,
                         t_src - t_src[0])

@@ -26,12 +26,16 @@ i.e. straight lines in joint space, exactly the lines that were checked.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import InputParameter, Result, Ruckig, RuckigError, Synchronization, Trajectory
+import toppra
+import toppra.constraint
+from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
 from scipy.interpolate import CubicSpline
+from toppra.algorithm import TOPPRA
 
 from .cell import ArmLimits
 from .errors import PlanningError
@@ -40,7 +44,7 @@ from .joint_trajectory import JointTrajectory
 from .safety import Deadline
 
 __all__ = ['TimedPath', 'PlanningTimeError', 'follow_timeline', 'duration_bound', 'move_to',
-           'concatenate']
+           'concatenate', 'executed_jerk', 'JERK_SCOPES']
 
 
 class PlanningTimeError(PlanningError):
@@ -128,39 +132,6 @@ def _joint_lines(d1: Array, d2: Array, amax: Array) -> tuple[Array, Array]:
     return alpha, beta
 
 
-def _bounds_up_to(d1: Array, d2: Array, x_top: float, amax: Array) -> tuple[float, float]:
-    """Bounds [L, U] of s'' valid on the samples d1, d2 (m, 6) at every s'^2 in [0, x_top].
-
-    Each joint's bounds are linear in s'^2, so their extremes over the range are at its ends:
-    the bounds at 0 and at x_top, intersected, hold for every speed in between.
-    """
-    alpha, beta = _joint_lines(d1, d2, amax)
-    low = max(float(np.max(-alpha)), float(np.max(-alpha + beta * x_top)))
-    high = min(float(np.min(alpha)), float(np.min(alpha + beta * x_top)))
-    return min(low, -0.02), max(high, 0.02)
-
-
-def _speed_change_distance(v0: float, dv: float, a: float, j: float) -> float:
-    """Distance covered while changing the speed by dv (signed) from v0 with acceleration up
-    to a and jerk j (a symmetric S-curve)."""
-    mag = abs(dv)
-    duration = 2 * np.sqrt(mag / j) if mag <= a * a / j else mag / a + a / j
-    return (v0 + dv / 2) * duration
-
-
-def _reachable(v0: float, distance: float, a: float, j: float, up: bool) -> float:
-    """Fastest (up) or slowest end speed reachable from v0 within ``distance``."""
-    lo, hi = 0.0, (50.0 if up else v0)
-    for _ in range(40):
-        mid = (lo + hi) / 2
-        covered = _speed_change_distance(v0, mid if up else -mid, a, j)
-        if (covered <= distance) if up else (covered <= distance and v0 - mid >= 0):
-            lo = mid
-        else:
-            hi = mid
-    return v0 + lo if up else max(v0 - hi, 0.0)
-
-
 def max_path_speed(d1: Array, d2: Array, limits: ArmLimits) -> Array:
     """The fastest path speed s' at each sample that some s'' makes admissible (TOPP's
     maximum velocity curve): |q' s'| <= v and |q' s'' + q'' s'^2| <= a for every joint.
@@ -199,23 +170,44 @@ def max_path_speed(d1: Array, d2: Array, limits: ArmLimits) -> Array:
     return np.sqrt(lo)
 
 
-def _fastest_next(alpha: Array, gamma: Array, x_max: float, step: float) -> float:
-    """The largest s'^2 one integration step on from any s'^2 = x in [0, x_max]:
-    max of x + 2 step min_j(alpha_j + gamma_j x), a concave piecewise-linear function, so
-    the maximum is at an end or where two of the lines cross. Taking the best start below
-    x_max (not x_max itself) keeps the pass an upper bound of every admissible profile even
-    where a jittery path makes the s'' bounds fall steeply with the speed.
+def _best_starts(alpha: Array, gamma: Array, step: float) -> Array:
+    """Per grid point (n,), the s'^2 = y >= 0 that maximises one integration step on,
+    g(y) = y + 2 step min_j(alpha_j + gamma_j y) (alpha, gamma (n, 6); inf where g grows
+    without end). g is concave and piecewise linear, so the largest s'^2 one step on from any
+    start in [0, x] is g(min(x, y*)): the passes need no search per step. Taking the best start
+    below x (not x itself) keeps them an upper bound of every admissible profile even where a
+    jittery path makes the s'' bounds fall steeply with the speed.
     """
+    n = len(alpha)
     finite = np.isfinite(alpha)
-    if not finite.any():
-        return np.inf
-    a, g = alpha[finite], gamma[finite]
+    a = np.where(finite, alpha, np.inf)
+    g = np.where(finite, gamma, 0.0)
     with np.errstate(divide='ignore', invalid='ignore'):
-        crossings = ((a[None, :] - a[:, None]) / (g[:, None] - g[None, :])).ravel()
-    inside = crossings[np.isfinite(crossings) & (crossings > 0) & (crossings < x_max)]
-    x = np.concatenate([[0.0, x_max], inside])
-    value = x + 2.0 * step * np.min(a[None, :] + g[None, :] * x[:, None], axis=1)
-    return max(float(value.max()), 0.0)
+        crossings = ((a[:, None, :] - a[:, :, None]) / (g[:, :, None] - g[:, None, :]))
+    crossings = crossings.reshape(n, -1)
+    crossings = np.where(np.isfinite(crossings) & (crossings > 0), crossings, 0.0)
+    y = np.concatenate([np.zeros((n, 1)), crossings], axis=1)             # (n, 37)
+    with np.errstate(invalid='ignore'):
+        value = y + 2.0 * step * np.min(a[:, None, :] + g[:, None, :] * y[:, :, None], axis=2)
+    best = y[np.arange(n), np.argmax(np.nan_to_num(value, nan=-np.inf), axis=1)]
+    # growing at infinity: the line of least slope is the minimum there
+    slope = 1.0 + 2.0 * step * np.min(np.where(finite, gamma, np.inf), axis=1)
+    return np.where(~finite.any(axis=1) | (slope > 0), np.inf, best)
+
+
+def _pass(alpha: Array, gamma: Array, ceiling: Array, step: float) -> Array:
+    """s'^2 (n,) of one integration pass from rest at index 0 along the arrays (n, 6), (n,):
+    at each step the largest s'^2 reachable (see :func:`_best_starts`), under the ceiling.
+    A plain Python loop over floats: each step is six multiply-adds, too small for numpy."""
+    starts = _best_starts(alpha, gamma, step).tolist()
+    lines = [list(zip(a, g)) for a, g in zip(alpha.tolist(), gamma.tolist())]
+    top = ceiling.tolist()
+    x = [0.0] * len(top)
+    for i in range(len(top) - 1):
+        y = min(x[i], starts[i])
+        reach = y + 2.0 * step * min(a + g * y for a, g in lines[i])
+        x[i + 1] = min(top[i + 1], max(reach, 0.0))
+    return np.array(x)
 
 
 def duration_bound(s: Array, q: Array, limits: ArmLimits) -> float:
@@ -237,13 +229,8 @@ def duration_bound(s: Array, q: Array, limits: ArmLimits) -> float:
     d1, d2 = path(grid, 1), path(grid, 2)
     ceiling = max_path_speed(d1, d2, limits) ** 2                       # s'^2
     alpha, beta = _joint_lines(d1, d2, limits.acceleration)
-    forward, backward = np.zeros(len(grid)), np.zeros(len(grid))
-    for i in range(len(grid) - 1):
-        forward[i + 1] = min(ceiling[i + 1],
-                             _fastest_next(alpha[i], beta[i], forward[i], step))
-    for i in range(len(grid) - 1, 0, -1):
-        backward[i - 1] = min(ceiling[i - 1],
-                              _fastest_next(alpha[i], -beta[i], backward[i], step))
+    forward = _pass(alpha, beta, ceiling, step)
+    backward = _pass(alpha[::-1], -beta[::-1], ceiling[::-1], step)[::-1]
     speed = np.sqrt(np.minimum(forward, backward))
     clock = 0.0
     for k in range(1, len(grid)):
@@ -252,166 +239,250 @@ def duration_bound(s: Array, q: Array, limits: ArmLimits) -> float:
     return clock
 
 
+class _PacedTOPPRA(TOPPRA):
+    """TOPP-RA whose greedy forward pass also keeps the human's clock.
+
+    toppra's forward pass takes at every grid point the largest controllable s'^2 reachable
+    from the last one. Here the next s'^2 is also capped at (1 + min(catch_up, gain * lag))^2,
+    lag = robot time - human time at the current grid point: on schedule the arm moves at the
+    human's speed, behind it catches up in proportion to the lag (which so decays without
+    overshooting to ahead). Where braking to the cap is out of reach, it brakes as hard as
+    the constraints allow.
+    """
+
+    def __init__(self, constraints, path, gridpoints: Array, catch_up: float, gain: float):
+        super().__init__(constraints, path, gridpoints=gridpoints)
+        self._catch_up, self._gain = catch_up, gain
+        self._clock = np.zeros(len(gridpoints))            # robot time at each grid point
+        self._x = np.zeros(len(gridpoints))                # s'^2 taken at each grid point
+
+    def _forward_step(self, i, x, K_next):
+        s = self.gridpoints
+        if i > 0:                 # recomputed, not accumulated: toppra retries a step with
+            step = s[i] - s[i - 1]                         # a slightly reduced x
+            mean = 0.5 * (math.sqrt(self._x[i - 1]) + math.sqrt(max(x, 0.0)))
+            self._clock[i] = self._clock[i - 1] + step / max(mean, 1e-9)
+        self._x[i] = x
+        lag = self._clock[i] - s[i]
+        cap = (1.0 + min(self._catch_up, max(self._gain * lag, 0.0))) ** 2
+        capped = super()._forward_step(i, x, (K_next[0], min(K_next[1], max(cap, K_next[0]))))
+        if not np.isnan(capped[0]):
+            return capped
+        # the cap is out of reach: brake as hard as the constraints allow (the slowest next
+        # s'^2 still controllable), not the fastest
+        g = np.zeros(self.solver_wrapper.get_no_vars())
+        g[0] = 2.0 * self.solver_wrapper.get_deltas()[i]
+        return self.solver_wrapper.solve_stagewise_optim(i, None, g, x, x, K_next[0], K_next[1])
+
+
 @dataclass(frozen=True)
-class _Stretches:
-    """The path cut at waypoints every ``segment`` s of human time, with per stretch the speed
-    cap, the jerk limit mapped onto the path, and the path derivatives for the s'' bounds."""
+class _Profile:
+    """A path-speed profile sampled every h s: t, s, s', s'' (k,), s of human time."""
 
-    s: Array                            # (n,) human times of the path samples, from 0
-    index: list[int]                    # waypoint sample indices, first and last included
-    caps: list[float]                   # largest path speed s' per stretch
-    jerks: list[float]                  # largest path jerk per stretch
-    derivatives: list[tuple[Array, Array]]   # q' and q'' (m, 6) of each stretch
-    amax: Array                         # (6,) rad/s^2 the s'' bounds are taken for
-
-    def gap(self, k: int) -> float:
-        return float(self.s[self.index[k + 1]] - self.s[self.index[k]])
-
-    def bounds(self, k: int, top_speed: float) -> tuple[float, float]:
-        """s'' bounds on stretch k for every speed up to ``top_speed`` (not the cap: near rest
-        the path allows far more)."""
-        return _bounds_up_to(*self.derivatives[k], top_speed ** 2, self.amax)
+    t: Array
+    s: Array
+    sd: Array
+    sdd: Array
 
 
-def _stretches(s: Array, d1: Array, d2: Array, limits: ArmLimits, catch_up: float,
-               segment: float) -> _Stretches:
-    # a reserve for what the sampled time scaling does between its cycles
-    vmax, amax, jmax = limits.velocity * 0.97, limits.acceleration * 0.9, limits.jerk
-    with np.errstate(divide='ignore'):
-        x_cap = np.minimum(np.min((vmax / np.abs(d1)) ** 2, axis=1),
-                           np.min(0.7 * amax / np.abs(d2), axis=1))           # s'^2
-    v_point = np.sqrt(np.minimum(x_cap, (1 + catch_up) ** 2))
-    index = [0]
-    for i in range(1, len(s)):
-        if s[i] - s[index[-1]] >= segment or i == len(s) - 1:
-            index.append(i)
-    caps, jerks, derivatives = [], [], []
-    for i0, i1 in zip(index[:-1], index[1:]):
-        caps.append(float(v_point[i0:i1 + 1].min()))
-        grad = np.abs(d1[i0:i1 + 1]).max(axis=0)
-        jerks.append(float(np.clip(np.min(np.where(grad > 1e-9, jmax / np.maximum(grad, 1e-9),
-                                                   np.inf)), 1.0, 2000.0)))
-        derivatives.append((d1[i0:i1 + 1], d2[i0:i1 + 1]))
-    return _Stretches(s, index, caps, jerks, derivatives, amax)
+def _parameterise(path: toppra.SplineInterpolator, grid: Array, limits: ArmLimits,
+                  speed_cap: Array, catch_up: float, gain: float) -> Array:
+    """s' (len(grid),) of the paced time-optimal profile under ``speed_cap`` (len(grid),);
+    raises PlanningTimeError."""
+    d1 = np.abs(path(grid, 1))
+    # the speed cap folded into the joint velocity bounds: |q'| s' <= |q'| cap
+    bound = np.minimum(limits.velocity[None], d1 * np.minimum(speed_cap, 1e6)[:, None] + 1e-9)
+    table = np.stack([-bound, bound], axis=2)
+    last = len(grid) - 1
+
+    def velocity_bounds(s: float) -> Array:
+        return table[min(int(round(s / grid[-1] * last)), last)]
+    constraints = [
+        toppra.constraint.JointVelocityConstraintVarying(velocity_bounds),
+        toppra.constraint.JointAccelerationConstraint(
+            np.column_stack([-limits.acceleration, limits.acceleration]),
+            discretization_scheme=toppra.constraint.DiscretizationType.Interpolation)]
+    algorithm = _PacedTOPPRA(constraints, path, grid, catch_up, gain)
+    _, sd, _ = algorithm.compute_parameterization(0.0, 0.0)
+    if sd is None or np.isnan(sd).any():
+        raise PlanningTimeError('TOPP-RA found no time parameterisation of the pour path '
+                                '(not controllable within the limits)')
+    return sd
 
 
-def _backward_pass(st: _Stretches) -> Array:
-    """The fastest path speed (waypoints,) from which the arm can still slow down to every
-    later waypoint (S-curve deceleration within the stretch's bounds and jerk); 0 at both
-    ends (rest)."""
-    ceiling = np.zeros(len(st.index))
-    for k in range(len(st.index) - 2, -1, -1):
-        top = min(st.caps[k], st.caps[k - 1] if k else st.caps[k])
-        lo, hi = float(ceiling[k + 1]), max(top, float(ceiling[k + 1]))
-        for _ in range(24):                  # largest v whose braking fits, bounds taken up to v
-            mid = 0.5 * (lo + hi)
-            if _speed_change_distance(mid, ceiling[k + 1] - mid, -st.bounds(k, mid)[0],
-                                      st.jerks[k]) <= 0.9 * st.gap(k):
-                lo = mid
-            else:
-                hi = mid
-        ceiling[k] = min(top, lo)
-    ceiling[0] = 0.0                                   # starts at rest
-    return ceiling
+def _grid(knots: Array, step: float) -> Array:
+    """TOPP-RA's grid: the path's knots (q'' of the cubic path is linear between them, so
+    the constraints hold between grid points to first order), gaps above ``step`` s split."""
+    pieces = np.maximum(np.ceil(np.diff(knots) / step).astype(int), 1)
+    fractions = [np.arange(k) / k for k in pieces]
+    inner = np.concatenate([a + f * (b - a) for a, b, f in zip(knots[:-1], knots[1:], fractions)])
+    return np.append(inner, knots[-1])
 
 
-def _forward_pass(st: _Stretches, ceiling: Array, catch_up: float,
-                  deadline: Deadline | None) -> list[Trajectory]:
-    """One 1-D Ruckig segment of s per stretch, towards the human's speed (faster while
-    behind, up to ``1 + catch_up``), under the ceiling, at rest at the end."""
-    s = st.s
-    otg = Ruckig(1)
-    segments: list[Trajectory] = []
-    state = (0.0, 0.0, 0.0)
-    clock = 0.0
-    for k, (i0, i1) in enumerate(zip(st.index[:-1], st.index[1:])):
-        if deadline is not None:
-            deadline.check(f'timing the pour at s = {s[i0]:.3f} s')
-        gap = st.gap(k)
-        behind = clock - float(s[i0])                    # robot time - human time
-        wanted = 1.0 + float(np.clip(2.0 * behind, 0.0, catch_up))
-        guess = max(state[1], min(wanted, ceiling[k + 1]))
-        low, high = st.bounds(k, guess)
-        fastest = _reachable(state[1], 0.9 * gap, high, st.jerks[k], up=True)
-        slowest = _reachable(state[1], 0.9 * gap, -low, st.jerks[k], up=False)
-        desired = min(wanted, ceiling[k + 1], fastest)
-        # a jerk-limited slow-down covers less ground the more it takes off beyond 2/3 of the
-        # speed, so the slowest end speed found from below is not the only one reachable: the
-        # ceiling the backward pass planned for is tried as such
-        if desired < slowest and _speed_change_distance(
-                state[1], desired - state[1], -low, st.jerks[k]) <= 0.9 * gap:
-            slowest = desired
-        target_speed = float(max(desired, slowest))
-        if k == len(st.index) - 2:
-            target_speed = 0.0
-        top_speed = max(state[1], target_speed)
-        low, high = st.bounds(k, top_speed)
-        traj = _stretch_segment(otg, state, float(s[i1]), target_speed, top_speed, low, high,
-                                st.jerks[k], float(s[i1] - clock))
-        if traj is None:
-            raise PlanningTimeError(f'Ruckig found no time scaling at s = {s[i0]:.3f} s '
-                                    f'(speed {state[1]:.3f} -> {target_speed:.3f})')
-        segments.append(traj)
-        clock += traj.duration
-        state = (float(s[i1]), target_speed, 0.0)
-    return segments
+def _sample_profile(grid: Array, sd: Array, h: float) -> _Profile:
+    """s(t) with constant s'' between grid points (TOPP-RA's own parameterisation), every
+    h s."""
+    x = sd ** 2
+    ds = np.diff(grid)
+    u = (x[1:] - x[:-1]) / (2.0 * ds)
+    knots = np.concatenate([[0.0], np.cumsum(2.0 * ds / np.maximum(sd[1:] + sd[:-1], 1e-12))])
+    t = np.arange(0.0, knots[-1] + h, h)
+    i = np.clip(np.searchsorted(knots, t, side='right') - 1, 0, len(u) - 1)
+    tau = np.minimum(t, knots[-1]) - knots[i]
+    return _Profile(t, np.minimum(grid[i] + sd[i] * tau + 0.5 * u[i] * tau ** 2, grid[-1]),
+                    np.maximum(sd[i] + u[i] * tau, 0.0), u[i])
 
 
-def _stretch_segment(otg: Ruckig, state: tuple[float, float, float], target: float,
-                     target_speed: float, top_speed: float, low: float, high: float,
-                     jerk: float, time_left: float) -> Trajectory | None:
-    """The Ruckig segment of one stretch; where its bounds (conservative: the worst speed over
-    the stretch) leave no solution, wider ones are tried: the limit check of the result has
-    the last word. ``time_left``: until the human reaches the waypoint."""
-    for widen in (1.0, 1.5, 2.5, 4.0):
-        inp = InputParameter(1)
-        inp.current_position, inp.current_velocity, inp.current_acceleration = (
-            [state[0]], [state[1]], [state[2]])
-        inp.target_position, inp.target_velocity, inp.target_acceleration = (
-            [target], [target_speed], [0.0])
-        inp.max_velocity = [top_speed + 1e-9]       # the bounds hold up to this speed
-        inp.min_velocity = [0.0]
-        inp.max_acceleration = [min(high * widen, 100.0)]
-        inp.min_acceleration = [max(low * widen, -100.0)]
-        inp.max_jerk = [jerk * widen]
-        if time_left > 1e-4:
-            inp.minimum_duration = time_left
-        candidate = Trajectory(1)
-        try:
-            result = otg.calculate(inp, candidate)
-        except RuckigError:
-            continue
-        if result in (Result.Working, Result.Finished):
-            return candidate
-    return None
+def _moving_average(profile: _Profile, samples: int) -> _Profile:
+    """The profile averaged over a window of ``samples`` of its steps, looking back from t.
+
+    A window of length w bounds s''' by the spread of s'' within it over w (TOPP-RA's
+    bang-bang switches are jumps of s''); s(t), s'(t) and s''(t) are all averaged, so they
+    stay one curve; rest to rest stays rest to rest (w longer). Since the window looks back,
+    the averaged s(t) is at most the original's, which is at most t: never ahead.
+    """
+    if samples <= 1:
+        return profile
+    h = float(profile.t[1] - profile.t[0])
+    kernel = np.ones(samples) / samples
+    end = float(profile.s[-1])
+
+    def average(values: Array, after: float) -> Array:
+        padded = np.concatenate([np.zeros(samples - 1), values, np.full(samples - 1, after)])
+        return np.convolve(padded, kernel, mode='valid')
+    s, sd, sdd = average(profile.s, end), average(profile.sd, 0.0), average(profile.sdd, 0.0)
+    return _Profile(np.arange(len(s)) * h, np.minimum(s, end), sd, sdd)
+
+
+def _jerk_speed_cap(path: toppra.SplineInterpolator, grid: Array, jerk: float) -> Array:
+    """Path speed (len(grid),) at which the path's own third derivative alone makes ``jerk``
+    rad/s^3 (|q'''| s'^3; q''' of the cubic path is constant between knots: both sides of each
+    grid point are taken)."""
+    d3 = np.maximum(np.abs(path.cspl(grid, 3)).max(axis=1),
+                    np.abs(path.cspl(np.minimum(grid + 1e-5, grid[-1]), 3)).max(axis=1))
+    return np.cbrt(jerk / np.maximum(d3, 1e-9))
+
+
+@dataclass(frozen=True)
+class _Samples:
+    """The joint motion along a profile, every output step: t (k,) s; q, qd, qdd (k, 6);
+    the time scaling's own jerk q'(s) s''' (k - 1, 6) rad/s^3, by finite differences."""
+
+    t: Array
+    q: Array
+    qd: Array
+    qdd: Array
+    scaling_jerk: Array
+
+
+def _joint_samples(path: toppra.SplineInterpolator, profile: _Profile, every: int) -> _Samples:
+    """The path along the profile at every ``every``-th of its samples and the last."""
+    index = np.arange(0, len(profile.t), every)
+    if index[-1] != len(profile.t) - 1:
+        index = np.append(index, len(profile.t) - 1)
+    t, s = profile.t[index], profile.s[index]
+    sd, sdd = profile.sd[index, None], profile.sdd[index, None]
+    sd[-1], sdd[-1] = 0.0, 0.0                      # the averages end at rest to rounding
+    d1, d2 = path(s, 1), path(s, 2)
+    sddd = np.diff(sdd, axis=0) / np.diff(t)[:, None]
+    return _Samples(t, path(s), d1 * sd, d2 * sd ** 2 + d1 * sdd,
+                    0.5 * (d1[1:] + d1[:-1]) * sddd)
+
+
+def _worst_share(samples: _Samples, limits: ArmLimits, jerk: str) -> tuple[float, str]:
+    """The largest share of a velocity, acceleration or jerk limit on the samples and which.
+    ``jerk``: 'total' checks the finite differences of the sampled accelerations (what the
+    executed samples show), 'scaling' only the time scaling's own part of them."""
+    if jerk == 'total':
+        values = np.diff(samples.qdd, axis=0) / np.diff(samples.t)[:, None]
+    else:
+        values = samples.scaling_jerk
+    shares = {'velocity': float((np.abs(samples.qd) / limits.velocity).max()),
+              'acceleration': float((np.abs(samples.qdd) / limits.acceleration).max()),
+              'jerk': float((np.abs(values) / limits.jerk).max()) if len(values) else 0.0}
+    kind = max(shares, key=lambda k: shares[k])
+    return shares[kind], kind
+
+
+def executed_jerk(timed: TimedPath) -> Array:
+    """Largest |jerk| per joint (6,) rad/s^3 of a sampled trajectory, by finite differences
+    of its accelerations (what the samples sent to the arm command)."""
+    if len(timed.t) < 2:
+        return np.zeros(timed.q.shape[1])
+    return np.abs(np.diff(timed.qdd, axis=0) / np.diff(timed.t)[:, None]).max(axis=0)
+
+
+WINDOWS = (0.0, 0.03, 0.06, 0.1, 0.15, 0.2, 0.3)   # s, moving-average lengths tried
+ATTEMPTS = 8                                   # TOPP-RA runs before giving up
+JERK_SCOPES = ('scaling', 'total')
 
 
 def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
-                    catch_up: float = 0.5, segment: float = 0.05,
-                    deadline: Deadline | None = None) -> TimedPath:
+                    catch_up: float = 1.0, gain: float = 4.0, grid_step: float = 0.005,
+                    jerk: str = 'scaling', deadline: Deadline | None = None) -> TimedPath:
     """Time the path q (n, 6) given at human times s (n,) s (see the module docstring).
 
-    Starts and ends at rest. ``arrival`` holds the robot time at which each path sample is
-    reached; robot time minus human time is the lag, which the arm makes up at up to
-    ``1 + catch_up`` times the human's speed. The passes: waypoints and their bounds
-    (:func:`_stretches`), the backward pass (:func:`_backward_pass`), the forward pass of
-    Ruckig segments (:func:`_forward_pass`), then the sampled s(t) mapped onto the path.
+    1. TOPP-RA (``toppra``: joint velocity and acceleration constraints on a grid every
+       ``grid_step`` s of human time) with the human's clock in its forward pass
+       (:class:`_PacedTOPPRA`): never ahead; behind, it catches up at up to ``1 + catch_up``
+       times the human's speed, ``gain`` (1/s) per second of lag;
+    2. jerk: TOPP-RA's s'' jumps (bang-bang), so the profile is averaged over the shortest
+       window of :data:`WINDOWS` that brings the jerk within the limit: with ``jerk`` =
+       'scaling' the time scaling's own jerk q' s''' (the part a timing adds to the path),
+       with 'total' all of it, the path's own q''' s'^3 + 3 q'' s' s'' included. Where no
+       window does, TOPP-RA runs again (up to :data:`ATTEMPTS` times) with what stopped the
+       least violating window: for jerk the path speed capped where the path's third
+       derivative makes too much of it (|q'''| s'^3 <= a share of the limit, 0.7 times the
+       last), for acceleration (the averaging moves s'' away from where TOPP-RA balanced
+       q'' s'^2 with it) a 10 % larger reserve.
+
+    Each candidate is sampled every ``dt`` s and checked against ``limits``; the first within
+    them is returned, at rest at both ends. ``arrival`` holds the robot time at which each
+    path sample is reached (robot time minus human time is the lag). Raises
+    PlanningTimeError when none is.
     """
+    if jerk not in JERK_SCOPES:
+        raise ValueError(f'jerk: expected one of {", ".join(JERK_SCOPES)}, got {jerk!r}')
     s = np.asarray(s, dtype=float) - float(s[0])
-    S = float(s[-1])
-    if S <= 0 or len(s) < 3:
+    keep = np.concatenate([[True], np.diff(s) > 1e-9])
+    s, q = s[keep], np.asarray(q, dtype=float)[keep]
+    if len(s) < 3 or s[-1] <= 0:
         raise PlanningTimeError('the pour path needs at least three poses over a positive time')
-    path = _path_spline(s, q)
-    st = _stretches(s, path(s, 1), path(s, 2), limits, catch_up, segment)
-    segments = _forward_pass(st, _backward_pass(st), catch_up, deadline)
-    times, *profile, _ = _sample(segments, dt, deadline)
-    sp = np.concatenate(profile, axis=1)               # (k, 3) s, s', s''
-    sp[-1] = (S, 0.0, 0.0)
-    position, g1, g2 = path(sp[:, 0]), path(sp[:, 0], 1), path(sp[:, 0], 2)
-    velocity = g1 * sp[:, 1:2]
-    acceleration = g2 * sp[:, 1:2] ** 2 + g1 * sp[:, 2:3]
-    arrival = np.interp(s, sp[:, 0], times)
-    return TimedPath(times, position, velocity, acceleration, arrival)
+    path = toppra.SplineInterpolator(s, q)
+    grid = _grid(s, grid_step)
+    every = 8                                       # profile steps per output sample
+    h = dt / every
+    jerk_share, acceleration_share = math.inf, 1.0
+    best = (math.inf, '')
+    for _ in range(ATTEMPTS):
+        if deadline is not None:
+            deadline.check('timing the pour')
+        cap = (np.full(len(grid), math.inf) if math.isinf(jerk_share) else
+               _jerk_speed_cap(path, grid, jerk_share * float(limits.jerk.min())))
+        planning = limits.scaled(1.0, acceleration_share, 1.0)
+        profile = _sample_profile(grid, _parameterise(path, grid, planning, cap, catch_up,
+                                                      gain), h)
+        tried = []
+        for window in WINDOWS:
+            smooth = _moving_average(profile, int(round(window / h)))
+            samples = _joint_samples(path, smooth, every)
+            peak, kind = _worst_share(samples, limits, jerk)
+            if peak <= 1.0 + 1e-6:
+                return TimedPath(samples.t, samples.q, samples.qd, samples.qdd,
+                                 np.interp(s, smooth.s, smooth.t))
+            tried.append((peak, kind))
+        least = min(tried)
+        best = min(best, least)
+        # what stopped the least violating window decides the next attempt: jerk -> less
+        # speed where the path's third derivative is large and smaller s'' swings to average
+        # (a larger acceleration reserve), acceleration -> a larger reserve
+        if least[1] == 'jerk':
+            jerk_share = 1.0 if math.isinf(jerk_share) else jerk_share * 0.7
+            acceleration_share *= 0.85
+        else:
+            acceleration_share *= 0.9
+    raise PlanningTimeError(f'no timing of the pour within the limits: at best '
+                            f'{best[0]:.2f} x the {best[1]} limit')
 
 
 def move_to(path: Sequence[Array], limits: ArmLimits, start: tuple[Array, Array, Array],
