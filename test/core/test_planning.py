@@ -1,4 +1,6 @@
 """The pourer's planning core (thesis 6.4) on a simulated human motion, without ROS."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -208,8 +210,12 @@ def test_the_same_request_gives_the_same_plan_whatever_came_before(pourer, motio
     assert first.trajectory.q.shape == again.trajectory.q.shape
     assert np.allclose(first.trajectory.q, again.trajectory.q, rtol=0, atol=1e-9)
     assert np.allclose(first.trajectory.t, again.trajectory.t, rtol=0, atol=1e-9)
-    # the approach is really sampled (RRT-Connect: the straight joint line breaks the transport
-    # constraints here), so another seed gives another approach
-    other = pourer.plan(motions[0], q0, PourParameters(seed=1))
+    # in the thesis' rotation order the approach is really sampled (RRT-Connect: the straight
+    # joint line breaks the transport constraints there), so another seed gives another one
+    thesis = PourParameters(rotation_choice='first')
+    first = pourer.plan(motions[0], q0, thesis)
+    assert np.allclose(first.trajectory.q, pourer.plan(motions[0], q0, thesis).trajectory.q,
+                       rtol=0, atol=1e-9)
+    other = pourer.plan(motions[0], q0, replace(thesis, seed=1))
     middle = first.approach.q[len(first.approach.q) // 2]
     assert np.abs(middle - other.approach.q[len(other.approach.q) // 2]).max() > 1e-3

@@ -24,7 +24,7 @@ from .geometry import (
     quaternion_from_matrix,
     quaternion_multiply,
 )
-from .kinematics import TWO_PI, UR5Kinematics
+from .kinematics import NO_SOLUTION_REASONS, TWO_PI, UR5Kinematics
 from .safety import Deadline
 
 __all__ = ['CartesianPath', 'Stop', 'interpolate_poses', 'follow_branches', 'cartesian_paths',
@@ -110,15 +110,18 @@ def interpolate_poses(t: Array, poses: Array, eef_step: float = 0.01,
 
 def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, times: Array,
                     max_joint_step: float = 0.35, jump_threshold: float = 5.0,
-                    deadline: Deadline | None = None
+                    deadline: Deadline | None = None, group: Array | None = None
                     ) -> tuple[Array, Array, list[Stop], list[str]]:
-    """Follow poses (n, 4, 4) from each IK start (k, 6) of the first one at once.
+    """Follow poses (n, 4, 4) from each IK start (k, 6) of the first one at once; or several
+    pose sets (r, n, 4, 4) at once, start j following set ``group[j]`` (k,) (the rotations of
+    a motion: one IK call and one pass over the poses for all of them).
 
     At every pose each start takes the solution nearest to its previous state (2 pi
     representations within the limits considered). A start stops at a pose without solution,
     at a joint step above ``max_joint_step`` rad, or (after ten steps) at a step norm above
-    ``jump_threshold`` times its mean step so far (MoveIt's relative test). ``deadline`` is
-    checked at every pose (raises ``BudgetExceeded``).
+    ``jump_threshold`` times its mean step so far (MoveIt's relative test). The IK of a set is
+    seeded with its first start. ``deadline`` is checked at every pose (raises
+    ``BudgetExceeded``).
 
     Returns
     -------
@@ -127,8 +130,19 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
     stops : why each start stopped (Stop.COMPLETE when it reached the end)
     reasons : the same in words, with the time of ``times`` ('' when it reached the end)
     """
-    n, k = len(poses), len(starts)
-    sols = kin.ik(poses, link, seed=np.broadcast_to(starts[0], (n, 6)))
+    sets = poses[None] if poses.ndim == 3 else poses
+    r, n, k = sets.shape[0], sets.shape[1], len(starts)
+    group = np.zeros(k, dtype=int) if group is None else np.asarray(group, dtype=int)
+    first = np.full(r, -1)
+    first[group[::-1]] = np.arange(k)[::-1]                 # the first start of each set
+    seeds = np.where((first >= 0)[:, None], starts[np.maximum(first, 0)], 0.0)
+    sols = kin.ik(sets.reshape(-1, 4, 4), link, seed=np.repeat(seeds, n, axis=0))
+    solutions = sols.q.reshape(r, n, -1, 6)
+    counts = sols.count.reshape(r, n)
+    codes = sols.reason.reshape(r, n)
+    # solutions beyond a pose's count never win the nearest test
+    slots = np.arange(solutions.shape[2])
+    solutions = np.where((slots[None, None, :] < counts[..., None])[..., None], solutions, np.inf)
     q = np.zeros((k, n, 6))
     q[:, 0] = starts
     alive = np.ones(k, dtype=bool)
@@ -143,17 +157,22 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
         if deadline is not None:
             deadline.check(f'following the Cartesian path at t = {times[i]:.3f} s')
         idx = np.flatnonzero(alive)
-        if sols.count[i] == 0:
-            for j in idx:
-                reasons[j] = f'no IK solution at t = {times[i]:.3f} s ({sols.why(i)})'
-                stops[j] = Stop.NO_IK
-            break
-        cand = sols.q[i, :sols.count[i]]                   # (c, 6)
+        none = counts[group[idx], i] == 0
+        for j in idx[none]:
+            reasons[j] = (f'no IK solution at t = {times[i]:.3f} s '
+                          f'({NO_SOLUTION_REASONS[int(codes[group[j], i])]})')
+            stops[j] = Stop.NO_IK
+        alive[idx[none]] = False
+        idx = idx[~none]
+        if not len(idx):
+            continue
+        cand = solutions[group[idx], i]                    # (a, c, 6), inf beyond the count
         prev = q[idx, i - 1][:, None, :]                   # (a, 1, 6)
-        moved = cand[None] + np.round((prev - cand[None]) / TWO_PI) * TWO_PI
-        moved = np.where((moved >= lower) & (moved <= upper), moved, cand[None])
-        delta = np.abs(moved - prev)                      # (a, c, 6)
-        best = np.argmin(delta.max(axis=2), axis=1)
+        with np.errstate(invalid='ignore'):
+            moved = cand + np.round((prev - cand) / TWO_PI) * TWO_PI
+            moved = np.where((moved >= lower) & (moved <= upper), moved, cand)
+            delta = np.abs(moved - prev)                   # (a, c, 6)
+        best = np.argmin(np.nan_to_num(delta.max(axis=2), nan=np.inf), axis=1)
         step = delta[np.arange(len(idx)), best]            # (a, 6)
         norm = np.linalg.norm(step, axis=1)
         absolute = step.max(axis=1) > max_joint_step

@@ -12,7 +12,8 @@ Steps, each a function of its own module where it is a component of its own:
    right by ``angle_step`` until a plan is found or the circle is done (6.4.2);
 4. every IK solution of the first pose (6.4.3) -> :func:`~tams_pour.core.cartesian.
    cartesian_path`, accepted at ``min_plan_completion`` (6.4.4);
-5. Ruckig along the human timeline (:mod:`tams_pour.core.timing`, 6.4.5-6.4.6);
+5. TOPP-RA along the human timeline, never ahead of it (:mod:`tams_pour.core.timing`,
+   6.4.5-6.4.6);
 6. approach (fp) from the current state to exactly the first pour state and return (lp) to the
    start, under the transport constraints of 6.4.8 (bottle upright within ``upright_tolerance``
    of the table vertical, tool above the table and below ``max_height``): a straight line in
@@ -31,16 +32,18 @@ from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
-from .cartesian import CartesianPath, Stop, cartesian_paths
+from .cartesian import CartesianPath, Stop
 from .cell import ArmLimits, Cell, cell_tree
 from .collision import CollisionModel
 from .errors import PlanningError
-from .geometry import Array, Mask, invert_transform, rotate_about_z
+from .geometry import Array, Mask, invert_transform
 from .gripper_simulation import grasp_transform
 from .joint_trajectory import check_limits, spline_through
 from .kinematics import UR5Kinematics
 from .motion import Motion
+from .rotation_search import RotationJudgement, check_path, judge_rotations
 from .safety import BudgetExceeded, Deadline
 from .smoothing import smooth
 from .timing import (
@@ -51,15 +54,46 @@ from .timing import (
     duration_bound,
     executed_jerk,
     follow_timeline,
+    max_path_speed,
     move_to,
 )
 from .transport import rrt_connect, straight_path
 
 ROTATION_CHOICES = ('best', 'first')
+TIMED_CANDIDATES = 3        # complete paths timed in full when choosing the best rotation
 
-__all__ = ['PourParameters', 'ROTATION_CHOICES', 'PourPlan', 'PlanningError', 'Pourer', 'Fidelity', 'Attempt',
-           'Outcome',
-           'pour_segment', 'regrasp']
+
+def rank_estimates(paths: list[CartesianPath], limits: ArmLimits,
+                   step: float = 0.01) -> Array:
+    """A quick estimate (len(paths),) of each path's duration ratio: the human time over
+    the path divided by the fastest path speed the velocity and acceleration limits allow at
+    each point (:func:`~tams_pour.core.timing.max_path_speed`, capped at the human's speed),
+    on a grid every ``step`` s; the speeding up and slowing down between are left out. One
+    vectorised evaluation for all paths: it ranks the candidates for full timing."""
+    rows, owner, widths = [], [], []
+    for k, path in enumerate(paths):
+        s, q, _ = path.at_sources()
+        s = s - s[0]
+        keep = np.concatenate([[True], np.diff(s) > 1e-9])
+        spline = CubicSpline(s[keep], q[keep], axis=0)
+        grid = np.arange(0.5 * step, max(float(s[-1]), step), step)
+        rows.append((spline(grid, 1), spline(grid, 2)))
+        owner.append(np.full(len(grid), k))
+        widths.append(np.full(len(grid), step / max(float(s[-1]), 1e-9)))
+    d1 = np.concatenate([r[0] for r in rows])
+    d2 = np.concatenate([r[1] for r in rows])
+    speed = np.minimum(max_path_speed(d1, d2, limits), 1.0)
+    return np.asarray(np.bincount(np.concatenate(owner),
+                                  np.concatenate(widths) / np.maximum(speed, 1e-3),
+                                  minlength=len(paths)), dtype=float)
+
+
+def _travel(path: CartesianPath) -> float:
+    """Joint travel (rad) along a path: the sum of all joints' steps."""
+    return float(np.abs(np.diff(path.q, axis=0)).sum())
+
+__all__ = ['PourParameters', 'ROTATION_CHOICES', 'PourPlan', 'PlanningError', 'Pourer',
+           'Fidelity', 'Attempt', 'Outcome', 'pour_segment', 'regrasp']
 
 
 @dataclass(frozen=True)
@@ -326,33 +360,22 @@ class Pourer:
     def cartesian_for_rotation(self, segment: Motion, angle: float, params: PourParameters,
                                seed: Array, side: float = 1.0,
                                deadline: Deadline | None = None):
-        """All IK starts of one rotation: (glass2mouth, [(q_start, CartesianPath or None,
-        reason)] best first, why the first pose is unreachable or ''). The one judgement of a
-        rotation, used by the planner and the reachability scan alike."""
-        glass2mouth = regrasp(rotate_about_z(segment.transforms(), angle), side)
-        poses = self.tool_poses(glass2mouth)
-        ik = self.kin.ik(poses[0], self.tool, seed=seed)
-        starts = ik.solutions(0)
-        if not len(starts):
-            return glass2mouth, [], f'first pose unreachable: {ik.why(0)}'
-        free = ~self.collision.colliding(starts)
-        paths = iter(cartesian_paths(self.kin, poses, segment.time, starts[free], self.collision,
-                                     self.tool, params.eef_step, deadline=deadline)
-                     if free.any() else [])
-        results: list[tuple[Array, CartesianPath | None, str]] = []
-        for q0, ok in zip(starts, free):
-            if not ok:
-                results.append((q0, None, 'the first pose collides'))
-                continue
-            path = next(paths)
-            results.append((q0, path, path.reason))
-        return glass2mouth, results, ''
+        """All IK starts of one rotation and side: (glass2mouth, [(q_start, CartesianPath or
+        None, reason)] nearest the seed first, why the first pose is unreachable or ''),
+        every path checked for collisions (:func:`~tams_pour.core.rotation_search.
+        judge_rotations`, the judgement the scan makes too)."""
+        for judgement in judge_rotations(self, segment, [angle], params, seed, 'all', deadline):
+            if judgement.side == side:
+                return judgement.glass2mouth, judgement.results, judgement.unreachable
+        raise ValueError(f'side must be +1 or -1, got {side}')
 
     def plan(self, motion: Motion, q_current: Array, params: PourParameters = PourParameters(),
              progress: Callable[[str], None] | None = None,
              clock: Callable[[], float] = time.perf_counter) -> PourPlan:
-        """The first complete plan in the rotation order; raises PlanningError (also when the
-        time budget ``params.time_budget`` runs out, checked inside the rotation work)."""
+        """A complete plan: of the rotation the arm times closest to the human
+        (``params.rotation_choice`` 'best') or the first complete one in the thesis' order
+        ('first'); raises PlanningError (also when the time budget ``params.time_budget`` runs
+        out, checked inside the rotation work)."""
         started = time.perf_counter()
         deadline = Deadline(params.time_budget, clock)
         q_current = self.kin.check_q(q_current, 'current joint state')
@@ -360,62 +383,152 @@ class Pourer:
         segment = self.prepare(motion, params)
         attempts: list[Attempt] = []
         rng = np.random.default_rng(params.seed)
+        search = self._search_best if params.rotation_choice == 'best' else self._search_first
         try:
-            plan = self._search(motion, segment, q_current, limits, params, attempts, deadline,
-                                rng, progress)
+            plan = search(motion, segment, q_current, limits, params, attempts, deadline, rng,
+                          progress)
         except BudgetExceeded as err:
             raise PlanningError(f'no plan for motion {motion.meta.id}: {err} after '
                                 f'{len(attempts)} attempts', attempts) from err
+        plan.attempts = attempts
         plan.planning_time = time.perf_counter() - started
         return plan
 
-    def _search(self, motion: Motion, segment: Motion, q_current: Array, limits: ArmLimits,
-                params: PourParameters, attempts: list[Attempt], deadline: Deadline,
-                rng: np.random.Generator,
-                progress: Callable[[str], None] | None) -> PourPlan:
+    @staticmethod
+    def _record(judgement: RotationJudgement, params: PourParameters, attempts: list[Attempt]
+                ) -> list[tuple[Array, CartesianPath]]:
+        """Attempts of one judgement for the record; returns the (q_start, path) pairs whose
+        path reaches the completion asked for, in start order."""
+        angle, side = judgement.angle, judgement.side
+        if judgement.unreachable:
+            attempts.append(Attempt(angle, side, None, 0.0, Outcome.UNREACHABLE,
+                                    judgement.unreachable))
+            return []
+        usable = []
+        for q0, path, reason in judgement.results:
+            if path is None:
+                attempts.append(Attempt(angle, side, q0, 0.0, Outcome.FIRST_POSE_COLLIDES,
+                                        reason))
+            elif path.fraction < params.min_plan_completion:
+                attempts.append(Attempt(angle, side, q0, path.fraction,
+                                        _STOP_OUTCOME[path.stop], reason))
+            else:
+                usable.append((q0, path))
+        return usable
+
+    def _search_first(self, motion: Motion, segment: Motion, q_current: Array,
+                      limits: ArmLimits, params: PourParameters, attempts: list[Attempt],
+                      deadline: Deadline, rng: np.random.Generator,
+                      progress: Callable[[str], None] | None) -> PourPlan:
+        """The thesis' search: rotations in order, the first that can be planned."""
         for k, angle in enumerate(self.rotations(segment, q_current, params)):
             deadline.check(f'rotation {math.degrees(angle):.0f} deg')
-            for side in (1.0, -1.0):
-                glass2mouth, results, why = self.cartesian_for_rotation(
-                    segment, angle, params, q_current, side, deadline)
-                if why:
-                    attempts.append(Attempt(angle, side, None, 0.0, Outcome.UNREACHABLE, why))
-                    continue
-                for q0, path, reason in results:
-                    if path is None:
-                        attempts.append(Attempt(angle, side, q0, 0.0,
-                                                Outcome.FIRST_POSE_COLLIDES, reason))
-                        continue
-                    if path.fraction < params.min_plan_completion:
-                        attempts.append(Attempt(angle, side, q0, path.fraction,
-                                                _STOP_OUTCOME[path.stop], reason))
-                        continue
-                    try:
-                        plan = self._time(segment, glass2mouth, angle, path, q_current, limits,
-                                          params, deadline, rng)
-                    except (PlanningError, PlanningTimeError) as err:
-                        attempts.append(Attempt(angle, side, q0, path.fraction, Outcome.TIMING,
-                                                str(err)))
-                        continue
-                    attempts.append(Attempt(angle, side, q0, path.fraction, Outcome.PLANNED))
-                    plan.attempts = attempts
-                    return plan
+            for judgement in judge_rotations(self, segment, [angle], params, q_current, 'all',
+                                             deadline):
+                for q0, path in self._record(judgement, params, attempts):
+                    plan = self._attempt(segment, judgement, q0, path, q_current, limits,
+                                         params, deadline, rng, attempts)
+                    if plan is not None:
+                        return plan
             if progress:
                 progress(f'rotation {math.degrees(angle):.0f} deg: no plan yet '
                          f'({k + 1} rotations tried)')
+        raise self._no_plan(motion, attempts)
+
+    def _search_best(self, motion: Motion, segment: Motion, q_current: Array,
+                     limits: ArmLimits, params: PourParameters, attempts: list[Attempt],
+                     deadline: Deadline, rng: np.random.Generator,
+                     progress: Callable[[str], None] | None) -> PourPlan:
+        """All rotations judged at once (collisions left for later); the paths that reach the
+        end ranked by the duration their speed limits allow (:func:`rank_estimates`, ties in
+        two decimals: the least joint travel); in that order each is checked for collisions
+        and timed in full with approach and return until :data:`TIMED_CANDIDATES` plans
+        exist, and of those the least duration ratio wins (ties within 1 %: the least joint
+        travel)."""
+        angles = self.rotations(segment, q_current, params)
+        judgements = judge_rotations(self, segment, angles, params, q_current, 'none',
+                                     deadline)
+        candidates = [(judgement, q0, path) for judgement in judgements
+                      for q0, path in self._record(judgement, params, attempts)]
+        if progress:
+            progress(f'{len(angles)} rotations judged: {len(candidates)} paths reach the end')
+        if not candidates:
+            raise self._no_plan(motion, attempts)
+        estimates = rank_estimates([path for _, _, path in candidates], limits)
+        order = np.lexsort((np.array([_travel(path) for _, _, path in candidates]),
+                            np.round(estimates, 2)))
+        planned: list[PourPlan] = []
+        checked: dict[int, CartesianPath] = {}
+        # straight approach and return lines first: a rotation that needs a sampled transport
+        # is taken only when no other can be planned
+        for sampling in (False, True):
+            for index in order:
+                judgement, q0, path = candidates[int(index)]
+                deadline.check(f'rotation {math.degrees(judgement.angle):.0f} deg')
+                if int(index) not in checked:
+                    checked[int(index)] = check_path(self, path, len(segment))
+                    if checked[int(index)].fraction < params.min_plan_completion:
+                        attempts.append(Attempt(judgement.angle, judgement.side, q0,
+                                                checked[int(index)].fraction,
+                                                Outcome.COLLISION, checked[int(index)].reason))
+                path = checked[int(index)]
+                if path.fraction < params.min_plan_completion:
+                    continue
+                plan = self._attempt(segment, judgement, q0, path, q_current, limits, params,
+                                     deadline, rng, attempts, sampling)
+                if plan is not None:
+                    planned.append(plan)
+                    if len(planned) == TIMED_CANDIDATES:
+                        break
+            if planned:
+                break
+        if not planned:
+            raise self._no_plan(motion, attempts)
+        ratios = np.array([p.fidelity.duration_ratio for p in planned])
+        close = [p for p, r in zip(planned, ratios) if r <= ratios.min() * 1.01]
+        return min(close, key=lambda p: _travel(p.cartesian))
+
+    def _attempt(self, segment: Motion, judgement: RotationJudgement, q0: Array,
+                 path: CartesianPath, q_current: Array, limits: ArmLimits,
+                 params: PourParameters, deadline: Deadline, rng: np.random.Generator,
+                 attempts: list[Attempt], sampling: bool = True) -> PourPlan | None:
+        """Time one complete path with approach and return (``sampling``: RRT-Connect where
+        the straight line fails); the attempt is recorded."""
+        angle, side = judgement.angle, judgement.side
+        try:
+            plan = self._time(segment, judgement.glass2mouth, angle, path, q_current, limits,
+                              params, deadline, rng, sampling)
+        except (PlanningError, PlanningTimeError) as err:
+            attempts.append(Attempt(angle, side, q0, path.fraction, Outcome.TIMING, str(err)))
+            return None
+        attempts.append(Attempt(angle, side, q0, path.fraction, Outcome.PLANNED))
+        return plan
+
+    @staticmethod
+    def _no_plan(motion: Motion, attempts: list[Attempt]) -> PlanningError:
         best = max((a.fraction for a in attempts), default=0.0)
         counts: dict[str, int] = {}
         for a in attempts:
             counts[a.outcome.value] = counts.get(a.outcome.value, 0) + 1
         common = sorted(counts.items(), key=lambda kv: -kv[1])[:3]
-        raise PlanningError(f'no plan for motion {motion.meta.id} in {len(attempts)} attempts '
-                            f'(best completion {best:.0%}; most often: '
-                            f'{"; ".join(f"{n} x {k}" for k, n in common)})', attempts)
+        return PlanningError(f'no plan for motion {motion.meta.id} in {len(attempts)} attempts '
+                             f'(best completion {best:.0%}; most often: '
+                             f'{"; ".join(f"{n} x {k}" for k, n in common)})', attempts)
 
     def _time(self, segment: Motion, glass2mouth: Array, angle: float, path: CartesianPath,
               q_current: Array, limits: ArmLimits, params: PourParameters,
-              deadline: Deadline, rng: np.random.Generator) -> PourPlan:
+              deadline: Deadline, rng: np.random.Generator, sampling: bool = True) -> PourPlan:
         t_src, q_src, _ = path.at_sources()
+        # the transports first (cheaper, and the pour starts and ends at rest on the path's
+        # ends): a rotation whose approach or return fails is not timed at all
+        approach = self._transport(q_current, q_src[0], limits, params, True, deadline, rng,
+                                   sampling)
+        if approach is None:
+            raise PlanningError('no approach path under the transport constraints')
+        retreat = self._transport(q_current, q_src[-1], limits, params, False, deadline, rng,
+                                  sampling)
+        if retreat is None:
+            raise PlanningError('no return path under the transport constraints')
         # the timing checks its own samples; where the motion the controller interpolates
         # between them still breaks a limit, it is timed again with a reserve
         for share in (1.0, 0.9, 0.8):
@@ -432,12 +545,6 @@ class Pourer:
             assert violation is not None                # the loop ends on a violation
             raise PlanningError('timed pour breaks a limit: '
                                 f'{violation.message(self.kin.joint_names)}')
-        approach = self._transport(q_current, pour, limits, params, True, deadline, rng)
-        if approach is None:
-            raise PlanningError('no approach path under the transport constraints')
-        retreat = self._transport(q_current, pour, limits, params, False, deadline, rng)
-        if retreat is None:
-            raise PlanningError('no return path under the transport constraints')
         whole = concatenate([approach, pour, retreat])
         spline = spline_through(whole.joint_trajectory(), 0.0,
                                 (whole.q[0], np.zeros(6), np.zeros(6)))
@@ -464,17 +571,15 @@ class Pourer:
                         pour, retreat, whole, human_t, human_mouth, robot_mouth, fidelity,
                         t_src - t_src[0])
 
-    def _transport(self, home: Array, pour: TimedPath, limits: ArmLimits, params: PourParameters,
-                   to_pour: bool, deadline: Deadline,
-                   rng: np.random.Generator) -> TimedPath | None:
-        """Approach (to_pour) from ``home`` (6,) to the pour's first state, or return from its
-        last state to ``home``, at rest at both ends, checked on the timed samples."""
-        if to_pour:                        # ends at rest exactly at the first pour state
-            a, b = home, pour.q[0]
-            start = (a, np.zeros(6), np.zeros(6))
-        else:
-            a, b = pour.q[-1], home
-            start = (a, pour.qd[-1], pour.qdd[-1])
+    def _transport(self, home: Array, pour_end: Array, limits: ArmLimits,
+                   params: PourParameters, to_pour: bool, deadline: Deadline,
+                   rng: np.random.Generator, sampling: bool = True) -> TimedPath | None:
+        """Approach (to_pour) from ``home`` (6,) to the pour's first state ``pour_end`` (6,),
+        or return from its last to ``home``, at rest at both ends (the pour starts and ends at
+        rest), checked on the timed samples; ``sampling`` False: the straight line only (no
+        RRT-Connect)."""
+        a, b = (home, pour_end) if to_pour else (pour_end, home)
+        start = (a, np.zeros(6), np.zeros(6))
         # the pour's own end states may be tilted beyond the transport tolerance
         tilt_a = self._tilt(a)
         tilt_b = self._tilt(b)
@@ -485,7 +590,8 @@ class Pourer:
         lower = np.maximum(self.cell.limits.lower, np.minimum(a, b) - 1.5)
         upper = np.minimum(self.cell.limits.upper, np.maximum(a, b) + 1.5)
         candidates = (lambda: straight_path(a, b, ok),
-                      lambda: rrt_connect(a, b, ok, lower, upper, rng, deadline))
+                      lambda: rrt_connect(a, b, ok, lower, upper, rng, deadline) if sampling
+                      else None)
         for candidate in candidates:         # RRT-Connect only where the straight line fails
             path = candidate()
             if path is None:

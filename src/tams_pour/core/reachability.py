@@ -2,11 +2,11 @@
 
 For every rotation of the motion about the glass axis (0-359 deg): can the arm reach the first
 pose, and how much of the motion does the Cartesian path achieve from the best IK solution of
-it (plan completion). All IK solutions of a rotation come from one vectorised solve and all
-starts are followed at once (:func:`~tams_pour.core.cartesian.follow_branches`, the branch
-continuity and jump tests of the Cartesian path), and every state is checked for collisions:
-each rotation is judged by the planner's own :meth:`~tams_pour.core.planning.Pourer.
-cartesian_for_rotation`, so the scan and the planner agree on every rotation.
+it (plan completion). Many rotations are judged at once by the planner's own judgement
+(:func:`~tams_pour.core.rotation_search.judge_rotations`: one IK solve for all poses of all
+rotations, all starts followed in one pass, the branch continuity and jump tests of the
+Cartesian path), collisions checked on every state of the paths that decide a rotation's best
+completion, so the scan and the planner agree on every rotation.
 """
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ import numpy as np
 from .geometry import Array
 from .motion import Motion
 from .planning import Pourer, PourParameters
+from .rotation_search import judge_rotations
 
 __all__ = ['RotationResult', 'Scan', 'scan_rotations']
 
@@ -60,27 +61,33 @@ class Scan:
 
 def scan_rotations(pourer: Pourer, motion: Motion, q_seed: Array,
                    params: PourParameters = PourParameters(), step_deg: float = 1.0,
-                   progress: Callable[[int, int], None] | None = None) -> Scan:
-    """Completion of the motion's pour segment for rotations 0, step, ... < 360 deg."""
+                   progress: Callable[[int, int], None] | None = None,
+                   chunk: int = 60) -> Scan:
+    """Completion of the motion's pour segment for rotations 0, step, ... < 360 deg, judged
+    ``chunk`` rotations at a time (:func:`~tams_pour.core.rotation_search.judge_rotations`,
+    collisions only as far as the best completion needs them)."""
     segment = pourer.prepare(motion, params)
     scan = Scan(motion.meta.id, path_xy=segment.position[:, :2].copy())
     angles = np.radians(np.arange(0.0, 360.0, step_deg))
-    for k, angle in enumerate(angles):
-        best_completion, best_achieved, reachable = 0.0, np.zeros(len(segment), dtype=bool), False
-        for side in (1.0, -1.0):
-            _, results, _ = pourer.cartesian_for_rotation(segment, float(angle), params, q_seed,
-                                                          side)
-            for _, path, _ in results:
-                if path is None:
-                    continue
-                reachable = True
-                reached = path.source[path.source >= 0]
-                done = int(reached.max()) if len(reached) else 0
-                if path.fraction > best_completion:
-                    best_completion = path.fraction
-                    best_achieved = np.arange(len(segment)) <= done
-        scan.results.append(RotationResult(float(angle), reachable, best_completion,
-                                           best_achieved))
+    n = len(segment)
+    for first in range(0, len(angles), chunk):
+        part = angles[first:first + chunk]
+        judgements = judge_rotations(pourer, segment, part, params, q_seed, 'best')
+        for k, angle in enumerate(part):
+            best_completion, best_achieved = 0.0, np.zeros(n, dtype=bool)
+            reachable = False
+            for judgement in judgements[2 * k:2 * k + 2]:
+                for path in judgement.paths:
+                    if path is None:
+                        continue
+                    reachable = True
+                    if path.fraction > best_completion:
+                        reached = path.source[path.source >= 0]
+                        done = int(reached.max()) if len(reached) else 0
+                        best_completion = path.fraction
+                        best_achieved = np.arange(n) <= done
+            scan.results.append(RotationResult(float(angle), reachable, best_completion,
+                                               best_achieved))
         if progress:
-            progress(k + 1, len(angles))
+            progress(min(first + chunk, len(angles)), len(angles))
     return scan

@@ -1,28 +1,28 @@
-"""Timing of joint paths with Ruckig (thesis 6.4.5, 6.4.6: Reflexxes there).
-
-Ruckig's community edition is used state to state only (its intermediate waypoints call a
-cloud service).
+"""Timing of joint paths (thesis 6.4.5, 6.4.6: Reflexxes there): TOPP-RA for the pour, Ruckig
+for the transport.
 
 The pour (:func:`follow_timeline`) keeps the geometric path that the Cartesian planner checked
-for collisions, q(s), and times its parameter s, which is the human's time along the (smoothed)
-motion: the human is at s = t, the robot on schedule moves at path speed s' = 1. A backward
-pass over the path gives the fastest path speed from which every later joint velocity and
-acceleration limit can still be met (|q'(s)| s' <= v, |q'(s) s'' + q''(s) s'^2| <= a; the
-time-optimal path parameterisation idea). Then, every ``segment`` s of human time, a 1-D
-Ruckig segment (state to state, ``minimum_duration`` from the human's clock) drives s' towards
-the human's speed, or faster while the arm is behind (catching up), never above that ceiling,
-within the s'' bounds of the speeds it passes there and the jerk limit mapped onto the path.
-So the arm never leaves the checked path, falls behind only where the human moved faster than
-the limits allow and then catches up (the thesis' robot ran ahead of the human in the
-second half and cut the pour short, fig. 7.16; chaining joint-space segments through via
-states makes the arm leave the path between them). The sampled result is checked against the
-limits like every trajectory. :func:`duration_bound` gives the least time any rest-to-rest
-timing of the same path needs within the velocity and acceleration limits (time-optimal path
-parameterisation without jerk or reserves), the yardstick for how well a pour keeps the human
-timeline.
+for collisions, q(s), and times its parameter s, the human's time along the (smoothed)
+motion: the human is at s = t, the robot on schedule moves at path speed s' = 1. The maintained
+``toppra`` (TOPP-RA, reachability analysis) computes the time-optimal s' within the joint
+velocity and acceleration limits rather than hand-written passes; its greedy forward pass
+also keeps the human's clock (:class:`_PacedTOPPRA`), so the arm is never ahead of the human,
+falls behind only where the human moved faster than the limits allow, and then catches up (the
+thesis' robot ran ahead of the human in the second half and cut the pour short, fig. 7.16).
+TOPP-RA's path acceleration is bang-bang: a moving average of the profile bounds the jerk
+(:func:`_moving_average`; the averaged s(t) stays one curve with s' and s'', never ahead, rest
+to rest). What the jerk limit bounds is a choice (``jerk``): 'scaling', the time scaling's own
+jerk q' s''' (the default: the rest, q''' s'^3 + 3 q'' s' s'', is the human path's own jerk at
+the speed it is replayed, and bounding it as well makes a 3 rad/s^2 pour about half again as
+long), or 'total', every sample's. The sampled result is checked against the limits like every
+trajectory. :func:`duration_bound` gives the least time any rest-to-rest timing of the same path
+needs within the velocity and acceleration limits (time-optimal path parameterisation without
+jerk or reserves), the yardstick for how well a pour keeps the human timeline.
 
-Transport paths (:func:`move_to`) are phase-synchronised segments between vertices at rest,
-i.e. straight lines in joint space, exactly the lines that were checked.
+Transport paths (:func:`move_to`) are phase-synchronised Ruckig segments between vertices at
+rest, i.e. straight lines in joint space, exactly the lines that were checked, jerk-limited.
+Ruckig's community edition is used state to state only (its intermediate waypoints call a
+cloud service).
 """
 from __future__ import annotations
 

@@ -1,0 +1,223 @@
+"""Judging many rotations of a motion about the glass axis at once (thesis 6.4.2-6.4.4).
+
+The planner's rotation search and the reachability scan both ask, for rotations of the pour
+segment about the glass axis: which IK solutions does the first pose have, and how far does
+the Cartesian path get from each of them. :func:`judge_rotations` answers it for any number of
+rotations in one pass, the single judgement both use (so they agree on every rotation):
+
+- rotating the motion about the glass axis commutes with the regrasp (its tilt axis is
+  horizontal in the glass frame) and with the pose interpolation (rigid motions keep step
+  lengths and angles), so the interpolated tool poses are computed once per side in the glass
+  frame and only turned per rotation;
+- the IK of every pose of every rotation is one vectorised call, and all starts of all
+  rotations follow their branches in one pass over the poses
+  (:func:`~tams_pour.core.cartesian.follow_branches`);
+- collisions are checked on every state the planner would keep, for all paths in one call;
+  ``collisions`` says which paths need it: 'all' of them (the planner's thesis order, the
+  reference), per rotation only as many as it takes to know the best completion ('best': the
+  scan; starts in order of their collision-free completion bound, stopping when no later one
+  can beat the best found), or 'none' (the planner's choice of the best rotation checks the
+  candidates it ranks first with :func:`check_path`, one by one). A path whose collisions
+  were not checked says so in its reason.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .cartesian import CartesianPath, Stop, follow_branches, interpolate_poses
+from .geometry import Array
+from .motion import Motion
+from .safety import Deadline
+
+if TYPE_CHECKING:
+    from .planning import Pourer, PourParameters
+
+__all__ = ['RotationJudgement', 'judge_rotations', 'check_path', 'COLLISION_MODES']
+
+COLLISION_MODES = ('all', 'best', 'none')
+CHUNK = 20000               # states per collision call (bounds the memory of one call)
+
+
+@dataclass(frozen=True)
+class RotationJudgement:
+    """One rotation and grip side: the mouth frames, and per IK start of the first pose
+    (nearest the seed first) its Cartesian path, or None where the first pose collides."""
+
+    angle: float                    # rad about the glass axis
+    side: float                     # +-1, the grip's side about the bottle axis
+    glass2mouth: Array              # (n, 4, 4) the rotated, regrasped motion
+    starts: Array                   # (k, 6) rad
+    paths: list[CartesianPath | None]
+    unreachable: str                # why the first pose has no IK solution ('' if it has)
+
+    @property
+    def results(self) -> list[tuple[Array, CartesianPath | None, str]]:
+        """(q_start, path or None, reason) per start, the form the planner records."""
+        return [(q0, path, path.reason if path is not None else 'the first pose collides')
+                for q0, path in zip(self.starts, self.paths)]
+
+    @property
+    def reachable(self) -> bool:
+        """The first pose has an IK solution free of collision."""
+        return any(path is not None for path in self.paths)
+
+
+def _turns(angles: Array) -> Array:
+    """Rotations about z (r, 4, 4) by ``angles`` (r,) rad."""
+    c, s = np.cos(angles), np.sin(angles)
+    out = np.tile(np.eye(4), (len(angles), 1, 1))
+    out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, -s, s, c
+    return out
+
+
+def _first_collisions(pourer: Pourer, paths: Sequence[Array]) -> list[int]:
+    """Index of the first colliding state of each joint path (m_i, 6), -1 where none; one
+    clearance computation for all states (in chunks of :data:`CHUNK`)."""
+    if not paths:
+        return []
+    states = np.concatenate(paths)
+    hit = np.concatenate([pourer.collision.colliding(states[i:i + CHUNK])
+                          for i in range(0, len(states), CHUNK)])
+    out, offset = [], 0
+    for path in paths:
+        own = hit[offset:offset + len(path)]
+        out.append(int(np.argmax(own)) if own.any() else -1)
+        offset += len(path)
+    return out
+
+
+def judge_rotations(pourer: Pourer, segment: Motion, angles: Sequence[float],
+                    params: PourParameters, seed: Array, collisions: str = 'all',
+                    deadline: Deadline | None = None) -> list[RotationJudgement]:
+    """Judgements of every rotation in ``angles`` (rad) for both grip sides (+1 then -1 per
+    angle), see the module docstring; ``seed`` (6,) rad orders the IK starts."""
+    if collisions not in COLLISION_MODES:
+        raise ValueError(f'collisions: expected one of {COLLISION_MODES}, got {collisions!r}')
+    from .planning import regrasp
+    angles = np.asarray(angles, dtype=float)  # type: ignore[assignment]
+    turns = _turns(np.asarray(angles, dtype=float))
+    n_source = len(segment)
+    judged: dict[tuple[int, float], RotationJudgement] = {}
+    pending = []        # (key, path index in followed, ...) for the collision pass
+    for side in (1.0, -1.0):
+        glass2mouth = regrasp(segment.transforms(), side)
+        times, glass2tool, source = interpolate_poses(segment.time,
+                                                      glass2mouth @ pourer.mouth2tool,
+                                                      params.eef_step)
+        base2tool = pourer.base2glass @ turns[:, None] @ glass2tool[None]   # (r, m, 4, 4)
+        first = pourer.kin.ik(base2tool[:, 0], pourer.tool, seed=seed)
+        counts = first.count
+        starts = [first.q[a, :counts[a]] for a in range(len(angles))]
+        every = np.concatenate(starts) if counts.sum() else np.zeros((0, 6))
+        free = ~pourer.collision.colliding(every) if len(every) else np.zeros(0, dtype=bool)
+        free_of = np.split(free, np.cumsum(counts)[:-1])
+        group = np.concatenate([np.full(int(f.sum()), a) for a, f in enumerate(free_of)]
+                               ).astype(int)
+        if len(group):
+            followed_starts = np.concatenate([s[f] for s, f in zip(starts, free_of)])
+            last, q, stops, reasons = follow_branches(
+                pourer.kin, pourer.tool, base2tool, followed_starts, times,
+                jump_threshold=5.0, deadline=deadline, group=group)
+        else:
+            last, q, stops, reasons = np.zeros(0, dtype=int), np.zeros((0, 0, 6)), [], []
+        cursor = 0
+        for a, angle in enumerate(angles):
+            paths: list[CartesianPath | None] = []
+            for ok in free_of[a]:
+                if not ok:
+                    paths.append(None)
+                    continue
+                j = cursor
+                cursor += 1
+                end = int(last[j])
+                achieved = source[:end + 1]
+                reached = int(achieved[achieved >= 0].max()) if np.any(achieved >= 0) else 0
+                fraction = reached / max(n_source - 1, 1)
+                complete = fraction >= 1
+                path = CartesianPath(times[:end + 1], q[j, :end + 1], source[:end + 1],
+                                     float(fraction), '' if complete else reasons[j],
+                                     Stop.COMPLETE if complete else stops[j])
+                paths.append(path)
+                pending.append(((a, side), len(paths) - 1, path))
+            why = '' if counts[a] else f'first pose unreachable: {first.why(a)}'
+            judged[(a, side)] = RotationJudgement(
+                float(angle), side, turns[a] @ glass2mouth, starts[a], paths, why)
+    _check_collisions(pourer, judged, pending, params, collisions, n_source)
+    return [judged[(a, side)] for a in range(len(angles)) for side in (1.0, -1.0)]
+
+
+def _cut(path: CartesianPath, hit: int, pourer: Pourer, n_source: int) -> CartesianPath:
+    """The path up to before its first colliding state ``hit``, with the reason."""
+    clearance, what = pourer.collision.clearance(path.q[hit:hit + 1])
+    reason = (f'collision with the {what[0]} at t = {path.t[hit]:.3f} s '
+              f'(clearance {clearance[0] * 1000:.0f} mm)')
+    keep = max(hit, 1)
+    achieved = path.source[:hit]
+    reached = int(achieved[achieved >= 0].max()) if np.any(achieved >= 0) else 0
+    return CartesianPath(path.t[:keep], path.q[:keep], path.source[:keep],
+                         reached / max(n_source - 1, 1), reason, Stop.COLLISION)
+
+
+UNCHECKED = 'collisions not checked'
+
+
+def _unchecked(path: CartesianPath) -> CartesianPath:
+    reason = f'{path.reason}; {UNCHECKED}' if path.reason else UNCHECKED
+    return CartesianPath(path.t, path.q, path.source, path.fraction, reason, path.stop)
+
+
+def check_path(pourer: Pourer, path: CartesianPath, n_source: int) -> CartesianPath:
+    """The path of a 'none' judgement with its collisions checked: cut before the first
+    colliding state (with the reason), else as it was (its reason without the note)."""
+    hit = _first_collisions(pourer, [path.q])[0]
+    if hit >= 0:
+        return _cut(path, hit, pourer, n_source)
+    reason = path.reason.replace(f'; {UNCHECKED}', '').replace(UNCHECKED, '')
+    return CartesianPath(path.t, path.q, path.source, path.fraction, reason, path.stop)
+
+
+def _check_collisions(pourer: Pourer, judged: dict, pending: list, params: PourParameters,
+                      mode: str, n_source: int) -> None:
+    """Replace the followed paths in ``judged`` by their collision-checked versions (see the
+    module docstring for ``mode``)."""
+    def apply(items):
+        hits = _first_collisions(pourer, [path.q for _, _, path in items])
+        for (key, index, path), hit in zip(items, hits):
+            if hit >= 0:
+                judged[key].paths[index] = _cut(path, hit, pourer, n_source)
+    if mode == 'all':
+        apply(pending)
+        return
+    if mode == 'none':
+        for key, index, path in pending:
+            judged[key].paths[index] = _unchecked(path)
+        return
+    # 'best': per rotation (both sides), starts by their collision-free bound, until no
+    # unchecked start can beat the best checked completion
+    by_angle: dict[int, list] = {}
+    for item in pending:
+        by_angle.setdefault(item[0][0], []).append(item)
+    queues = {a: sorted(items, key=lambda it: -it[2].fraction) for a, items in by_angle.items()}
+    best = {a: -1.0 for a in queues}
+    checked: set[int] = set()
+    while True:
+        wave = []
+        for a, queue in queues.items():
+            while queue and queue[0][2].fraction <= best[a]:
+                queue.pop(0)                       # cannot beat the best: left unchecked
+            if queue:
+                wave.append(queue.pop(0))
+        if not wave:
+            break
+        apply(wave)
+        for key, index, _ in wave:
+            checked.add(id(judged[key].paths[index]))
+            best[key[0]] = max(best[key[0]], judged[key].paths[index].fraction)
+    for key, index, path in pending:
+        current = judged[key].paths[index]
+        if current is path and id(current) not in checked:
+            judged[key].paths[index] = _unchecked(path)
