@@ -175,6 +175,11 @@ class CollisionModel:
         capsules += self.bottle_capsules
         self.capsules = capsules
         self.links = sorted({c.link for c in capsules})
+        self._radii = np.array([c.radius for c in capsules])
+        self._by_link = {link: (np.array([k for k, c in enumerate(capsules) if c.link == link]),
+                                np.array([c.a for c in capsules if c.link == link]),
+                                np.array([c.b for c in capsules if c.link == link]))
+                         for link in self.links}
         self.moving = [i for i, c in enumerate(capsules)
                        if not any(c.link == p + f for f in _FIXED)]
         self.classes = [body_class(c, p) for c in capsules]
@@ -209,24 +214,98 @@ class CollisionModel:
         frames = self.kin.fk_all(q, self.links)
         a = np.empty(q.shape[:-1] + (len(self.capsules), 3))
         b = np.empty_like(a)
-        T2b = self.table2base
-        for k, cap in enumerate(self.capsules):
-            T = T2b @ frames[cap.link]
-            a[..., k, :] = T[..., :3, :3] @ cap.a + T[..., :3, 3]
-            b[..., k, :] = T[..., :3, :3] @ cap.b + T[..., :3, 3]
-        return a, b, np.array([c.radius for c in self.capsules])
+        for link, (index, ends_a, ends_b) in self._by_link.items():
+            T = self.table2base @ frames[link]            # once per link, for all its capsules
+            R, t = T[..., :3, :3], T[..., None, :3, 3]
+            a[..., index, :] = np.einsum('...ij,kj->...ki', R, ends_a) + t
+            b[..., index, :] = np.einsum('...ij,kj->...ki', R, ends_b) + t
+        return a, b, self._radii
 
     def clearance(self, q: Array) -> tuple[Array, list[str]]:
         """Smallest clearance (m,) in m per configuration (q (m, 6)) and what limits it;
         obstacles with their own margin are shifted so that ``clearance < margin`` collides."""
-        q = np.atleast_2d(q)
-        a, b, r = self.segments(q)
-        checks = []
-        names = []
-        low = np.minimum(a[:, self.moving, 2], b[:, self.moving, 2]) - r[self.moving]
-        checks.append(low.min(axis=1))
-        names.append('table')
-        for cyl in self.cylinders:
+        return self._clearance(*self.segments(np.atleast_2d(q)))
+
+    def first_collisions(self, paths: list[Array], every: int = 8) -> list[int]:
+        """Index of the first colliding state of each joint path (m_i, 6), -1 where none:
+        exactly :meth:`colliding` on every state, computed on fewer.
+
+        The capsule end points of all states are computed (cheap), the distances only on
+        every ``every``-th state of a path (and its last). A state in between is certified
+        free when twice the largest move of any capsule end point from a neighbouring checked
+        state is below that state's clearance above the margin: no point of a capsule (a
+        segment swept by a ball) moves more than its ends, and each distance, to an obstacle
+        or between two moving capsules, changes by at most the moves of the two. Obstacles
+        (table, each cylinder) are certified a group at a time, self-collisions a pair at a
+        time: some pair of the hand and the bottle is always close, most others never. Only
+        what is not certified so gets its distances computed too.
+        """
+        if not paths:
+            return []
+        lengths = [len(p) for p in paths]
+        a, b, r = self.segments(np.concatenate(paths))
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        local = np.concatenate([np.arange(n) for n in lengths])
+        owner = np.repeat(np.arange(len(paths)), lengths)
+        ends = (starts + np.array(lengths) - 1)[owner]
+        anchor = (local % every == 0) | (np.arange(len(local)) == ends)
+        index = np.flatnonzero(anchor)
+        # the checked states on either side of every state (the same path)
+        prev = np.maximum.accumulate(np.where(anchor, np.arange(len(local)), 0))
+        after = np.where(anchor, np.arange(len(local)), len(local))
+        nxt = np.minimum(np.minimum.accumulate(after[::-1])[::-1], len(local) - 1)
+        rest = np.flatnonzero(~anchor)
+        # how far each capsule's ends moved from the checked neighbours (len(rest), c)
+        moved_prev = np.maximum(np.linalg.norm(a[rest] - a[prev[rest]], axis=-1),
+                                np.linalg.norm(b[rest] - b[prev[rest]], axis=-1))
+        moved_next = np.maximum(np.linalg.norm(a[rest] - a[nxt[rest]], axis=-1),
+                                np.linalg.norm(b[rest] - b[nxt[rest]], axis=-1))
+        hit = np.zeros(len(local), dtype=bool)
+        # obstacles (table, each cylinder): a group at a time, by the largest move
+        for group in range(len(self._groups()) - 1):
+            slack = np.full(len(local), np.nan)
+            slack[index] = self._group_clearance(group, a[index], b[index], r)[0] - self.margin
+            certified = ((moved_prev.max(axis=1) < slack[prev[rest]])
+                         | (moved_next.max(axis=1) < slack[nxt[rest]]))
+            unknown = rest[~certified]
+            if len(unknown):
+                slack[unknown] = (self._group_clearance(group, a[unknown], b[unknown], r)[0]
+                                  - self.margin)
+            hit |= np.nan_to_num(slack, nan=1.0) < 0
+        # self pairs: a pair at a time, by the moves of its two capsules (some pair of the
+        # hand and the bottle is always close, most others never)
+        i, j = np.array(self.self_pairs).T
+        pair_slack = np.full((len(local), len(i)), np.nan)
+        pair_slack[index] = self.self_distances(a[index], b[index], r) - SELF_MARGIN
+        certified = ((moved_prev[:, i] + moved_prev[:, j] < pair_slack[prev[rest]])
+                     | (moved_next[:, i] + moved_next[:, j] < pair_slack[nxt[rest]]))
+        state, pair = np.nonzero(~certified)
+        if len(state):
+            at = rest[state]
+            d = (segment_distance(a[at, i[pair]], b[at, i[pair]], a[at, j[pair]], b[at, j[pair]])
+                 - r[i[pair]] - r[j[pair]] - SELF_MARGIN)
+            np.logical_or.at(hit, at, d < 0)
+        hit[index] |= pair_slack[index].min(axis=1) < 0
+        out = []
+        for start, n in zip(starts, lengths):
+            own = hit[start:start + n]
+            out.append(int(np.argmax(own)) if own.any() else -1)
+        return out
+
+    def _groups(self) -> list[str]:
+        """The names of the distance groups: the table, each cylinder, the self pairs."""
+        return ['table'] + [cyl.name for cyl in self.cylinders] + ['self']
+
+    def _group_clearance(self, group: int, a: Array, b: Array, r: Array
+                         ) -> tuple[Array, Array | None]:
+        """Clearance (m,) in m of one distance group (see :meth:`_groups`) from capsule end
+        points (m, c, 3) and radii (c,), against the table margin; for the self pairs also
+        the closest pair (m,)."""
+        if group == 0:
+            low = np.minimum(a[:, self.moving, 2], b[:, self.moving, 2]) - r[self.moving]
+            return low.min(axis=1), None
+        if group <= len(self.cylinders):
+            cyl = self.cylinders[group - 1]
             near = [i for i in self.moving if self.capsules[i].link not in cyl.ignore]
             if cyl.inner_radius > 0:
                 d = _hollow_distance(a[:, near], b[:, near], cyl) - r[near]
@@ -235,13 +314,16 @@ class CollisionModel:
                 axis_b = np.broadcast_to([cyl.x, cyl.y, cyl.top], a[:, near].shape)
                 d = segment_distance(a[:, near], b[:, near], axis_a, axis_b) - r[near] - cyl.radius
             # expressed against the table margin, so one threshold decides for all
-            checks.append(d.min(axis=1) - cyl.margin + self.margin)
-            names.append(cyl.name)
+            return d.min(axis=1) - cyl.margin + self.margin, None
         d = self.self_distances(a, b, r)
-        self_worst = np.argmin(d, axis=1)
-        checks.append(d.min(axis=1) - SELF_MARGIN + self.margin)
-        names.append('self')
-        stacked = np.stack(checks, axis=1)
+        return d.min(axis=1) - SELF_MARGIN + self.margin, np.argmin(d, axis=1)
+
+    def _clearance(self, a: Array, b: Array, r: Array) -> tuple[Array, list[str]]:
+        names = self._groups()
+        results = [self._group_clearance(k, a, b, r) for k in range(len(names))]
+        stacked = np.stack([values for values, _ in results], axis=1)
+        self_worst = results[-1][1]
+        assert self_worst is not None
         worst = np.argmin(stacked, axis=1)
         what = [names[k] if names[k] != 'self' else self._self_name(self_worst[m])
                 for m, k in enumerate(worst)]

@@ -145,9 +145,9 @@ def ik_dh(T06: Array, dh: DH, q6_free: Array) -> tuple[Array, Mask, Index]:
     L = np.sqrt(L2)[..., None]
     q2 = (-np.arctan2(p13[..., 1], -p13[..., 0])[..., None]
           + np.arcsin(np.clip(dh.a3 * np.sin(q3) / np.where(L > 0, L, 1.0), -1.0, 1.0)))
-    T14b = np.broadcast_to(T14[..., None, :, :], q3.shape + (4, 4))
-    T34 = _mul(_inv(_dh_matrices(q3, 2, d, a)), _inv(_dh_matrices(q2, 1, d, a)), T14b)
-    q4 = np.arctan2(T34[..., 1, 0], T34[..., 0, 0])
+    # joints 2-4 are parallel (alpha = 0 before joint 4): T14's rotation is
+    # Rz(q2 + q3 + q4) Rx(alpha4), so q4 follows without the chain T34 = A3^-1 A2^-1 T14
+    q4 = np.arctan2(T14[..., 1, 0], T14[..., 0, 0])[..., None] - q2 - q3
     shape = q3.shape
     q = np.stack([np.broadcast_to(q1[:, :, None, None], shape), q2, q3, q4,
                   np.broadcast_to(q5[..., None], shape), np.broadcast_to(q6[..., None], shape)],

@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 __all__ = ['RotationJudgement', 'judge_rotations', 'check_path', 'COLLISION_MODES']
 
 COLLISION_MODES = ('all', 'best', 'none')
-CHUNK = 20000               # states per collision call (bounds the memory of one call)
+CHUNK = 5000                # states per collision call (bounds the memory of one call)
 
 
 @dataclass(frozen=True)
@@ -75,18 +75,19 @@ def _turns(angles: Array) -> Array:
 
 
 def _first_collisions(pourer: Pourer, paths: Sequence[Array]) -> list[int]:
-    """Index of the first colliding state of each joint path (m_i, 6), -1 where none; one
-    clearance computation for all states (in chunks of :data:`CHUNK`)."""
-    if not paths:
-        return []
-    states = np.concatenate(paths)
-    hit = np.concatenate([pourer.collision.colliding(states[i:i + CHUNK])
-                          for i in range(0, len(states), CHUNK)])
-    out, offset = [], 0
-    for path in paths:
-        own = hit[offset:offset + len(path)]
-        out.append(int(np.argmax(own)) if own.any() else -1)
-        offset += len(path)
+    """Index of the first colliding state of each joint path (m_i, 6), -1 where none
+    (:meth:`~tams_pour.core.collision.CollisionModel.first_collisions`), in batches of about
+    :data:`CHUNK` states."""
+    out: list[int] = []
+    batch: list[Array] = []
+    size = 0
+    for path in list(paths) + [None]:
+        if path is None or (batch and size + len(path) > CHUNK):
+            out += pourer.collision.first_collisions(batch)
+            batch, size = [], 0
+        if path is not None:
+            batch.append(path)
+            size += len(path)
     return out
 
 
