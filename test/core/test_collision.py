@@ -116,3 +116,22 @@ def test_free_states_are_free(model, cell, samples):
     assert len(free) > 100
     distance, _ = model.self_clearance(free)
     assert np.all(distance > SELF_MARGIN)
+
+
+def test_first_collisions_equal_the_state_by_state_check(model, cell):
+    # smooth random joint paths from the pour pose, some into collision (table, glass, self)
+    rng = np.random.default_rng(11)
+    q0 = cell.named_states['pour_default']
+    paths = []
+    for k in range(40):
+        direction = rng.normal(0.0, 1.0, 6)
+        steps = np.linspace(0.0, rng.uniform(0.3, 2.5), int(rng.integers(5, 300)))[:, None]
+        paths.append(q0 + steps * direction / np.linalg.norm(direction))
+    exact = []
+    for path in paths:
+        hit = model.colliding(path)
+        exact.append(int(np.argmax(hit)) if hit.any() else -1)
+    assert 5 < sum(e > 0 for e in exact) < 35                 # both kinds are there
+    assert model.first_collisions(paths) == exact
+    assert model.first_collisions(paths, every=3) == exact
+    assert model.first_collisions([]) == []

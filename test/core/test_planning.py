@@ -219,3 +219,42 @@ def test_the_same_request_gives_the_same_plan_whatever_came_before(pourer, motio
     other = pourer.plan(motions[0], q0, replace(thesis, seed=1))
     middle = first.approach.q[len(first.approach.q) // 2]
     assert np.abs(middle - other.approach.q[len(other.approach.q) // 2]).max() > 1e-3
+
+
+def test_best_rotation_is_the_least_ratio_of_those_timed_and_first_keeps_the_thesis_order(
+        pourer, motions, cell):
+    q0 = cell.named_states['pour_default']
+    best = pourer.plan(motions[0], q0, PourParameters(rotation_choice='best'))
+    planned = [a for a in best.attempts if a.outcome.value == 'planned']
+    assert 1 <= len(planned) <= 3
+    # every rotation timed in full is planned again on its own: none has a smaller ratio
+    ratios = []
+    for attempt in planned:
+        segment = pourer.prepare(motions[0], PourParameters())
+        glass2mouth, results, _ = pourer.cartesian_for_rotation(segment, attempt.angle,
+                                                                PourParameters(), q0,
+                                                                attempt.side)
+        path = next(p for q, p, _ in results if p is not None and np.allclose(q, attempt.q_start))
+        again = pourer._time(segment, glass2mouth, attempt.angle, path, q0,
+                             PourParameters().limits(cell.limits), PourParameters(),
+                             pourer_deadline(), np.random.default_rng(0), False)
+        ratios.append(again.fidelity.duration_ratio)
+    assert best.fidelity.duration_ratio <= min(ratios) * 1.01 + 1e-9
+    # the thesis' order: the first rotation tried that has a complete path is the one planned
+    first = pourer.plan(motions[0], q0, PourParameters(rotation_choice='first'))
+    order = pourer.rotations(pourer.prepare(motions[0], PourParameters()), q0, PourParameters())
+    tried = [a.angle for a in first.attempts]
+    assert first.rotation == tried[-1] and tried[0] == order[0]
+    assert all(a.outcome.value != 'planned' for a in first.attempts[:-1])
+
+
+def pourer_deadline():
+    from tams_pour.core.safety import Deadline
+    return Deadline.never()
+
+
+def test_unknown_rotation_choice_and_jerk_scope_are_refused():
+    with pytest.raises(ValueError, match="rotation_choice: expected one of best, first, got 'any'"):
+        PourParameters(rotation_choice='any')
+    with pytest.raises(ValueError, match='jerk: expected one of scaling, total'):
+        PourParameters(jerk='some')

@@ -15,12 +15,20 @@ from tams_pour.core.reachability import scan_rotations
 
 
 @pytest.fixture(scope='module')
-def setup(cell):
+def recorded():
+    """The first valid motion of each of three simulated recordings."""
     lab = load_lab()
-    plan = plan_recordings(lab, 3, 1, [1])[0]
-    rec, _ = simulate_recording(replace(plan, bottles=1), lab)
-    motion = next(m.motion for m in extract_recording(rec, bag=plan.path, configuration=1)
-                  if m.valid)
+    motions = []
+    for plan in plan_recordings(lab, 3, 3, [1]):
+        rec, _ = simulate_recording(replace(plan, bottles=1), lab)
+        motions.append(next(m.motion for m in extract_recording(rec, bag=plan.path,
+                                                                configuration=1) if m.valid))
+    return motions
+
+
+@pytest.fixture(scope='module')
+def setup(cell, recorded):
+    motion = recorded[0]
     pourer = Pourer(cell)
     # the glass 0.35 m along the table's x, near the edge of the arm's reach: some rotations
     # cannot be completed there
@@ -58,6 +66,20 @@ def test_the_scan_agrees_with_a_start_by_start_reference(setup, cell):
         assert result.completion == pytest.approx(best, abs=1e-12), np.degrees(result.angle)
     assert 0.0 <= scan.average <= scan.best <= 1.0
     assert any(r.completion < 1.0 for r in scan.results)      # not trivially all complete
+
+
+@pytest.mark.parametrize('which', [1, 2])
+def test_the_scan_agrees_with_the_reference_on_other_motions(setup, recorded, cell, which):
+    pourer, _ = setup
+    params = PourParameters()
+    q0 = cell.named_states['pour_default']
+    motion = recorded[which]
+    scan = scan_rotations(pourer, motion, q0, params, step_deg=40.0, chunk=4)
+    segment = pourer.prepare(motion, params)
+    for result in scan.results:
+        reachable, best = reference(pourer, segment, result.angle, params, q0)
+        assert result.reachable == reachable, np.degrees(result.angle)
+        assert result.completion == pytest.approx(best, abs=1e-12), np.degrees(result.angle)
 
 
 def test_a_complete_rotation_is_one_the_planner_accepts(setup, cell):
