@@ -57,7 +57,7 @@ from .timing import (
     max_path_speed,
     move_to,
 )
-from .transport import rrt_connect, straight_path
+from .transport import edge, rrt_connect, straight_path
 
 ROTATION_CHOICES = ('best', 'first')
 TIMED_CANDIDATES = 3        # complete paths timed in full when choosing the best rotation
@@ -459,10 +459,13 @@ class Pourer:
                             np.round(estimates, 2)))
         planned: list[PourPlan] = []
         checked: dict[int, CartesianPath] = {}
+        straight = self.straight_transports(q_current, [p for _, _, p in candidates], params)
         # straight approach and return lines first: a rotation that needs a sampled transport
         # is taken only when no other can be planned
         for sampling in (False, True):
             for index in order:
+                if not sampling and not straight[int(index)]:
+                    continue
                 judgement, q0, path = candidates[int(index)]
                 deadline.check(f'rotation {math.degrees(judgement.angle):.0f} deg')
                 if int(index) not in checked:
@@ -580,10 +583,7 @@ class Pourer:
         RRT-Connect)."""
         a, b = (home, pour_end) if to_pour else (pour_end, home)
         start = (a, np.zeros(6), np.zeros(6))
-        # the pour's own end states may be tilted beyond the transport tolerance
-        tilt_a = self._tilt(a)
-        tilt_b = self._tilt(b)
-        tolerance = max(params.upright_tolerance, tilt_a + 0.05, tilt_b + 0.05)
+        tolerance = self._transport_tolerance(a, b, params)
 
         def ok(q: Array) -> Mask:
             return self.transport_ok(q, tolerance, params.max_height)
@@ -605,6 +605,43 @@ class Pourer:
             if np.all(ok(timed.q)):
                 return timed
         return None
+
+    def _transport_tolerance(self, a: Array, b: Array, params: PourParameters) -> float:
+        """The upright tolerance (rad) of a transport from a to b (6,): the pour's own end
+        states may be tilted beyond ``params.upright_tolerance``."""
+        return max(params.upright_tolerance, self._tilt(a) + 0.05, self._tilt(b) + 0.05)
+
+    def straight_transports(self, home: Array, paths: list[CartesianPath],
+                            params: PourParameters) -> Mask:
+        """Mask (len(paths),): both straight joint lines, ``home`` (6,) to the path's first
+        state and its last state back, satisfy the transport constraints; the states of all
+        lines checked in one pass (collisions with :meth:`~tams_pour.core.collision.
+        CollisionModel.first_collisions`). The same lines and checks as :meth:`_transport`."""
+        if not paths:
+            return np.zeros(0, dtype=bool)
+        ends = np.array([[home, path.q[0], path.q[-1]] for path in paths])     # (k, 3, 6)
+        tilt = np.arccos(np.clip(self._table2tool(ends.reshape(-1, 6))[:, 2, 2], -1, 1))
+        tilt = tilt.reshape(-1, 3)
+        lines, tolerances = [], []
+        for k, path in enumerate(paths):
+            for a, b, tilts in ((home, path.q[0], tilt[k, [0, 1]]),
+                                (path.q[-1], home, tilt[k, [2, 0]])):
+                lines.append(edge(a, b))
+                tolerances.append(max(params.upright_tolerance, *(tilts + 0.05)))
+        states = np.concatenate(lines)
+        tolerance = np.repeat(tolerances, [len(line) for line in lines])
+        T = self._table2tool(states)
+        height = T[:, 2, 3]
+        fine = ((T[:, 2, 2] >= np.cos(tolerance)) & (height > 0.0)
+                & (height < params.max_height))
+        bounds = np.cumsum([0] + [len(line) for line in lines])
+        good = np.array([fine[i:j].all() for i, j in zip(bounds[:-1], bounds[1:])])
+        good = np.repeat(good.reshape(-1, 2).all(axis=1), 2)       # both lines or neither
+        # collisions only where the cheap constraints hold
+        free = np.zeros(len(lines), dtype=bool)
+        index = np.flatnonzero(good)
+        free[index] = np.array(self.collision.first_collisions([lines[i] for i in index])) < 0
+        return (good & free).reshape(-1, 2).all(axis=1)
 
     def _table2tool(self, q: Array) -> Array:
         return self.table2base @ self.kin.fk(q, self.tool)
