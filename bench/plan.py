@@ -2,9 +2,9 @@
 
     ./env.sh python3 bench/plan.py [--motions 10] [--step 1] [--profile 25]
 
-Prints the median time to plan one complete pour (rotation search, IK, Cartesian path,
-collision checks, Ruckig timing, approach and return) over the first valid motions of the demo
-data set, the time of a 360 deg reachability scan of one motion with our vectorised IK, and
+Prints the median time to plan one complete pour (rotation choice, IK, Cartesian path,
+collision checks, TOPP-RA timing, approach and return; ``--rotation-choice``, default the
+planner's ``best``) over the first valid motions of the demo data set, the time of a 360 deg reachability scan of one motion with our vectorised IK, and
 the same scan with the C++ ``ur-analytic-ik`` called once per pose as the IK (the baseline),
 with their ratio. Both scans run in this process on the same motion and give the same result.
 ``--profile N`` also prints the N functions with the most own time (cProfile) of the plans and
@@ -77,6 +77,7 @@ def main() -> None:
     parser.add_argument('--step', type=float, default=1.0)
     parser.add_argument('--profile', type=int, default=0, metavar='N',
                         help='print the N functions with the most own time (cProfile)')
+    parser.add_argument('--rotation-choice', choices=('best', 'first'), default='best')
     args = parser.parse_args()
     cell = load_cell()
     q0 = cell.named_states['pour_default']
@@ -87,7 +88,7 @@ def main() -> None:
         for m in valid:
             t0 = time.perf_counter()
             try:
-                pourer.plan(m, q0)
+                pourer.plan(m, q0, PourParameters(rotation_choice=args.rotation_choice))
                 times.append(time.perf_counter() - t0)
             except PlanningError:
                 pass

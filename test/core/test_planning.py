@@ -258,3 +258,19 @@ def test_unknown_rotation_choice_and_jerk_scope_are_refused():
         PourParameters(rotation_choice='any')
     with pytest.raises(ValueError, match='jerk: expected one of scaling, total'):
         PourParameters(jerk='some')
+
+
+def test_rank_estimate_is_the_human_time_over_the_speed_the_limits_allow():
+    from tams_pour.core.cartesian import CartesianPath
+    from tams_pour.core.cell import ArmLimits
+    from tams_pour.core.planning import rank_estimates
+    lim = ArmLimits(np.full(6, -10.0), np.full(6, 10.0), np.full(6, 1.0), np.full(6, 3.0),
+                    np.full(6, 40.0), np.full(6, 100.0))
+    t = np.linspace(0.0, 2.0, 201)
+    paths = []
+    for speed in (0.5, 2.0, 4.0):                  # rad per second of human time, limit 1
+        q = np.zeros((201, 6))
+        q[:, 0] = speed * t
+        paths.append(CartesianPath(t, q, np.arange(201), 1.0, ''))
+    # never faster than the human: 1; else the velocity limit sets the path speed
+    assert np.allclose(rank_estimates(paths, lim), [1.0, 2.0, 4.0], rtol=1e-6)
