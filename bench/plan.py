@@ -4,8 +4,8 @@
 
 Prints the median time to plan one complete pour (rotation choice, IK, Cartesian path,
 collision checks, TOPP-RA timing, approach and return; ``--rotation-choice``, default the
-planner's ``best``) over the first valid motions of the demo data set, the time of a 360 deg reachability scan of one motion with our vectorised IK, and
-the same scan with the C++ ``ur-analytic-ik`` called once per pose as the IK (the baseline),
+planner's ``best``) over the first valid motions of the demo data set, the time of a 360 deg
+reachability scan of one motion with our vectorised IK, and the same scan with the C++ ``ur-analytic-ik`` called once per pose as the IK (the baseline),
 with their ratio. Both scans run in this process on the same motion and give the same result.
 ``--profile N`` also prints the N functions with the most own time (cProfile) of the plans and
 of our scan, to see where the time goes before optimising.
@@ -13,8 +13,8 @@ of our scan, to see where the time goes before optimising.
 from __future__ import annotations
 
 import argparse
-import cProfile
 import contextlib
+import cProfile
 import os
 import pstats
 import statistics
@@ -25,7 +25,7 @@ from ur_analytic_ik import ur5 as reference
 
 from tams_pour.core.cell import load_cell
 from tams_pour.core.kinematics import IKSolutions, UR5Kinematics
-from tams_pour.core.planning import PlanningError, PourParameters, Pourer
+from tams_pour.core.planning import PlanningError, Pourer, PourParameters
 from tams_pour.core.reachability import scan_rotations
 from tams_pour.ros.motion_msgs import load_motions
 
