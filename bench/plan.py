@@ -5,10 +5,11 @@
 Prints the median time to plan one complete pour (rotation choice, IK, Cartesian path,
 collision checks, TOPP-RA timing, approach and return; ``--rotation-choice``, default the
 planner's ``best``) over the first valid motions of the demo data set, the time of a 360 deg
-reachability scan of one motion with our vectorised IK, and the same scan with the C++ ``ur-analytic-ik`` called once per pose as the IK (the baseline),
-with their ratio. Both scans run in this process on the same motion and give the same result.
-``--profile N`` also prints the N functions with the most own time (cProfile) of the plans and
-of our scan, to see where the time goes before optimising.
+reachability scan of one motion with our vectorised IK, and the same scan with the C++
+``ur-analytic-ik`` called once per pose as the IK (the baseline), with their ratio. Both
+scans run in this process on the same motion and give the same result. ``--profile N`` also
+prints the N functions with the most own time (cProfile) of the plans and of our scan, to see
+where the time goes before optimising.
 """
 from __future__ import annotations
 
