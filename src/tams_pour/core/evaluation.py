@@ -110,6 +110,7 @@ class PourReport:
                 'planning_s': round(self.planning_time, 3),
                 'duration_ratio': round(f.duration_ratio, 4),
                 'duration_ratio_bound': round(f.ratio_bound, 4),
+                'pour_jerk_share': round(f.jerk_share, 4),
                 'deviation_median_mm': round(f.deviation_median * 1000, 2),
                 'deviation_max_mm': round(f.deviation_max * 1000, 2),
                 'executed_samples': self.executed_samples,
