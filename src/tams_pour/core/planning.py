@@ -464,7 +464,9 @@ class Pourer:
         # is taken only when no other can be planned
         for sampling in (False, True):
             for index in order:
-                if not sampling and not straight[int(index)]:
+                # the straight lines where they hold, RRT-Connect only where they do not (a
+                # path whose pour could not be timed is not tried again)
+                if straight[int(index)] == sampling:
                     continue
                 judgement, q0, path = candidates[int(index)]
                 deadline.check(f'rotation {math.degrees(judgement.angle):.0f} deg')

@@ -433,8 +433,9 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
        window does, TOPP-RA runs again (up to :data:`ATTEMPTS` times) with what stopped the
        least violating window: for jerk the path speed capped where the path's third
        derivative makes too much of it (|q'''| s'^3 <= a share of the limit, 0.7 times the
-       last), for acceleration (the averaging moves s'' away from where TOPP-RA balanced
-       q'' s'^2 with it) a 10 % larger reserve.
+       last, and a 15 % larger acceleration reserve), for acceleration (the averaging moves
+       s'' away from where TOPP-RA balanced q'' s'^2 with it) a 10 % larger reserve, for
+       velocity 3 %.
 
     Each candidate is sampled every ``dt`` s and checked against ``limits``; the first within
     them is returned, at rest at both ends. ``arrival`` holds the robot time at which each
@@ -452,14 +453,14 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
     grid = _grid(s, grid_step)
     every = 8                                       # profile steps per output sample
     h = dt / every
-    jerk_share, acceleration_share = math.inf, 1.0
+    jerk_share, acceleration_share, velocity_share = math.inf, 1.0, 1.0
     best = (math.inf, '')
     for _ in range(ATTEMPTS):
         if deadline is not None:
             deadline.check('timing the pour')
         cap = (np.full(len(grid), math.inf) if math.isinf(jerk_share) else
                _jerk_speed_cap(path, grid, jerk_share * float(limits.jerk.min())))
-        planning = limits.scaled(1.0, acceleration_share, 1.0)
+        planning = limits.scaled(velocity_share, acceleration_share, 1.0)
         profile = _sample_profile(grid, _parameterise(path, grid, planning, cap, catch_up,
                                                       gain), h)
         tried = []
@@ -475,10 +476,13 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
         best = min(best, least)
         # what stopped the least violating window decides the next attempt: jerk -> less
         # speed where the path's third derivative is large and smaller s'' swings to average
-        # (a larger acceleration reserve), acceleration -> a larger reserve
+        # (a larger acceleration reserve), acceleration or velocity -> a larger reserve of it
+        # (the averaging moves s' and s'' a little off the limits TOPP-RA rode)
         if least[1] == 'jerk':
             jerk_share = 1.0 if math.isinf(jerk_share) else jerk_share * 0.7
             acceleration_share *= 0.85
+        elif least[1] == 'velocity':
+            velocity_share *= 0.97
         else:
             acceleration_share *= 0.9
     raise PlanningTimeError(f'no timing of the pour within the limits: at best '
