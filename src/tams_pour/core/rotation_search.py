@@ -99,11 +99,13 @@ def judge_rotations(pourer: Pourer, segment: Motion, angles: Sequence[float],
     if collisions not in COLLISION_MODES:
         raise ValueError(f'collisions: expected one of {COLLISION_MODES}, got {collisions!r}')
     from .planning import regrasp
-    angles = np.asarray(angles, dtype=float)  # type: ignore[assignment]
-    turns = _turns(np.asarray(angles, dtype=float))
+    turn = np.asarray(angles, dtype=float)
+    turns = _turns(turn)
     n_source = len(segment)
     judged: dict[tuple[int, float], RotationJudgement] = {}
-    pending = []        # (key, path index in followed, ...) for the collision pass
+    # (judgement key, index among its paths, the path) of every start followed, for the
+    # collision pass
+    pending = []
     for side in (1.0, -1.0):
         glass2mouth = regrasp(segment.transforms(), side)
         times, glass2tool, source = interpolate_poses(segment.time,
@@ -112,7 +114,7 @@ def judge_rotations(pourer: Pourer, segment: Motion, angles: Sequence[float],
         base2tool = pourer.base2glass @ turns[:, None] @ glass2tool[None]   # (r, m, 4, 4)
         first = pourer.kin.ik(base2tool[:, 0], pourer.tool, seed=seed)
         counts = first.count
-        starts = [first.q[a, :counts[a]] for a in range(len(angles))]
+        starts = [first.q[a, :counts[a]] for a in range(len(turn))]
         every = np.concatenate(starts) if counts.sum() else np.zeros((0, 6))
         free = ~pourer.collision.colliding(every) if len(every) else np.zeros(0, dtype=bool)
         free_of = np.split(free, np.cumsum(counts)[:-1])
@@ -126,7 +128,7 @@ def judge_rotations(pourer: Pourer, segment: Motion, angles: Sequence[float],
         else:
             last, q, stops, reasons = np.zeros(0, dtype=int), np.zeros((0, 0, 6)), [], []
         cursor = 0
-        for a, angle in enumerate(angles):
+        for a, angle in enumerate(turn):
             paths: list[CartesianPath | None] = []
             for ok in free_of[a]:
                 if not ok:
@@ -148,7 +150,7 @@ def judge_rotations(pourer: Pourer, segment: Motion, angles: Sequence[float],
             judged[(a, side)] = RotationJudgement(
                 float(angle), side, turns[a] @ glass2mouth, starts[a], paths, why)
     _check_collisions(pourer, judged, pending, params, collisions, n_source)
-    return [judged[(a, side)] for a in range(len(angles)) for side in (1.0, -1.0)]
+    return [judged[(a, side)] for a in range(len(turn)) for side in (1.0, -1.0)]
 
 
 def _cut(path: CartesianPath, hit: int, pourer: Pourer, n_source: int) -> CartesianPath:
