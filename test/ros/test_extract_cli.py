@@ -143,11 +143,18 @@ def test_ctrl_c_leaves_the_old_set_and_prints_one_line(tmp_path, default_lab):
         ['rosrun', 'tams_pour', 'extract', '--bag-folder', str(folder), '--out-bag',
          str(out / 'traj.bag'), '--summary-json', str(out / 'summary.json')],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    first = process.stdout.readline()                           # the first bag is done
+    # the signal must reach the child while it still works on the other twelve bags: no
+    # garbage collection of this (large, after the core tests) process in between
+    import gc
+    gc.disable()
+    try:
+        first = process.stdout.readline()                       # the first bag is done
+        process.send_signal(signal.SIGINT)
+    finally:
+        gc.enable()
     assert first.startswith('[1/13]'), first
-    process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=120)
-    assert process.returncode == 130, err
+    out_text, err = process.communicate(timeout=120)
+    assert process.returncode == 130, (err, out_text)
     assert err.strip().splitlines() == ['extract: interrupted; no output was changed']
     assert hashlib.sha256((out / 'summary.json').read_bytes()).hexdigest() == before
     assert not (out / 'traj.bag').exists()
