@@ -139,19 +139,21 @@ def test_ctrl_c_leaves_the_old_set_and_prints_one_line(tmp_path, default_lab):
     out = tmp_path
     (out / 'summary.json').write_text('[]\n')
     before = hashlib.sha256((out / 'summary.json').read_bytes()).hexdigest()
+
+    def as_a_terminal_starts_it():
+        # a shell starts a foreground command with SIGINT at its default and unblocked,
+        # whatever this test process inherited or a library here changed (after the whole core
+        # suite the child once inherited SIGINT ignored or blocked and ran to the end)
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT])
+
     process = subprocess.Popen(
         ['rosrun', 'tams_pour', 'extract', '--bag-folder', str(folder), '--out-bag',
          str(out / 'traj.bag'), '--summary-json', str(out / 'summary.json')],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # the signal must reach the child while it still works on the other twelve bags: no
-    # garbage collection of this (large, after the core tests) process in between
-    import gc
-    gc.disable()
-    try:
-        first = process.stdout.readline()                       # the first bag is done
-        process.send_signal(signal.SIGINT)
-    finally:
-        gc.enable()
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=as_a_terminal_starts_it)
+    first = process.stdout.readline()                           # the first bag is done
+    process.send_signal(signal.SIGINT)
     assert first.startswith('[1/13]'), first
     out_text, err = process.communicate(timeout=120)
     assert process.returncode == 130, (err, out_text)
