@@ -27,8 +27,8 @@ from .geometry import (
 from .kinematics import NO_SOLUTION_REASONS, TWO_PI, UR5Kinematics
 from .safety import Deadline
 
-__all__ = ['CartesianPath', 'Stop', 'interpolate_poses', 'follow_branches', 'cartesian_paths',
-           'cartesian_path']
+__all__ = ['CartesianPath', 'Stop', 'interpolate_poses', 'follow_branches', 'reached_fraction',
+           'followed_path', 'cut_at_collision', 'cartesian_paths', 'cartesian_path']
 
 
 class Stop(Enum):
@@ -195,6 +195,35 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
     return last, q, stops, reasons
 
 
+def reached_fraction(source: Array, n_source: int) -> float:
+    """Share of a motion of ``n_source`` poses that states with these source indices (-1 for
+    interpolated ones) achieve: the last motion pose reached, of the last one there is."""
+    achieved = source[source >= 0]
+    return (int(achieved.max()) if len(achieved) else 0) / max(n_source - 1, 1)
+
+
+def followed_path(times: Array, q: Array, source: Array, last: int, n_source: int,
+                  reason: str, stop: Stop) -> CartesianPath:
+    """The path of one start followed up to state ``last`` (of ``times``, ``q`` (m, 6) and
+    ``source``), with why it stopped unless it is complete; collisions not yet checked."""
+    fraction = reached_fraction(source[:last + 1], n_source)
+    complete = fraction >= 1
+    return CartesianPath(times[:last + 1], q[:last + 1], source[:last + 1], fraction,
+                         '' if complete else reason, Stop.COMPLETE if complete else stop)
+
+
+def cut_at_collision(path: CartesianPath, hit: int, collision: CollisionModel,
+                     n_source: int) -> CartesianPath:
+    """The path up to before its first colliding state ``hit`` (at least its start), with
+    the obstacle, time and clearance as the reason."""
+    clearance, what = collision.clearance(path.q[hit:hit + 1])
+    reason = (f'collision with the {what[0]} at t = {path.t[hit]:.3f} s '
+              f'(clearance {clearance[0] * 1000:.0f} mm)')
+    keep = max(hit, 1)
+    return CartesianPath(path.t[:keep], path.q[:keep], path.source[:keep],
+                         reached_fraction(path.source[:hit], n_source), reason, Stop.COLLISION)
+
+
 def cartesian_paths(kin: UR5Kinematics, base2tool: Array, t: Array, starts: Array,
                     collision: CollisionModel | None = None, link: str = 's_model_tool0',
                     eef_step: float = 0.01, jump_threshold: float = 5.0,
@@ -203,32 +232,21 @@ def cartesian_paths(kin: UR5Kinematics, base2tool: Array, t: Array, starts: Arra
     """Follow tool poses (n, 4, 4) at times t (n,) from each IK solution ``starts`` (k, 6) of
     the first pose at once (see the module docstring), every state checked for collisions.
     ``max_joint_step`` (rad) is the absolute jump threshold per joint between consecutive
-    poses. The planner and the reachability scan both judge a rotation with this function."""
+    poses. One pose set, every state of every path checked one by one: the planner and the
+    scan judge many rotations at once with :func:`~tams_pour.core.rotation_search.
+    judge_rotations`, and the tests take this as its reference."""
     times, poses, source = interpolate_poses(t, base2tool, eef_step)
     ends, followed, stops, reasons = follow_branches(kin, link, poses, np.atleast_2d(starts),
                                                      times, max_joint_step, jump_threshold,
                                                      deadline)
     paths = []
     for j, (last, stop, reason) in enumerate(zip(ends, stops, reasons)):
-        last = int(last)
-        q = followed[j, :last + 1]
-        if collision is not None and len(q):
-            hit = collision.colliding(q)
+        path = followed_path(times, followed[j], source, int(last), len(t), reason, stop)
+        if collision is not None:
+            hit = collision.colliding(path.q)
             if hit.any():
-                first = int(np.argmax(hit))
-                clearance, what = collision.clearance(q[first:first + 1])
-                reason = (f'collision with the {what[0]} at t = {times[first]:.3f} s '
-                          f'(clearance {clearance[0] * 1000:.0f} mm)')
-                stop = Stop.COLLISION
-                last = first - 1
-                q = q[:max(last + 1, 1)]
-        achieved = source[:last + 1]
-        reached = int(achieved[achieved >= 0].max()) if np.any(achieved >= 0) else 0
-        fraction = reached / max(len(t) - 1, 1)
-        complete = fraction >= 1
-        paths.append(CartesianPath(times[:len(q)], q, source[:len(q)], float(fraction),
-                                   '' if complete else reason,
-                                   Stop.COMPLETE if complete else stop))
+                path = cut_at_collision(path, int(np.argmax(hit)), collision, len(t))
+        paths.append(path)
     return paths
 
 

@@ -226,9 +226,11 @@ class CollisionModel:
         obstacles with their own margin are shifted so that ``clearance < margin`` collides."""
         return self._clearance(*self.segments(np.atleast_2d(q)))
 
-    def first_collisions(self, paths: list[Array], every: int = 8) -> list[int]:
+    def first_collisions(self, paths: list[Array], every: int = 8,
+                         batch: int = 5000) -> list[int]:
         """Index of the first colliding state of each joint path (m_i, 6), -1 where none:
-        exactly :meth:`colliding` on every state, computed on fewer.
+        exactly :meth:`colliding` on every state, computed on fewer, for paths of about
+        ``batch`` states at a time (bounds the memory; larger batches are no faster).
 
         The capsule end points of all states are computed (cheap), the distances only on
         every ``every``-th state of a path (and its last). A state in between is certified
@@ -240,8 +242,21 @@ class CollisionModel:
         time: some pair of the hand and the bottle is always close, most others never. Only
         what is not certified so gets its distances computed too.
         """
-        if not paths:
-            return []
+        out: list[int] = []
+        group: list[Array] = []
+        size = 0
+        for path in list(paths) + [None]:
+            if path is None or (group and size + len(path) > batch):
+                if group:
+                    out += self._first_collisions(group, every)
+                group, size = [], 0
+            if path is not None:
+                group.append(path)
+                size += len(path)
+        return out
+
+    def _first_collisions(self, paths: list[Array], every: int) -> list[int]:
+        """:meth:`first_collisions` of paths taken together."""
         lengths = [len(p) for p in paths]
         a, b, r = self.segments(np.concatenate(paths))
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
@@ -255,11 +270,12 @@ class CollisionModel:
         after = np.where(anchor, np.arange(len(local)), len(local))
         nxt = np.minimum(np.minimum.accumulate(after[::-1])[::-1], len(local) - 1)
         rest = np.flatnonzero(~anchor)
-        # how far each capsule's ends moved from the checked neighbours (len(rest), c)
-        moved_prev = np.maximum(np.linalg.norm(a[rest] - a[prev[rest]], axis=-1),
-                                np.linalg.norm(b[rest] - b[prev[rest]], axis=-1))
-        moved_next = np.maximum(np.linalg.norm(a[rest] - a[nxt[rest]], axis=-1),
-                                np.linalg.norm(b[rest] - b[nxt[rest]], axis=-1))
+
+        def moved(to: Array) -> Array:
+            """How far each capsule's ends moved from states ``to`` (len(rest), c)."""
+            return np.maximum(np.linalg.norm(a[rest] - a[to], axis=-1),
+                              np.linalg.norm(b[rest] - b[to], axis=-1))
+        moved_prev, moved_next = moved(prev[rest]), moved(nxt[rest])
         hit = np.zeros(len(local), dtype=bool)
         # obstacles (table, each cylinder): a group at a time, by the largest move
         for group in range(len(self._groups()) - 1):

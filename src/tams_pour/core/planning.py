@@ -54,10 +54,14 @@ from .timing import (
     duration_bound,
     executed_jerk,
     follow_timeline,
+    increasing,
     max_path_speed,
     move_to,
 )
 from .transport import edge, rrt_connect, straight_path
+
+__all__ = ['PourParameters', 'ROTATION_CHOICES', 'PourPlan', 'PlanningError', 'Pourer',
+           'Fidelity', 'Attempt', 'Outcome', 'pour_segment', 'regrasp', 'rank_estimates']
 
 ROTATION_CHOICES = ('best', 'first')
 TIMED_CANDIDATES = 3        # complete paths timed in full when choosing the best rotation
@@ -73,9 +77,8 @@ def rank_estimates(paths: list[CartesianPath], limits: ArmLimits,
     rows, owner, widths = [], [], []
     for k, path in enumerate(paths):
         s, q, _ = path.at_sources()
-        s = s - s[0]
-        keep = np.concatenate([[True], np.diff(s) > 1e-9])
-        spline = CubicSpline(s[keep], q[keep], axis=0)
+        s, q = increasing(s - s[0], q)
+        spline = CubicSpline(s, q, axis=0)
         grid = np.arange(0.5 * step, max(float(s[-1]), step), step)
         rows.append((spline(grid, 1), spline(grid, 2)))
         owner.append(np.full(len(grid), k))
@@ -92,8 +95,6 @@ def _travel(path: CartesianPath) -> float:
     """Joint travel (rad) along a path: the sum of all joints' steps."""
     return float(np.abs(np.diff(path.q, axis=0)).sum())
 
-__all__ = ['PourParameters', 'ROTATION_CHOICES', 'PourPlan', 'PlanningError', 'Pourer',
-           'Fidelity', 'Attempt', 'Outcome', 'pour_segment', 'regrasp']
 
 
 @dataclass(frozen=True)
@@ -325,11 +326,14 @@ class Pourer:
         between the table top and ``max_height`` m above it, no collision (which keeps the
         bottle itself clear of the table)."""
         q = np.atleast_2d(q)
+        return self._upright_in_height(q, tolerance, max_height) & ~self.collision.colliding(q)
+
+    def _upright_in_height(self, q: Array, tolerance: float | Array, max_height: float) -> Mask:
+        """Mask (m,) of states q (m, 6): the transport constraints but collisions, with an
+        upright ``tolerance`` (rad) for all or per state (m,)."""
         T = self._table2tool(q)
-        upright = T[:, 2, 2] >= math.cos(tolerance)
         height = T[:, 2, 3]
-        ok = upright & (height > 0.0) & (height < max_height)
-        return ok & ~self.collision.colliding(q)
+        return (T[:, 2, 2] >= np.cos(tolerance)) & (height > 0.0) & (height < max_height)
 
     # -- planning -------------------------------------------------------------------------------
 
@@ -463,20 +467,20 @@ class Pourer:
         # straight approach and return lines first: a rotation that needs a sampled transport
         # is taken only when no other can be planned
         for sampling in (False, True):
-            for index in order:
+            for index in (int(i) for i in order):
                 # the straight lines where they hold, RRT-Connect only where they do not (a
                 # path whose pour could not be timed is not tried again)
-                if straight[int(index)] == sampling:
+                if straight[index] == sampling:
                     continue
-                judgement, q0, path = candidates[int(index)]
+                judgement, q0, path = candidates[index]
                 deadline.check(f'rotation {math.degrees(judgement.angle):.0f} deg')
-                if int(index) not in checked:
-                    checked[int(index)] = check_path(self, path, len(segment))
-                    if checked[int(index)].fraction < params.min_plan_completion:
+                if index not in checked:
+                    checked[index] = check_path(self, path, len(segment))
+                    if checked[index].fraction < params.min_plan_completion:
                         attempts.append(Attempt(judgement.angle, judgement.side, q0,
-                                                checked[int(index)].fraction,
-                                                Outcome.COLLISION, checked[int(index)].reason))
-                path = checked[int(index)]
+                                                checked[index].fraction, Outcome.COLLISION,
+                                                checked[index].reason))
+                path = checked[index]
                 if path.fraction < params.min_plan_completion:
                     continue
                 plan = self._attempt(segment, judgement, q0, path, q_current, limits, params,
@@ -611,7 +615,7 @@ class Pourer:
     def _transport_tolerance(self, a: Array, b: Array, params: PourParameters) -> float:
         """The upright tolerance (rad) of a transport from a to b (6,): the pour's own end
         states may be tilted beyond ``params.upright_tolerance``."""
-        return max(params.upright_tolerance, self._tilt(a) + 0.05, self._tilt(b) + 0.05)
+        return _tolerance(params, self._tilts(np.stack([a, b])))
 
     def straight_transports(self, home: Array, paths: list[CartesianPath],
                             params: PourParameters) -> Mask:
@@ -622,20 +626,15 @@ class Pourer:
         if not paths:
             return np.zeros(0, dtype=bool)
         ends = np.array([[home, path.q[0], path.q[-1]] for path in paths])     # (k, 3, 6)
-        tilt = np.arccos(np.clip(self._table2tool(ends.reshape(-1, 6))[:, 2, 2], -1, 1))
-        tilt = tilt.reshape(-1, 3)
+        tilt = self._tilts(ends.reshape(-1, 6)).reshape(-1, 3)
         lines, tolerances = [], []
         for k, path in enumerate(paths):
             for a, b, tilts in ((home, path.q[0], tilt[k, [0, 1]]),
                                 (path.q[-1], home, tilt[k, [2, 0]])):
                 lines.append(edge(a, b))
-                tolerances.append(max(params.upright_tolerance, *(tilts + 0.05)))
-        states = np.concatenate(lines)
+                tolerances.append(_tolerance(params, tilts))
         tolerance = np.repeat(tolerances, [len(line) for line in lines])
-        T = self._table2tool(states)
-        height = T[:, 2, 3]
-        fine = ((T[:, 2, 2] >= np.cos(tolerance)) & (height > 0.0)
-                & (height < params.max_height))
+        fine = self._upright_in_height(np.concatenate(lines), tolerance, params.max_height)
         bounds = np.cumsum([0] + [len(line) for line in lines])
         good = np.array([fine[i:j].all() for i, j in zip(bounds[:-1], bounds[1:])])
         good = np.repeat(good.reshape(-1, 2).all(axis=1), 2)       # both lines or neither
@@ -648,6 +647,13 @@ class Pourer:
     def _table2tool(self, q: Array) -> Array:
         return self.table2base @ self.kin.fk(q, self.tool)
 
-    def _tilt(self, q: Array) -> float:
-        """Angle (rad) of the bottle axis (tool z) from the table vertical."""
-        return float(np.arccos(np.clip(self._table2tool(q)[2, 2], -1, 1)))
+    def _tilts(self, q: Array) -> Array:
+        """Angles (m,) in rad of the bottle axis (tool z) from the table vertical, states q
+        (m, 6)."""
+        return np.arccos(np.clip(self._table2tool(q)[:, 2, 2], -1, 1))
+
+
+def _tolerance(params: PourParameters, tilts: Array) -> float:
+    """The upright tolerance (rad) of a transport whose ends are tilted ``tilts`` (2,) rad:
+    ``params.upright_tolerance``, or more where the pour's own end states are tilted beyond."""
+    return max(params.upright_tolerance, *(np.asarray(tilts) + 0.05))

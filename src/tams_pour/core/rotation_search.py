@@ -28,7 +28,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .cartesian import CartesianPath, Stop, follow_branches, interpolate_poses
+from .cartesian import (
+    CartesianPath,
+    cut_at_collision,
+    follow_branches,
+    followed_path,
+    interpolate_poses,
+)
 from .geometry import Array
 from .motion import Motion
 from .safety import Deadline
@@ -39,7 +45,6 @@ if TYPE_CHECKING:
 __all__ = ['RotationJudgement', 'judge_rotations', 'check_path', 'COLLISION_MODES']
 
 COLLISION_MODES = ('all', 'best', 'none')
-CHUNK = 5000                # states per collision call (bounds the memory of one call)
 
 
 @dataclass(frozen=True)
@@ -71,23 +76,6 @@ def _turns(angles: Array) -> Array:
     c, s = np.cos(angles), np.sin(angles)
     out = np.tile(np.eye(4), (len(angles), 1, 1))
     out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, -s, s, c
-    return out
-
-
-def _first_collisions(pourer: Pourer, paths: Sequence[Array]) -> list[int]:
-    """Index of the first colliding state of each joint path (m_i, 6), -1 where none
-    (:meth:`~tams_pour.core.collision.CollisionModel.first_collisions`), in batches of about
-    :data:`CHUNK` states."""
-    out: list[int] = []
-    batch: list[Array] = []
-    size = 0
-    for path in list(paths) + [None]:
-        if path is None or (batch and size + len(path) > CHUNK):
-            out += pourer.collision.first_collisions(batch)
-            batch, size = [], 0
-        if path is not None:
-            batch.append(path)
-            size += len(path)
     return out
 
 
@@ -136,14 +124,8 @@ def judge_rotations(pourer: Pourer, segment: Motion, angles: Sequence[float],
                     continue
                 j = cursor
                 cursor += 1
-                end = int(last[j])
-                achieved = source[:end + 1]
-                reached = int(achieved[achieved >= 0].max()) if np.any(achieved >= 0) else 0
-                fraction = reached / max(n_source - 1, 1)
-                complete = fraction >= 1
-                path = CartesianPath(times[:end + 1], q[j, :end + 1], source[:end + 1],
-                                     float(fraction), '' if complete else reasons[j],
-                                     Stop.COMPLETE if complete else stops[j])
+                path = followed_path(times, q[j], source, int(last[j]), n_source, reasons[j],
+                                     stops[j])
                 paths.append(path)
                 pending.append(((a, side), len(paths) - 1, path))
             why = '' if counts[a] else f'first pose unreachable: {first.why(a)}'
@@ -151,18 +133,6 @@ def judge_rotations(pourer: Pourer, segment: Motion, angles: Sequence[float],
                 float(angle), side, turns[a] @ glass2mouth, starts[a], paths, why)
     _check_collisions(pourer, judged, pending, params, collisions, n_source)
     return [judged[(a, side)] for a in range(len(turn)) for side in (1.0, -1.0)]
-
-
-def _cut(path: CartesianPath, hit: int, pourer: Pourer, n_source: int) -> CartesianPath:
-    """The path up to before its first colliding state ``hit``, with the reason."""
-    clearance, what = pourer.collision.clearance(path.q[hit:hit + 1])
-    reason = (f'collision with the {what[0]} at t = {path.t[hit]:.3f} s '
-              f'(clearance {clearance[0] * 1000:.0f} mm)')
-    keep = max(hit, 1)
-    achieved = path.source[:hit]
-    reached = int(achieved[achieved >= 0].max()) if np.any(achieved >= 0) else 0
-    return CartesianPath(path.t[:keep], path.q[:keep], path.source[:keep],
-                         reached / max(n_source - 1, 1), reason, Stop.COLLISION)
 
 
 UNCHECKED = 'collisions not checked'
@@ -176,9 +146,9 @@ def _unchecked(path: CartesianPath) -> CartesianPath:
 def check_path(pourer: Pourer, path: CartesianPath, n_source: int) -> CartesianPath:
     """The path of a 'none' judgement with its collisions checked: cut before the first
     colliding state (with the reason), else as it was (its reason without the note)."""
-    hit = _first_collisions(pourer, [path.q])[0]
+    hit = pourer.collision.first_collisions([path.q])[0]
     if hit >= 0:
-        return _cut(path, hit, pourer, n_source)
+        return cut_at_collision(path, hit, pourer.collision, n_source)
     reason = path.reason.replace(f'; {UNCHECKED}', '').replace(UNCHECKED, '')
     return CartesianPath(path.t, path.q, path.source, path.fraction, reason, path.stop)
 
@@ -188,10 +158,11 @@ def _check_collisions(pourer: Pourer, judged: dict, pending: list, params: PourP
     """Replace the followed paths in ``judged`` by their collision-checked versions (see the
     module docstring for ``mode``)."""
     def apply(items):
-        hits = _first_collisions(pourer, [path.q for _, _, path in items])
+        hits = pourer.collision.first_collisions([path.q for _, _, path in items])
         for (key, index, path), hit in zip(items, hits):
             if hit >= 0:
-                judged[key].paths[index] = _cut(path, hit, pourer, n_source)
+                judged[key].paths[index] = cut_at_collision(path, hit, pourer.collision,
+                                                            n_source)
     if mode == 'all':
         apply(pending)
         return
@@ -206,7 +177,7 @@ def _check_collisions(pourer: Pourer, judged: dict, pending: list, params: PourP
         by_angle.setdefault(item[0][0], []).append(item)
     queues = {a: sorted(items, key=lambda it: -it[2].fraction) for a, items in by_angle.items()}
     best = {a: -1.0 for a in queues}
-    checked: set[int] = set()
+    checked: set[tuple] = set()                    # (judgement key, path index)
     while True:
         wave = []
         for a, queue in queues.items():
@@ -218,9 +189,8 @@ def _check_collisions(pourer: Pourer, judged: dict, pending: list, params: PourP
             break
         apply(wave)
         for key, index, _ in wave:
-            checked.add(id(judged[key].paths[index]))
+            checked.add((key, index))
             best[key[0]] = max(best[key[0]], judged[key].paths[index].fraction)
     for key, index, path in pending:
-        current = judged[key].paths[index]
-        if current is path and id(current) not in checked:
+        if (key, index) not in checked:
             judged[key].paths[index] = _unchecked(path)

@@ -114,11 +114,17 @@ def _sample(segments: Sequence[Trajectory], dt: float, deadline: Deadline | None
     return grid, out[0], out[1], out[2], ends
 
 
+def increasing(s: Array, q: Array) -> tuple[Array, Array]:
+    """The samples s (n,), q (n, ...) without those whose s does not grow (a spline of the
+    path needs strictly increasing s)."""
+    keep = np.concatenate([[True], np.diff(s) > 1e-9])
+    return s[keep], np.asarray(q, dtype=float)[keep]
+
+
 def _path_spline(s: Array, q: Array) -> CubicSpline:
     """q(s) as a cubic spline, so positions, q' and q'' agree (the controller interpolates the
     sampled positions, velocities and accelerations; they must belong to one curve)."""
-    keep = np.concatenate([[True], np.diff(s) > 1e-9])
-    return CubicSpline(s[keep], q[keep], axis=0, bc_type='natural')
+    return CubicSpline(*increasing(s, q), axis=0, bc_type='natural')
 
 
 def _joint_lines(d1: Array, d2: Array, amax: Array) -> tuple[Array, Array]:
@@ -445,8 +451,7 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
     if jerk not in JERK_SCOPES:
         raise ValueError(f'jerk: expected one of {", ".join(JERK_SCOPES)}, got {jerk!r}')
     s = np.asarray(s, dtype=float) - float(s[0])
-    keep = np.concatenate([[True], np.diff(s) > 1e-9])
-    s, q = s[keep], np.asarray(q, dtype=float)[keep]
+    s, q = increasing(s, q)
     if len(s) < 3 or s[-1] <= 0:
         raise PlanningTimeError('the pour path needs at least three poses over a positive time')
     path = toppra.SplineInterpolator(s, q)
