@@ -1,4 +1,4 @@
-"""IK throughput: our vectorised UR5 IK against the C++ ``ur-analytic-ik`` called per pose.
+"""IK throughput: our compiled UR5 IK against the C++ ``ur-analytic-ik`` called per pose.
 
 Both solve the same 10,000 random reachable poses (DH frame 6 in the DH base, which is what
 ur-analytic-ik works in); the solution sets are compared first, then timed in this process.
@@ -14,7 +14,7 @@ import numpy as np
 from ur_analytic_ik import ur5 as reference
 
 from tams_pour.core.cell import load_cell
-from tams_pour.core.kinematics import UR5Kinematics, ik_dh
+from tams_pour.core.kinematics import UR5Kinematics
 
 
 def same_solution_sets(ours: np.ndarray, count: np.ndarray, theirs: list) -> int:
@@ -65,16 +65,12 @@ def main() -> None:
 
     t_ref = best(lambda: [reference.inverse_kinematics(T) for T in T06])
     t_ours = best(lambda: kin.ik(base_poses, 'ur5_tool0'))
-    t_core = best(lambda: ik_dh(T06, kin.dh, np.zeros(len(T06))))
     n = args.poses
     print(f'ur-analytic-ik (C++, per pose):      {t_ref / n * 1e6:7.2f} us/pose '
           f'{n / t_ref:10.0f} poses/s')
-    print(f'tams_pour UR5Kinematics.ik (numpy):  {t_ours / n * 1e6:7.2f} us/pose '
+    print(f'tams_pour UR5Kinematics.ik:          {t_ours / n * 1e6:7.2f} us/pose '
           f'{n / t_ours:10.0f} poses/s  (normalised, deduplicated, sorted)')
-    print(f'tams_pour ik_dh branches only:       {t_core / n * 1e6:7.2f} us/pose '
-          f'{n / t_core:10.0f} poses/s')
-    print(f'ratio ours/ur-analytic-ik throughput: {t_ref / t_ours:.2f}x '
-          f'(branches only {t_ref / t_core:.2f}x)')
+    print(f'ratio ours/ur-analytic-ik throughput: {t_ref / t_ours:.2f}x')
 
 
 if __name__ == '__main__':

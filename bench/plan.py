@@ -5,7 +5,7 @@
 Prints the median time to plan one complete pour (rotation choice, IK, Cartesian path,
 collision checks, TOPP-RA timing, approach and return; ``--rotation-choice``, default the
 planner's ``best``) over the first valid motions of the demo data set, the time of a 360 deg
-reachability scan of one motion with our vectorised IK, and the same scan with the C++
+reachability scan of one motion with our compiled IK, and the same scan with the C++
 ``ur-analytic-ik`` called once per pose as the IK (the baseline), with their ratio. Both
 scans run in this process on the same motion and give the same result. ``--profile N`` also
 prints the N functions with the most own time (cProfile) of the plans and of our scan, to see
@@ -25,7 +25,7 @@ import numpy as np
 from ur_analytic_ik import ur5 as reference
 
 from tams_pour.core.cell import load_cell
-from tams_pour.core.kinematics import IKSolutions, UR5Kinematics
+from tams_pour.core.kinematics import UR5Kinematics, arrange_branches
 from tams_pour.core.planning import PlanningError, Pourer, PourParameters
 from tams_pour.core.reachability import scan_rotations
 from tams_pour.ros.motion_msgs import load_motions
@@ -39,20 +39,16 @@ class PerPoseIK(UR5Kinematics):
     def ik(self, base2link, link='s_model_tool0', seed=None):
         poses = np.asarray(base2link, dtype=float).reshape(-1, 4, 4)
         n = len(poses)
-        seed_arr = np.zeros((n, 6)) if seed is None else np.broadcast_to(seed, (n, 6))
+        seeds = np.zeros((n, 6)) if seed is None else np.broadcast_to(seed, (n, 6))
         T06 = self._dh2base @ poses @ np.linalg.inv(self.flange2link(link))
-        q = np.full((n, 8, 6), np.nan)
+        q = np.zeros((n, 8, 6))
+        valid = np.zeros((n, 8), dtype=bool)
         for i, T in enumerate(T06):
             sols = np.array(reference.inverse_kinematics(T)).reshape(-1, 6)
             q[i, :len(sols)] = sols
-        valid = ~np.isnan(q[..., 0])
-        q = np.where(valid[..., None], self._normalise(np.nan_to_num(q), seed_arr), np.nan)
-        dist = np.where(valid, np.linalg.norm(np.nan_to_num(q) - seed_arr[:, None], axis=-1),
-                        np.inf)
-        order = np.argsort(dist, axis=1, kind='stable')
-        q = np.take_along_axis(q, order[:, :, None], axis=1)
-        valid = np.take_along_axis(valid, order, axis=1)
-        return IKSolutions(q, valid.sum(axis=1), np.where(valid.any(axis=1), 0, 2))
+            valid[i, :len(sols)] = True
+        # the same normalisation, deduplication and order as ours
+        return arrange_branches(q, valid, np.where(valid.any(axis=1), 0, 2), seeds, self.limits)
 
 
 @contextlib.contextmanager
@@ -111,7 +107,7 @@ def main() -> None:
                for a, b in zip(ours.results, theirs.results))
     n = len(ours.results)
     print(f'360 deg scan of motion {motion.meta.id} ({n} rotations, step {args.step} deg): '
-          f'vectorised IK {t_ours:.2f} s, ur-analytic-ik per pose {t_theirs:.2f} s, '
+          f'our IK {t_ours:.2f} s, ur-analytic-ik per pose {t_theirs:.2f} s, '
           f'ratio {t_theirs / t_ours:.2f}; same result: {same} '
           f'(average {ours.average:.2%}, best {ours.best:.2%})')
 

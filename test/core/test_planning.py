@@ -189,16 +189,17 @@ def test_service_parameters():
 
 
 def test_the_time_budget_is_checked_inside_the_rotation_work(pourer, motions, cell):
-    # a clock that advances one "second" per look: the budget runs out after 40 looks, inside
-    # the first rotation's Cartesian path (hundreds of poses), not only between rotations
+    # a clock that advances one "second" per look: the budget runs out after 10 looks, inside
+    # the rotations' Cartesian paths (hundreds of poses, a look every DEADLINE_POSES), not
+    # only between rotations
     looks = iter(range(10 ** 6))
-    params = PourParameters(time_budget=40.0)
-    with pytest.raises(PlanningError, match='time budget of 40 s used up') as caught:
+    params = PourParameters(time_budget=10.0)
+    with pytest.raises(PlanningError, match='time budget of 10 s used up') as caught:
         pourer.plan(motions[0], cell.named_states['pour_default'], params,
                     clock=lambda: float(next(looks)))
     assert 'following the Cartesian path' in str(caught.value)
     assert len({a.angle for a in caught.value.attempts}) <= 1       # within the first rotation
-    assert next(looks) < 45                                       # it stopped right there
+    assert next(looks) < 15                                       # it stopped right there
 
 
 def test_the_same_request_gives_the_same_plan_whatever_came_before(pourer, motions, cell):

@@ -15,10 +15,12 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+from numba import njit
 
 from .collision import CollisionModel
 from .geometry import (
     Array,
+    Index,
     matrix_from_quaternion,
     quaternion_conjugate,
     quaternion_from_matrix,
@@ -110,17 +112,18 @@ def interpolate_poses(t: Array, poses: Array, eef_step: float = 0.01,
 
 def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, times: Array,
                     max_joint_step: float = 0.35, jump_threshold: float = 5.0,
-                    deadline: Deadline | None = None, group: Array | None = None
-                    ) -> tuple[Array, Array, list[Stop], list[str]]:
+                    deadline: Deadline | None = None, group: Index | None = None
+                    ) -> tuple[Index, Array, list[Stop], list[str]]:
     """Follow poses (n, 4, 4) from each IK start (k, 6) of the first one at once; or several
     pose sets (r, n, 4, 4) at once, start j following set ``group[j]`` (k,) (the rotations of
     a motion: one IK call and one pass over the poses for all of them).
 
-    At every pose each start takes the solution nearest to its previous state (2 pi
-    representations within the limits considered). A start stops at a pose without solution,
-    at a joint step above ``max_joint_step`` rad, or (after ten steps) at a step norm above
-    ``jump_threshold`` times its mean step so far (MoveIt's relative test). The IK of a set is
-    seeded with its first start. ``deadline`` is checked at every pose (raises
+    At every pose each start takes the solution nearest to its previous state (the least
+    largest joint step; 2 pi representations within the limits considered). A start stops at
+    a pose without solution, at a joint step above ``max_joint_step`` rad, or (after ten
+    steps) at a step norm above ``jump_threshold`` times its mean step so far (MoveIt's
+    relative test). The IK of a set is seeded with its first start. The pass is compiled
+    (:func:`_follow`); ``deadline`` is checked every ``DEADLINE_POSES`` poses (raises
     ``BudgetExceeded``).
 
     Returns
@@ -132,67 +135,112 @@ def follow_branches(kin: UR5Kinematics, link: str, poses: Array, starts: Array, 
     """
     sets = poses[None] if poses.ndim == 3 else poses
     r, n, k = sets.shape[0], sets.shape[1], len(starts)
-    group = np.zeros(k, dtype=int) if group is None else np.asarray(group, dtype=int)
+    group = np.zeros(k, dtype=np.int64) if group is None else np.asarray(group, dtype=np.int64)
     first = np.full(r, -1)
     first[group[::-1]] = np.arange(k)[::-1]                 # the first start of each set
     seeds = np.where((first >= 0)[:, None], starts[np.maximum(first, 0)], 0.0)
     sols = kin.ik(sets.reshape(-1, 4, 4), link, seed=np.repeat(seeds, n, axis=0))
-    solutions = sols.q.reshape(r, n, -1, 6)
-    counts = sols.count.reshape(r, n)
+    solutions = np.ascontiguousarray(sols.q.reshape(r, n, -1, 6))
+    counts = np.ascontiguousarray(sols.count.reshape(r, n), dtype=np.int64)
     codes = sols.reason.reshape(r, n)
-    # solutions beyond a pose's count never win the nearest test
-    slots = np.arange(solutions.shape[2])
-    solutions = np.where((slots[None, None, :] < counts[..., None])[..., None], solutions, np.inf)
     q = np.zeros((k, n, 6))
     q[:, 0] = starts
-    alive = np.ones(k, dtype=bool)
-    last = np.zeros(k, dtype=int)
+    last = np.zeros(k, dtype=np.int64)
     mean_step = np.zeros(k)
-    reasons = [''] * k
-    stops = [Stop.COMPLETE] * k
-    lower, upper = kin.limits.lower, kin.limits.upper
-    for i in range(1, n):
-        if not np.any(alive):
-            break
+    code = np.zeros(k, dtype=np.int64)
+    detail = np.zeros((k, 3))
+    lower = np.asarray(kin.limits.lower, dtype=float)
+    upper = np.asarray(kin.limits.upper, dtype=float)
+    for begin in range(1, n, DEADLINE_POSES):
         if deadline is not None:
-            deadline.check(f'following the Cartesian path at t = {times[i]:.3f} s')
-        idx = np.flatnonzero(alive)
-        none = counts[group[idx], i] == 0
-        for j in idx[none]:
-            reasons[j] = (f'no IK solution at t = {times[i]:.3f} s '
-                          f'({NO_SOLUTION_REASONS[int(codes[group[j], i])]})')
-            stops[j] = Stop.NO_IK
-        alive[idx[none]] = False
-        idx = idx[~none]
-        if not len(idx):
-            continue
-        cand = solutions[group[idx], i]                    # (a, c, 6), inf beyond the count
-        prev = q[idx, i - 1][:, None, :]                   # (a, 1, 6)
-        with np.errstate(invalid='ignore'):
-            moved = cand + np.round((prev - cand) / TWO_PI) * TWO_PI
-            moved = np.where((moved >= lower) & (moved <= upper), moved, cand)
-            delta = np.abs(moved - prev)                   # (a, c, 6)
-        best = np.argmin(np.nan_to_num(delta.max(axis=2), nan=np.inf), axis=1)
-        step = delta[np.arange(len(idx)), best]            # (a, 6)
-        norm = np.linalg.norm(step, axis=1)
-        absolute = step.max(axis=1) > max_joint_step
-        relative = (i > 10) & (norm > jump_threshold * (mean_step[idx] + 1e-4))
-        ok = ~absolute & ~relative
-        q[idx[ok], i] = moved[np.arange(len(idx)), best][ok]
-        mean_step[idx[ok]] += (norm[ok] - mean_step[idx[ok]]) / i
-        last[idx[ok]] = i
-        alive[idx[~ok]] = False
-        for a in np.flatnonzero(~ok):
-            j = idx[a]
-            stops[j] = Stop.JOINT_JUMP
-            if absolute[a]:
-                reasons[j] = (f'joint jump at t = {times[i]:.3f} s: '
-                              f'{kin.joint_names[int(np.argmax(step[a]))]} would move '
-                              f'{step[a].max():.3f} rad')
-            else:
-                reasons[j] = (f'joint jump at t = {times[i]:.3f} s: step {norm[a]:.3f} rad is '
-                              f'more than {jump_threshold} x the mean step')
+            deadline.check(f'following the Cartesian path at t = {times[begin]:.3f} s')
+        _follow(solutions, counts, group, lower, upper, float(max_joint_step),
+                float(jump_threshold), begin, min(begin + DEADLINE_POSES, n), q, last,
+                mean_step, code, detail)
+        if not np.any(code == _GOING):
+            break
+    stops, reasons = [], []
+    for j in range(k):
+        i, joint, value = int(detail[j, 0]), int(detail[j, 1]), float(detail[j, 2])
+        if code[j] == _GOING:
+            stops.append(Stop.COMPLETE)
+            reasons.append('')
+        elif code[j] == _NO_IK:
+            stops.append(Stop.NO_IK)
+            reasons.append(f'no IK solution at t = {times[i]:.3f} s '
+                           f'({NO_SOLUTION_REASONS[int(codes[group[j], i])]})')
+        elif code[j] == _ABSOLUTE:
+            stops.append(Stop.JOINT_JUMP)
+            reasons.append(f'joint jump at t = {times[i]:.3f} s: {kin.joint_names[joint]} '
+                           f'would move {value:.3f} rad')
+        else:
+            stops.append(Stop.JOINT_JUMP)
+            reasons.append(f'joint jump at t = {times[i]:.3f} s: step {value:.3f} rad is '
+                           f'more than {jump_threshold} x the mean step')
     return last, q, stops, reasons
+
+
+#: poses followed between two checks of the deadline
+DEADLINE_POSES = 64
+
+#: stop codes of the compiled branch following
+_GOING, _NO_IK, _ABSOLUTE, _RELATIVE = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _follow(solutions: Array, counts: Index, group: Index, lower: Array, upper: Array,
+            max_joint_step: float, jump_threshold: float, begin: int, end: int, q: Array,
+            last: Index, mean_step: Array, code: Index, detail: Array) -> None:
+    """Poses ``begin`` to ``end`` - 1 of :func:`follow_branches` for every start still going
+    (``code`` 0): solutions (r, n, 8, 6) and counts (r, n) of the pose sets, ``group`` (k,)
+    the set of each start; ``q`` (k, n, 6), ``last`` (k,), ``mean_step`` (k,), ``code`` (k,)
+    and ``detail`` (k, 3) (the pose where it stopped, the joint and the step of a jump) are
+    updated in place."""
+    k = q.shape[0]
+    moved = np.empty(6)
+    best = np.empty(6)
+    for i in range(begin, end):
+        for j in range(k):
+            if code[j] != _GOING:
+                continue
+            g = group[j]
+            c_count = counts[g, i]
+            if c_count == 0:
+                code[j] = _NO_IK
+                detail[j, 0] = i
+                continue
+            best_max = np.inf
+            for c in range(c_count):
+                worst = 0.0
+                for m in range(6):
+                    cand = solutions[g, i, c, m]
+                    prev = q[j, i - 1, m]
+                    x = cand + np.round((prev - cand) / TWO_PI) * TWO_PI
+                    if x < lower[m] or x > upper[m]:
+                        x = cand
+                    moved[m] = x
+                    worst = max(worst, abs(x - prev))
+                if worst < best_max:
+                    best_max = worst
+                    best[:] = moved
+            total = 0.0
+            joint = 0
+            for m in range(6):
+                step = abs(best[m] - q[j, i - 1, m])
+                total += step * step
+                if step > abs(best[joint] - q[j, i - 1, joint]):
+                    joint = m
+            norm = np.sqrt(total)
+            if best_max > max_joint_step:
+                code[j] = _ABSOLUTE
+                detail[j, 0], detail[j, 1], detail[j, 2] = i, joint, best_max
+            elif i > 10 and norm > jump_threshold * (mean_step[j] + 1e-4):
+                code[j] = _RELATIVE
+                detail[j, 0], detail[j, 1], detail[j, 2] = i, joint, norm
+            else:
+                q[j, i] = best
+                mean_step[j] += (norm - mean_step[j]) / i
+                last[j] = i
 
 
 def reached_fraction(source: Array, n_source: int) -> float:

@@ -26,13 +26,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
 from .cell import DH, ArmLimits, Cell, cell_tree
 from .geometry import Array, Index, Mask, check_transform, invert_transform
 from .robot_model import Joint, Tree
 
-__all__ = ['IKSolutions', 'UR5Kinematics', 'NO_SOLUTION_REASONS']
+__all__ = ['IKSolutions', 'UR5Kinematics', 'NO_SOLUTION_REASONS', 'arrange_branches']
 
 TWO_PI = 2 * np.pi
 ALPHA = (np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0)
@@ -74,88 +75,240 @@ class IKSolutions:
         return self.q[i, :int(self.count[i])]
 
 
-def _dh_matrices(theta: Array, i: int, dh_d: tuple, dh_a: tuple) -> Array:
-    """Standard DH transforms A_i (..., 4, 4) = Rz(theta) Tz(d) Tx(a) Rx(alpha)."""
-    c, s = np.cos(theta), np.sin(theta)
-    ca, sa = np.cos(ALPHA[i]), np.sin(ALPHA[i])
-    A = np.zeros(theta.shape + (4, 4))
-    A[..., 0, 0], A[..., 0, 1], A[..., 0, 2], A[..., 0, 3] = c, -s * ca, s * sa, dh_a[i] * c
-    A[..., 1, 0], A[..., 1, 1], A[..., 1, 2], A[..., 1, 3] = s, c * ca, -c * sa, dh_a[i] * s
-    A[..., 2, 1], A[..., 2, 2], A[..., 2, 3] = sa, ca, dh_d[i]
-    A[..., 3, 3] = 1.0
-    return A
+#: cos and sin of the DH twists alpha_i
+_COS_ALPHA = tuple(float(np.cos(x)) for x in ALPHA)
+_SIN_ALPHA = tuple(float(np.sin(x)) for x in ALPHA)
 
 
-def _inv(A: Array) -> Array:
-    return invert_transform(A)
+@njit(cache=True)
+def _dh_inverse(c: float, s: float, i: int, d: Array, a: Array, out: Array) -> None:
+    """The inverse (4, 4) of the DH transform A_i = Rz(theta) Tz(d) Tx(a) Rx(alpha) with
+    c, s = cos, sin theta, into ``out``: R^T and -R^T t."""
+    ca, sa = _COS_ALPHA[i], _SIN_ALPHA[i]
+    # rows of R^T are the columns of R = [[c, -s ca, s sa], [s, c ca, -c sa], [0, sa, ca]]
+    out[0, 0], out[0, 1], out[0, 2] = c, s, 0.0
+    out[1, 0], out[1, 1], out[1, 2] = -s * ca, c * ca, sa
+    out[2, 0], out[2, 1], out[2, 2] = s * sa, -c * sa, ca
+    tx, ty, tz = a[i] * c, a[i] * s, d[i]
+    for r in range(3):
+        out[r, 3] = -(out[r, 0] * tx + out[r, 1] * ty + out[r, 2] * tz)
+    out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
-def _mul(*mats: Array) -> Array:
-    out = mats[0]
-    for m in mats[1:]:
-        out = np.matmul(out, m)
-    return out
+@njit(cache=True)
+def _matmul4(A: Array, B: Array, out: Array) -> None:
+    """out = A B for (4, 4) matrices."""
+    for r in range(4):
+        for c in range(4):
+            out[r, c] = (A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c]
+                         + A[r, 3] * B[3, c])
 
 
-def ik_dh(T06: Array, dh: DH, q6_free: Array) -> tuple[Array, Mask, Index]:
-    """All 8 branches of the analytic IK of DH frame-6 poses.
+@njit(cache=True)
+def _clip1(x: float) -> float:
+    return min(max(x, -1.0), 1.0)
 
-    Parameters
-    ----------
-    T06 : array, shape (n, 4, 4)
-        DH base to DH frame 6.
-    dh : DH
-    q6_free : array, shape (n,), rad
-        q6 used where the wrist is singular.
 
-    Returns
-    -------
-    q : array, shape (n, 8, 6), rad, unnormalised
-    valid : array, shape (n, 8), bool
-    reason : array, shape (n,), int (1 or 2 where no branch is valid)
-    """
-    d = (dh.d1, 0.0, 0.0, dh.d4, dh.d5, dh.d6)
-    a = (0.0, dh.a2, dh.a3, 0.0, 0.0, 0.0)
+@njit(cache=True)
+def _branches(work: Array, d: Array, a: Array, q6_free: float, q: Array, valid: Mask) -> int:
+    """All 8 branches (unnormalised) of the analytic IK of one DH frame-6 pose, ``work[4]``
+    (4, 4), into ``q`` (8, 6) rad and ``valid`` (8,); branch 4 k + 2 w + e for the shoulder
+    k, wrist w and elbow e choices (first +, then -); ``work[:4]`` is scratch space. Returns
+    1 (shoulder) or 2 (reach) when no branch is valid, else 0.
+
+    Sines and cosines of the angles found by arccos and atan2 come from their arguments
+    (cos(arccos x) = x, ...): the inverse functions are the only transcendental calls."""
+    d4, d6, a2, a3 = d[3], d[5], a[1], a[2]
+    inv1, inv56, m1, T14, T06 = work[0], work[1], work[2], work[3], work[4]
+    p05x = T06[0, 3] - d6 * T06[0, 2]
+    p05y = T06[1, 3] - d6 * T06[1, 2]
+    r = np.hypot(p05x, p05y)
+    ok_shoulder = r >= abs(d4) * (1 - 1e-12)
+    phi = np.arccos(_clip1(d4 / (r if r > 0 else 1.0)))
+    psi = np.arctan2(p05y, p05x)
+    any_valid = False
+    for k in range(2):
+        sk = 1.0 - 2.0 * k
+        q1 = psi + sk * phi + np.pi / 2
+        # sin and cos of q1 itself: the wrist test below (1 - |cos q5| ~ 1e-16 at a wrist
+        # singularity) needs them to the last bit
+        s1, c1 = np.sin(q1), np.cos(q1)
+        c5_abs = _clip1((T06[0, 3] * s1 - T06[1, 3] * c1 - d4) / d6)
+        s5_abs = np.sqrt(1.0 - c5_abs * c5_abs)
+        q5_abs = np.arccos(c5_abs)
+        _dh_inverse(c1, s1, 0, d, a, inv1)
+        _matmul4(inv1, T06, m1)
+        y6 = -T06[0, 1] * s1 + T06[1, 1] * c1
+        x6 = T06[0, 0] * s1 - T06[1, 0] * c1
+        h6 = np.hypot(x6, y6)
+        for w in range(2):
+            sw = 1.0 - 2.0 * w
+            q5, s5, c5 = q5_abs * sw, s5_abs * sw, c5_abs
+            if abs(s5) < 1e-10:                     # wrist singular: q6 is free
+                q6, s6, c6 = q6_free, np.sin(q6_free), np.cos(q6_free)
+            else:
+                sign5 = -1.0 if s5 < 0 else 1.0
+                q6 = np.arctan2(sign5 * y6, sign5 * x6)
+                c6, s6 = (sign5 * x6 / h6, sign5 * y6 / h6) if h6 > 0 else (1.0, 0.0)
+            # T14 = A1^-1 T06 A6^-1 A5^-1, rows 0 and 1 (all the planar solution needs)
+            _dh_inverse(c6, s6, 5, d, a, inv56)
+            for row in range(2):
+                for col in range(4):
+                    T14[row, col] = (m1[row, 0] * inv56[0, col] + m1[row, 1] * inv56[1, col]
+                                     + m1[row, 2] * inv56[2, col] + m1[row, 3] * inv56[3, col])
+            _dh_inverse(c5, s5, 4, d, a, inv56)
+            for row in range(2):
+                x0, x1, x2, x3 = T14[row, 0], T14[row, 1], T14[row, 2], T14[row, 3]
+                for col in range(4):
+                    T14[2 + row, col] = (x0 * inv56[0, col] + x1 * inv56[1, col]
+                                         + x2 * inv56[2, col] + x3 * inv56[3, col])
+            t00, t01, t03 = T14[2, 0], T14[2, 1], T14[2, 3]
+            t10, t11, t13 = T14[3, 0], T14[3, 1], T14[3, 3]
+            # p13 = T14 (0, -d4, 0, 1): the shoulder-elbow plane
+            p13x = -d4 * t01 + t03
+            p13y = -d4 * t11 + t13
+            L2 = p13x * p13x + p13y * p13y
+            c3 = (L2 - a2 * a2 - a3 * a3) / (2 * a2 * a3)
+            ok = ok_shoulder and abs(c3) <= 1 + 1e-12
+            c3 = _clip1(c3)
+            q3_abs = np.arccos(c3)
+            s3_abs = np.sqrt(1.0 - c3 * c3)
+            L = np.sqrt(L2)
+            beta = np.arctan2(p13y, -p13x)
+            # joints 2-4 are parallel (alpha = 0 before joint 4): T14's rotation is
+            # Rz(q2 + q3 + q4) Rx(alpha4), so q4 follows without the chain T34
+            q234 = np.arctan2(t10, t00)
+            for e in range(2):
+                se = 1.0 - 2.0 * e
+                q3 = q3_abs * se
+                q2 = -beta + np.arcsin(_clip1(a3 * s3_abs * se / (L if L > 0 else 1.0)))
+                b = 4 * k + 2 * w + e
+                q[b, 0], q[b, 1], q[b, 2], q[b, 3], q[b, 4], q[b, 5] = (
+                    q1, q2, q3, q234 - q2 - q3, q5, q6)
+                valid[b] = ok
+                any_valid = any_valid or ok
+    if not ok_shoulder:
+        return 1
+    return 0 if any_valid else 2
+
+
+@njit(cache=True)
+def _arrange(q: Array, valid: Mask, seed: Array, lower: Array, upper: Array, out: Array,
+             i: int, keys: Array, index: Index) -> int:
+    """Normalise the branches ``q`` (8, 6) to the limits near ``seed`` (6,) (wrap to
+    (-pi, pi], then +-2 pi towards the seed where the limits allow), drop those outside the
+    limits and the duplicates of singular poses, and write the rest into ``out[i]`` (8, 6)
+    nearest to the seed first, NaN after them; returns their number. ``q`` and ``valid``
+    (8,) are overwritten, ``keys`` (8,) and ``index`` (8,) int are scratch space."""
+    for b in range(8):
+        if not valid[b]:
+            continue
+        for j in range(6):
+            x = q[b, j]
+            x -= TWO_PI * np.floor((x + np.pi) / TWO_PI)
+            if x == -np.pi:
+                x = np.pi
+            lo, hi, target = lower[j], upper[j], seed[j]
+            up, down = x + TWO_PI, x - TWO_PI
+            if abs(up - target) < abs(x - target) and lo <= up <= hi:
+                x = up
+            if abs(down - target) < abs(x - target) and lo <= down <= hi:
+                x = down
+            q[b, j] = x
+            if x < lo - 1e-12 or x > hi + 1e-12:
+                valid[b] = False
+    # duplicates: branch = 4 shoulder + 2 wrist + elbow; at a singularity the two choices of
+    # one sign coincide, so only the 12 pairs differing in one bit can be equal (a branch
+    # that is itself a duplicate does not make later ones duplicates)
+    dup = 0                                          # bit b: branch b is a duplicate
+    for bit in (1, 2, 4):
+        for j in range(8):
+            k = j ^ bit
+            if k > j or not (valid[k] and valid[j]) or dup & (1 << k):
+                continue
+            same = True
+            for c in range(6):
+                diff = abs(q[j, c] - q[k, c])
+                if min(diff, TWO_PI - diff) >= 1e-7:
+                    same = False
+                    break
+            if same:
+                dup |= 1 << j
+    # the kept branches by their distance to the seed, ties in branch order (insertion sort)
+    count = 0
+    for b in range(8):
+        if dup & (1 << b) or not valid[b]:
+            continue
+        total = 0.0
+        for j in range(6):
+            total += (q[b, j] - seed[j]) ** 2
+        key = np.sqrt(total)
+        m = count
+        while m > 0 and keys[m - 1] > key:
+            keys[m] = keys[m - 1]
+            index[m] = index[m - 1]
+            m -= 1
+        keys[m] = key
+        index[m] = b
+        count += 1
+    for m in range(8):
+        for j in range(6):
+            out[i, m, j] = q[index[m], j] if m < count else np.nan
+    return count
+
+
+@njit(cache=True)
+def _solve(T06: Array, seeds: Array, d: Array, a: Array, lower: Array, upper: Array
+           ) -> tuple[Array, Index, Index]:
+    """IK of poses T06 (n, 4, 4): solutions (n, 8, 6), counts (n,), reason codes (n,)."""
     n = T06.shape[0]
-    R, p = T06[:, :3, :3], T06[:, :3, 3]
-    p05 = p - dh.d6 * R[:, :, 2]
-    r = np.hypot(p05[:, 0], p05[:, 1])
-    ok_shoulder = r >= abs(dh.d4) * (1 - 1e-12)
-    phi = np.arccos(np.clip(dh.d4 / np.where(r > 0, r, 1.0), -1.0, 1.0))
-    psi = np.arctan2(p05[:, 1], p05[:, 0])
-    q1 = psi[:, None] + np.array([1.0, -1.0]) * phi[:, None] + np.pi / 2        # (n, 2)
-    s1, c1 = np.sin(q1), np.cos(q1)
-    arg5 = (p[:, 0, None] * s1 - p[:, 1, None] * c1 - dh.d4) / dh.d6
-    q5_abs = np.arccos(np.clip(arg5, -1.0, 1.0))
-    q5 = q5_abs[:, :, None] * np.array([1.0, -1.0])                              # (n, 2, 2)
-    s5 = np.sin(q5)
-    sign5 = np.where(s5 < 0, -1.0, 1.0)
-    y6 = (-R[:, None, None, 0, 1] * s1[..., None] + R[:, None, None, 1, 1] * c1[..., None])
-    x6 = (R[:, None, None, 0, 0] * s1[..., None] - R[:, None, None, 1, 0] * c1[..., None])
-    singular = np.abs(s5) < 1e-10
-    q6 = np.where(singular, q6_free[:, None, None], np.arctan2(sign5 * y6, sign5 * x6))
-    q1b = np.broadcast_to(q1[:, :, None], q5.shape)
-    T14 = _mul(_inv(_dh_matrices(q1b, 0, d, a)), T06[:, None, None],
-               _inv(_dh_matrices(q6, 5, d, a)), _inv(_dh_matrices(q5, 4, d, a)))
-    p13 = np.einsum('...ij,j->...i', T14, np.array([0.0, -dh.d4, 0.0, 1.0]))[..., :3]
-    L2 = p13[..., 0] ** 2 + p13[..., 1] ** 2
-    c3 = (L2 - dh.a2 ** 2 - dh.a3 ** 2) / (2 * dh.a2 * dh.a3)
-    ok_reach = np.abs(c3) <= 1 + 1e-12
-    q3 = np.arccos(np.clip(c3, -1.0, 1.0))[..., None] * np.array([1.0, -1.0])   # (n, 2, 2, 2)
-    L = np.sqrt(L2)[..., None]
-    q2 = (-np.arctan2(p13[..., 1], -p13[..., 0])[..., None]
-          + np.arcsin(np.clip(dh.a3 * np.sin(q3) / np.where(L > 0, L, 1.0), -1.0, 1.0)))
-    # joints 2-4 are parallel (alpha = 0 before joint 4): T14's rotation is
-    # Rz(q2 + q3 + q4) Rx(alpha4), so q4 follows without the chain T34 = A3^-1 A2^-1 T14
-    q4 = np.arctan2(T14[..., 1, 0], T14[..., 0, 0])[..., None] - q2 - q3
-    shape = q3.shape
-    q = np.stack([np.broadcast_to(q1[:, :, None, None], shape), q2, q3, q4,
-                  np.broadcast_to(q5[..., None], shape), np.broadcast_to(q6[..., None], shape)],
-                 axis=-1).reshape(n, 8, 6)
-    valid = (ok_shoulder[:, None, None, None] & ok_reach[..., None]
-             & np.ones(shape, dtype=bool)).reshape(n, 8)
-    reason = np.where(~ok_shoulder, 1, np.where(~valid.any(axis=1), 2, 0))
-    return q, valid, reason
+    out = np.empty((n, 8, 6))
+    count = np.zeros(n, dtype=np.int64)
+    reason = np.zeros(n, dtype=np.int64)
+    q = np.empty((8, 6))
+    valid = np.empty(8, dtype=np.bool_)
+    work = np.empty((5, 4, 4))
+    keys = np.empty(8)
+    index = np.zeros(8, dtype=np.int64)
+    for i in range(n):
+        work[4] = T06[i]
+        reason[i] = _branches(work, d, a, seeds[i, 5], q, valid)
+        count[i] = _arrange(q, valid, seeds[i], lower, upper, out, i, keys, index)
+        if reason[i] == 0 and count[i] == 0:
+            reason[i] = 3
+    return out, count, reason
+
+
+@njit(cache=True)
+def _arrange_all(q: Array, valid: Mask, reason: Index, seeds: Array, lower: Array,
+                 upper: Array) -> tuple[Array, Index, Index]:
+    """:func:`_arrange` of branches q (n, 8, 6) found by another solver."""
+    n = q.shape[0]
+    out = np.empty((n, 8, 6))
+    count = np.zeros(n, dtype=np.int64)
+    reason = reason.copy()
+    keys = np.empty(8)
+    index = np.zeros(8, dtype=np.int64)
+    for i in range(n):
+        count[i] = _arrange(q[i].copy(), valid[i].copy(), seeds[i], lower, upper, out, i,
+                            keys, index)
+        if reason[i] == 0 and count[i] == 0:
+            reason[i] = 3
+    return out, count, reason
+
+
+def arrange_branches(q: Array, valid: Mask, reason: Index, seeds: Array,
+                     limits: ArmLimits) -> IKSolutions:
+    """The IK solutions, normalised, deduplicated and sorted as :meth:`UR5Kinematics.ik`
+    does, of branches q (n, 8, 6) rad with ``valid`` (n, 8) and reason codes (n,) from
+    another solver (the benchmarks' per-pose baseline), for seeds (n, 6) rad."""
+    out, count, why = _arrange_all(np.ascontiguousarray(q, dtype=float),
+                                   np.ascontiguousarray(valid, dtype=bool),
+                                   np.asarray(reason, dtype=np.int64),
+                                   np.ascontiguousarray(seeds, dtype=float),
+                                   np.asarray(limits.lower, dtype=float),
+                                   np.asarray(limits.upper, dtype=float))
+    return IKSolutions(out, count, why)
 
 
 class UR5Kinematics:
@@ -265,51 +418,16 @@ class UR5Kinematics:
         seed_arr = np.zeros((n, 6)) if seed is None else np.broadcast_to(
             self.check_q(seed, 'seed'), (n, 6))
         T06 = self._dh2base @ poses @ invert_transform(self.flange2link(link))
-        q, valid, reason = ik_dh(T06, self.dh, seed_arr[:, 5])
-        q = self._normalise(q, seed_arr)
-        valid &= np.all((q >= self.limits.lower - 1e-12) & (q <= self.limits.upper + 1e-12),
-                        axis=-1)
-        valid &= ~self._duplicates(q, valid)
-        reason = np.where((reason == 0) & ~valid.any(axis=1), 3, reason)
-        dist = np.where(valid, np.linalg.norm(q - seed_arr[:, None, :], axis=-1), np.inf)
-        order = np.argsort(dist, axis=1, kind='stable')
-        q = np.take_along_axis(q, order[:, :, None], axis=1)
-        valid = np.take_along_axis(valid, order, axis=1)
-        q[~valid] = np.nan
-        return IKSolutions(q, valid.sum(axis=1), reason)
+        dh = self.dh
+        q, count, reason = _solve(np.ascontiguousarray(T06), np.ascontiguousarray(seed_arr),
+                                  np.array([dh.d1, 0.0, 0.0, dh.d4, dh.d5, dh.d6]),
+                                  np.array([0.0, dh.a2, dh.a3, 0.0, 0.0, 0.0]),
+                                  np.asarray(self.limits.lower, dtype=float),
+                                  np.asarray(self.limits.upper, dtype=float))
+        return IKSolutions(q, count, reason)
 
     def ik_nearest(self, base2link: ArrayLike, seed: ArrayLike,
                    link: str = 's_model_tool0') -> Array | None:
         """The solution (6,) nearest to ``seed`` for one pose, or None."""
         sol = self.ik(base2link, link, seed)
         return sol.q[0, 0].copy() if sol.count[0] else None
-
-    def _normalise(self, q: Array, seed: Array) -> Array:
-        """Wrap to (-pi, pi], then shift +-2 pi towards the seed where the limits allow."""
-        q = np.mod(q + np.pi, TWO_PI) - np.pi
-        q = np.where(q == -np.pi, np.pi, q)
-        s = seed[:, None, :]
-        for shift in (TWO_PI, -TWO_PI):
-            moved = q + shift
-            better = ((np.abs(moved - s) < np.abs(q - s)) & (moved >= self.limits.lower)
-                      & (moved <= self.limits.upper))
-            q = np.where(better, moved, q)
-        return q
-
-    @staticmethod
-    def _duplicates(q: Array, valid: Mask, tolerance: float = 1e-7) -> Mask:
-        """Mask (n, 8) of valid solutions equal to an earlier valid one (singular poses).
-
-        Branch k = 4 shoulder + 2 wrist + elbow; at a singularity the two choices of one sign
-        coincide, so only the 12 pairs differing in one bit can be equal.
-        """
-        dup = np.zeros(valid.shape, dtype=bool)
-        for bit in (1, 2, 4):
-            for j in range(8):
-                i = j ^ bit
-                if i > j:
-                    continue
-                diff = np.abs(q[:, j] - q[:, i])
-                same = np.all(np.minimum(diff, TWO_PI - diff) < tolerance, axis=1)
-                dup[:, j] |= same & valid[:, i] & valid[:, j] & ~dup[:, i]
-        return dup
