@@ -132,6 +132,7 @@ def test_first_collisions_equal_the_state_by_state_check(model, cell):
         hit = model.colliding(path)
         exact.append(int(np.argmax(hit)) if hit.any() else -1)
     assert 5 < sum(e > 0 for e in exact) < 35                 # both kinds are there
-    assert model.first_collisions(paths) == exact
-    assert model.first_collisions(paths, every=3) == exact
+    assert model.first_collisions(paths) == exact                  # anchors as needed
+    assert model.first_collisions(paths, reanchor=-1) == exact     # every state an anchor
+    assert model.first_collisions(paths, reanchor=10 ** 6) == exact  # one anchor per path
     assert model.first_collisions([]) == []

@@ -13,9 +13,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .cell import Cell
-from .geometry import Array, Mask, invert_transform
+from .geometry import Array, Index, Mask, invert_transform
 from .kinematics import UR5Kinematics
 from .robot_model import Shape, Tree
 
@@ -125,6 +126,8 @@ SELF_EXCLUDED = frozenset(frozenset(pair) for pair in (
 ) + tuple((a, b) for k, a in enumerate(_HAND) for b in _HAND[k + 1:]))
 # ^ wrist 3, FT150, wireless adapter, palm and the held bottle are one rigid body
 SELF_MARGIN = 0.005     # m: the self-collision margin (neighbours-but-one sit 7-8 mm apart)
+#: uncertified items after which a state becomes the new anchor of the first-collision scan
+REANCHOR = 4
 
 
 def body_class(capsule: Capsule, prefix: str) -> str:
@@ -188,6 +191,7 @@ class CollisionModel:
                            and frozenset((self.classes[i], self.classes[j])) not in SELF_EXCLUDED]
         self.self_pair_names = [f'{self.classes[i]}-{self.classes[j]}' for i, j in self.self_pairs]
         self.cylinders: list[VerticalCylinder] = []
+        self._arrays: _Compiled | None = None
         plate = cell.mount_plate.size
         base_in_table = self.table2base[:3, 3]
         self.cylinders.append(VerticalCylinder(
@@ -202,6 +206,7 @@ class CollisionModel:
         table2glass = self.table2base @ base2glass
         x, y, z = table2glass[:3, 3]
         self.cylinders = [c for c in self.cylinders if c.name != 'glass']
+        self._arrays = None
         bottom = float(z - g.bottom_thickness - g.stand_height)          # its stand
         # hollow, open at the top: a neck over the opening is clear of it; humans pour with
         # the neck just over the rim, hence the small margin
@@ -226,87 +231,71 @@ class CollisionModel:
         obstacles with their own margin are shifted so that ``clearance < margin`` collides."""
         return self._clearance(*self.segments(np.atleast_2d(q)))
 
-    def first_collisions(self, paths: list[Array], every: int = 8,
-                         batch: int = 5000) -> list[int]:
+    def first_collisions(self, paths: list[Array], reanchor: int = REANCHOR) -> list[int]:
         """Index of the first colliding state of each joint path (m_i, 6), -1 where none:
-        exactly :meth:`colliding` on every state, computed on fewer, for paths of about
-        ``batch`` states at a time (bounds the memory; larger batches are no faster).
+        exactly :meth:`colliding` on every state, computed on fewer (compiled,
+        :func:`_first_hits`).
 
-        The capsule end points of all states are computed (cheap), the distances only on
-        every ``every``-th state of a path (and its last). A state in between is certified
-        free when twice the largest move of any capsule end point from a neighbouring checked
-        state is below that state's clearance above the margin: no point of a capsule (a
-        segment swept by a ball) moves more than its ends, and each distance, to an obstacle
-        or between two moving capsules, changes by at most the moves of the two. Obstacles
-        (table, each cylinder) are certified a group at a time, self-collisions a pair at a
-        time: some pair of the hand and the bottle is always close, most others never. Only
-        what is not certified so gets its distances computed too.
+        The states of a path are taken in order, and each stops the path's scan when it
+        collides. Every distance (a capsule to the table or a cylinder, a pair of capsules)
+        is computed at an anchor state; a later state is certified free of an item when the
+        item's surface distance above its threshold at the anchor exceeds how far the
+        capsules moved since (the largest move of either end point of each: no point of a
+        capsule, a segment swept by a ball, moves more than its ends, and each distance
+        changes by at most the moves of the two). Only the items not certified so get their
+        distances computed; when more than ``reanchor`` of them needed it, the state becomes
+        the new anchor (-1: every state is an anchor, every distance computed).
         """
-        out: list[int] = []
-        group: list[Array] = []
-        size = 0
-        for path in list(paths) + [None]:
-            if path is None or (group and size + len(path) > batch):
-                if group:
-                    out += self._first_collisions(group, every)
-                group, size = [], 0
-            if path is not None:
-                group.append(path)
-                size += len(path)
-        return out
+        if not len(paths):
+            return []
+        m = self._compiled()
+        lengths = np.array([len(path) for path in paths])
+        offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+        q = np.ascontiguousarray(np.concatenate(paths), dtype=float)
+        hits = _first_hits(q, offsets, m.root, m.parent, m.origin, m.axis, m.joint, m.link,
+                           m.ends, m.radius, m.kind, m.first, m.second, m.threshold,
+                           m.cylinders, int(reanchor))
+        return [int(h) for h in hits]
 
-    def _first_collisions(self, paths: list[Array], every: int) -> list[int]:
-        """:meth:`first_collisions` of paths taken together."""
-        lengths = [len(p) for p in paths]
-        a, b, r = self.segments(np.concatenate(paths))
-        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
-        local = np.concatenate([np.arange(n) for n in lengths])
-        owner = np.repeat(np.arange(len(paths)), lengths)
-        ends = (starts + np.array(lengths) - 1)[owner]
-        anchor = (local % every == 0) | (np.arange(len(local)) == ends)
-        index = np.flatnonzero(anchor)
-        # the checked states on either side of every state (the same path)
-        prev = np.maximum.accumulate(np.where(anchor, np.arange(len(local)), 0))
-        after = np.where(anchor, np.arange(len(local)), len(local))
-        nxt = np.minimum(np.minimum.accumulate(after[::-1])[::-1], len(local) - 1)
-        rest = np.flatnonzero(~anchor)
-
-        def moved(to: Array) -> Array:
-            """How far each capsule's ends moved from states ``to`` (len(rest), c)."""
-            return np.maximum(np.linalg.norm(a[rest] - a[to], axis=-1),
-                              np.linalg.norm(b[rest] - b[to], axis=-1))
-        moved_prev, moved_next = moved(prev[rest]), moved(nxt[rest])
-        hit = np.zeros(len(local), dtype=bool)
-        # obstacles (table, each cylinder): a group at a time, by the largest move
-        for group in range(len(self._groups()) - 1):
-            slack = np.full(len(local), np.nan)
-            slack[index] = self._group_clearance(group, a[index], b[index], r)[0] - self.margin
-            certified = ((moved_prev.max(axis=1) < slack[prev[rest]])
-                         | (moved_next.max(axis=1) < slack[nxt[rest]]))
-            unknown = rest[~certified]
-            if len(unknown):
-                slack[unknown] = (self._group_clearance(group, a[unknown], b[unknown], r)[0]
-                                  - self.margin)
-            hit |= np.nan_to_num(slack, nan=1.0) < 0
-        # self pairs: a pair at a time, by the moves of its two capsules (some pair of the
-        # hand and the bottle is always close, most others never)
-        i, j = np.array(self.self_pairs).T
-        pair_slack = np.full((len(local), len(i)), np.nan)
-        pair_slack[index] = self.self_distances(a[index], b[index], r) - SELF_MARGIN
-        certified = ((moved_prev[:, i] + moved_prev[:, j] < pair_slack[prev[rest]])
-                     | (moved_next[:, i] + moved_next[:, j] < pair_slack[nxt[rest]]))
-        state, pair = np.nonzero(~certified)
-        if len(state):
-            at = rest[state]
-            d = (segment_distance(a[at, i[pair]], b[at, i[pair]], a[at, j[pair]], b[at, j[pair]])
-                 - r[i[pair]] - r[j[pair]] - SELF_MARGIN)
-            np.logical_or.at(hit, at, d < 0)
-        hit[index] |= pair_slack[index].min(axis=1) < 0
-        out = []
-        for start, n in zip(starts, lengths):
-            own = hit[start:start + n]
-            out.append(int(np.argmax(own)) if own.any() else -1)
-        return out
+    def _compiled(self) -> _Compiled:
+        """The model as the arrays of :func:`_first_hits` (built once per glass)."""
+        if self._arrays is not None:
+            return self._arrays
+        index = {name: k for k, name in enumerate(self.kin.joint_names)}
+        slots = {self.kin.base: 0}
+        parent, origin, axis, joint = [], [], [], []
+        for link in self.links:
+            for step in self.kin.tree.chain(self.kin.base, link):
+                if step.child in slots:
+                    continue
+                turns = step.kind != 'fixed' and step.name in index  # the fingers stay at 0
+                parent.append(slots[step.parent])
+                origin.append(step.origin.matrix() if turns else step.transform(0.0))
+                direction = np.asarray(step.axis, dtype=float)
+                axis.append(direction / np.linalg.norm(direction))
+                joint.append(index[step.name] if turns else -1)
+                slots[step.child] = len(slots)
+        # (kind, capsule, other capsule or cylinder, threshold) of every distance checked
+        items: list[tuple[int, int, int, float]] = []
+        for i in self.moving:
+            items.append((_TABLE, i, 0, self.margin))
+            items += [(_HOLLOW if cyl.inner_radius > 0 else _SOLID, i, y, cyl.margin)
+                      for y, cyl in enumerate(self.cylinders)
+                      if self.capsules[i].link not in cyl.ignore]
+        items += [(_PAIR, i, j, SELF_MARGIN) for i, j in self.self_pairs]
+        kind, first, second, threshold = zip(*items)
+        cylinders = [[c.x, c.y, c.radius, c.bottom, c.top, c.inner_radius, c.floor]
+                     for c in self.cylinders]
+        self._arrays = _Compiled(
+            self.table2base.copy(), np.array(parent, dtype=np.int64),
+            np.array(origin).reshape(-1, 4, 4), np.array(axis).reshape(-1, 3),
+            np.array(joint, dtype=np.int64),
+            np.array([slots[c.link] for c in self.capsules], dtype=np.int64),
+            np.array([[c.a, c.b] for c in self.capsules]), self._radii.copy(),
+            np.array(kind, dtype=np.int64), np.array(first, dtype=np.int64),
+            np.array(second, dtype=np.int64), np.array(threshold),
+            np.array(cylinders).reshape(-1, 7))
+        return self._arrays
 
     def _groups(self) -> list[str]:
         """The names of the distance groups: the table, each cylinder, the self pairs."""
@@ -363,3 +352,203 @@ class CollisionModel:
     def colliding(self, q: Array) -> Mask:
         """Mask (m,) of configurations closer than the margin to something."""
         return self.clearance(q)[0] < self.margin
+
+
+# -- the compiled first-collision scan -------------------------------------------------------
+
+#: item kinds of the compiled scan: a capsule against the table, a solid upright cylinder,
+#: a hollow one (a glass), or another capsule
+_TABLE, _SOLID, _HOLLOW, _PAIR = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class _Compiled:
+    """The collision model as arrays for :func:`_first_hits` (built by
+    :meth:`CollisionModel._compiled`); frames are in the table frame."""
+
+    root: Array           # (4, 4) table2base
+    parent: Index         # (f,) frame slot each FK step starts from (slot 0: the root)
+    origin: Array         # (f, 4, 4) the step's fixed transform
+    axis: Array           # (f, 3) its rotation axis (unit)
+    joint: Index          # (f,) arm joint index of its rotation, -1: none (fixed)
+    link: Index           # (c,) frame slot of each capsule
+    ends: Array           # (c, 2, 3) capsule ends in their link frame
+    radius: Array         # (c,)
+    kind: Index           # (items,) _TABLE .. _PAIR
+    first: Index          # (items,) capsule
+    second: Index         # (items,) the other capsule (_PAIR) or the cylinder
+    threshold: Array      # (items,) m: the item collides below this surface distance
+    cylinders: Array      # (y, 7) x, y, radius, bottom, top, inner radius, floor
+
+
+@njit(cache=True)
+def _segment_distance(p1: Array, q1: Array, p2: Array, q2: Array) -> float:
+    """Shortest distance between segments p1-q1 and p2-q2 (3,) (Ericson 5.1.9), the same
+    clamping as :func:`segment_distance`."""
+    a = e = f = c = b = 0.0
+    for m in range(3):
+        d1, d2, r = q1[m] - p1[m], q2[m] - p2[m], p1[m] - p2[m]
+        a += d1 * d1
+        e += d2 * d2
+        f += d2 * r
+        c += d1 * r
+        b += d1 * d2
+    denom = a * e - b * b
+    eps = 1e-12
+    s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > eps else 0.0
+    t = (b * s + f) / e if e > eps else 0.0
+    if t < 0:
+        s = min(max(-c / a, 0.0), 1.0) if a > eps else 0.0
+    elif t > 1:
+        s = min(max((b - c) / a, 0.0), 1.0) if a > eps else 0.0
+    t = min(max(t, 0.0), 1.0)
+    total = 0.0
+    for m in range(3):
+        diff = (p1[m] + (q1[m] - p1[m]) * s) - (p2[m] + (q2[m] - p2[m]) * t)
+        total += diff * diff
+    return np.sqrt(total)
+
+
+@njit(cache=True)
+def _hollow(a: Array, b: Array, cyl: Array) -> float:
+    """:func:`_hollow_distance` of one segment a-b (3,) to the glass ``cyl`` (7,)."""
+    x, y, outer, bottom, top, inner, floor = cyl[0], cyl[1], cyl[2], cyl[3], cyl[4], cyl[5], cyl[6]
+    best = np.inf
+    for k in range(9):
+        s = k / 8.0
+        px = a[0] + (b[0] - a[0]) * s
+        py = a[1] + (b[1] - a[1]) * s
+        z = a[2] + (b[2] - a[2]) * s
+        radial = np.hypot(px - x, py - y)
+        wall = np.hypot(max(inner - radial, 0.0, radial - outer), max(bottom - z, 0.0, z - top))
+        solid = np.hypot(max(radial - outer, 0.0), max(bottom - z, 0.0, z - floor))
+        best = min(best, wall, solid)
+    return best
+
+
+@njit(cache=True)
+def _slack(model_kind: Index, first: Index, second: Index, threshold: Array, radius: Array,
+           cylinders: Array, item: int, A: Array, B: Array, axis_a: Array, axis_b: Array
+           ) -> float:
+    """Surface distance minus threshold of one item at capsule ends A, B (c, 3): < 0
+    collides."""
+    i, kind = first[item], model_kind[item]
+    if kind == _TABLE:
+        d = min(A[i, 2], B[i, 2]) - radius[i]
+    elif kind == _PAIR:
+        j = second[item]
+        d = _segment_distance(A[i], B[i], A[j], B[j]) - radius[i] - radius[j]
+    else:
+        cyl = cylinders[second[item]]
+        if kind == _HOLLOW:
+            d = _hollow(A[i], B[i], cyl) - radius[i]
+        else:
+            axis_a[0], axis_a[1], axis_a[2] = cyl[0], cyl[1], cyl[3]
+            axis_b[0], axis_b[1], axis_b[2] = cyl[0], cyl[1], cyl[4]
+            d = _segment_distance(A[i], B[i], axis_a, axis_b) - radius[i] - cyl[2]
+    return d - threshold[item]
+
+
+@njit(cache=True)
+def _capsule_ends(q: Array, root: Array, parent: Index, origin: Array, axis: Array,
+                  joint: Index, link: Index, ends: Array, frames: Array, A: Array,
+                  B: Array) -> None:
+    """Capsule ends A, B (c, 3) in the table frame at joint state q (6,); ``frames``
+    (f + 1, 3, 4) is scratch space (the rigid transforms' top rows). Indexed element by
+    element: array views cost more than the arithmetic here."""
+    for r in range(3):
+        for col in range(4):
+            frames[0, r, col] = root[r, col]
+    local = np.empty((3, 4))
+    for f in range(parent.shape[0]):
+        if joint[f] >= 0:
+            # origin @ R(axis, q), R = I + s K + (1 - c) K^2 (Rodrigues)
+            ux, uy, uz = axis[f, 0], axis[f, 1], axis[f, 2]
+            angle = q[joint[f]]
+            s, c = np.sin(angle), np.cos(angle)
+            v = 1.0 - c
+            r00, r01, r02 = c + ux * ux * v, ux * uy * v - uz * s, ux * uz * v + uy * s
+            r10, r11, r12 = uy * ux * v + uz * s, c + uy * uy * v, uy * uz * v - ux * s
+            r20, r21, r22 = uz * ux * v - uy * s, uz * uy * v + ux * s, c + uz * uz * v
+            for r in range(3):
+                o0, o1, o2 = origin[f, r, 0], origin[f, r, 1], origin[f, r, 2]
+                local[r, 0] = o0 * r00 + o1 * r10 + o2 * r20
+                local[r, 1] = o0 * r01 + o1 * r11 + o2 * r21
+                local[r, 2] = o0 * r02 + o1 * r12 + o2 * r22
+                local[r, 3] = origin[f, r, 3]
+        else:
+            for r in range(3):
+                for col in range(4):
+                    local[r, col] = origin[f, r, col]
+        up = parent[f]
+        for r in range(3):
+            p0, p1, p2 = frames[up, r, 0], frames[up, r, 1], frames[up, r, 2]
+            for col in range(3):
+                frames[f + 1, r, col] = p0 * local[0, col] + p1 * local[1, col] + p2 * local[2, col]
+            frames[f + 1, r, 3] = (p0 * local[0, 3] + p1 * local[1, 3] + p2 * local[2, 3]
+                                   + frames[up, r, 3])
+    for i in range(link.shape[0]):
+        k = link[i]
+        for r in range(3):
+            A[i, r] = (frames[k, r, 0] * ends[i, 0, 0] + frames[k, r, 1] * ends[i, 0, 1]
+                       + frames[k, r, 2] * ends[i, 0, 2] + frames[k, r, 3])
+            B[i, r] = (frames[k, r, 0] * ends[i, 1, 0] + frames[k, r, 1] * ends[i, 1, 1]
+                       + frames[k, r, 2] * ends[i, 1, 2] + frames[k, r, 3])
+
+
+@njit(cache=True)
+def _first_hits(q: Array, offsets: Index, root: Array, parent: Index, origin: Array,
+                axis: Array, joint: Index, link: Index, ends: Array, radius: Array,
+                kind: Index, first: Index, second: Index, threshold: Array,
+                cylinders: Array, reanchor: int) -> Index:
+    """The first colliding state of each path (states ``offsets[p]`` to ``offsets[p + 1]``
+    - 1 of q (m, 6)), -1 where none; see :meth:`CollisionModel.first_collisions`."""
+    c, items = link.shape[0], kind.shape[0]
+    frames = np.empty((parent.shape[0] + 1, 3, 4))
+    A, B = np.empty((c, 3)), np.empty((c, 3))
+    anchor_a, anchor_b = np.empty((c, 3)), np.empty((c, 3))
+    anchor_slack = np.empty(items)
+    move = np.empty(c)
+    axis_a, axis_b = np.empty(3), np.empty(3)
+    out = np.full(offsets.shape[0] - 1, -1, dtype=np.int64)
+    for p in range(offsets.shape[0] - 1):
+        anchored = False
+        for s in range(offsets[p], offsets[p + 1]):
+            _capsule_ends(q[s], root, parent, origin, axis, joint, link, ends, frames, A, B)
+            uncertain = 0
+            hit = False
+            if anchored:
+                for i in range(c):
+                    da = db = 0.0
+                    for m in range(3):
+                        da += (A[i, m] - anchor_a[i, m]) ** 2
+                        db += (B[i, m] - anchor_b[i, m]) ** 2
+                    move[i] = np.sqrt(max(da, db))
+                for item in range(items):
+                    bound = move[first[item]] + (move[second[item]] if kind[item] == _PAIR
+                                                 else 0.0)
+                    if anchor_slack[item] - bound > 0:
+                        continue                 # certified free: no point moved that far
+                    uncertain += 1
+                    if _slack(kind, first, second, threshold, radius, cylinders, item, A, B,
+                              axis_a, axis_b) < 0:
+                        hit = True
+                        break
+            if hit:
+                out[p] = s - offsets[p]
+                break
+            if not anchored or uncertain > reanchor:
+                # a new anchor: every distance at this state
+                for item in range(items):
+                    anchor_slack[item] = _slack(kind, first, second, threshold, radius,
+                                                cylinders, item, A, B, axis_a, axis_b)
+                    if anchor_slack[item] < 0:
+                        hit = True
+                        break
+                if hit:
+                    out[p] = s - offsets[p]
+                    break
+                anchor_a[:] = A
+                anchor_b[:] = B
+                anchored = True
+    return out
