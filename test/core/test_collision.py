@@ -129,8 +129,9 @@ def test_first_collisions_equal_the_state_by_state_check(model, cell):
         paths.append(q0 + steps * direction / np.linalg.norm(direction))
     exact = []
     for path in paths:
-        hit = model.colliding(path)
+        hit = model.clearance(path)[0] < model.margin          # the vectorised distances
         exact.append(int(np.argmax(hit)) if hit.any() else -1)
+        assert np.array_equal(model.colliding(path), hit)
     assert 5 < sum(e > 0 for e in exact) < 35                 # both kinds are there
     assert model.first_collisions(paths) == exact                  # anchors as needed
     assert model.first_collisions(paths, reanchor=-1) == exact     # every state an anchor

@@ -17,7 +17,7 @@ from numba import njit
 
 from .cell import Cell
 from .geometry import Array, Index, Mask, invert_transform
-from .kinematics import UR5Kinematics
+from .kinematics import UR5Kinematics, frames_at
 from .robot_model import Shape, Tree
 
 __all__ = ['Capsule', 'VerticalCylinder', 'CollisionModel', 'segment_distance', 'body_class',
@@ -248,33 +248,22 @@ class CollisionModel:
         """
         if not len(paths):
             return []
-        m = self._compiled()
         lengths = np.array([len(path) for path in paths])
-        offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-        q = np.ascontiguousarray(np.concatenate(paths), dtype=float)
-        hits = _first_hits(q, offsets, m.root, m.parent, m.origin, m.axis, m.joint, m.link,
-                           m.ends, m.radius, m.kind, m.first, m.second, m.threshold,
-                           m.cylinders, int(reanchor))
-        return [int(h) for h in hits]
+        offsets = np.concatenate([[0], np.cumsum(lengths)])
+        return [int(h) for h in self._first_hits(np.concatenate(paths), offsets, reanchor)]
+
+    def _first_hits(self, q: Array, offsets: Array, reanchor: int) -> Index:
+        m = self._compiled()
+        return _first_hits(np.ascontiguousarray(q, dtype=float),
+                           np.asarray(offsets, dtype=np.int64), m.root, m.parent, m.origin,
+                           m.axis, m.joint, m.link, m.ends, m.radius, m.kind, m.first,
+                           m.second, m.threshold, m.cylinders, int(reanchor))
 
     def _compiled(self) -> _Compiled:
         """The model as the arrays of :func:`_first_hits` (built once per glass)."""
         if self._arrays is not None:
             return self._arrays
-        index = {name: k for k, name in enumerate(self.kin.joint_names)}
-        slots = {self.kin.base: 0}
-        parent, origin, axis, joint = [], [], [], []
-        for link in self.links:
-            for step in self.kin.tree.chain(self.kin.base, link):
-                if step.child in slots:
-                    continue
-                turns = step.kind != 'fixed' and step.name in index  # the fingers stay at 0
-                parent.append(slots[step.parent])
-                origin.append(step.origin.matrix() if turns else step.transform(0.0))
-                direction = np.asarray(step.axis, dtype=float)
-                axis.append(direction / np.linalg.norm(direction))
-                joint.append(index[step.name] if turns else -1)
-                slots[step.child] = len(slots)
+        program = self.kin.program(self.links)
         # (kind, capsule, other capsule or cylinder, threshold) of every distance checked
         items: list[tuple[int, int, int, float]] = []
         for i in self.moving:
@@ -287,10 +276,9 @@ class CollisionModel:
         cylinders = [[c.x, c.y, c.radius, c.bottom, c.top, c.inner_radius, c.floor]
                      for c in self.cylinders]
         self._arrays = _Compiled(
-            self.table2base.copy(), np.array(parent, dtype=np.int64),
-            np.array(origin).reshape(-1, 4, 4), np.array(axis).reshape(-1, 3),
-            np.array(joint, dtype=np.int64),
-            np.array([slots[c.link] for c in self.capsules], dtype=np.int64),
+            self.table2base.copy(), program.parent, program.origin, program.axis,
+            program.joint, np.array([program.slots[c.link] for c in self.capsules],
+                                    dtype=np.int64),
             np.array([[c.a, c.b] for c in self.capsules]), self._radii.copy(),
             np.array(kind, dtype=np.int64), np.array(first, dtype=np.int64),
             np.array(second, dtype=np.int64), np.array(threshold),
@@ -350,8 +338,11 @@ class CollisionModel:
         return f'self ({self.self_pair_names[pair]})'
 
     def colliding(self, q: Array) -> Mask:
-        """Mask (m,) of configurations closer than the margin to something."""
-        return self.clearance(q)[0] < self.margin
+        """Mask (m,) of configurations (q (m, 6)) closer than the margin to something: the
+        compiled scan with every state a path of its own (each stops at its first item in
+        collision); the same decision as ``clearance(q)[0] < margin``."""
+        q = np.atleast_2d(q)
+        return self._first_hits(q, np.arange(len(q) + 1), -1) == 0
 
 
 # -- the compiled first-collision scan -------------------------------------------------------
@@ -454,39 +445,8 @@ def _capsule_ends(q: Array, root: Array, parent: Index, origin: Array, axis: Arr
                   joint: Index, link: Index, ends: Array, frames: Array, A: Array,
                   B: Array) -> None:
     """Capsule ends A, B (c, 3) in the table frame at joint state q (6,); ``frames``
-    (f + 1, 3, 4) is scratch space (the rigid transforms' top rows). Indexed element by
-    element: array views cost more than the arithmetic here."""
-    for r in range(3):
-        for col in range(4):
-            frames[0, r, col] = root[r, col]
-    local = np.empty((3, 4))
-    for f in range(parent.shape[0]):
-        if joint[f] >= 0:
-            # origin @ R(axis, q), R = I + s K + (1 - c) K^2 (Rodrigues)
-            ux, uy, uz = axis[f, 0], axis[f, 1], axis[f, 2]
-            angle = q[joint[f]]
-            s, c = np.sin(angle), np.cos(angle)
-            v = 1.0 - c
-            r00, r01, r02 = c + ux * ux * v, ux * uy * v - uz * s, ux * uz * v + uy * s
-            r10, r11, r12 = uy * ux * v + uz * s, c + uy * uy * v, uy * uz * v - ux * s
-            r20, r21, r22 = uz * ux * v - uy * s, uz * uy * v + ux * s, c + uz * uz * v
-            for r in range(3):
-                o0, o1, o2 = origin[f, r, 0], origin[f, r, 1], origin[f, r, 2]
-                local[r, 0] = o0 * r00 + o1 * r10 + o2 * r20
-                local[r, 1] = o0 * r01 + o1 * r11 + o2 * r21
-                local[r, 2] = o0 * r02 + o1 * r12 + o2 * r22
-                local[r, 3] = origin[f, r, 3]
-        else:
-            for r in range(3):
-                for col in range(4):
-                    local[r, col] = origin[f, r, col]
-        up = parent[f]
-        for r in range(3):
-            p0, p1, p2 = frames[up, r, 0], frames[up, r, 1], frames[up, r, 2]
-            for col in range(3):
-                frames[f + 1, r, col] = p0 * local[0, col] + p1 * local[1, col] + p2 * local[2, col]
-            frames[f + 1, r, 3] = (p0 * local[0, 3] + p1 * local[1, 3] + p2 * local[2, 3]
-                                   + frames[up, r, 3])
+    (f + 1, 3, 4) is scratch space for :func:`~tams_pour.core.kinematics.frames_at`."""
+    frames_at(q, root, parent, origin, axis, joint, frames)
     for i in range(link.shape[0]):
         k = link[i]
         for r in range(3):

@@ -33,7 +33,8 @@ from .cell import DH, ArmLimits, Cell, cell_tree
 from .geometry import Array, Index, Mask, check_transform, invert_transform
 from .robot_model import Joint, Tree
 
-__all__ = ['IKSolutions', 'UR5Kinematics', 'NO_SOLUTION_REASONS', 'arrange_branches']
+__all__ = ['IKSolutions', 'UR5Kinematics', 'NO_SOLUTION_REASONS', 'arrange_branches',
+           'ChainProgram', 'frames_at']
 
 TWO_PI = 2 * np.pi
 ALPHA = (np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0)
@@ -311,6 +312,76 @@ def arrange_branches(q: Array, valid: Mask, reason: Index, seeds: Array,
     return IKSolutions(out, count, why)
 
 
+@dataclass(frozen=True)
+class ChainProgram:
+    """The joints down to some links of the tree as arrays for :func:`frames_at`: step f
+    computes frame slot f + 1 from slot ``parent[f]`` (slot 0: the root), by its fixed
+    ``origin`` (f, 4, 4) and, where ``joint[f]`` >= 0, the rotation about ``axis`` (f, 3)
+    by that arm joint; ``slots`` gives each link's slot."""
+
+    parent: Index
+    origin: Array
+    axis: Array
+    joint: Index
+    slots: dict
+
+
+@njit(cache=True)
+def frames_at(q: Array, root: Array, parent: Index, origin: Array, axis: Array,
+              joint: Index, frames: Array) -> None:
+    """The frames of a :class:`ChainProgram` at joint state q (6,) rad into ``frames``
+    (f + 1, 3, 4), the top rows of rigid transforms, slot 0 = ``root`` (4, 4). Indexed
+    element by element: array views cost more than the arithmetic here."""
+    for r in range(3):
+        for col in range(4):
+            frames[0, r, col] = root[r, col]
+    local = np.empty((3, 4))
+    for f in range(parent.shape[0]):
+        if joint[f] >= 0:
+            # origin @ R(axis, q), R = I + s K + (1 - c) K^2 (Rodrigues)
+            ux, uy, uz = axis[f, 0], axis[f, 1], axis[f, 2]
+            angle = q[joint[f]]
+            s, c = np.sin(angle), np.cos(angle)
+            v = 1.0 - c
+            r00, r01, r02 = c + ux * ux * v, ux * uy * v - uz * s, ux * uz * v + uy * s
+            r10, r11, r12 = uy * ux * v + uz * s, c + uy * uy * v, uy * uz * v - ux * s
+            r20, r21, r22 = uz * ux * v - uy * s, uz * uy * v + ux * s, c + uz * uz * v
+            for r in range(3):
+                o0, o1, o2 = origin[f, r, 0], origin[f, r, 1], origin[f, r, 2]
+                local[r, 0] = o0 * r00 + o1 * r10 + o2 * r20
+                local[r, 1] = o0 * r01 + o1 * r11 + o2 * r21
+                local[r, 2] = o0 * r02 + o1 * r12 + o2 * r22
+                local[r, 3] = origin[f, r, 3]
+        else:
+            for r in range(3):
+                for col in range(4):
+                    local[r, col] = origin[f, r, col]
+        up = parent[f]
+        for r in range(3):
+            p0, p1, p2 = frames[up, r, 0], frames[up, r, 1], frames[up, r, 2]
+            for col in range(3):
+                frames[f + 1, r, col] = p0 * local[0, col] + p1 * local[1, col] + p2 * local[2, col]
+            frames[f + 1, r, 3] = (p0 * local[0, 3] + p1 * local[1, 3] + p2 * local[2, 3]
+                                   + frames[up, r, 3])
+
+
+@njit(cache=True)
+def _fk_many(q: Array, root: Array, parent: Index, origin: Array, axis: Array,
+             joint: Index, slots: Index) -> Array:
+    """Transforms (m, l, 4, 4) of the frames ``slots`` (l,) at joint states q (m, 6)."""
+    m, n = q.shape[0], slots.shape[0]
+    out = np.zeros((m, n, 4, 4))
+    frames = np.empty((parent.shape[0] + 1, 3, 4))
+    for i in range(m):
+        frames_at(q[i], root, parent, origin, axis, joint, frames)
+        for k in range(n):
+            for r in range(3):
+                for col in range(4):
+                    out[i, k, r, col] = frames[slots[k], r, col]
+            out[i, k, 3, 3] = 1.0
+    return out
+
+
 class UR5Kinematics:
     """FK of any link of the UR5 chain and IK of links fixed to the last wrist.
 
@@ -339,6 +410,7 @@ class UR5Kinematics:
         self._dh2base = invert_transform(self._base2dh)
         self._wrist2flange = tree.fixed_transform(self._wrist, dh_flange)
         self._chains: dict[str, list[Joint]] = {}
+        self._programs: dict[tuple, ChainProgram] = {}
         self._tips: dict[str, Array] = {}
 
     @classmethod
@@ -361,36 +433,53 @@ class UR5Kinematics:
             raise ValueError(f'{name}: contains NaN or infinite values')
         return q
 
+    def program(self, links, fingers_at_zero: bool = True) -> ChainProgram:
+        """The :class:`ChainProgram` of the frames of ``links``: joints that are not arm
+        joints (the fingers) at their zero position, or (``fingers_at_zero`` False) a
+        ValueError naming the link that depends on one."""
+        key = (tuple(links), fingers_at_zero)
+        if key in self._programs:
+            return self._programs[key]
+        index = {name: i for i, name in enumerate(self.joint_names)}
+        slots = {self.base: 0}
+        parent, origin, axis, joint = [], [], [], []
+        for link in links:
+            for step in self._chain(link):
+                if step.child in slots:
+                    continue
+                turns = step.kind != 'fixed' and step.name in index
+                if step.kind != 'fixed' and not turns and not fingers_at_zero:
+                    raise ValueError(f'{link} depends on {step.name}, which is not an arm joint')
+                parent.append(slots[step.parent])
+                origin.append(step.origin.matrix() if turns else step.transform(0.0))
+                direction = np.asarray(step.axis, dtype=float)
+                axis.append(direction / np.linalg.norm(direction))
+                joint.append(index[step.name] if turns else -1)
+                slots[step.child] = len(slots)
+        program = ChainProgram(np.array(parent, dtype=np.int64), np.array(origin).reshape(-1, 4, 4),
+                               np.array(axis).reshape(-1, 3), np.array(joint, dtype=np.int64),
+                               slots)
+        self._programs[key] = program
+        return program
+
+    def _frames(self, q: Array, links, fingers_at_zero: bool) -> Array:
+        """base2link (..., l, 4, 4) of ``links`` at joint positions q (..., 6) (compiled)."""
+        program = self.program(links, fingers_at_zero)
+        flat = np.ascontiguousarray(q.reshape(-1, 6), dtype=float)
+        out = _fk_many(flat, np.eye(4), program.parent, program.origin, program.axis,
+                       program.joint, np.array([program.slots[k] for k in links], dtype=np.int64))
+        return out.reshape(q.shape[:-1] + (len(links), 4, 4))
+
     def fk(self, q: ArrayLike, link: str = 's_model_tool0') -> Array:
         """base2link, shape (..., 4, 4), of joint positions ``q`` (..., 6) in rad."""
-        q = self.check_q(q)
-        T = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))
-        index = {name: i for i, name in enumerate(self.joint_names)}
-        for joint in self._chain(link):
-            if joint.kind == 'fixed':
-                T = T @ joint.transform()
-            else:
-                if joint.name not in index:
-                    raise ValueError(f'{link} depends on {joint.name}, which is not an arm joint')
-                T = T @ joint.transform(q[..., index[joint.name]])
-        return T
+        return self._frames(self.check_q(q), (link,), fingers_at_zero=False)[..., 0, :, :]
 
     def fk_all(self, q: ArrayLike, links) -> dict[str, Array]:
-        """base2link (..., 4, 4) of several links in one pass down the tree."""
-        q = self.check_q(q)
-        index = {name: i for i, name in enumerate(self.joint_names)}
-        done: dict[str, Array] = {self.base: np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))}
-        for link in links:
-            for joint in self._chain(link):
-                if joint.child in done:
-                    continue
-                parent = done[joint.parent]
-                if joint.kind == 'fixed' or joint.name not in index:
-                    # joints that are not arm joints (the fingers) at their zero position
-                    done[joint.child] = parent @ joint.transform(0.0)
-                else:
-                    done[joint.child] = parent @ joint.transform(q[..., index[joint.name]])
-        return {link: done[link] for link in links}
+        """base2link (..., 4, 4) of several links in one pass down the tree (joints that are
+        not arm joints, the fingers, at their zero position)."""
+        links = tuple(links)
+        frames = self._frames(self.check_q(q), links, fingers_at_zero=True)
+        return {link: frames[..., k, :, :] for k, link in enumerate(links)}
 
     def flange2link(self, link: str) -> Array:
         """DH frame 6 to ``link`` (4, 4); ``link`` must be rigidly attached to the last wrist."""
