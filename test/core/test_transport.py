@@ -6,9 +6,10 @@ from tams_pour.core.transport import edge, rrt_connect, shortcut, straight_path
 
 
 def box_free(q):
-    """A wall: joints 0 and 1 may not both be within 0.4 rad of 0 (a square obstacle)."""
+    """A wall: joints 0 and 1 may not both be within 0.4 rad of 0 (a square obstacle); True
+    when no state of the path q (m, 6) is in it."""
     q = np.atleast_2d(q)
-    return ~((np.abs(q[:, 0]) < 0.4) & (np.abs(q[:, 1]) < 0.4))
+    return not np.any((np.abs(q[:, 0]) < 0.4) & (np.abs(q[:, 1]) < 0.4))
 
 
 def test_edges_are_fine_enough_and_end_exactly():
@@ -27,7 +28,7 @@ def test_rrt_connect_goes_around_what_the_straight_line_hits():
     assert path is not None
     assert np.array_equal(path[0], a) and np.array_equal(path[-1], b)
     for p, q in zip(path[:-1], path[1:]):                     # every edge is free
-        assert box_free(edge(p, q)).all()
+        assert box_free(edge(p, q))
     # the same generator state gives the same path
     again = rrt_connect(a, b, box_free, np.full(6, -2.0), np.full(6, 2.0),
                         np.random.default_rng(3), Deadline.never())
@@ -36,7 +37,7 @@ def test_rrt_connect_goes_around_what_the_straight_line_hits():
 
 def test_shortcut_keeps_the_ends_and_drops_needless_vertices():
     path = [np.zeros(6) + k * 0.1 for k in range(6)]          # a straight line, in pieces
-    short = shortcut(path, lambda q: np.ones(len(np.atleast_2d(q)), dtype=bool),
+    short = shortcut(path, lambda q: True,
                      np.random.default_rng(0))
     assert np.array_equal(short[0], path[0]) and np.array_equal(short[-1], path[-1])
     assert len(short) < len(path)

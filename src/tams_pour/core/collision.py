@@ -252,7 +252,8 @@ class CollisionModel:
         offsets = np.concatenate([[0], np.cumsum(lengths)])
         return [int(h) for h in self._first_hits(np.concatenate(paths), offsets, reanchor)]
 
-    def _first_hits(self, q: Array, offsets: Array, reanchor: int) -> Index:
+    def _first_hits(self, q: Array, offsets: np.ndarray, reanchor: int) -> Index:
+        """:func:`_first_hits` of this model: states q (m, 6), path p from offsets[p]."""
         m = self._compiled()
         return _first_hits(np.ascontiguousarray(q, dtype=float),
                            np.asarray(offsets, dtype=np.int64), m.root, m.parent, m.origin,

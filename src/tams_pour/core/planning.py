@@ -321,12 +321,15 @@ class Pourer:
 
     # -- constraints ----------------------------------------------------------------------------
 
-    def transport_ok(self, q: Array, tolerance: float, max_height: float) -> Mask:
-        """Mask (m,): bottle upright within ``tolerance`` rad of the table vertical, the tool
-        between the table top and ``max_height`` m above it, no collision (which keeps the
-        bottle itself clear of the table)."""
+    def transport_ok(self, q: Array, tolerance: float, max_height: float) -> bool:
+        """Every state of the joint path q (m, 6) has the bottle upright within ``tolerance``
+        rad of the table vertical, the tool between the table top and ``max_height`` m above
+        it, and no collision (which keeps the bottle itself clear of the table); collisions
+        by the path scan (:meth:`~tams_pour.core.collision.CollisionModel.first_collisions`),
+        only where the cheap constraints hold."""
         q = np.atleast_2d(q)
-        return self._upright_in_height(q, tolerance, max_height) & ~self.collision.colliding(q)
+        return bool(self._upright_in_height(q, tolerance, max_height).all()
+                    and self.collision.first_collisions([q])[0] < 0)
 
     def _upright_in_height(self, q: Array, tolerance: float | Array, max_height: float) -> Mask:
         """Mask (m,) of states q (m, 6): the transport constraints but collisions, with an
@@ -561,7 +564,7 @@ class Pourer:
         if violation is not None:
             raise PlanningError('timed plan breaks a limit: '
                                 f'{violation.message(self.kin.joint_names)}')
-        if self.collision.colliding(whole.q).any():
+        if self.collision.first_collisions([whole.q])[0] >= 0:
             raise PlanningError('the timed plan collides')
         human_t = segment.time
         human_mouth = (self.base2glass @ glass2mouth)[:, :3, 3]
@@ -591,7 +594,7 @@ class Pourer:
         start = (a, np.zeros(6), np.zeros(6))
         tolerance = self._transport_tolerance(a, b, params)
 
-        def ok(q: Array) -> Mask:
+        def ok(q: Array) -> bool:
             return self.transport_ok(q, tolerance, params.max_height)
         lower = np.maximum(self.cell.limits.lower, np.minimum(a, b) - 1.5)
         upper = np.minimum(self.cell.limits.upper, np.maximum(a, b) + 1.5)
@@ -608,7 +611,7 @@ class Pourer:
                                 deadline=deadline)
             except PlanningTimeError:
                 continue
-            if np.all(ok(timed.q)):
+            if ok(timed.q):
                 return timed
         return None
 

@@ -157,23 +157,16 @@ def max_path_speed(d1: Array, d2: Array, limits: ArmLimits) -> Array:
                           axis=1)
 
     alpha, beta = _joint_lines(d1, d2, limits.acceleration)
-
-    def admissible(x: Array) -> Array:
-        # the s'' intervals of the joints (constraints linear in s'' at fixed s'^2) must meet
-        low = np.max(-alpha + beta * x[:, None], axis=1)
-        high = np.min(alpha + beta * x[:, None], axis=1)
-        return low <= high
-    # the admissible set of (s'', s'^2) is a convex polygon holding (0, 0): its s'^2 range is
-    # an interval [0, x*]; bisection finds x* per sample
-    top = np.minimum(np.minimum(x_velocity, x_static), 1e6)
-    lo, hi = np.zeros_like(top), top.copy()
-    ok = admissible(hi)
-    lo[ok] = hi[ok]
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        good = admissible(mid)
-        lo, hi = np.where(good, mid, lo), np.where(good, hi, mid)
-    return np.sqrt(lo)
+    # the admissible set of (s'', s'^2 = x) is a convex polygon holding (0, 0): its x range is
+    # an interval [0, x*]. At fixed x each joint j allows s'' in [-alpha_j + beta_j x,
+    # alpha_j + beta_j x]; the intervals meet while every pair does, and the pair (j, k) with
+    # beta_j > beta_k stops meeting at x = (alpha_j + alpha_k) / (beta_j - beta_k)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        spread = beta[:, :, None] - beta[:, None, :]                       # (n, 6, 6)
+        crossing = np.where(spread > 0, (alpha[:, :, None] + alpha[:, None, :]) / spread,
+                            np.inf)
+    x = np.minimum(np.minimum(x_velocity, x_static), 1e6)
+    return np.sqrt(np.minimum(x, crossing.reshape(len(x), -1).min(axis=1)))
 
 
 def _best_starts(alpha: Array, gamma: Array, step: float) -> Array:

@@ -2,9 +2,9 @@
 
 A straight line in joint space when every state on it satisfies the transport constraints,
 else RRT-Connect (Kuffner and LaValle 2000) with the constraint checked on every edge, followed
-by random shortcutting. The constraint is a callable (the pourer's: bottle upright, tool above
-the table and below a height, no collision); the random generator is the caller's, seeded per
-plan, so a request always gives the same path.
+by random shortcutting. The constraint is a callable on joint paths (the pourer's: bottle
+upright, tool above the table and below a height, no collision, on every state); the random
+generator is the caller's, seeded per plan, so a request always gives the same path.
 
 Hand-written, and kept so: the field's library, OMPL, has Python wheels on PyPI (``ompl``),
 but this search is a few hundred edges in six dimensions under one callable constraint, the
@@ -17,12 +17,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .geometry import Array, Mask
+from .geometry import Array
 from .safety import Deadline
 
 __all__ = ['Check', 'edge', 'straight_path', 'rrt_connect', 'shortcut']
 
-Check = Callable[[Array], Mask]        # states (m, 6) rad -> which satisfy the constraint
+Check = Callable[[Array], bool]        # joint path (m, 6) rad -> all its states are fine
 
 
 def edge(a: Array, b: Array, resolution: float = 0.02) -> Array:
@@ -34,7 +34,7 @@ def edge(a: Array, b: Array, resolution: float = 0.02) -> Array:
 
 def straight_path(a: Array, b: Array, ok: Check) -> list | None:
     """[a, b] if every state of the joint line between them is ok, else None."""
-    return [a, b] if np.all(ok(edge(a, b))) else None
+    return [a, b] if ok(edge(a, b)) else None
 
 
 def rrt_connect(a: Array, b: Array, ok: Check, lower: Array, upper: Array,
@@ -51,7 +51,7 @@ def rrt_connect(a: Array, b: Array, ok: Check, lower: Array, upper: Array,
         delta = target - nodes[near]
         dist = np.abs(delta).max()
         new = target if dist <= step else nodes[near] + delta * (step / dist)
-        if not np.all(ok(edge(nodes[near], new))):
+        if not ok(edge(nodes[near], new)):
             return None
         nodes.append(new)
         parents.append(near)
@@ -96,6 +96,6 @@ def shortcut(path: list, ok: Check, rng: np.random.Generator, tries: int = 60) -
         i, j = sorted(rng.choice(len(path), 2, replace=False))
         if j - i < 2:
             continue
-        if np.all(ok(edge(path[i], path[j]))):
+        if ok(edge(path[i], path[j])):
             path = path[:i + 1] + path[j:]
     return path
