@@ -134,3 +134,19 @@ def test_bad_input(kin):
         kin.ik(np.full((4, 4), np.nan))
     with pytest.raises(ValueError, match=r'expected shape \(\.\.\., 6\)'):
         kin.fk(np.zeros(5))
+
+
+def test_large_ik_calls_from_several_threads_at_once_give_the_same_solutions(kin, cell):
+    # calls this large are spread over the cores; the trajectory server's callbacks may make
+    # them from several threads at once, which the threading layer must allow
+    from concurrent.futures import ThreadPoolExecutor
+
+    from tams_pour.core.kinematics import PARALLEL_POSES
+    poses = kin.fk(random_q(cell, 2 * PARALLEL_POSES), 'ur5_tool0')
+    one = kin.ik(poses[:PARALLEL_POSES - 1], 'ur5_tool0')          # one range, no threads
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda _: kin.ik(poses, 'ur5_tool0'), range(8)))
+    for sol in results:
+        assert np.array_equal(sol.count, results[0].count)
+        assert np.array_equal(sol.q, results[0].q, equal_nan=True)
+    assert np.array_equal(results[0].q[:PARALLEL_POSES - 1], one.q, equal_nan=True)

@@ -127,7 +127,7 @@ SELF_EXCLUDED = frozenset(frozenset(pair) for pair in (
 # ^ wrist 3, FT150, wireless adapter, palm and the held bottle are one rigid body
 SELF_MARGIN = 0.005     # m: the self-collision margin (neighbours-but-one sit 7-8 mm apart)
 #: uncertified items after which a state becomes the new anchor of the first-collision scan
-REANCHOR = 4
+REANCHOR = 8
 
 
 def body_class(capsule: Capsule, prefix: str) -> str:
@@ -373,18 +373,20 @@ class _Compiled:
     cylinders: Array      # (y, 7) x, y, radius, bottom, top, inner radius, floor
 
 
-@njit(cache=True)
-def _segment_distance(p1: Array, q1: Array, p2: Array, q2: Array) -> float:
-    """Shortest distance between segments p1-q1 and p2-q2 (3,) (Ericson 5.1.9), the same
-    clamping as :func:`segment_distance`."""
-    a = e = f = c = b = 0.0
-    for m in range(3):
-        d1, d2, r = q1[m] - p1[m], q2[m] - p2[m], p1[m] - p2[m]
-        a += d1 * d1
-        e += d2 * d2
-        f += d2 * r
-        c += d1 * r
-        b += d1 * d2
+@njit(cache=True, inline='always')
+def _segment_distance(ax: float, ay: float, az: float, bx: float, by: float, bz: float,
+                      cx: float, cy: float, cz: float, dx: float, dy: float, dz: float
+                      ) -> float:
+    """Shortest distance between the segments a-b and c-d (Ericson 5.1.9), the same
+    clamping as :func:`segment_distance`; scalars, so that no array view is made per pair."""
+    d1x, d1y, d1z = bx - ax, by - ay, bz - az
+    d2x, d2y, d2z = dx - cx, dy - cy, dz - cz
+    rx, ry, rz = ax - cx, ay - cy, az - cz
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    c = d1x * rx + d1y * ry + d1z * rz
+    b = d1x * d2x + d1y * d2y + d1z * d2z
     denom = a * e - b * b
     eps = 1e-12
     s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > eps else 0.0
@@ -394,23 +396,24 @@ def _segment_distance(p1: Array, q1: Array, p2: Array, q2: Array) -> float:
     elif t > 1:
         s = min(max((b - c) / a, 0.0), 1.0) if a > eps else 0.0
     t = min(max(t, 0.0), 1.0)
-    total = 0.0
-    for m in range(3):
-        diff = (p1[m] + (q1[m] - p1[m]) * s) - (p2[m] + (q2[m] - p2[m]) * t)
-        total += diff * diff
-    return np.sqrt(total)
+    ux = (ax + d1x * s) - (cx + d2x * t)
+    uy = (ay + d1y * s) - (cy + d2y * t)
+    uz = (az + d1z * s) - (cz + d2z * t)
+    return np.sqrt(ux * ux + uy * uy + uz * uz)
 
 
-@njit(cache=True)
-def _hollow(a: Array, b: Array, cyl: Array) -> float:
-    """:func:`_hollow_distance` of one segment a-b (3,) to the glass ``cyl`` (7,)."""
-    x, y, outer, bottom, top, inner, floor = cyl[0], cyl[1], cyl[2], cyl[3], cyl[4], cyl[5], cyl[6]
+@njit(cache=True, inline='always')
+def _hollow(ax: float, ay: float, az: float, bx: float, by: float, bz: float, x: float,
+            y: float, outer: float, bottom: float, top: float, inner: float, floor: float
+            ) -> float:
+    """:func:`_hollow_distance` of one segment a-b to a glass (its axis at x, y; radii,
+    heights: :class:`VerticalCylinder`)."""
     best = np.inf
     for k in range(9):
         s = k / 8.0
-        px = a[0] + (b[0] - a[0]) * s
-        py = a[1] + (b[1] - a[1]) * s
-        z = a[2] + (b[2] - a[2]) * s
+        px = ax + (bx - ax) * s
+        py = ay + (by - ay) * s
+        z = az + (bz - az) * s
         radial = np.hypot(px - x, py - y)
         wall = np.hypot(max(inner - radial, 0.0, radial - outer), max(bottom - z, 0.0, z - top))
         solid = np.hypot(max(radial - outer, 0.0), max(bottom - z, 0.0, z - floor))
@@ -419,25 +422,28 @@ def _hollow(a: Array, b: Array, cyl: Array) -> float:
 
 
 @njit(cache=True)
-def _slack(model_kind: Index, first: Index, second: Index, threshold: Array, radius: Array,
-           cylinders: Array, item: int, A: Array, B: Array, axis_a: Array, axis_b: Array
-           ) -> float:
+def _slack(kind: Index, first: Index, second: Index, threshold: Array, radius: Array,
+           cylinders: Array, item: int, A: Array, B: Array) -> float:
     """Surface distance minus threshold of one item at capsule ends A, B (c, 3): < 0
     collides."""
-    i, kind = first[item], model_kind[item]
-    if kind == _TABLE:
-        d = min(A[i, 2], B[i, 2]) - radius[i]
-    elif kind == _PAIR:
+    i = first[item]
+    ax, ay, az, bx, by, bz = A[i, 0], A[i, 1], A[i, 2], B[i, 0], B[i, 1], B[i, 2]
+    if kind[item] == _TABLE:
+        d = min(az, bz) - radius[i]
+    elif kind[item] == _PAIR:
         j = second[item]
-        d = _segment_distance(A[i], B[i], A[j], B[j]) - radius[i] - radius[j]
+        d = (_segment_distance(ax, ay, az, bx, by, bz, A[j, 0], A[j, 1], A[j, 2], B[j, 0],
+                               B[j, 1], B[j, 2]) - radius[i] - radius[j])
     else:
-        cyl = cylinders[second[item]]
-        if kind == _HOLLOW:
-            d = _hollow(A[i], B[i], cyl) - radius[i]
+        y = second[item]
+        x0, y0, outer, bottom, top = (cylinders[y, 0], cylinders[y, 1], cylinders[y, 2],
+                                      cylinders[y, 3], cylinders[y, 4])
+        if kind[item] == _HOLLOW:
+            d = _hollow(ax, ay, az, bx, by, bz, x0, y0, outer, bottom, top, cylinders[y, 5],
+                        cylinders[y, 6]) - radius[i]
         else:
-            axis_a[0], axis_a[1], axis_a[2] = cyl[0], cyl[1], cyl[3]
-            axis_b[0], axis_b[1], axis_b[2] = cyl[0], cyl[1], cyl[4]
-            d = _segment_distance(A[i], B[i], axis_a, axis_b) - radius[i] - cyl[2]
+            d = (_segment_distance(ax, ay, az, bx, by, bz, x0, y0, bottom, x0, y0, top)
+                 - radius[i] - outer)
     return d - threshold[item]
 
 
@@ -470,7 +476,6 @@ def _first_hits(q: Array, offsets: Index, root: Array, parent: Index, origin: Ar
     anchor_a, anchor_b = np.empty((c, 3)), np.empty((c, 3))
     anchor_slack = np.empty(items)
     move = np.empty(c)
-    axis_a, axis_b = np.empty(3), np.empty(3)
     out = np.full(offsets.shape[0] - 1, -1, dtype=np.int64)
     for p in range(offsets.shape[0] - 1):
         anchored = False
@@ -491,8 +496,8 @@ def _first_hits(q: Array, offsets: Index, root: Array, parent: Index, origin: Ar
                     if anchor_slack[item] - bound > 0:
                         continue                 # certified free: no point moved that far
                     uncertain += 1
-                    if _slack(kind, first, second, threshold, radius, cylinders, item, A, B,
-                              axis_a, axis_b) < 0:
+                    if _slack(kind, first, second, threshold, radius, cylinders, item, A,
+                              B) < 0:
                         hit = True
                         break
             if hit:
@@ -502,7 +507,7 @@ def _first_hits(q: Array, offsets: Index, root: Array, parent: Index, origin: Ar
                 # a new anchor: every distance at this state
                 for item in range(items):
                     anchor_slack[item] = _slack(kind, first, second, threshold, radius,
-                                                cylinders, item, A, B, axis_a, axis_b)
+                                                cylinders, item, A, B)
                     if anchor_slack[item] < 0:
                         hit = True
                         break

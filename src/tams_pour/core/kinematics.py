@@ -23,10 +23,12 @@ distance to the seed.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numpy.typing import ArrayLike
 
 from .cell import DH, ArmLimits, Cell, cell_tree
@@ -259,6 +261,43 @@ def _arrange(q: Array, valid: Mask, seed: Array, lower: Array, upper: Array, out
 
 
 @njit(cache=True)
+def _solve_range(T06: Array, seeds: Array, d: Array, a: Array, lower: Array, upper: Array,
+                 out: Array, count: Index, reason: Index, begin: int, end: int) -> None:
+    """IK of poses T06[begin:end] (4, 4) into ``out`` (n, 8, 6), ``count`` (n,) and
+    ``reason`` (n,)."""
+    q = np.empty((8, 6))
+    valid = np.empty(8, dtype=np.bool_)
+    work = np.empty((5, 4, 4))
+    keys = np.empty(8)
+    index = np.zeros(8, dtype=np.int64)
+    for i in range(begin, end):
+        work[4] = T06[i]
+        reason[i] = _branches(work, d, a, seeds[i, 5], q, valid)
+        count[i] = _arrange(q, valid, seeds[i], lower, upper, out, i, keys, index)
+        if reason[i] == 0 and count[i] == 0:
+            reason[i] = 3
+
+
+@njit(cache=True, parallel=True)
+def _solve_parallel(T06: Array, seeds: Array, d: Array, a: Array, lower: Array,
+                    upper: Array, out: Array, count: Index, reason: Index,
+                    chunks: int) -> None:
+    """:func:`_solve_range` of all poses, in ``chunks`` ranges on the cores (each pose is
+    independent: the result is the same as in one range)."""
+    n = T06.shape[0]
+    for c in prange(chunks):
+        _solve_range(T06, seeds, d, a, lower, upper, out, count, reason, c * n // chunks,
+                     (c + 1) * n // chunks)
+
+
+#: poses from which an IK call is spread over the cores (below, starting threads costs more)
+PARALLEL_POSES = 4096
+# the IK may be called from several threads at once (the trajectory server's callbacks): of
+# numba's threading layers only OpenMP and TBB are safe for that, its own workqueue is not
+if 'NUMBA_THREADING_LAYER' not in os.environ:
+    numba.config.THREADING_LAYER = 'threadsafe'
+
+
 def _solve(T06: Array, seeds: Array, d: Array, a: Array, lower: Array, upper: Array
            ) -> tuple[Array, Index, Index]:
     """IK of poses T06 (n, 4, 4): solutions (n, 8, 6), counts (n,), reason codes (n,)."""
@@ -266,17 +305,11 @@ def _solve(T06: Array, seeds: Array, d: Array, a: Array, lower: Array, upper: Ar
     out = np.empty((n, 8, 6))
     count = np.zeros(n, dtype=np.int64)
     reason = np.zeros(n, dtype=np.int64)
-    q = np.empty((8, 6))
-    valid = np.empty(8, dtype=np.bool_)
-    work = np.empty((5, 4, 4))
-    keys = np.empty(8)
-    index = np.zeros(8, dtype=np.int64)
-    for i in range(n):
-        work[4] = T06[i]
-        reason[i] = _branches(work, d, a, seeds[i, 5], q, valid)
-        count[i] = _arrange(q, valid, seeds[i], lower, upper, out, i, keys, index)
-        if reason[i] == 0 and count[i] == 0:
-            reason[i] = 3
+    if n >= PARALLEL_POSES:
+        _solve_parallel(T06, seeds, d, a, lower, upper, out, count, reason,
+                        4 * numba.get_num_threads())
+    else:
+        _solve_range(T06, seeds, d, a, lower, upper, out, count, reason, 0, n)
     return out, count, reason
 
 

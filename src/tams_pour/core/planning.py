@@ -397,6 +397,10 @@ class Pourer:
         except BudgetExceeded as err:
             raise PlanningError(f'no plan for motion {motion.meta.id}: {err} after '
                                 f'{len(attempts)} attempts', attempts) from err
+        t_src, q_src, _ = plan.cartesian.at_sources()
+        human_duration = max(plan.human_time[-1] - plan.human_time[0], 1e-9)
+        plan.fidelity = replace(plan.fidelity, ratio_bound=duration_bound(
+            t_src, q_src, self.cell.limits) / human_duration)
         plan.attempts = attempts
         plan.planning_time = time.perf_counter() - started
         return plan
@@ -574,10 +578,10 @@ class Pourer:
         deviation = np.linalg.norm(robot_mouth - human_mouth, axis=1)
         lag = pour.arrival - (t_src - t_src[0])          # robot time - human time per pose
         human_duration = max(human_t[-1] - human_t[0], 1e-9)
+        # the bound (the yardstick, 40 ms a path) is computed by plan() for the chosen one
         fidelity = Fidelity(pour.duration / human_duration,
                             float(np.median(deviation)), float(deviation.max()),
-                            float(max(lag.max(), 0.0)),
-                            duration_bound(t_src, q_src, self.cell.limits) / human_duration,
+                            float(max(lag.max(), 0.0)), float('nan'),
                             float((executed_jerk(pour) / self.cell.limits.jerk).max()))
         return PourPlan(replace(segment, position=glass2mouth[:, :3, 3]), angle, path, approach,
                         pour, retreat, whole, human_t, human_mouth, robot_mouth, fidelity,
