@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .collision import CollisionModel
 from .geometry import (
@@ -187,49 +187,49 @@ DEADLINE_POSES = 64
 _GOING, _NO_IK, _ABSOLUTE, _RELATIVE = 0, 1, 2, 3
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
+def _nearest_representation(cand: float, prev: float, low: float, high: float) -> float:
+    """The 2 pi representation of the angle ``cand`` nearest ``prev`` if within [low, high],
+    else ``cand`` itself (rad)."""
+    x = cand + np.round((prev - cand) / TWO_PI) * TWO_PI
+    return cand if x < low or x > high else x
+
+
+@njit(cache=True, parallel=True)
 def _follow(solutions: Array, counts: Index, group: Index, lower: Array, upper: Array,
             max_joint_step: float, jump_threshold: float, begin: int, end: int, q: Array,
             last: Index, mean_step: Array, code: Index, detail: Array) -> None:
     """Poses ``begin`` to ``end`` - 1 of :func:`follow_branches` for every start still going
-    (``code`` 0): solutions (r, n, 8, 6) and counts (r, n) of the pose sets, ``group`` (k,)
-    the set of each start; ``q`` (k, n, 6), ``last`` (k,), ``mean_step`` (k,), ``code`` (k,)
-    and ``detail`` (k, 3) (the pose where it stopped, the joint and the step of a jump) are
-    updated in place."""
-    k = q.shape[0]
-    moved = np.empty(6)
-    best = np.empty(6)
-    for i in range(begin, end):
-        for j in range(k):
+    (``code`` 0), the starts on the cores (each is independent): solutions (r, n, 8, 6) and
+    counts (r, n) of the pose sets, ``group`` (k,) the set of each start; ``q`` (k, n, 6),
+    ``last`` (k,), ``mean_step`` (k,), ``code`` (k,) and ``detail`` (k, 3) (the pose where
+    it stopped, the joint and the step of a jump) are updated in place."""
+    for j in prange(q.shape[0]):
+        g = group[j]
+        for i in range(begin, end):
             if code[j] != _GOING:
-                continue
-            g = group[j]
-            c_count = counts[g, i]
-            if c_count == 0:
+                break
+            if counts[g, i] == 0:
                 code[j] = _NO_IK
                 detail[j, 0] = i
-                continue
-            best_max = np.inf
-            for c in range(c_count):
+                break
+            # the solution whose largest joint step is least (the first of equals)
+            best, best_max = 0, np.inf
+            for c in range(counts[g, i]):
                 worst = 0.0
                 for m in range(6):
-                    cand = solutions[g, i, c, m]
-                    prev = q[j, i - 1, m]
-                    x = cand + np.round((prev - cand) / TWO_PI) * TWO_PI
-                    if x < lower[m] or x > upper[m]:
-                        x = cand
-                    moved[m] = x
-                    worst = max(worst, abs(x - prev))
+                    x = _nearest_representation(solutions[g, i, c, m], q[j, i - 1, m],
+                                                lower[m], upper[m])
+                    worst = max(worst, abs(x - q[j, i - 1, m]))
                 if worst < best_max:
-                    best_max = worst
-                    best[:] = moved
-            total = 0.0
-            joint = 0
+                    best, best_max = c, worst
+            total, joint, largest = 0.0, 0, -1.0
             for m in range(6):
-                step = abs(best[m] - q[j, i - 1, m])
+                step = abs(_nearest_representation(solutions[g, i, best, m], q[j, i - 1, m],
+                                                   lower[m], upper[m]) - q[j, i - 1, m])
                 total += step * step
-                if step > abs(best[joint] - q[j, i - 1, joint]):
-                    joint = m
+                if step > largest:
+                    joint, largest = m, step
             norm = np.sqrt(total)
             if best_max > max_joint_step:
                 code[j] = _ABSOLUTE
@@ -238,7 +238,9 @@ def _follow(solutions: Array, counts: Index, group: Index, lower: Array, upper: 
                 code[j] = _RELATIVE
                 detail[j, 0], detail[j, 1], detail[j, 2] = i, joint, norm
             else:
-                q[j, i] = best
+                for m in range(6):
+                    q[j, i, m] = _nearest_representation(solutions[g, i, best, m],
+                                                         q[j, i - 1, m], lower[m], upper[m])
                 mean_step[j] += (norm - mean_step[j]) / i
                 last[j] = i
 

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .cell import Cell
 from .geometry import Array, Index, Mask, invert_transform
@@ -128,6 +129,8 @@ SELF_EXCLUDED = frozenset(frozenset(pair) for pair in (
 SELF_MARGIN = 0.005     # m: the self-collision margin (neighbours-but-one sit 7-8 mm apart)
 #: uncertified items after which a state becomes the new anchor of the first-collision scan
 REANCHOR = 8
+#: states from which a scan of eight or more paths is spread over the cores
+PARALLEL_STATES = 4096
 
 
 def body_class(capsule: Capsule, prefix: str) -> str:
@@ -253,12 +256,20 @@ class CollisionModel:
         return [int(h) for h in self._first_hits(np.concatenate(paths), offsets, reanchor)]
 
     def _first_hits(self, q: Array, offsets: np.ndarray, reanchor: int) -> Index:
-        """:func:`_first_hits` of this model: states q (m, 6), path p from offsets[p]."""
+        """:func:`_scan_paths` of this model: states q (m, 6), path p from offsets[p]; many
+        paths of many states are spread over the cores."""
         m = self._compiled()
-        return _first_hits(np.ascontiguousarray(q, dtype=float),
-                           np.asarray(offsets, dtype=np.int64), m.root, m.parent, m.origin,
-                           m.axis, m.joint, m.link, m.ends, m.radius, m.kind, m.first,
-                           m.second, m.threshold, m.cylinders, int(reanchor))
+        q = np.ascontiguousarray(q, dtype=float)
+        offsets = np.asarray(offsets, dtype=np.int64)
+        out = np.empty(len(offsets) - 1, dtype=np.int64)
+        args = (q, offsets, m.root, m.parent, m.origin, m.axis, m.joint, m.link, m.ends,
+                m.radius, m.kind, m.first, m.second, m.threshold, m.cylinders, int(reanchor),
+                out)
+        if len(out) >= 8 and len(q) >= PARALLEL_STATES:
+            _scan_parallel(*args, min(len(out), 4 * numba.get_num_threads()))
+        else:
+            _scan_paths(*args, 0, len(out))
+        return out
 
     def _compiled(self) -> _Compiled:
         """The model as the arrays of :func:`_first_hits` (built once per glass)."""
@@ -464,20 +475,21 @@ def _capsule_ends(q: Array, root: Array, parent: Index, origin: Array, axis: Arr
 
 
 @njit(cache=True)
-def _first_hits(q: Array, offsets: Index, root: Array, parent: Index, origin: Array,
+def _scan_paths(q: Array, offsets: Index, root: Array, parent: Index, origin: Array,
                 axis: Array, joint: Index, link: Index, ends: Array, radius: Array,
                 kind: Index, first: Index, second: Index, threshold: Array,
-                cylinders: Array, reanchor: int) -> Index:
-    """The first colliding state of each path (states ``offsets[p]`` to ``offsets[p + 1]``
-    - 1 of q (m, 6)), -1 where none; see :meth:`CollisionModel.first_collisions`."""
+                cylinders: Array, reanchor: int, out: Index, begin: int, end: int) -> None:
+    """The first colliding state of paths ``begin`` to ``end`` - 1 (path p: states
+    ``offsets[p]`` to ``offsets[p + 1]`` - 1 of q (m, 6)) into ``out``, -1 where none; see
+    :meth:`CollisionModel.first_collisions`."""
     c, items = link.shape[0], kind.shape[0]
     frames = np.empty((parent.shape[0] + 1, 3, 4))
     A, B = np.empty((c, 3)), np.empty((c, 3))
     anchor_a, anchor_b = np.empty((c, 3)), np.empty((c, 3))
     anchor_slack = np.empty(items)
     move = np.empty(c)
-    out = np.full(offsets.shape[0] - 1, -1, dtype=np.int64)
-    for p in range(offsets.shape[0] - 1):
+    for p in range(begin, end):
+        out[p] = -1
         anchored = False
         for s in range(offsets[p], offsets[p + 1]):
             _capsule_ends(q[s], root, parent, origin, axis, joint, link, ends, frames, A, B)
@@ -517,4 +529,17 @@ def _first_hits(q: Array, offsets: Index, root: Array, parent: Index, origin: Ar
                 anchor_a[:] = A
                 anchor_b[:] = B
                 anchored = True
-    return out
+
+
+@njit(cache=True, parallel=True)
+def _scan_parallel(q: Array, offsets: Index, root: Array, parent: Index, origin: Array,
+                   axis: Array, joint: Index, link: Index, ends: Array, radius: Array,
+                   kind: Index, first: Index, second: Index, threshold: Array,
+                   cylinders: Array, reanchor: int, out: Index, chunks: int) -> None:
+    """:func:`_scan_paths` of all paths, in ``chunks`` ranges on the cores (each path is
+    scanned on its own: the result is the same as in one range)."""
+    n = offsets.shape[0] - 1
+    for k in prange(chunks):
+        _scan_paths(q, offsets, root, parent, origin, axis, joint, link, ends, radius, kind,
+                    first, second, threshold, cylinders, reanchor, out, k * n // chunks,
+                    (k + 1) * n // chunks)

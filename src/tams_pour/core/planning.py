@@ -74,18 +74,30 @@ def rank_estimates(paths: list[CartesianPath], limits: ArmLimits,
     each point (:func:`~tams_pour.core.timing.max_path_speed`, capped at the human's speed),
     on a grid every ``step`` s; the speeding up and slowing down between are left out. One
     vectorised evaluation for all paths: it ranks the candidates for full timing."""
-    rows, owner, widths = [], [], []
+    # paths over the same human times (all complete ones) share one spline fit, their
+    # joints side by side
+    groups: dict[bytes, list[tuple[int, Array]]] = {}
+    times: dict[bytes, Array] = {}
     for k, path in enumerate(paths):
         s, q, _ = path.at_sources()
         s, q = increasing(s - s[0], q)
-        spline = CubicSpline(s, q, axis=0)
+        key = s.tobytes()
+        groups.setdefault(key, []).append((k, q))
+        times[key] = s
+    d1_parts: list[Array] = []
+    d2_parts: list[Array] = []
+    owner, widths = [], []
+    for key, members in groups.items():
+        s = times[key]
+        spline = CubicSpline(s, np.concatenate([q for _, q in members], axis=1), axis=0)
         grid = np.arange(0.5 * step, max(float(s[-1]), step), step)
-        rows.append((spline(grid, 1), spline(grid, 2)))
-        owner.append(np.full(len(grid), k))
-        widths.append(np.full(len(grid), step / max(float(s[-1]), 1e-9)))
-    d1 = np.concatenate([r[0] for r in rows])
-    d2 = np.concatenate([r[1] for r in rows])
-    speed = np.minimum(max_path_speed(d1, d2, limits), 1.0)
+        for derivative, parts in ((1, d1_parts), (2, d2_parts)):
+            values = spline(grid, derivative).reshape(len(grid), len(members), 6)
+            parts.append(values.transpose(1, 0, 2).reshape(-1, 6))
+        owner.append(np.repeat([k for k, _ in members], len(grid)))
+        widths.append(np.full(len(grid) * len(members), step / max(float(s[-1]), 1e-9)))
+    speed = np.minimum(max_path_speed(np.concatenate(d1_parts), np.concatenate(d2_parts),
+                                      limits), 1.0)
     return np.asarray(np.bincount(np.concatenate(owner),
                                   np.concatenate(widths) / np.maximum(speed, 1e-3),
                                   minlength=len(paths)), dtype=float)
