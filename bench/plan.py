@@ -1,6 +1,6 @@
 """Planning time: one complete pour and a full 360 deg scan, against a per-pose IK baseline.
 
-    ./env.sh python3 bench/plan.py [--motions 10] [--step 1] [--profile 25]
+    ./env.sh python3 bench/plan.py [--motions 10] [--step 1] [--repeat 3] [--profile 25]
 
 Prints the median time to plan one complete pour (rotation choice, IK, Cartesian path,
 collision checks, TOPP-RA timing, approach and return; ``--rotation-choice``, default the
@@ -75,6 +75,8 @@ def main() -> None:
     parser.add_argument('--profile', type=int, default=0, metavar='N',
                         help='print the N functions with the most own time (cProfile)')
     parser.add_argument('--rotation-choice', choices=('best', 'first'), default='best')
+    parser.add_argument('--repeat', type=int, default=3,
+                        help='scans of ours, the median reported (the baseline scans once)')
     args = parser.parse_args()
     cell = load_cell()
     q0 = cell.named_states['pour_default']
@@ -92,10 +94,13 @@ def main() -> None:
     print(f'complete pour plans: {len(times)} of {len(valid)} motions, median '
           f'{statistics.median(times):.3f} s (min {min(times):.3f}, max {max(times):.3f})')
     motion = valid[0]
+    scans = []
     with profiled('the 360 deg scan', args.profile):
-        t0 = time.perf_counter()
-        ours = scan_rotations(pourer, motion, q0, PourParameters(), args.step)
-        t_ours = time.perf_counter() - t0
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            ours = scan_rotations(pourer, motion, q0, PourParameters(), args.step)
+            scans.append(time.perf_counter() - t0)
+    t_ours = statistics.median(scans)
     baseline = Pourer(cell)
     baseline.kin = PerPoseIK(baseline.tree, cell.joint_names, cell.dh, cell.limits,
                              cell.base_frame, cell.prefix + 'base', cell.prefix + 'tool0')
@@ -107,7 +112,8 @@ def main() -> None:
                for a, b in zip(ours.results, theirs.results))
     n = len(ours.results)
     print(f'360 deg scan of motion {motion.meta.id} ({n} rotations, step {args.step} deg): '
-          f'our IK {t_ours:.2f} s, ur-analytic-ik per pose {t_theirs:.2f} s, '
+          f'our IK {t_ours:.2f} s (median of {len(scans)}: '
+          f'{", ".join(f"{x:.2f}" for x in scans)}), ur-analytic-ik per pose {t_theirs:.2f} s, '
           f'ratio {t_theirs / t_ours:.2f}; same result: {same} '
           f'(average {ours.average:.2%}, best {ours.best:.2%})')
 

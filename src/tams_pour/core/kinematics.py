@@ -261,17 +261,19 @@ def _arrange(q: Array, valid: Mask, seed: Array, lower: Array, upper: Array, out
 
 
 @njit(cache=True)
-def _solve_range(T06: Array, seeds: Array, d: Array, a: Array, lower: Array, upper: Array,
-                 out: Array, count: Index, reason: Index, begin: int, end: int) -> None:
-    """IK of poses T06[begin:end] (4, 4) into ``out`` (n, 8, 6), ``count`` (n,) and
-    ``reason`` (n,)."""
+def _solve_range(poses: Array, pre: Array, post: Array, seeds: Array, d: Array, a: Array,
+                 lower: Array, upper: Array, out: Array, count: Index, reason: Index,
+                 begin: int, end: int) -> None:
+    """IK of the DH frame-6 poses T06 = pre @ poses[i] @ post (4, 4), i from begin to end - 1,
+    into ``out`` (n, 8, 6), ``count`` (n,) and ``reason`` (n,)."""
     q = np.empty((8, 6))
     valid = np.empty(8, dtype=np.bool_)
     work = np.empty((5, 4, 4))
     keys = np.empty(8)
     index = np.zeros(8, dtype=np.int64)
     for i in range(begin, end):
-        work[4] = T06[i]
+        _matmul4(pre, poses[i], work[3])
+        _matmul4(work[3], post, work[4])
         reason[i] = _branches(work, d, a, seeds[i, 5], q, valid)
         count[i] = _arrange(q, valid, seeds[i], lower, upper, out, i, keys, index)
         if reason[i] == 0 and count[i] == 0:
@@ -279,15 +281,15 @@ def _solve_range(T06: Array, seeds: Array, d: Array, a: Array, lower: Array, upp
 
 
 @njit(cache=True, parallel=True)
-def _solve_parallel(T06: Array, seeds: Array, d: Array, a: Array, lower: Array,
-                    upper: Array, out: Array, count: Index, reason: Index,
+def _solve_parallel(poses: Array, pre: Array, post: Array, seeds: Array, d: Array, a: Array,
+                    lower: Array, upper: Array, out: Array, count: Index, reason: Index,
                     chunks: int) -> None:
     """:func:`_solve_range` of all poses, in ``chunks`` ranges on the cores (each pose is
     independent: the result is the same as in one range)."""
-    n = T06.shape[0]
+    n = poses.shape[0]
     for c in prange(chunks):
-        _solve_range(T06, seeds, d, a, lower, upper, out, count, reason, c * n // chunks,
-                     (c + 1) * n // chunks)
+        _solve_range(poses, pre, post, seeds, d, a, lower, upper, out, count, reason,
+                     c * n // chunks, (c + 1) * n // chunks)
 
 
 #: poses from which an IK call is spread over the cores (below, starting threads costs more)
@@ -298,18 +300,19 @@ if 'NUMBA_THREADING_LAYER' not in os.environ:
     numba.config.THREADING_LAYER = 'threadsafe'
 
 
-def _solve(T06: Array, seeds: Array, d: Array, a: Array, lower: Array, upper: Array
-           ) -> tuple[Array, Index, Index]:
-    """IK of poses T06 (n, 4, 4): solutions (n, 8, 6), counts (n,), reason codes (n,)."""
-    n = T06.shape[0]
+def _solve(poses: Array, pre: Array, post: Array, seeds: Array, d: Array, a: Array,
+           lower: Array, upper: Array) -> tuple[Array, Index, Index]:
+    """IK of the DH frame-6 poses pre @ poses @ post (n, 4, 4): solutions (n, 8, 6), counts
+    (n,), reason codes (n,)."""
+    n = poses.shape[0]
     out = np.empty((n, 8, 6))
     count = np.zeros(n, dtype=np.int64)
     reason = np.zeros(n, dtype=np.int64)
+    args = (poses, pre, post, seeds, d, a, lower, upper, out, count, reason)
     if n >= PARALLEL_POSES:
-        _solve_parallel(T06, seeds, d, a, lower, upper, out, count, reason,
-                        4 * numba.get_num_threads())
+        _solve_parallel(*args, 4 * numba.get_num_threads())
     else:
-        _solve_range(T06, seeds, d, a, lower, upper, out, count, reason, 0, n)
+        _solve_range(*args, 0, n)
     return out, count, reason
 
 
@@ -539,9 +542,11 @@ class UR5Kinematics:
         n = poses.shape[0]
         seed_arr = np.zeros((n, 6)) if seed is None else np.broadcast_to(
             self.check_q(seed, 'seed'), (n, 6))
-        T06 = self._dh2base @ poses @ invert_transform(self.flange2link(link))
         dh = self.dh
-        q, count, reason = _solve(np.ascontiguousarray(T06), np.ascontiguousarray(seed_arr),
+        # T06 = dh2base @ pose @ link2flange, formed in the kernel
+        q, count, reason = _solve(np.ascontiguousarray(poses, dtype=float), self._dh2base,
+                                  invert_transform(self.flange2link(link)),
+                                  np.ascontiguousarray(seed_arr),
                                   np.array([dh.d1, 0.0, 0.0, dh.d4, dh.d5, dh.d6]),
                                   np.array([0.0, dh.a2, dh.a3, 0.0, 0.0, 0.0]),
                                   np.asarray(self.limits.lower, dtype=float),

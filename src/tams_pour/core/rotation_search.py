@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit, prange
 
 from .cartesian import (
     CartesianPath,
@@ -79,6 +80,25 @@ def _turns(angles: Array) -> Array:
     return out
 
 
+@njit(cache=True, parallel=True)
+def _turned(left: Array, right: Array) -> Array:
+    """left[a] @ right[i] (r, m, 4, 4) of transforms left (r, 4, 4) and right (m, 4, 4)
+    (rigid: the last row kept [0, 0, 0, 1]); numpy's stacked 4 x 4 products cost ten times
+    more."""
+    r, m = left.shape[0], right.shape[0]
+    out = np.zeros((r, m, 4, 4))
+    for a in prange(r):
+        for i in range(m):
+            for row in range(3):
+                for col in range(4):
+                    out[a, i, row, col] = (left[a, row, 0] * right[i, 0, col]
+                                           + left[a, row, 1] * right[i, 1, col]
+                                           + left[a, row, 2] * right[i, 2, col]
+                                           + left[a, row, 3] * right[i, 3, col])
+            out[a, i, 3, 3] = 1.0
+    return out
+
+
 def judge_rotations(pourer: Pourer, segment: Motion, angles: Sequence[float],
                     params: PourParameters, seed: Array, collisions: str = 'all',
                     deadline: Deadline | None = None) -> list[RotationJudgement]:
@@ -99,7 +119,7 @@ def judge_rotations(pourer: Pourer, segment: Motion, angles: Sequence[float],
         times, glass2tool, source = interpolate_poses(segment.time,
                                                       glass2mouth @ pourer.mouth2tool,
                                                       params.eef_step)
-        base2tool = pourer.base2glass @ turns[:, None] @ glass2tool[None]   # (r, m, 4, 4)
+        base2tool = _turned(pourer.base2glass @ turns, glass2tool)          # (r, m, 4, 4)
         first = pourer.kin.ik(base2tool[:, 0], pourer.tool, seed=seed)
         counts = first.count
         starts = [first.q[a, :counts[a]] for a in range(len(turn))]

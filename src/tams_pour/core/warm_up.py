@@ -23,6 +23,7 @@ from .cell import Cell, load_cell
 from .collision import PARALLEL_STATES
 from .kinematics import PARALLEL_POSES
 from .planning import Pourer
+from .rotation_search import _turned
 
 __all__ = ['warm_up']
 
@@ -36,6 +37,7 @@ def warm_up(cell: Cell | None = None) -> float:
     q0 = np.asarray(cell.named_states['pour_default'], dtype=float)
     line = q0 + np.linspace(0.0, 0.3, 64)[:, None] * np.array([1.0, 0.2, -0.2, 0.1, 0.3, 0.5])
     poses = pourer.kin.fk(line, pourer.tool)                     # forward kinematics
+    _turned(np.eye(4)[None], poses)                              # the turned motion
     for n in (1, PARALLEL_POSES):                                 # serial and parallel IK
         pourer.kin.ik(np.resize(poses, (n, 4, 4)), pourer.tool, seed=q0)
     follow_branches(pourer.kin, pourer.tool, poses, q0[None], np.arange(len(poses)) * 0.01)
