@@ -32,6 +32,31 @@ def test_path_speed_on_a_circle_is_the_centripetal_limit():
     assert abs(x - a / r * (abs(np.cos(s)) + abs(np.sin(s)))) < 1e-6
 
 
+def test_path_speed_is_the_largest_with_some_admissible_path_acceleration():
+    # the definition, checked directly on random paths: at x = s'^2 some s'' keeps every joint
+    # within |q' s'' + q'' x| <= a, and 0.1 % faster none does (or the velocity limit binds)
+    rng = np.random.default_rng(4)
+    d1, d2 = rng.normal(0, 1, (500, 6)), rng.normal(0, 20, (500, 6))
+    d1[::5, 3] = 0.0                                   # joints that do not move on the path
+    lim = limits(velocity=1.0, acceleration=3.0)
+    x = max_path_speed(d1, d2, lim) ** 2
+
+    def gap(x):          # min over joints of the s'' upper ends minus max of the lower ends
+        moving = np.abs(d1) > 1e-9
+        with np.errstate(divide='ignore', invalid='ignore'):
+            low = np.where(moving, (-3.0 - d2 * x[:, None]) / np.abs(d1), -np.inf)
+            high = np.where(moving, (3.0 - d2 * x[:, None]) / np.abs(d1), np.inf)
+            lo = np.where(d1 < 0, -high, low)
+            hi = np.where(d1 < 0, -low, high)
+        still = np.where(moving, 0.0, np.abs(d2) * x[:, None] - 3.0).max(axis=1)
+        return hi.min(axis=1) - lo.max(axis=1), still
+    meets, still = gap(x)
+    assert np.all(meets >= -1e-9) and np.all(still <= 1e-9)
+    velocity_bound = 1.0 / np.max(d1 ** 2, axis=1)          # |q'| s' <= 1 for every joint
+    faster, still = gap(x * 1.001)
+    assert np.all((faster < 0) | (still > 0) | (x * 1.001 > velocity_bound))
+
+
 def test_bound_is_about_the_human_duration_when_the_limits_allow_it():
     s = np.linspace(0.0, 2.0, 201)
     q = np.zeros((201, 6))

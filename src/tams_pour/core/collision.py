@@ -1,4 +1,4 @@
-"""Geometric collision checks of the arm and the bottle (thesis 6.4.4, 6.4.8), vectorised.
+"""Geometric collision checks of the arm and the bottle (thesis 6.4.4, 6.4.8).
 
 The arm's links, the gripper and the bottle are capsules (a segment and a radius) taken from
 the cell's shapes; the environment is the table top (a plane), the glass and the arm's mounting
@@ -7,6 +7,11 @@ capsule comes closer than ``margin`` to the table or a cylinder, or closer than 
 to another capsule of the robot (self-collision): every pair of body classes is checked except
 the explicit, commented ``SELF_EXCLUDED`` list (neighbours across a joint, the rigid hand, the
 fingers on the bottle they hold).
+
+:meth:`CollisionModel.clearance` computes every distance of many states at once (numpy: the
+reasons and the tests' reference); :meth:`CollisionModel.first_collisions` and ``colliding``
+decide the same per state with a compiled scan (numba) that computes only the distances a
+state's capsule moves can make small.
 """
 from __future__ import annotations
 
@@ -236,8 +241,8 @@ class CollisionModel:
 
     def first_collisions(self, paths: list[Array], reanchor: int = REANCHOR) -> list[int]:
         """Index of the first colliding state of each joint path (m_i, 6), -1 where none:
-        exactly :meth:`colliding` on every state, computed on fewer (compiled,
-        :func:`_first_hits`).
+        exactly the decision of :meth:`clearance` (below the margin) on every state, with
+        fewer distances computed (compiled, :func:`_scan_paths`).
 
         The states of a path are taken in order, and each stops the path's scan when it
         collides. Every distance (a capsule to the table or a cylinder, a pair of capsules)
@@ -272,7 +277,8 @@ class CollisionModel:
         return out
 
     def _compiled(self) -> _Compiled:
-        """The model as the arrays of :func:`_first_hits` (built once per glass)."""
+        """The model as the arrays of :func:`_scan_paths` (built at the first scan after
+        :meth:`set_glass`, with the margins as they are then)."""
         if self._arrays is not None:
             return self._arrays
         program = self.kin.program(self.links)
@@ -366,7 +372,7 @@ _TABLE, _SOLID, _HOLLOW, _PAIR = 0, 1, 2, 3
 
 @dataclass(frozen=True)
 class _Compiled:
-    """The collision model as arrays for :func:`_first_hits` (built by
+    """The collision model as arrays for :func:`_scan_paths` (built by
     :meth:`CollisionModel._compiled`); frames are in the table frame."""
 
     root: Array           # (4, 4) table2base

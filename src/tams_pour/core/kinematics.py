@@ -1,4 +1,4 @@
-"""UR5 forward and analytic inverse kinematics, vectorised over many poses (thesis 2.2, 6.4.3).
+"""UR5 forward and analytic inverse kinematics, compiled, for many poses (thesis 2.2, 6.4.3).
 
 Frames
 ------
@@ -20,6 +20,15 @@ the seed; duplicate branches at singularities are removed.
 Angles are normalised to the URDF limits: joints with +-2 pi limits get the representation
 closest to the seed, the elbow (+-pi) lies in [-pi, pi]. Solutions are ordered by their
 distance to the seed.
+
+Compiled
+--------
+The IK (:func:`_branches`, :func:`_arrange`) and the FK (:func:`frames_at` on a
+:class:`ChainProgram`) are numba functions, pose by pose: numpy's batched 4 x 4 products and
+per-branch temporaries cost more than the arithmetic. They replaced a numpy version with the
+same solutions (to 1e-11 rad away from singularities); bench/ik.py checks them against
+``ur-analytic-ik``, the tests against FK round trips. IK calls of :data:`PARALLEL_POSES` or
+more poses are spread over the cores.
 """
 from __future__ import annotations
 
@@ -119,8 +128,8 @@ def _branches(work: Array, d: Array, a: Array, q6_free: float, q: Array, valid: 
     k, wrist w and elbow e choices (first +, then -); ``work[:4]`` is scratch space. Returns
     1 (shoulder) or 2 (reach) when no branch is valid, else 0.
 
-    Sines and cosines of the angles found by arccos and atan2 come from their arguments
-    (cos(arccos x) = x, ...): the inverse functions are the only transcendental calls."""
+    The sines and cosines of q5, q6 and q3 come from the arccos and atan2 arguments that give
+    those angles (cos(arccos x) = x, ...), not from further trigonometric calls."""
     d4, d6, a2, a3 = d[3], d[5], a[1], a[2]
     inv1, inv56, m1, T14, T06 = work[0], work[1], work[2], work[3], work[4]
     p05x = T06[0, 3] - d6 * T06[0, 2]

@@ -9,7 +9,7 @@ rotations in one pass, the single judgement both use (so they agree on every rot
   horizontal in the glass frame) and with the pose interpolation (rigid motions keep step
   lengths and angles), so the interpolated tool poses are computed once per side in the glass
   frame and only turned per rotation;
-- the IK of every pose of every rotation is one vectorised call, and all starts of all
+- the IK of every pose of every rotation is one (compiled) call, and all starts of all
   rotations follow their branches in one pass over the poses
   (:func:`~tams_pour.core.cartesian.follow_branches`);
 - collisions are checked on every state the planner would keep, for all paths in one call;
