@@ -518,10 +518,7 @@ def _scan_paths(q: Array, offsets: Index, root: Array, parent: Index, origin: Ar
                               B) < 0:
                         hit = True
                         break
-            if hit:
-                out[p] = s - offsets[p]
-                break
-            if not anchored or uncertain > reanchor:
+            if not hit and (not anchored or uncertain > reanchor):
                 # a new anchor: every distance at this state
                 for item in range(items):
                     anchor_slack[item] = _slack(kind, first, second, threshold, radius,
@@ -529,12 +526,12 @@ def _scan_paths(q: Array, offsets: Index, root: Array, parent: Index, origin: Ar
                     if anchor_slack[item] < 0:
                         hit = True
                         break
-                if hit:
-                    out[p] = s - offsets[p]
-                    break
                 anchor_a[:] = A
                 anchor_b[:] = B
                 anchored = True
+            if hit:
+                out[p] = s - offsets[p]
+                break
 
 
 @njit(cache=True, parallel=True)

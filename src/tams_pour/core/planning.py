@@ -76,19 +76,15 @@ def rank_estimates(paths: list[CartesianPath], limits: ArmLimits,
     vectorised evaluation for all paths: it ranks the candidates for full timing."""
     # paths over the same human times (all complete ones) share one spline fit, their
     # joints side by side
-    groups: dict[bytes, list[tuple[int, Array]]] = {}
-    times: dict[bytes, Array] = {}
+    groups: dict[bytes, tuple[Array, list[tuple[int, Array]]]] = {}    # by the times s
     for k, path in enumerate(paths):
         s, q, _ = path.at_sources()
         s, q = increasing(s - s[0], q)
-        key = s.tobytes()
-        groups.setdefault(key, []).append((k, q))
-        times[key] = s
+        groups.setdefault(s.tobytes(), (s, []))[1].append((k, q))
     d1_parts: list[Array] = []
     d2_parts: list[Array] = []
     owner, widths = [], []
-    for key, members in groups.items():
-        s = times[key]
+    for s, members in groups.values():
         spline = CubicSpline(s, np.concatenate([q for _, q in members], axis=1), axis=0)
         grid = np.arange(0.5 * step, max(float(s[-1]), step), step)
         for derivative, parts in ((1, d1_parts), (2, d2_parts)):
