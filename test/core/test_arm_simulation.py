@@ -99,3 +99,22 @@ def test_a_slow_check_does_not_make_the_arm_jump_ahead(arm, cell):
                          clock=lambda: next(clock))
     assert spline.start == pytest.approx(10.7) and spline.end == pytest.approx(13.7)
     assert np.allclose(arm.state(10.7).q, q0) and np.allclose(arm.state(10.7).qd, 0.0)
+
+
+def test_a_goal_starting_later_replaces_the_running_one_from_its_state_then(arm, cell):
+    """joint_trajectory_controller keeps the running trajectory until a new goal's start and
+    goes on from its state there: position, velocity and acceleration continuous."""
+    q0 = cell.named_states['pour_default']
+    first = q0 + [0.8, 0, 0, 0, 0, 0]
+    arm.execute(cell.joint_names, goal(first, 4.0), 0.0, 0.0)
+    moving = arm.state(1.5)
+    assert abs(moving.qd[0]) > 0.1                      # mid-motion at the new start
+    second = q0 + [0.2, 0, 0, 0, 0, 0.3]
+    arm.execute(cell.joint_names, goal(second, 3.0), start=1.5, now=1.0)
+    t = np.arange(1.0, 4.6, 0.001)
+    q, qd = np.array([arm.state(x).q for x in t]), np.array([arm.state(x).qd for x in t])
+    assert np.abs(np.diff(q, axis=0)).max() < 0.01             # no jump in position
+    qdd = np.diff(qd, axis=0) / 0.001
+    assert np.abs(qdd).max() <= cell.limits.acceleration.max() * 1.01     # nor in velocity
+    assert np.allclose(arm.state(4.5).q, second)
+    assert arm.state(1.2).qd[0] > 0.1                  # still moving towards the first goal

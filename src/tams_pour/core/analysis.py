@@ -21,7 +21,7 @@ import numpy as np
 from .motion import Motion
 
 __all__ = ['Selection', 'select', 'motion_rows', 'task_state', 'elevation_difference',
-           'lowest_points', 'choose_motion']
+           'lowest_points', 'choose_motion', 'rank_by_amounts']
 
 
 @dataclass(frozen=True)
@@ -158,12 +158,17 @@ def lowest_points(motions: Sequence[Motion], min_tilt: float = np.radians(60)) -
 
 def choose_motion(motions: Iterable[Motion], poured: float, initial: float) -> Motion:
     """The valid motion whose poured and initial amounts (grams) best fit the request (the
-    thesis' PourHumanly, 6.7); amounts count relative to their spread in the data (poured
-    weighs four times initial)."""
+    thesis' PourHumanly, 6.7); see :func:`rank_by_amounts`."""
+    return rank_by_amounts(motions, poured, initial)[0]
+
+
+def rank_by_amounts(motions: Iterable[Motion], poured: float, initial: float) -> list[Motion]:
+    """The valid motions, best fit first for pouring ``poured`` grams from ``initial`` grams:
+    amounts count relative to their spread in the data (poured weighs four times initial)."""
     valid = [m for m in motions if m.meta.valid]
     if not valid:
         raise ValueError('there is no valid motion to choose from')
     p = np.array([m.meta.poured_mass * 1000 for m in valid])
     i = np.array([m.meta.initial_mass * 1000 for m in valid])
     cost = (4 * ((p - poured) / max(p.std(), 1.0)) ** 2 + ((i - initial) / max(i.std(), 1.0)) ** 2)
-    return valid[int(np.argmin(cost))]
+    return [valid[k] for k in np.argsort(cost, kind='stable')]

@@ -104,6 +104,25 @@ class _Braking:
         return out[0], out[1], out[2]
 
 
+class _Spliced:
+    """The running motion until ``begin``, the new one from there (a goal that starts later
+    than it arrives: joint_trajectory_controller keeps the old trajectory until then)."""
+
+    def __init__(self, old: _Motion, new: Spline, begin: float) -> None:
+        self.old, self.new, self.begin = old, new, begin
+        self.end = new.end
+
+    def sample(self, t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        before = t < self.begin
+        out = [np.empty((len(t), 6)) for _ in range(3)]
+        for mask, motion in ((before, self.old), (~before, self.new)):
+            if mask.any():
+                for k, x in enumerate(motion.sample(t[mask])):
+                    out[k][mask] = x
+        return out[0], out[1], out[2]
+
+
 class SimulatedArm:
     """The executed motion of a six-joint arm on an external clock.
 
@@ -165,7 +184,8 @@ class SimulatedArm:
                 now: float, clock: Callable[[], float] | None = None) -> Spline:
         """Replace the current motion by ``traj`` starting at clock time ``start``.
 
-        Points whose time lies before ``now`` are dropped, as JTC does. Returns the motion
+        Points whose time lies before ``now`` are dropped, as JTC does; a start after ``now``
+        keeps the running motion until then and starts from its state there. Returns the motion
         that will be executed; raises :class:`GoalRejected` and leaves the arm unchanged when
         the goal is not admissible. With ``clock``, a goal that was to start at once starts
         when its check is done (a real controller accepts within a cycle; the check here takes
@@ -211,7 +231,8 @@ class SimulatedArm:
                 late = clock() - now                 # holding still: start from the same state
                 if late > 0:
                     spline = Spline(spline.knots + late, spline.coefficients)
-            self._motion = spline
+            # until a later start, the running motion goes on (and is continuous with it there)
+            self._motion = _Spliced(self._motion, spline, begin) if begin > now else spline
         return spline
 
     def stop(self, now: float) -> float:

@@ -324,9 +324,10 @@ class PourState:
 
 def simulate_pour(model: BottleModel, t: ArrayLike, world2mouth: ArrayLike,
                   liquid_mass: float, glass: GlassGeometry,
-                  glass_mass: float = 0.0) -> PourResult:
+                  glass_mass: float = 0.0, substep: float = 1.0 / 480) -> PourResult:
     """Pour along mouth poses ``world2mouth`` (n, 4, 4) at times ``t`` (n,) s from a bottle
-    holding ``liquid_mass`` kg; see the module docstring."""
+    holding ``liquid_mass`` kg, integrating in steps of at most ``substep`` s; see the module
+    docstring."""
     t = np.asarray(t, dtype=float)
     poses = np.asarray(world2mouth, dtype=float)
     if poses.shape != (len(t), 4, 4):
@@ -344,7 +345,7 @@ def simulate_pour(model: BottleModel, t: ArrayLike, world2mouth: ArrayLike,
     glug = np.zeros(n, dtype=bool)
     out['bottle'][0], out['glass'][0] = state.bottle, state.in_glass
     for i in range(1, n):
-        rate, glug[i] = state.step(poses[i - 1], t[i] - t[i - 1])
+        rate, glug[i] = state.step(poses[i - 1], t[i] - t[i - 1], substep)
         out['rate'][i] = rate
         out['bottle'][i], out['glass'][i], out['spilled'][i] = (state.bottle, state.in_glass,
                                                                 state.spilled)

@@ -1,0 +1,56 @@
+"""One control cycle of the adaptive pour, against the UR's 8 ms (125 Hz) cycle.
+
+    ./env.sh python3 bench/pour_loop.py [--pours 4]
+
+Pours ``--pours`` requests (types in turn, 40-120 g from 300-600 g) on the in-process cell
+(:mod:`tams_pour.core.pour_simulation`) and times every control cycle of their pour parts:
+the weight estimate (the observer's step and correction), the prediction (the cut built with
+Ruckig, its mouth poses, the liquid model along it), the decision and, on the cycle that ends
+the pour, the re-timed replacement. Prints the median and the 99th percentile and their ratio
+to 8 ms (below 1: fits a cycle of the arm's controller).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+
+from tams_pour.core.amount_pour import AmountRequest
+from tams_pour.core.cell import load_cell
+from tams_pour.core.liquid_plant import PlantParameters
+from tams_pour.core.planning import Pourer
+from tams_pour.core.pour_control import ControlParameters
+from tams_pour.core.pour_simulation import simulate_amount_pour
+from tams_pour.ros.motion_msgs import load_motions
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+UR_CYCLE = 0.008
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--pours', type=int, default=4)
+    parser.add_argument('--trajectories', default=os.path.join(ROOT, '.cache',
+                                                               'trajectories.bag'))
+    args = parser.parse_args()
+    cell = load_cell()
+    pourer = Pourer(cell)
+    motions = load_motions(args.trajectories)
+    rng = np.random.default_rng(0)
+    times: list[float] = []
+    for k in range(args.pours):
+        kind = ('normal', 'high', 'slow', 'spout')[k % 4]
+        amount, fill = rng.uniform(0.04, 0.12), rng.uniform(0.3, 0.6)
+        result = simulate_amount_pour(pourer, motions, AmountRequest(amount, kind), fill,
+                                      cell.named_states['pour_default'], PlantParameters(),
+                                      ControlParameters(), cycle_times=times)
+        print(f'{kind:6s} {amount * 1000:5.1f} g from {fill * 1000:3.0f} g: '
+              f'{result.measured * 1000:5.1f} g ({result.reason})', flush=True)
+    median, p99 = np.median(times), np.percentile(times, 99)
+    print(f'{len(times)} cycles: median {median * 1000:.2f} ms ({median / UR_CYCLE:.2f} of the '
+          f'8 ms cycle), 99th percentile {p99 * 1000:.2f} ms ({p99 / UR_CYCLE:.2f})')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,161 @@
+"""Preparing a pour of a requested amount: check the goal, measure, choose, adapt, plan.
+
+What ``/pourAmount`` does before the arm moves (thesis 4.2, table 4.1), shared by the action
+server (:mod:`tams_pour.ros.amount_service`) and the in-process cell
+(:mod:`tams_pour.core.pour_simulation`):
+
+1. the goal is checked: a known type, an amount > 0 that the bottle holds now and the glass
+   still takes, finite numbers, a known motion id of that type (or -1);
+2. the bottle's fill is what the wrist sensor weighs at rest minus the database's empty mass
+   (:func:`fill_from_wrench`);
+3. the recorded motions of the type are ranked for amount and fill, adapted
+   (:mod:`tams_pour.core.adaptation`) and planned in that order until one plan succeeds, the
+   transports with an upright tolerance that follows the fill (:func:`transport_tolerance`,
+   thesis 8.3.3.2: the emptier the bottle, the freer the tilt).
+
+Masses in kg, angles in rad.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .adaptation import POUR_TYPES, Adaptation, adapt_motion, choose_and_adapt, pour_type
+from .analysis import rank_by_amounts
+from .errors import PlanningError, RequestRefused
+from .geometry import Array
+from .liquid import GRAVITY, BottleModel, GlassGeometry
+from .motion import Motion
+from .planning import Pourer, PourParameters, PourPlan
+
+__all__ = ['AmountRequest', 'check_request', 'fill_from_wrench', 'transport_tolerance',
+           'PreparedPour', 'prepare_pour']
+
+#: below the onset of the fill, the transports keep this much tilt in reserve: the quasi-static
+#: liquid model knows no sloshing, and a transport accelerates
+TRANSPORT_RESERVE = math.radians(30.0)
+TRANSPORT_TOLERANCE = (math.radians(20.0), math.radians(60.0))
+
+
+@dataclass(frozen=True)
+class AmountRequest:
+    """A PourAmount goal in SI units: ``amount`` kg, ``kind`` one of :data:`POUR_TYPES`,
+    ``motion_id`` -1 to choose, ``open_loop`` to replay the chosen motion as the thesis did
+    (no adaptation, no feedback: the baseline)."""
+
+    amount: float
+    kind: str = 'normal'
+    motion_id: int = -1
+    open_loop: bool = False
+
+
+def check_request(request: AmountRequest, fill: float, glass_room: float,
+                  motions: dict[int, Motion]) -> None:
+    """Refuse a goal that cannot be poured (RequestRefused with the reason); ``fill`` kg in
+    the bottle, ``glass_room`` kg the glass still takes."""
+    amount = request.amount
+    if request.kind not in POUR_TYPES:
+        raise RequestRefused(f'unknown pouring type {request.kind!r} (one of '
+                             f'{", ".join(POUR_TYPES)})')
+    if not math.isfinite(amount) or amount <= 0:
+        raise RequestRefused(f'amount must be a positive number of grams, got {amount * 1000}')
+    if amount > fill:
+        raise RequestRefused(f'{amount * 1000:.0f} g is more than the bottle holds now '
+                             f'({fill * 1000:.0f} g measured)')
+    if amount > glass_room:
+        raise RequestRefused(f'{amount * 1000:.0f} g is more than the glass takes '
+                             f'({glass_room * 1000:.0f} g of room left)')
+    if request.motion_id >= 0:
+        motion = motions.get(request.motion_id)
+        if motion is None:
+            raise RequestRefused(f'unknown motion id {request.motion_id}')
+        if not motion.meta.valid:
+            raise RequestRefused(f'motion {request.motion_id} is marked invalid by the '
+                                 f'extractor ({motion.meta.failure or "no reason"})')
+        if pour_type(motion.meta) != request.kind:
+            raise RequestRefused(f'motion {request.motion_id} is of type '
+                                 f'{pour_type(motion.meta)!r}, not {request.kind!r}')
+    elif request.motion_id != -1:
+        raise RequestRefused(f'motion_id must be -1 (choose) or an id, got {request.motion_id}')
+
+
+def fill_from_wrench(forces: Array, empty_mass: float) -> float:
+    """The liquid (kg) in a bottle weighing ``forces`` (k, 3) N at rest (the wrist sensor's
+    readings with the gripper calibrated out) with the database's ``empty_mass`` kg."""
+    forces = np.asarray(forces, dtype=float)
+    if forces.ndim != 2 or forces.shape[1] != 3 or len(forces) == 0:
+        raise ValueError(f'forces: expected shape (k, 3) with k > 0, got {forces.shape}')
+    if not np.all(np.isfinite(forces)):
+        raise ValueError('forces: contain NaN or infinite values')
+    return float(np.linalg.norm(forces.mean(axis=0)) / GRAVITY - empty_mass)
+
+
+def transport_tolerance(model: BottleModel, fill: float) -> float:
+    """Upright tolerance (rad) of the transports for ``fill`` kg: the fill's onset tilt less
+    :data:`TRANSPORT_RESERVE`, within :data:`TRANSPORT_TOLERANCE`."""
+    onset = model.onset_tilt(max(fill, 0.0) / model.liquid.density)
+    low, high = TRANSPORT_TOLERANCE
+    return float(np.clip(onset - TRANSPORT_RESERVE, low, high))
+
+
+@dataclass(frozen=True)
+class PreparedPour:
+    adaptation: Adaptation
+    plan: PourPlan
+    params: PourParameters
+    tried: tuple[str, ...]           # why earlier candidates did not plan
+
+
+def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountRequest,
+                 fill: float, q_now: Array, params: PourParameters, model: BottleModel,
+                 glass_in_glass: GlassGeometry, tries: int = 4,
+                 progress: Callable[[str], None] | None = None) -> PreparedPour:
+    """Choose, adapt and plan (module docstring); raises PlanningError with every reason when
+    no candidate plans."""
+    params = replace(params, upright_tolerance=transport_tolerance(model, fill))
+    motions = list(motions)
+    if request.motion_id >= 0:
+        chosen = next(m for m in motions if m.meta.id == request.motion_id)
+        candidates: Iterable[Adaptation] = iter([_as_recorded(chosen) if request.open_loop
+                                                 else adapt_motion(chosen, model, fill,
+                                                                   request.amount,
+                                                                   glass_in_glass)])
+    elif request.open_loop:
+        candidates = (_as_recorded(m) for m in _open_loop_choice(motions, request, fill))
+    else:
+        candidates = choose_and_adapt(motions, request.kind, request.amount, fill, model,
+                                      glass_in_glass)
+    tried = []
+    for k, adaptation in enumerate(candidates):
+        if k >= tries:
+            break
+        motion = adaptation.motion
+        if progress:
+            progress(f'planning motion {motion.meta.id} (tilt '
+                     f'{math.degrees(adaptation.tilt_shift):+.1f} deg, flow '
+                     f'x{adaptation.stretch:.2f})')
+        try:
+            plan = pourer.plan(motion, q_now, params, progress=progress)
+        except (PlanningError, ValueError) as err:
+            tried.append(f'motion {motion.meta.id}: {err}')
+            continue
+        return PreparedPour(adaptation, plan, params, tuple(tried))
+    raise PlanningError(f'no plan for {request.amount * 1000:.0f} g of type {request.kind!r}: '
+                        + ('; '.join(tried) or 'no candidate motion'))
+
+
+def _as_recorded(motion: Motion) -> Adaptation:
+    return Adaptation(motion, 0.0, 1.0, float('nan'), float('nan'), float('nan'))
+
+
+def _open_loop_choice(motions: list[Motion], request: AmountRequest,
+                      fill: float) -> list[Motion]:
+    """The thesis' choice (PourHumanly, 6.7) among the motions of the type."""
+    of_type = [m for m in motions if pour_type(m.meta) == request.kind]
+    try:
+        return rank_by_amounts(of_type, request.amount * 1000, fill * 1000)
+    except ValueError as err:
+        raise RequestRefused(f'type {request.kind!r}: {err}') from err

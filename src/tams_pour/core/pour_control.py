@@ -1,0 +1,237 @@
+"""Closing the loop on the weight: when to end a pour so the glass gets the amount asked for.
+
+The thesis' prototype replays a motion open loop (6.7); its concept asks for the amount
+(4.1 item 2, 4.2 item 4) and its outlook for the scale under the glass (8.3.1). This module is
+the controller's arithmetic, on the caller's clock; it never commands the arm itself.
+
+Model and observer
+------------------
+The controller runs a *shadow* of the liquid (:class:`~tams_pour.core.liquid_plant.LiquidPlant`
+with the controller's own, tuned parameters) along the mouth poses the arm is commanded to. The
+shadow says how much lands in the glass in each step, Δl. The true plant differs (its
+discharge, glugging, lag), which a factor ``k`` on the flow absorbs. A Kalman filter estimates
+
+    x = [m, y, k]:   m+ = m + k Δl,   y+ = y + α (m+ - y),   k+ = k,
+
+m the liquid landed in the glass (kg above the tare), y the scale's first-order-lagged reading
+(α = 1 - exp(-dt / τ), τ the scale's lag), from the scale readings z = y + noise. The filter
+is linearised about its estimate (the k Δl term); k starts at 1 with the spread
+``flow_spread``, and is kept within [``k_min``, ``k_max``].
+
+Prediction and decision
+-----------------------
+At each cycle the controller predicts the final amount if the pour were ended now:
+
+    final = m + k (in flight + what lands while the arm goes on for the latency and then
+                   brings the bottle upright along the given return),
+
+the last integrated with the shadow along the return's mouth poses. It ends the pour once
+``final + offset >= target - Δ/2``, Δ how much the prediction grew over the last cycle: a cut
+one cycle later would overshoot by about Δ, so the nearer of the two is taken. ``offset`` is a
+tuned bias (``tune_pouring``).
+
+Units: kg, seconds, poses (4, 4) in the world frame.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .cell import Bottle
+from .geometry import Array
+from .liquid import GlassGeometry, LiquidParameters, PourState
+from .liquid_plant import LiquidPlant, PlantParameters
+from .sensors import ScaleParameters
+
+__all__ = ['ControlParameters', 'GlassObserver', 'Prediction', 'PourController']
+
+
+@dataclass(frozen=True)
+class ControlParameters:
+    """What the controller believes and how it decides (fitted by ``tune_pouring``)."""
+
+    liquid: LiquidParameters = field(default_factory=LiquidParameters)
+    scale_lag: float = 0.25                 # s
+    scale_noise: float = 6e-5               # kg, reading noise with the rounding
+    flow_spread: float = 0.3                # prior spread of the flow factor k
+    flow_drift: float = 0.05                # 1/sqrt(s), random walk of k
+    k_min: float = 0.3
+    k_max: float = 3.0
+    latency: float = 0.05                   # s from a decision to the arm's new motion
+    cycle: float = 0.02                     # s between decisions
+    prediction_step: float = 0.01           # s, of the shadow along the return
+    offset: float = 0.0                     # kg added to the prediction (tuned)
+
+    def __post_init__(self) -> None:
+        if not (self.scale_lag >= 0 and self.scale_noise > 0 and self.flow_spread > 0
+                and 0 < self.k_min < 1 < self.k_max and self.latency >= 0
+                and self.cycle > 0 and self.prediction_step > 0
+                and math.isfinite(self.offset)):
+            raise ValueError(f'control parameters out of range: {self}')
+
+
+class GlassObserver:
+    """Kalman filter of [landed mass, lagged reading, flow factor] (module docstring)."""
+
+    def __init__(self, parameters: ControlParameters) -> None:
+        self.p = parameters
+        self.x = np.array([0.0, 0.0, 1.0])
+        self.P = np.diag([1e-8, 1e-8, parameters.flow_spread ** 2])
+
+    @property
+    def landed(self) -> float:
+        return float(self.x[0])
+
+    @property
+    def k(self) -> float:
+        return float(self.x[2])
+
+    def predict(self, landed_model: float, dt: float) -> None:
+        """Over ``dt`` s in which the shadow landed ``landed_model`` kg."""
+        if dt <= 0:
+            return
+        p = self.p
+        alpha = 1.0 if p.scale_lag <= 0 else 1.0 - math.exp(-dt / p.scale_lag)
+        m, y, k = self.x
+        m_new = m + k * landed_model
+        self.x = np.array([m_new, y + alpha * (m_new - y), k])
+        F = np.array([[1.0, 0.0, landed_model],
+                      [alpha, 1.0 - alpha, alpha * landed_model],
+                      [0.0, 0.0, 1.0]])
+        Q = np.diag([(0.05 * landed_model) ** 2 + 1e-12, 1e-12, p.flow_drift ** 2 * dt])
+        self.P = F @ self.P @ F.T + Q
+
+    def correct(self, reading: float) -> None:
+        """A scale reading (kg above the tare)."""
+        H = np.array([0.0, 1.0, 0.0])
+        S = float(H @ self.P @ H) + self.p.scale_noise ** 2
+        gain = self.P @ H / S
+        self.x = self.x + gain * (reading - self.x[1])
+        self.P = self.P - np.outer(gain, H @ self.P)
+        self.x[2] = float(np.clip(self.x[2], self.p.k_min, self.p.k_max))
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """One cycle's view, kg: landed (estimated), in flight and still to come, the final."""
+
+    time: float
+    landed: float
+    in_flight: float
+    to_come: float
+    final: float
+    k: float
+    rate: float                      # kg/s landing, the shadow's times k
+    stop: bool
+
+
+class PourController:
+    """Decides when a pour ends (module docstring).
+
+    Parameters
+    ----------
+    bottle : Bottle
+        The database's bottle; its empty mass is the controller's, not the plant's.
+    glass : GlassGeometry
+        The glass in the world frame (as localised).
+    parameters : ControlParameters
+    fill : float, kg
+        The measured liquid in the bottle at the start.
+    target : float, kg
+        The amount asked for.
+    spout : bool
+    """
+
+    def __init__(self, bottle: Bottle, glass: GlassGeometry, parameters: ControlParameters,
+                 fill: float, target: float, spout: bool = False) -> None:
+        self.p = parameters
+        self.target = float(target)
+        self.fill = float(fill)
+        believed = PlantParameters(liquid=parameters.liquid,
+                                   scale=ScaleParameters(lag=parameters.scale_lag))
+        self.shadow = LiquidPlant(bottle, glass, believed, 0.0, spout)
+        self.shadow.set_fill(min(self.fill, self.shadow.capacity))
+        self.observer = GlassObserver(parameters)
+        self.tare: float | None = None
+        self._time: float | None = None
+        self._outflow_model = 0.0
+        self.history: list[Prediction] = []
+
+    # -- measurements -------------------------------------------------------------------------
+
+    def set_tare(self, reading: float) -> None:
+        """The scale's reading (kg) with the glass before the pour."""
+        self.tare = float(reading)
+
+    def advance(self, t: float, world2mouth: Array, reading: float | None) -> None:
+        """The commanded mouth pose (4, 4) held since the last call, up to time ``t`` s, and a
+        scale reading (kg, as published) if one arrived."""
+        if self._time is None:
+            self._time = t
+            self.shadow.time = t
+        dt = t - self._time
+        if dt > 0:
+            # the shadow's bottle follows the estimated true outflow, not its own
+            k = self.observer.k
+            self.shadow.state.bottle = max(self.fill - k * self._outflow_model, 0.0)
+            before_landed, before_bottle = self.shadow.landed, self.shadow.state.bottle
+            self.shadow.advance(t, world2mouth)
+            self._outflow_model += before_bottle - self.shadow.state.bottle
+            self.observer.predict(self.shadow.landed - before_landed, dt)
+            self._time = t
+        if reading is not None:
+            if self.tare is None:
+                raise ValueError('a scale reading before the tare: call set_tare first')
+            self.observer.correct(reading - self.tare)
+
+    def onset(self) -> float:
+        """The tilt (rad) at which what the bottle holds now starts to flow, by the model."""
+        model = self.shadow.model
+        return model.onset_tilt(self.shadow.state.bottle / model.liquid.density)
+
+    # -- prediction ---------------------------------------------------------------------------
+
+    def predict(self, ahead: Callable[[float], Array], ahead_duration: float,
+                returning: Array, return_dt: float) -> Prediction:
+        """The final amount if the pour ended now.
+
+        Parameters
+        ----------
+        ahead : callable, s -> (4, 4)
+            The mouth pose the current motion reaches ``s`` s from now (0 <= s <= latency).
+        ahead_duration : float, s
+            How long the current motion goes on before the return starts (the latency).
+        returning : array, shape (n, 4, 4)
+            Mouth poses of the return, ``return_dt`` s apart, from where it starts.
+        """
+        p, k = self.p, self.observer.k
+        trial = PourState(self.shadow.model, self.shadow.glass, self.shadow.state.bottle,
+                          self.shadow.state.in_glass)
+        before = trial.in_glass
+        h = p.prediction_step
+        for s in np.arange(0.0, ahead_duration, h):
+            trial.step(ahead(float(s)), min(h, ahead_duration - s), substep=h)
+        for pose in returning:
+            rate, _ = trial.step(pose, return_dt, substep=return_dt)
+            if rate <= 0 and trial.model.hold_volume(_tilt(pose)) > trial.bottle / (
+                    trial.model.liquid.density):
+                break                          # upright enough for what is left: no more flow
+        to_come = k * (trial.in_glass - before)
+        in_flight = k * self.shadow.in_flight
+        rate = k * self.shadow.rate
+        final = self.observer.landed + in_flight + to_come + p.offset
+        # a cut one cycle later would add about what the last cycle added
+        step = final - self.history[-1].final if self.history else 0.0
+        stop = final >= self.target - max(step, 0.0) / 2
+        prediction = Prediction(float(self._time or 0.0), self.observer.landed, in_flight,
+                                to_come, final, k, rate, bool(stop))
+        self.history.append(prediction)
+        return prediction
+
+
+def _tilt(pose: Array) -> float:
+    return float(np.arccos(np.clip(pose[2, 2], -1.0, 1.0)))
+

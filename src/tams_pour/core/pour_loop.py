@@ -1,0 +1,162 @@
+"""One pour of a requested amount on a planned trajectory: the cycle that ends it on time.
+
+The planned trajectory (approach, pour, return, :class:`~tams_pour.core.planning.PourPlan`) is
+sent whole. While the pour part runs, every cycle (:meth:`PourLoop.cycle`) feeds the
+controller (:mod:`tams_pour.core.pour_control`) the commanded mouth pose and the newest scale
+reading, builds the *cut*: from the state the arm will have one latency from now, jerk-limited
+joint moves (Ruckig, phase-synchronised) back to the last planned state that was tilted
+:data:`UNTILT` below the onset of the liquid left (the short way upright: the arm just came
+from there), on to the pour path's last state, then the planned return, and asks the
+controller what the glass would get if that cut were sent now. When the prediction reaches
+the target, the cut is returned for the caller to send; it replaces the running
+FollowJointTrajectory goal from the current state, as joint_trajectory_controller replaces a
+goal (continuous in position, velocity and acceleration).
+
+A cut that would collide is not sent, and the loop tries again next cycle; a pour that ends
+before the target is reached is reported as short. The same cut brings the bottle upright when
+a pour is cancelled. Times in seconds from the start of the sent trajectory; joint states in
+rad.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .cell import ArmLimits
+from .geometry import Array
+from .joint_trajectory import Spline, spline_through
+from .pour_control import PourController, Prediction
+from .timing import TimedPath, concatenate, move_to
+
+__all__ = ['Cut', 'PourLoop', 'upright_cut', 'UNTILT']
+
+#: the cut goes back to a tilt this far below the onset of the liquid left (rad)
+UNTILT = np.radians(12.0)
+
+
+@dataclass(frozen=True)
+class Cut:
+    """A replacement of the running trajectory: ``trajectory`` starts at ``start`` s (the
+    sent trajectory's clock) in the state the arm then has."""
+
+    start: float
+    trajectory: TimedPath
+    prediction: Prediction | None
+
+
+def upright_cut(state: tuple[Array, Array, Array], q_back: Array, q_end: Array,
+                retreat: TimedPath, limits: ArmLimits) -> TimedPath:
+    """From ``state`` (q, qd, qdd (6,)) back to ``q_back`` (6,), on to ``q_end`` (6,), at rest
+    at each, then ``retreat`` (which starts at ``q_end``)."""
+    move = move_to([q_back, q_end], limits, state)
+    return concatenate([move, retreat])
+
+
+class PourLoop:
+    """The closed loop of one pour (module docstring).
+
+    Parameters
+    ----------
+    trajectory : TimedPath
+        The whole planned trajectory as sent (times from 0).
+    pour_window : (float, float), s
+        Start and end of its pour part.
+    retreat : TimedPath
+        The planned return, from the pour path's last state ``retreat.q[0]``.
+    controller : PourController
+    world2mouth : callable, q (n, 6) -> (n, 4, 4)
+        Mouth poses of joint states, in the controller's world frame.
+    limits : ArmLimits
+        The planning limits (a share of the arm's).
+    collision_free : callable, q (n, 6) -> bool
+    """
+
+    def __init__(self, trajectory: TimedPath, pour_window: tuple[float, float],
+                 retreat: TimedPath, controller: PourController,
+                 world2mouth: Callable[[Array], Array], limits: ArmLimits,
+                 collision_free: Callable[[Array], bool], return_step: float = 0.02) -> None:
+        self.controller = controller
+        self.pour_window = pour_window
+        self.retreat = retreat
+        self.world2mouth = world2mouth
+        self.limits = limits
+        self.collision_free = collision_free
+        self.return_step = return_step
+        self.spline = _spline(trajectory)
+        # the planned states and their tilts, every 40 ms, for the way back
+        every = max(1, int(round(0.04 / max(trajectory.t[1] - trajectory.t[0], 1e-9))))
+        self._plan_t, self._plan_q = trajectory.t[::every], trajectory.q[::every]
+        self._plan_tilt = np.arccos(np.clip(world2mouth(self._plan_q)[:, 2, 2], -1.0, 1.0))
+        self.cut: Cut | None = None
+        self.refused = 0                     # cuts not sent because they would collide
+
+    def commanded(self, t: float) -> tuple[Array, Array, Array]:
+        q, qd, qdd = self.spline.sample([t])
+        return q[0], qd[0], qdd[0]
+
+    def _mouth_at(self, t: float) -> Array:
+        return self.world2mouth(self.spline.sample([t])[0])[0]
+
+    def cut_from(self, t: float) -> TimedPath:
+        """The cut that starts at ``t`` s: back to where the planned pour was last
+        :data:`UNTILT` below the onset of what the bottle holds now (the short way upright:
+        the arm came from there), then to the pour path's end."""
+        return upright_cut(self.commanded(t), self._back_state(t), self.retreat.q[0],
+                           self.retreat, self.limits)
+
+    def _back_state(self, t: float) -> Array:
+        onset = self.controller.onset()
+        index = np.flatnonzero((self._plan_t <= t) & (self._plan_tilt <= onset - UNTILT))
+        return self._plan_q[index[-1]] if len(index) else self._plan_q[0]
+
+    def cycle(self, t: float, reading: float | None) -> Cut | None:
+        """One control cycle at ``t`` s with a new scale reading (kg) or None; returns the cut
+        to send when the pour should end now."""
+        self.controller.advance(t, self._mouth_at(t), reading)
+        start, end = self.pour_window
+        if self.cut is not None or not start <= t < end:
+            return None
+        latency = self.controller.p.latency
+        begin = t + latency
+        if begin >= end:
+            return None                      # the plan brings the bottle back by itself
+        cut = self.cut_from(begin)
+        step = max(1, int(round(self.return_step / max(cut.t[1] - cut.t[0], 1e-9))))
+        poses = self.world2mouth(cut.q[::step])
+        prediction = self.controller.predict(lambda s: self._mouth_at(t + s), latency, poses,
+                                             float(cut.t[step] - cut.t[0]))
+        if not prediction.stop:
+            return None
+        if not self.collision_free(cut.q):
+            self.refused += 1
+            return None
+        self.cut = Cut(begin, cut, prediction)
+        self.spline = _spline(_joined(self.spline, begin, cut))
+        return self.cut
+
+    def cancel(self, t: float) -> Cut | None:
+        """The cut for a cancel at ``t`` s in the pour part (None outside it: the caller stops
+        the arm or lets the return finish)."""
+        start, end = self.pour_window
+        begin = t + self.controller.p.latency
+        if self.cut is not None or not start <= begin < end:
+            return None
+        cut = self.cut_from(begin)
+        self.cut = Cut(begin, cut, None)
+        self.spline = _spline(_joined(self.spline, begin, cut))
+        return self.cut
+
+
+def _spline(trajectory: TimedPath) -> Spline:
+    return spline_through(trajectory.joint_trajectory(), float(trajectory.t[0]),
+                          (trajectory.q[0], trajectory.qd[0], trajectory.qdd[0]))
+
+
+def _joined(spline: Spline, begin: float, cut: TimedPath) -> TimedPath:
+    """The commanded motion: ``spline`` up to ``begin``, then ``cut``."""
+    t = np.arange(spline.start, begin, 0.008)
+    q, qd, qdd = spline.sample(t)
+    return TimedPath(np.concatenate([t, begin + cut.t - cut.t[0]]), np.vstack([q, cut.q]),
+                     np.vstack([qd, cut.qd]), np.vstack([qdd, cut.qdd]), np.zeros(0))

@@ -1,0 +1,55 @@
+"""The controller's observer and prediction, against a plant it does not know exactly."""
+import math
+
+import numpy as np
+import pytest
+
+from tams_pour.core.geometry import matrix_from_rpy, transform_from
+from tams_pour.core.liquid import GlassGeometry
+from tams_pour.core.pour_control import ControlParameters, GlassObserver, PourController
+from tams_pour.core.sensors import KitchenScale, ScaleParameters
+
+
+def test_the_observer_finds_the_true_flow_and_undoes_the_scale_lag():
+    params = ControlParameters(scale_lag=0.25)
+    observer = GlassObserver(params)
+    scale = KitchenScale(ScaleParameters(lag=0.25), load=0.0, seed=1)
+    true_factor, dt, landed = 1.3, 0.02, 0.0
+    for k in range(150):                                  # 3 s, a flow that swells and ebbs
+        model_rate = 0.025 * math.sin(math.pi * k / 150)  # kg/s the model expects
+        landed += true_factor * model_rate * dt
+        for _ in range(2):
+            scale.advance(landed, dt / 2)
+        observer.predict(model_rate * dt, dt)
+        if k % 5 == 4:                                     # 10 Hz readings
+            observer.correct(scale.reading())
+    assert observer.k == pytest.approx(true_factor, abs=0.05)
+    assert observer.landed == pytest.approx(landed, abs=5e-4)
+    # the bare reading is far behind while the flow goes on
+    assert abs(scale.filtered - landed) > 3 * abs(observer.landed - landed)
+
+
+def test_prediction_counts_what_runs_out_while_the_bottle_comes_upright(cell):
+    glass = GlassGeometry.of(transform_from(np.eye(3), [0.0, 0.0, 0.8]), cell.glass)
+    controller = PourController(cell.bottle, glass, ControlParameters(), fill=0.5,
+                                target=0.05)
+    controller.set_tare(0.21)
+
+    def pose(tilt_deg):
+        return transform_from(matrix_from_rpy([0, math.radians(tilt_deg), 0]), [0, 0, 0.95])
+    upright_at_once = np.array([pose(0)] * 10)
+    slowly = np.array([pose(t) for t in np.linspace(110, 0, 60)])
+    for k in range(1, 50):                                # pour for a second at 110 deg
+        controller.advance(0.02 * k, pose(110), None)
+    quick = controller.predict(lambda s: pose(110), 0.0, upright_at_once, 0.02)
+    slow = controller.predict(lambda s: pose(110), 0.0, slowly, 0.02)
+    assert quick.in_flight > 0.0 and quick.to_come == 0.0
+    assert slow.to_come > 0.005                            # more than 5 g on the way back
+    assert slow.final == pytest.approx(quick.final + slow.to_come, abs=1e-9)
+
+
+def test_a_reading_before_the_tare_is_refused(cell):
+    glass = GlassGeometry.of(np.eye(4), cell.glass)
+    controller = PourController(cell.bottle, glass, ControlParameters(), 0.3, 0.05)
+    with pytest.raises(ValueError, match='before the tare'):
+        controller.advance(0.0, np.eye(4), 0.21)

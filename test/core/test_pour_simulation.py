@@ -1,0 +1,86 @@
+"""Pouring a requested amount on the in-process cell, closed loop against open loop (the ROS
+acceptance runs through the nodes)."""
+import math
+
+import numpy as np
+import pytest
+
+from tams_pour.core.adaptation import pour_type, shift_tilt, stretch_flow
+from tams_pour.core.amount_pour import AmountRequest
+from tams_pour.core.extraction import extract_recording
+from tams_pour.core.lab import load_lab, plan_recordings, simulate_recording
+from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
+from tams_pour.core.planning import Pourer
+from tams_pour.core.pour_control import ControlParameters
+from tams_pour.core.pour_simulation import simulate_amount_pour
+
+
+@pytest.fixture(scope='module')
+def motions():
+    lab = load_lab()
+    out = []
+    for plan in plan_recordings(lab, 5, 2, [2, 8]):
+        recording, _ = simulate_recording(plan, lab)
+        out += [m.motion for m in extract_recording(recording, bag=plan.path,
+                                                    configuration=plan.configuration)
+                if m.valid]
+    return out
+
+
+@pytest.fixture(scope='module')
+def pourer(cell):
+    return Pourer(cell)
+
+
+def test_the_tilt_shift_keeps_the_mouth_and_the_upright_poses(motions):
+    motion = motions[0]
+    onset = math.radians(80.0)
+    shifted = shift_tilt(motion, math.radians(6.0), onset)
+    assert np.allclose(shifted.position, motion.position)
+    before, after = motion.tilt(), shifted.tilt()
+    low = before < onset / 2
+    assert np.allclose(after[low], before[low], atol=1e-9)
+    high = (before >= onset) & (before < math.radians(160))
+    assert np.allclose(after[high] - before[high], math.radians(6.0), atol=1e-6)
+
+
+def test_stretching_the_flow_slows_only_its_window(motions):
+    motion = motions[0]
+    window = motion.tilt() > math.radians(70)
+    stretched = stretch_flow(motion, window, 2.0)
+    index = np.flatnonzero(window)
+    assert np.allclose(stretched.time[:index[0] + 1], motion.time[:index[0] + 1])
+    span = motion.time[index[-1]] - motion.time[index[0]]
+    assert stretched.duration == pytest.approx(motion.duration + span)
+
+
+@pytest.mark.parametrize('amount, fill, kind, seed', [(0.06, 0.45, 'normal', 1),
+                                                       (0.035, 0.3, 'spout', 2)])
+def test_closed_loop_pours_the_amount_where_open_loop_misses(pourer, motions, cell, amount,
+                                                              fill, kind, seed):
+    assert any(pour_type(m.meta) == kind for m in motions)
+    plant = PlantParameters(seed=seed)          # noise and rounding of its own, nominal physics
+    closed, opened = (simulate_amount_pour(pourer, motions, AmountRequest(amount, kind,
+                                                                          open_loop=open_loop),
+                                           fill, cell.named_states['pour_default'], plant,
+                                           ControlParameters())
+                      for open_loop in (False, True))
+    assert closed.success, closed.reason
+    assert abs(closed.error) <= 0.005, closed           # the goal's maximum, on the scale
+    assert closed.spilled < 0.0005
+    assert closed.within_limits and opened.within_limits
+    assert not math.isnan(closed.cut_time)              # ended by the loop, not the plan
+    assert abs(opened.error) > 2 * abs(closed.error) + 0.002, opened
+
+
+def test_a_plant_thirty_percent_off_is_still_poured_without_spilling(pourer, motions, cell):
+    """The stated limit: 30 % away, the error may exceed the goal (see the README), but the
+    loop still ends the pour, within the limits and without a spill."""
+    plant = drawn_parameters(PlantParameters(seed=3), cell.bottle, 0.3,
+                             np.random.default_rng(3))
+    result = simulate_amount_pour(pourer, motions, AmountRequest(0.07, 'normal'), 0.4,
+                                  cell.named_states['pour_default'], plant, ControlParameters())
+    assert result.success, result.reason
+    assert result.spilled < 0.0005 and result.within_limits
+    assert not math.isnan(result.cut_time)
+    assert abs(result.error) < 0.035
