@@ -7,9 +7,10 @@ find_package(catkin REQUIRED COMPONENTS
 
 catkin_python_setup()
 
-add_message_files(FILES PoseStampedArray.msg Trajectory.msg)
-add_service_files(FILES GripperControl.srv Smooth.srv Pour.srv PourHumanly.srv GetMotion.srv)
-add_action_files(FILES ShowTrajectory.action)
+add_message_files(FILES PoseStampedArray.msg Trajectory.msg LiquidState.msg)
+add_service_files(FILES GripperControl.srv Smooth.srv Pour.srv PourHumanly.srv GetMotion.srv
+  SetLiquid.srv)
+add_action_files(FILES ShowTrajectory.action PourAmount.action)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs actionlib_msgs)
 
 catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs actionlib_msgs

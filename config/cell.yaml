@@ -39,6 +39,7 @@ glass:              # frame at the inside bottom centre of the glass, z up (thes
   inner_radius: 0.034
   height: 0.115          # outer height from the table
   bottom_thickness: 0.008
+  empty_mass: 0.21       # kg on the scale under it (thesis 4.3: the glass' empty weight)
   # Pour markers 1-3 (thesis table 5.1): liquid heights above the glass frame, ~55, 80, 110 g
   markers: [0.015, 0.022, 0.030]
   color: [0.75, 0.88, 1.0, 0.45]

@@ -5,6 +5,10 @@
   <arg name="rviz" default="true"/>
   <arg name="rviz_config" default="$(find tams_pour)/rviz/cell.rviz"/>
   <arg name="bottle_in_gripper" default="true"/>
+  <!-- the simulated liquid: g in the bottle at the start, and the plant's physics as a YAML
+       mapping (e.g. "{discharge_coefficient: 0.5, scale_lag: 0.3}"; empty: nominal) -->
+  <arg name="initial_fill" default="500"/>
+  <arg name="plant" default=""/>
   <arg name="initial_positions" default="pour_default"/>
   <arg name="controller" default="scaled_pos_joint_traj_controller"/>
   <arg name="gripper_service" default="/gripper/control"/>
@@ -26,6 +30,12 @@
       <rosparam param="initial_positions" subst_value="true">$(arg initial_positions)</rosparam>
       <param name="cell_config" value="$(arg cell_config)"/>
       <param name="bottles_config" value="$(arg bottles_config)"/>
+    </node>
+    <node pkg="tams_pour" type="sim_liquid" name="sim_liquid" output="screen" required="true">
+      <param name="initial_fill" value="$(arg initial_fill)"/>
+      <param name="cell_config" value="$(arg cell_config)"/>
+      <param name="bottles_config" value="$(arg bottles_config)"/>
+      <rosparam if="$(eval plant != '')" param="plant" subst_value="true">$(arg plant)</rosparam>
     </node>
     <node pkg="tams_pour" type="sim_gripper" name="sim_gripper" output="screen" required="true">
       <param name="service" value="$(arg gripper_service)"/>

@@ -124,6 +124,7 @@ class GlassConfig:
     stand_height: float           # the upside-down cup it stands on (0: none)
     stand_radius: float
     markers: tuple[float, ...]    # pour markers 1-3: liquid heights above the glass frame
+    empty_mass: float = 0.21      # kg, what the scale under it weighs of the empty glass
 
     @property
     def inner_height(self) -> float:
@@ -304,7 +305,7 @@ def _parts(raw: dict, prefix: str) -> dict:
                              float(g['height']), float(g['bottom_thickness']),
                              float(g.get('stand_height', 0.0)),
                              float(g.get('stand_radius', g['outer_radius'])),
-                             _floats(g.get('markers', ()))),
+                             _floats(g.get('markers', ())), float(g.get('empty_mass', 0.21))),
         'gripper': GripperConfig(str(gr['palm_frame']), str(gr['tool_frame']), FingerConfig(
             tuple(str(j) for j in f['joints']), float(f['open']), float(f['closed']),
             float(f['velocity']), tuple(_floats(xyz) for xyz in f['base_xyz']),

@@ -30,7 +30,7 @@ __all__ = ['PlantParameters', 'LiquidPlant', 'drawn_parameters']
 class PlantParameters:
     """What the simulated cell's physics really is (settable independently of the controller).
 
-    ``bottle_empty_mass`` and ``glass_empty_mass`` of None take the database's values.
+    ``bottle_empty_mass`` of None takes the database's value.
     """
 
     liquid: LiquidParameters = field(default_factory=LiquidParameters)
@@ -106,6 +106,11 @@ class LiquidPlant:
             raise ValueError(f'bottle fill {fill * 1000:.1f} g: must lie in 0..'
                              f'{self.capacity * 1000:.0f} g (the bottle\'s capacity)')
         self.state.bottle = float(fill)
+
+    def set_spout(self, spout: bool) -> None:
+        """Put the pour spout on the bottle or take it off (the liquid stays)."""
+        self.model = BottleModel(self.bottle, spout=spout, liquid=self.parameters.liquid)
+        self.state.model = self.model
 
     def empty_glass(self) -> None:
         """Empty the glass and forget what was spilled or in flight."""

@@ -595,6 +595,16 @@ class Pourer:
                         pour, retreat, whole, human_t, human_mouth, robot_mouth, fidelity,
                         t_src - t_src[0])
 
+    def return_path(self, q_from: Array, q_home: Array, params: PourParameters) -> TimedPath:
+        """A transport from ``q_from`` (6,) at rest back to ``q_home`` (6,) under the transport
+        constraints (a cancelled approach goes back this way); raises PlanningError."""
+        deadline = Deadline(params.time_budget, time.perf_counter)
+        timed = self._transport(q_home, q_from, params.limits(self.cell.limits), params, False,
+                                deadline, np.random.default_rng(params.seed))
+        if timed is None:
+            raise PlanningError('no way back under the transport constraints')
+        return timed
+
     def _transport(self, home: Array, pour_end: Array, limits: ArmLimits,
                    params: PourParameters, to_pour: bool, deadline: Deadline,
                    rng: np.random.Generator, sampling: bool = True) -> TimedPath | None:

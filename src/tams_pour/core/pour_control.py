@@ -25,28 +25,34 @@ At each cycle the controller predicts the final amount if the pour were ended no
     final = m + k (in flight + what lands while the arm goes on for the latency and then
                    brings the bottle upright along the given return),
 
-the last integrated with the shadow along the return's mouth poses. It ends the pour once
-``final + offset >= target - Δ/2``, Δ how much the prediction grew over the last cycle: a cut
-one cycle later would overshoot by about Δ, so the nearer of the two is taken. ``offset`` is a
-tuned bias (``tune_pouring``).
+the last integrated with the shadow along the return's mouth poses. ``offset`` is a tuned bias
+(``tune_pouring``). The prediction grows by about Δ a cycle (what the last cycle added); once
+``final + Δ`` reaches the target, the cut is timed ``(target - final) / Δ`` of a cycle later
+(``reach``): cuts are not bound to the cycle's grid, so the decision does not overshoot by up
+to a cycle's flow.
 
 Units: kg, seconds, poses (4, 4) in the world frame.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import yaml
 
 from .cell import Bottle
+from .errors import ConfigError
+from .files import write_text_atomic
 from .geometry import Array
 from .liquid import GlassGeometry, LiquidParameters, PourState
 from .liquid_plant import LiquidPlant, PlantParameters
 from .sensors import ScaleParameters
 
-__all__ = ['ControlParameters', 'GlassObserver', 'Prediction', 'PourController']
+__all__ = ['ControlParameters', 'GlassObserver', 'Prediction', 'PourController',
+           'load_control_parameters', 'save_control_parameters']
 
 
 @dataclass(frozen=True)
@@ -60,7 +66,7 @@ class ControlParameters:
     flow_drift: float = 0.05                # 1/sqrt(s), random walk of k
     k_min: float = 0.3
     k_max: float = 3.0
-    latency: float = 0.05                   # s from a decision to the arm's new motion
+    latency: float = 0.25                   # s from a decision to the arm's new motion
     cycle: float = 0.02                     # s between decisions
     prediction_step: float = 0.01           # s, of the shadow along the return
     offset: float = 0.0                     # kg added to the prediction (tuned)
@@ -71,6 +77,30 @@ class ControlParameters:
                 and self.cycle > 0 and self.prediction_step > 0
                 and math.isfinite(self.offset)):
             raise ValueError(f'control parameters out of range: {self}')
+
+
+def load_control_parameters(path: str) -> ControlParameters:
+    """The controller's parameters from a YAML file (``tune_pouring`` writes it): the keys of
+    :class:`ControlParameters`, ``liquid`` a mapping of :class:`LiquidParameters`' keys; what is
+    missing keeps its default. Raises ConfigError naming the file and the key."""
+    try:
+        with open(path) as f:
+            raw = yaml.safe_load(f) or {}
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError(f'{path}: cannot read the control parameters: {err}') from err
+    try:
+        values = dict(raw)
+        liquid = LiquidParameters(**(values.pop('liquid', None) or {}))
+        return ControlParameters(liquid=liquid, **values)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f'{path}: {err}') from err
+
+
+def save_control_parameters(path: str, parameters: ControlParameters, comment: str) -> None:
+    """Write ``parameters`` as YAML (atomically), ``comment`` lines on top."""
+    values = dataclasses.asdict(parameters)
+    text = ''.join(f'# {line}\n' for line in comment.splitlines())
+    write_text_atomic(path, text + yaml.safe_dump(values, sort_keys=False))
 
 
 class GlassObserver:
@@ -125,7 +155,12 @@ class Prediction:
     final: float
     k: float
     rate: float                      # kg/s landing, the shadow's times k
-    stop: bool
+    reach: float | None              # in cycles from now, when a cut reaches the target
+                                     # (0: already; None: not within the next cycle)
+
+    @property
+    def stop(self) -> bool:
+        return self.reach is not None
 
 
 class PourController:
@@ -157,6 +192,7 @@ class PourController:
         self.observer = GlassObserver(parameters)
         self.tare: float | None = None
         self._time: float | None = None
+        self._pose = np.eye(4)
         self._outflow_model = 0.0
         self.history: list[Prediction] = []
 
@@ -166,26 +202,42 @@ class PourController:
         """The scale's reading (kg) with the glass before the pour."""
         self.tare = float(reading)
 
-    def advance(self, t: float, world2mouth: Array, reading: float | None) -> None:
-        """The commanded mouth pose (4, 4) held since the last call, up to time ``t`` s, and a
-        scale reading (kg, as published) if one arrived."""
+    def advance(self, t: float, world2mouth: Array, reading: float | None,
+                reading_time: float | None = None) -> None:
+        """Up to time ``t`` s with the mouth at ``world2mouth`` (4, 4) since the last call (the
+        caller passes the pose of the interval, e.g. at its middle); a scale reading (kg, as
+        published) if one arrived, taken at ``reading_time`` s (default ``t``): it corrects the
+        estimate at its own time (a reading compared with a later state would make a rising
+        flow look weaker than it is)."""
+        self._pose = world2mouth
         if self._time is None:
-            self._time = t
-            self.shadow.time = t
-        dt = t - self._time
-        if dt > 0:
-            # the shadow's bottle follows the estimated true outflow, not its own
-            k = self.observer.k
-            self.shadow.state.bottle = max(self.fill - k * self._outflow_model, 0.0)
-            before_landed, before_bottle = self.shadow.landed, self.shadow.state.bottle
-            self.shadow.advance(t, world2mouth)
-            self._outflow_model += before_bottle - self.shadow.state.bottle
-            self.observer.predict(self.shadow.landed - before_landed, dt)
-            self._time = t
+            self._time, self.shadow.time = t, t
+        if reading is not None and reading_time is not None and self._time < reading_time < t:
+            self._step(reading_time)
+            self._correct(reading)
+            reading = None
+        self._step(t)
         if reading is not None:
-            if self.tare is None:
-                raise ValueError('a scale reading before the tare: call set_tare first')
-            self.observer.correct(reading - self.tare)
+            self._correct(reading)
+
+    def _step(self, t: float) -> None:
+        assert self._time is not None
+        dt = t - self._time
+        if dt <= 0:
+            return
+        # the shadow's bottle follows the estimated true outflow, not its own
+        k = self.observer.k
+        self.shadow.state.bottle = max(self.fill - k * self._outflow_model, 0.0)
+        before_landed, before_bottle = self.shadow.landed, self.shadow.state.bottle
+        self.shadow.advance(t, self._pose)
+        self._outflow_model += before_bottle - self.shadow.state.bottle
+        self.observer.predict(self.shadow.landed - before_landed, dt)
+        self._time = t
+
+    def _correct(self, reading: float) -> None:
+        if self.tare is None:
+            raise ValueError('a scale reading before the tare: call set_tare first')
+        self.observer.correct(reading - self.tare)
 
     def onset(self) -> float:
         """The tilt (rad) at which what the bottle holds now starts to flow, by the model."""
@@ -225,9 +277,14 @@ class PourController:
         final = self.observer.landed + in_flight + to_come + p.offset
         # a cut one cycle later would add about what the last cycle added
         step = final - self.history[-1].final if self.history else 0.0
-        stop = final >= self.target - max(step, 0.0) / 2
+        if final >= self.target:
+            reach: float | None = 0.0
+        elif step > 0 and final + step >= self.target:
+            reach = (self.target - final) / step
+        else:
+            reach = None
         prediction = Prediction(float(self._time or 0.0), self.observer.landed, in_flight,
-                                to_come, final, k, rate, bool(stop))
+                                to_come, final, k, rate, reach)
         self.history.append(prediction)
         return prediction
 

@@ -34,6 +34,7 @@ __all__ = ['Cut', 'PourLoop', 'upright_cut', 'UNTILT']
 
 #: the cut goes back to a tilt this far below the onset of the liquid left (rad)
 UNTILT = np.radians(12.0)
+ARM_STEP = 0.008                 # s, the arm controller's cycle (125 Hz)
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,7 @@ class PourLoop:
         self._plan_t, self._plan_q = trajectory.t[::every], trajectory.q[::every]
         self._plan_tilt = np.arccos(np.clip(world2mouth(self._plan_q)[:, 2, 2], -1.0, 1.0))
         self.cut: Cut | None = None
+        self._fed: float | None = None          # the time the controller was fed up to
         self.refused = 0                     # cuts not sent because they would collide
 
     def commanded(self, t: float) -> tuple[Array, Array, Array]:
@@ -98,6 +100,23 @@ class PourLoop:
 
     def _mouth_at(self, t: float) -> Array:
         return self.world2mouth(self.spline.sample([t])[0])[0]
+
+    def _advance(self, t: float, reading: float | None, reading_time: float | None) -> None:
+        """Feed the controller the commanded motion since the last cycle in steps of at most
+        the arm's 8 ms, each with its middle pose (a pose held over a whole cycle would make
+        the shadow's flow lead or lag a rising flow, and the flow factor with it)."""
+        last = self._fed
+        self._fed = t
+        if last is None or t <= last:
+            self.controller.advance(t, self._mouth_at(t), reading, reading_time)
+            return
+        n = max(1, int(np.ceil((t - last) / ARM_STEP - 1e-9)))
+        ends = np.linspace(last, t, n + 1)[1:]
+        mids = ends - (t - last) / n / 2
+        poses = self.world2mouth(self.spline.sample(mids)[0])
+        for end, pose in zip(ends[:-1], poses[:-1]):
+            self.controller.advance(float(end), pose, None)
+        self.controller.advance(t, poses[-1], reading, reading_time)
 
     def cut_from(self, t: float) -> TimedPath:
         """The cut that starts at ``t`` s: back to where the planned pour was last
@@ -111,10 +130,12 @@ class PourLoop:
         index = np.flatnonzero((self._plan_t <= t) & (self._plan_tilt <= onset - UNTILT))
         return self._plan_q[index[-1]] if len(index) else self._plan_q[0]
 
-    def cycle(self, t: float, reading: float | None) -> Cut | None:
-        """One control cycle at ``t`` s with a new scale reading (kg) or None; returns the cut
-        to send when the pour should end now."""
-        self.controller.advance(t, self._mouth_at(t), reading)
+    def cycle(self, t: float, reading: float | None,
+              reading_time: float | None = None) -> Cut | None:
+        """One control cycle at ``t`` s with a new scale reading (kg, taken at
+        ``reading_time`` s) or None; returns the cut to send when the pour should end now
+        (:meth:`commit` it once it is sent)."""
+        self._advance(t, reading, reading_time)
         start, end = self.pour_window
         if self.cut is not None or not start <= t < end:
             return None
@@ -127,26 +148,32 @@ class PourLoop:
         poses = self.world2mouth(cut.q[::step])
         prediction = self.controller.predict(lambda s: self._mouth_at(t + s), latency, poses,
                                              float(cut.t[step] - cut.t[0]))
-        if not prediction.stop:
+        if prediction.reach is None:
             return None
+        if prediction.reach > 0:                 # the target falls between two cycles
+            begin += prediction.reach * self.controller.p.cycle
+            if begin >= end:
+                return None
+            cut = self.cut_from(begin)
         if not self.collision_free(cut.q):
             self.refused += 1
             return None
-        self.cut = Cut(begin, cut, prediction)
-        self.spline = _spline(_joined(self.spline, begin, cut))
-        return self.cut
+        return Cut(begin, cut, prediction)
+
+    def commit(self, cut: Cut) -> None:
+        """The cut was sent and accepted: it is the commanded motion from now on (a cut that
+        could not be sent in time is not committed, and the next cycle decides again)."""
+        self.cut = cut
+        self.spline = _spline(_joined(self.spline, cut.start, cut.trajectory))
 
     def cancel(self, t: float) -> Cut | None:
         """The cut for a cancel at ``t`` s in the pour part (None outside it: the caller stops
-        the arm or lets the return finish)."""
+        the arm or lets the return finish); :meth:`commit` it once it is sent."""
         start, end = self.pour_window
         begin = t + self.controller.p.latency
         if self.cut is not None or not start <= begin < end:
             return None
-        cut = self.cut_from(begin)
-        self.cut = Cut(begin, cut, None)
-        self.spline = _spline(_joined(self.spline, begin, cut))
-        return self.cut
+        return Cut(begin, self.cut_from(begin), None)
 
 
 def _spline(trajectory: TimedPath) -> Spline:

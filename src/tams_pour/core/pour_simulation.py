@@ -106,7 +106,7 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
                     plan.retreat, controller, world2mouth, limits,
                     lambda q: pourer.collision.first_collisions([q])[0] < 0)
     scale_period = 1.0 / plant.scale.rate
-    t, next_scale, next_cycle, reading = 0.0, scale_period, 0.0, None
+    t, next_scale, next_cycle, reading, read_at = 0.0, scale_period, 0.0, None, 0.0
     pending = None
     times, qs, qds = [], [], []
     while t < arm.end_time + settle:
@@ -117,14 +117,16 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
         liquid.advance(t + ARM_STEP, world2mouth(state.q)[0])
         t = round(t + ARM_STEP, 9)
         if t >= next_scale - 1e-9:
-            reading, next_scale = liquid.scale.reading(), next_scale + scale_period
+            reading, read_at = liquid.scale.reading(), t
+            next_scale += scale_period
         if pending is not None and t >= pending[0]:
             arm.execute(cell.joint_names, pending[1].trajectory.joint_trajectory(),
                         pending[1].start, t)
+            loop.commit(pending[1])
             pending = None
         if not request.open_loop and t >= next_cycle - 1e-9:
             began = time.perf_counter()
-            cut = loop.cycle(t, reading)
+            cut = loop.cycle(t, reading, read_at) if pending is None else None
             if cycle_times is not None and loop.pour_window[0] <= t < loop.pour_window[1]:
                 cycle_times.append(time.perf_counter() - began)
             reading, next_cycle = None, next_cycle + control.cycle

@@ -87,8 +87,10 @@ class SimArmNode:
             previous.set_canceled(FollowJointTrajectoryResult(
                 error_code=ErrorCode.SUCCESSFUL, error_string='preempted by a new goal'))
         gh.set_accepted()
-        rospy.loginfo('sim_arm: executing %d points, %.3f s', len(traj.time),
-                      spline.end - max(now, spline.start))
+        late = rospy.get_time() - stamp if stamp > 0 else 0.0
+        rospy.loginfo('sim_arm: executing %d points, %.3f s%s', len(traj.time),
+                      spline.end - max(now, spline.start),
+                      f' (accepted {late:.3f} s after its stamp)' if late > 0 else '')
 
     def _reject(self, gh, code: ErrorCode, reason: str) -> None:
         rospy.logwarn('sim_arm: goal refused (%s): %s', code.name, reason)

@@ -12,14 +12,18 @@ Loads a bag of ``tams_pour/Trajectory`` (``~trajectories``) once and serves, in 
 
 - ``/pour`` (``tams_pour/Pour``), ``/pourHumanly`` (``tams_pour/PourHumanly``) and
   ``/gripperControl`` (``tams_pour/GripperControl``): the pourer (6.4, 6.7), see
-  :mod:`tams_pour.ros.pour_service`.
+  :mod:`tams_pour.ros.pour_service`;
+- ``/pourAmount`` (``tams_pour/PourAmount`` action): a requested amount, closed loop on the
+  glass scale (thesis ch. 4), see :mod:`tams_pour.ros.amount_service`.
 
 Parameters (private, read once into :class:`tams_pour.ros.server_config.ServerConfig`; the
 service ``~reload`` (std_srvs/Trigger) reads them again, refusing bad values with the reason):
 trajectories (bag path), marker_topic (``/tams_pour/markers``), color_map
 (time|tilt|direction|initial|poured), view (line|arrows), arrow_every (3), lab_config (scene
 markers of the recordings' lab); action_ns (the arm's
-FollowJointTrajectory), gripper_service (``/gripper/control``), glass_pose_frame (frame of
+FollowJointTrajectory), gripper_service (``/gripper/control``), pouring_config (the
+controller's YAML, ``config/pouring.yaml``), scale_topic (``/glass_scale/weight``),
+wrench_topic (``/ft_sensor/wrench``), glass_pose_frame (frame of
 PourHumanly's glassPose, ``table_top``), planner/<name> (PourParameters: kernels, angle_step,
 max_distance, min_tilt, min_plan_completion, point_skip, eef_step ...), cell_config,
 bottles_config.
@@ -48,6 +52,7 @@ from ..core.errors import ConfigError
 from ..core.lab import load_lab
 from ..core.safety import check_smooth_request
 from ..core.smoothing import smooth
+from ..ros.amount_service import AmountService
 from ..ros.bag_io import BagError
 from ..ros.markers import arrow_markers, motion_markers, scene_markers
 from ..ros.motion_msgs import load_motions, motion_from_poses, poses_from_motion
@@ -75,6 +80,7 @@ class TrajectoryServer:
                                                  self.on_show, auto_start=False)
         self.show.start()
         self.pour = PourService(load_cell_from_params(), self.motions, config)
+        self.amount = AmountService(self.pour, self.motions, config)
         self.reload_service = rospy.Service('~reload', Trigger, self.on_reload)
         rospy.loginfo('trajectory_server: %d motions from %s (%d valid)', len(self.motions),
                       config.trajectories, sum(m.meta.valid for m in self.motions))
@@ -88,13 +94,14 @@ class TrajectoryServer:
             rospy.logwarn('trajectory_server: ~reload refused: %s', err)
             return TriggerResponse(success=False, message=f'refused: {err}')
         fixed = [name for name in ('trajectories', 'marker_topic', 'lab_config', 'action_ns',
-                                   'gripper_service')
+                                   'gripper_service', 'scale_topic', 'wrench_topic')
                  if getattr(config, name) != getattr(self.config, name)]
         if fixed:
             return TriggerResponse(success=False, message=f'refused: {fixed} only take effect '
                                                           f'at start; restart the server')
         self.config = config
         self.pour.set_config(config)
+        self.amount.set_config(config)
         rospy.loginfo('trajectory_server: parameters reloaded')
         return TriggerResponse(success=True, message='reloaded')
 

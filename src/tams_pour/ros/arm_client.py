@@ -118,13 +118,17 @@ class ArmClient:
         with self._lock:
             return None if self._q is None else self._q.copy()
 
-    def check(self, traj: JointTrajectory, start: Array | None = None) -> None:
+    def check(self, traj: JointTrajectory, start: Array | None = None,
+              start_state: tuple[Array, Array, Array] | None = None) -> None:
         """Raise TrajectoryRefused if the motion from ``start`` (default: the current state,
-        at rest) through ``traj`` breaks a position, velocity or acceleration limit."""
-        q0 = self.current() if start is None else start
-        if q0 is None:
-            raise TrajectoryRefused('the arm state is unknown (no /joint_states yet)')
-        spline = spline_through(traj, 0.0, (q0, np.zeros(6), np.zeros(6)))
+        at rest), or from the moving ``start_state`` (q, qd, qdd), through ``traj`` breaks a
+        position, velocity or acceleration limit."""
+        if start_state is None:
+            q0 = self.current() if start is None else start
+            if q0 is None:
+                raise TrajectoryRefused('the arm state is unknown (no /joint_states yet)')
+            start_state = (q0, np.zeros(6), np.zeros(6))
+        spline = spline_through(traj, 0.0, start_state)
         violation = check_limits(spline, self.limits)
         if violation is not None:
             raise TrajectoryRefused(violation.message(self.joint_names))
@@ -132,12 +136,50 @@ class ArmClient:
     def execute(self, traj: JointTrajectory, timeout_margin: float = 10.0) -> ExecutionResult:
         """Check, send and wait for the result; raises ExecutionError when the driver goes
         away (no action status for ``driver_timeout`` s) or gives no result in time."""
-        self.check(traj)
-        goal = FollowJointTrajectoryGoal(trajectory=msg_from_joint_trajectory(
-            self.joint_names, traj))
-        self.client.send_goal(goal)
-        end = time.monotonic() + traj.duration + timeout_margin
+        self.send(traj)
+        return self.wait_result(traj.duration, timeout_margin)
+
+    def send(self, traj: JointTrajectory, stamp: float = 0.0,
+             start_state: tuple[Array, Array, Array] | None = None,
+             checked: bool = False) -> None:
+        """Check and send without waiting. ``stamp`` (s, ROS time; 0: now) starts the points'
+        times; with ``start_state`` (the arm's state at ``stamp``) the goal *replaces* the
+        running one, which goes on until ``stamp`` (joint_trajectory_controller's rule).
+        ``checked``: the caller has just run :meth:`check` on it with that state."""
+        if not checked:
+            self.check(traj, start_state=start_state)
+        message = msg_from_joint_trajectory(self.joint_names, traj)
+        if stamp > 0:
+            message.header.stamp = rospy.Time.from_sec(stamp)
+        self.client.send_goal(FollowJointTrajectoryGoal(trajectory=message))
         self._last_status = max(self._last_status, time.monotonic())
+
+    def cancel(self) -> None:
+        """Cancel the running goal (the driver brakes within the limits)."""
+        self.client.cancel_goal()
+
+    def cancel_all(self) -> None:
+        """Cancel every goal on the driver, also one this client no longer tracks (a goal
+        replaced by one the driver then refused goes on running)."""
+        self.client.cancel_all_goals()
+
+    def wait_at_rest(self, still: float = 0.2, timeout: float = 10.0) -> Array:
+        """Wait until the joint states have not changed for ``still`` s; returns them."""
+        deadline = time.monotonic() + timeout
+        last, since = self.current(), time.monotonic()
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            rospy.sleep(0.02)
+            q = self.current()
+            if q is None or last is None or np.abs(q - last).max() > 1e-9:
+                last, since = q, time.monotonic()
+            elif time.monotonic() - since >= still:
+                return q
+        raise ExecutionError(f'the arm did not come to rest within {timeout:.0f} s')
+
+    def wait_result(self, duration: float, timeout_margin: float = 10.0) -> ExecutionResult:
+        """Wait for the result of the goal sent last (``duration`` s long); raises
+        ExecutionError as :meth:`execute` does."""
+        end = time.monotonic() + duration + timeout_margin
         while not self.client.wait_for_result(rospy.Duration(0.1)):
             now = time.monotonic()
             if rospy.is_shutdown():

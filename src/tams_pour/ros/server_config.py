@@ -8,15 +8,16 @@ parameter server and radians in the record.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import rospy
 
 from ..core.colormaps import COLOR_MAPS
 from ..core.errors import ConfigError
 from ..core.planning import PourParameters
+from ..core.pour_control import ControlParameters, load_control_parameters
 from ..core.safety import SafetyConfig
-from .params import param
+from .params import config_path, param
 
 __all__ = ['ServerConfig', 'read_server_config', 'read_planner', 'read_safety',
            'set_server_params']
@@ -40,6 +41,10 @@ class ServerConfig:
     glass_pose_frame: str = 'table_top'
     planner: PourParameters = PourParameters()
     safety: SafetyConfig = SafetyConfig()
+    pouring_config: str = ''                   # YAML of the controller ('' = the package's)
+    control: ControlParameters = ControlParameters()
+    scale_topic: str = '/glass_scale/weight'
+    wrench_topic: str = '/ft_sensor/wrench'
 
 
 def read_planner() -> PourParameters:
@@ -95,7 +100,11 @@ def read_server_config() -> ServerConfig:
             action_ns=param('action_ns', d.action_ns),
             gripper_service=param('gripper_service', d.gripper_service),
             glass_pose_frame=param('glass_pose_frame', d.glass_pose_frame),
-            planner=read_planner(), safety=read_safety())
+            planner=read_planner(), safety=read_safety(),
+            pouring_config=param('pouring_config', config_path('pouring.yaml')),
+            scale_topic=param('scale_topic', d.scale_topic),
+            wrench_topic=param('wrench_topic', d.wrench_topic))
+        config = replace(config, control=load_control_parameters(config.pouring_config))
     except ValueError as err:
         raise ConfigError(str(err)) from err
     if not config.trajectories:

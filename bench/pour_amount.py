@@ -1,0 +1,76 @@
+"""Requested amounts on the in-process cell: closed loop against open loop (table 7.2 style).
+
+    ./env.sh python3 bench/pour_amount.py [--count 12] [--seed 1] [--spread 0.3]
+
+Draws ``--count`` requests (20-150 g, fills 200-700 g, the four types in turn) and pours each
+on the in-process cell (:mod:`tams_pour.core.pour_simulation`), closed loop and replayed open
+loop (the thesis' behaviour), measured on the settled glass scale. With ``--spread S`` the
+plant's discharge and glugging coefficients, viscosity factor, bottle empty mass and scale lag
+are each drawn S away from the controller's values (seeded). Prints one row per request and
+the median and largest |error| and spill of each column. The acceptance table runs through
+the ROS interfaces; this one runs without a master in a few minutes.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+
+from tams_pour.core.amount_pour import AmountRequest
+from tams_pour.core.cell import load_cell
+from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
+from tams_pour.core.planning import Pourer
+from tams_pour.core.pour_control import ControlParameters
+from tams_pour.core.pour_simulation import simulate_amount_pour
+from tams_pour.ros.motion_msgs import load_motions
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TYPES = ('normal', 'high', 'slow', 'spout')
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--count', type=int, default=12)
+    parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--spread', type=float, default=0.0)
+    parser.add_argument('--trajectories', default=os.path.join(ROOT, '.cache',
+                                                               'trajectories.bag'))
+    args = parser.parse_args()
+    cell = load_cell()
+    pourer = Pourer(cell)
+    motions = load_motions(args.trajectories)
+    rng = np.random.default_rng(args.seed)
+    rows = {False: [], True: []}
+    print('| request | type | fill | closed: poured | spilled | error | open loop: poured | '
+          'spilled | error |')
+    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+    for k in range(args.count):
+        amount, fill, kind = rng.uniform(0.02, 0.15), rng.uniform(0.2, 0.7), TYPES[k % 4]
+        plant = PlantParameters(seed=k)
+        if args.spread:
+            plant = drawn_parameters(plant, cell.bottle, args.spread, rng)
+        cells = []
+        for open_loop in (False, True):
+            result = simulate_amount_pour(pourer, motions,
+                                          AmountRequest(amount, kind, open_loop=open_loop),
+                                          fill, cell.named_states['pour_default'], plant,
+                                          ControlParameters())
+            if result.success:
+                rows[open_loop].append((result.error, result.spilled))
+                cells.append(f'{result.measured * 1000:.1f} g | {result.spilled * 1000:.1f} g '
+                             f'| {result.error * 1000:+.1f} g')
+            else:
+                cells.append(f'refused: {result.reason[:60]} | | ')
+        print(f'| {amount * 1000:.1f} g | {kind} | {fill * 1000:.0f} g | ' + ' | '.join(cells)
+              + ' |', flush=True)
+    for open_loop, name in ((False, 'closed loop'), (True, 'open loop')):
+        if rows[open_loop]:
+            error = np.abs([e for e, _ in rows[open_loop]]) * 1000
+            spill = np.array([s for _, s in rows[open_loop]]) * 1000
+            print(f'{name}: {len(error)} pours, median |error| {np.median(error):.2f} g, max '
+                  f'{error.max():.2f} g, max spilled {spill.max():.2f} g')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,176 @@
+"""Simulated liquid, glass scale and wrist force-torque sensor of the cell (thesis 4.2, 8.3.1).
+
+Integrates :class:`tams_pour.core.liquid_plant.LiquidPlant` along the bottle mouth's pose on
+tf (the ``bottle`` frame the gripper publishes) while the fingers hold the bottle, and
+publishes what a real lab's drivers would:
+
+- ``~scale_topic`` (``/glass_scale/weight``, ``std_msgs/Float64``, kg): the scale under the
+  glass, at its rate (10 Hz), lagged, rounded to 0.1 g;
+- ``~wrench_topic`` (``/ft_sensor/wrench``, ``geometry_msgs/WrenchStamped`` in the sensor's
+  frame): the FT150's reading of the held bottle and liquid (the gripper calibrated out);
+- ``/sim_cell/liquid`` (``tams_pour/LiquidState``, 25 Hz): the ground truth, for tests and
+  tables only.
+
+Service ``/sim_cell/set_liquid`` (``tams_pour/SetLiquid``): set the bottle's fill, empty the
+glass, put the pour spout on or off (tests and tuning only).
+
+Parameters (private; the plant's physics, independent of what the controller believes):
+rate (Hz, 125), scale_topic, wrench_topic, initial_fill (g, 500), spout (false),
+plant/discharge_coefficient, plant/glug_coefficient, plant/viscosity_factor,
+plant/bottle_empty_mass (kg; default the database's), plant/glass_empty_mass (kg, 0.21),
+plant/scale_lag (s, 0.25), plant/scale_noise (kg), plant/ft_noise (N), plant/ft_bias (3 N),
+plant/seed; cell_config, bottles_config.
+"""
+from __future__ import annotations
+
+import dataclasses
+import threading
+
+import numpy as np
+import rospy
+import tf2_ros
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from tams_pour.msg import LiquidState
+from tams_pour.srv import SetLiquid, SetLiquidResponse
+
+from ..core.cell import Cell
+from ..core.geometry import Array, transform_from
+from ..core.gripper_simulation import FingerGeometry
+from ..core.liquid import GlassGeometry, LiquidParameters
+from ..core.liquid_plant import LiquidPlant, PlantParameters
+from ..core.safety import bottle_held
+from ..ros.conversions import transform_from_transform_msg
+from ..ros.params import load_cell_from_params, param
+
+
+def read_plant_parameters() -> PlantParameters:
+    """``~plant/*`` into the typed record (defaults: the model's nominal values)."""
+    base = PlantParameters()
+    liquid = LiquidParameters(**{
+        name: param(f'plant/{name}', getattr(base.liquid, name))
+        for name in ('discharge_coefficient', 'glug_coefficient', 'viscosity_factor',
+                     'inclination_gain', 'air_gap_coefficient')})
+    scale = dataclasses.replace(base.scale, lag=param('plant/scale_lag', base.scale.lag),
+                                noise=param('plant/scale_noise', base.scale.noise))
+    bias = [float(x) for x in param('plant/ft_bias', list(base.force_torque.bias))]
+    force_torque = dataclasses.replace(base.force_torque,
+                                       noise=param('plant/ft_noise', base.force_torque.noise),
+                                       bias=tuple(bias))
+    empty = rospy.get_param('~plant/bottle_empty_mass', None)
+    return PlantParameters(liquid, scale, force_torque, None if empty is None else float(empty),
+                           param('plant/glass_empty_mass', base.glass_empty_mass),
+                           param('plant/seed', base.seed))
+
+
+class SimLiquidNode:
+    def __init__(self, cell: Cell, parameters: PlantParameters) -> None:
+        self.cell = cell
+        self.world = cell.world_frame
+        self.bottle_frame = cell.bottle_mount.frame
+        self.sensor_frame = cell.frame('ft150')
+        self.fingers = FingerGeometry.from_cell(cell)
+        self.finger_joints = list(cell.gripper.finger.joints)
+        self._angles: dict[str, float] = {}
+        self.buffer = tf2_ros.Buffer()
+        self.listener = tf2_ros.TransformListener(self.buffer)
+        world2glass = self._lookup(cell.frame('glass'), 10.0)
+        self.plant = LiquidPlant(cell.bottle, GlassGeometry.of(world2glass, cell.glass),
+                                 parameters, param('initial_fill', 500.0) / 1000,
+                                 spout=param('spout', False))
+        self.plant.time = rospy.get_time()
+        self._lock = threading.Lock()
+        self._sensor2centre: Array | None = None
+        self._next_scale = self._next_wrench = self._next_state = 0.0
+        self.scale_pub = rospy.Publisher(param('scale_topic', '/glass_scale/weight'), Float64,
+                                         queue_size=10)
+        self.wrench_pub = rospy.Publisher(param('wrench_topic', '/ft_sensor/wrench'),
+                                          WrenchStamped, queue_size=10)
+        self.state_pub = rospy.Publisher('/sim_cell/liquid', LiquidState, queue_size=10)
+        self.joint_sub = rospy.Subscriber('/joint_states', JointState, self._on_joints,
+                                          queue_size=20)
+        self.service = rospy.Service('/sim_cell/set_liquid', SetLiquid, self.on_set)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / param('rate', 125.0)), self.on_tick)
+        rospy.loginfo('sim_liquid: %.0f g in the bottle, glass at %s', self.plant.fill * 1000,
+                      world2glass[:3, 3].round(3).tolist())
+
+    def _lookup(self, child: str, timeout: float = 0.0) -> Array:
+        msg = self.buffer.lookup_transform(self.world, child, rospy.Time(0),
+                                           rospy.Duration(timeout))
+        return transform_from_transform_msg(msg.transform)
+
+    def _on_joints(self, msg: JointState) -> None:
+        for name, angle in zip(msg.name, msg.position):
+            if name in self.finger_joints:
+                self._angles[name] = angle
+
+    def held(self) -> bool:
+        angles = [self._angles.get(n) for n in self.finger_joints]
+        return all(a is not None for a in angles) and bottle_held(
+            np.array(angles, dtype=float), self.fingers, self.cell.bottle.body_radius)
+
+    def on_set(self, request) -> SetLiquidResponse:
+        with self._lock:
+            try:
+                if request.spout >= 0:
+                    self.plant.set_spout(bool(request.spout))
+                if request.bottle_fill >= 0:
+                    self.plant.set_fill(request.bottle_fill / 1000)
+                if request.empty_glass:
+                    self.plant.empty_glass()
+            except ValueError as err:
+                return SetLiquidResponse(success=False, message=str(err),
+                                         bottle_fill=self.plant.fill * 1000,
+                                         glass=self.plant.landed * 1000)
+            return SetLiquidResponse(success=True, message='set',
+                                     bottle_fill=self.plant.fill * 1000,
+                                     glass=self.plant.landed * 1000)
+
+    def on_tick(self, event) -> None:
+        now = rospy.get_time()
+        try:
+            world2mouth = self._lookup(self.bottle_frame)
+            world2sensor = self._lookup(self.sensor_frame)
+        except tf2_ros.TransformException as err:
+            rospy.logwarn_throttle(5.0, f'sim_liquid: no bottle or sensor pose yet: {err}')
+            return
+        held = self.held()
+        with self._lock:
+            plant = self.plant
+            plant.advance(now, world2mouth if held else None)
+            stamp = rospy.Time.from_sec(now)
+            if now >= self._next_scale:
+                self._next_scale = now + 1.0 / plant.parameters.scale.rate
+                self.scale_pub.publish(Float64(data=plant.scale.reading()))
+            if now >= self._next_wrench:
+                self._next_wrench = now + 1.0 / plant.parameters.force_torque.rate
+                # the bottle's centre (half its height below the mouth) in the sensor frame
+                sensor2mouth = np.linalg.inv(world2sensor) @ world2mouth
+                centre = sensor2mouth @ transform_from(np.eye(3),
+                                                       [0, 0, -self.cell.bottle.height / 2])
+                force, torque = plant.wrench(world2sensor, centre[:3, 3], held)
+                msg = WrenchStamped()
+                msg.header.stamp, msg.header.frame_id = stamp, self.sensor_frame
+                (msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z) = force
+                (msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z) = torque
+                self.wrench_pub.publish(msg)
+            if now >= self._next_state:
+                self._next_state = now + 0.04
+                state = LiquidState(bottle=plant.fill * 1000, glass=plant.landed * 1000,
+                                    in_flight=plant.in_flight * 1000,
+                                    spilled=plant.spilled * 1000, rate=plant.rate * 1000,
+                                    glugging=plant.glugging, held=held, spout=plant.model.spout)
+                state.header.stamp = stamp
+                self.state_pub.publish(state)
+
+
+def main() -> None:
+    rospy.init_node('sim_liquid')
+    try:
+        SimLiquidNode(load_cell_from_params(), read_plant_parameters())
+    except (ValueError, tf2_ros.TransformException) as err:
+        rospy.logfatal('sim_liquid: %s', err)
+        raise SystemExit(1) from err
+    rospy.spin()

@@ -1,0 +1,381 @@
+"""``/pourAmount`` (``tams_pour/PourAmount`` action): pour a requested amount, closed loop.
+
+Runs on the pour service's machinery (:class:`~tams_pour.ros.pour_service.PourService`: the
+planner, the arm client with its limit check, tf, the grasp check, the result topic) and its
+lock, so that never two pours run at once: a goal that arrives while any pour runs (an action
+goal or a ``/pour`` service call) is **rejected** with the reason in its result (not queued).
+
+Phases (feedback ``phase``): ``choose`` (the bottle weighed at rest on the wrist sensor, the
+tare of the glass scale, the goal checked, the motions ranked and adapted), ``plan``,
+``approach``, ``pour`` (the loop of :mod:`tams_pour.core.pour_loop` every
+``control.cycle`` s on the newest scale reading; feedback ``poured`` and ``predicted``),
+``return``. The cut replaces the running FollowJointTrajectory goal from the arm's state at
+its start.
+
+Cancel: in ``choose`` or ``plan`` the arm never moves; in ``approach`` the arm brakes within
+the limits and goes back to where it started along a checked transport; in ``pour`` the cut
+brings the bottle upright and returns; in ``return`` the return finishes. The result says
+``canceled in <phase>``; its ``poured`` is what the scale got.
+"""
+from __future__ import annotations
+
+import collections
+import math
+import threading
+import traceback
+from dataclasses import dataclass
+
+import actionlib
+import numpy as np
+import rospy
+import tf2_ros
+from geometry_msgs.msg import WrenchStamped
+from std_msgs.msg import Float64
+
+from tams_pour.msg import PourAmountAction, PourAmountFeedback, PourAmountResult
+
+from ..core.amount_pour import AmountRequest, check_request, fill_from_wrench, prepare_pour
+from ..core.errors import PlanningError, RequestRefused
+from ..core.evaluation import executed_limits
+from ..core.geometry import Array
+from ..core.liquid import BottleModel, GlassGeometry
+from ..core.motion import Motion
+from ..core.pour_control import PourController
+from ..core.pour_loop import PourLoop
+from ..core.timing import PlanningTimeError
+from .arm_client import ExecutionError, TrajectoryRefused
+from .conversions import msg_from_joint_trajectory
+from .pour_service import PourService
+from .server_config import ServerConfig
+
+__all__ = ['AmountService']
+
+START_DELAY = 0.3               # s from sending the whole trajectory to its start
+MIN_AHEAD = 0.03                # s: a cut is sent only this long before its start, or not
+WEIGH_TIME = 0.5                # s of wrist sensor readings at rest for the fill
+SETTLE = 1.5                    # s for the scale to settle after the pour
+
+
+class Canceled(Exception):
+    """The goal was cancelled before the arm moved."""
+
+
+@dataclass
+class _Outcome:
+    success: bool
+    reason: str
+    canceled: bool = False
+    poured: float = 0.0          # kg
+    spilled: float = 0.0
+    motion: int = -1
+    fill: float = 0.0
+    predicted: float = math.nan
+
+
+class _Buffer:
+    """The newest stamped readings of a topic (thread-safe)."""
+
+    def __init__(self, size: int) -> None:
+        self._rows: collections.deque = collections.deque(maxlen=size)
+        self._lock = threading.Lock()
+
+    def add(self, stamp: float, value) -> None:
+        with self._lock:
+            self._rows.append((stamp, value))
+
+    def since(self, t: float) -> list:
+        return [v for _, v in self.stamped_since(t)]
+
+    def stamped_since(self, t: float) -> list:
+        """(stamp s, value) of the readings received at ``t`` or later."""
+        with self._lock:
+            return [(s, v) for s, v in self._rows if s >= t]
+
+
+class AmountService:
+    def __init__(self, pour: PourService, motions: list[Motion], config: ServerConfig) -> None:
+        self.pour = pour
+        self.cell = pour.cell
+        self.motions = motions
+        self.config = config
+        self._scale = _Buffer(200)
+        self._wrench = _Buffer(400)
+        self._scale_sub = rospy.Subscriber(config.scale_topic, Float64, self._on_scale,
+                                           queue_size=20)
+        self._wrench_sub = rospy.Subscriber(config.wrench_topic, WrenchStamped,
+                                            self._on_wrench, queue_size=50)
+        self._active: actionlib.ServerGoalHandle | None = None
+        self._cancel = threading.Event()
+        self._phase = ''
+        self.server = actionlib.ActionServer('/pourAmount', PourAmountAction, self.on_goal,
+                                             self.on_cancel, auto_start=False)
+        self.server.start()
+
+    def set_config(self, config: ServerConfig) -> None:
+        self.config = config
+
+    # -- sensors --------------------------------------------------------------------------------
+
+    def _on_scale(self, msg: Float64) -> None:
+        self._scale.add(rospy.get_time(), float(msg.data))
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        f = msg.wrench.force
+        self._wrench.add(rospy.get_time(), (f.x, f.y, f.z))
+
+    def _readings(self, buffer: _Buffer, duration: float, least: int, what: str) -> list:
+        """``least`` readings or more of the last ``duration`` s (waiting for them)."""
+        start = rospy.get_time()
+        deadline = start + duration + 3.0
+        while True:
+            rows = buffer.since(start)
+            if len(rows) >= least and rospy.get_time() >= start + duration:
+                return rows
+            if rospy.get_time() > deadline or rospy.is_shutdown():
+                raise RequestRefused(f'no {what}: {len(rows)} readings in '
+                                     f'{rospy.get_time() - start:.1f} s')
+            rospy.sleep(0.02)
+
+    def weigh_bottle(self) -> float:
+        """The liquid in the held bottle (kg): the wrist sensor at rest less the empty bottle."""
+        forces = np.array(self._readings(self._wrench, WEIGH_TIME, 10,
+                                         f'wrist sensor readings on {self.config.wrench_topic}'))
+        return fill_from_wrench(forces, self.cell.bottle.empty_mass)
+
+    def read_scale(self) -> float:
+        """The glass scale at rest (kg): the mean of its readings over 0.5 s."""
+        return float(np.mean(self._readings(self._scale, 0.5, 3,
+                                            f'glass scale readings on {self.config.scale_topic}')))
+
+    # -- the action -----------------------------------------------------------------------------
+
+    def on_goal(self, gh: actionlib.ServerGoalHandle) -> None:
+        if not self.pour.lock.acquire(blocking=False):
+            reason = 'refused: another pour is running (goals are not queued)'
+            gh.set_rejected(PourAmountResult(success=False, reason=reason, motion_id=-1,
+                                             predicted=math.nan), reason)
+            self.pour.publish('/pourAmount', False, reason)
+            return
+        self._active = gh
+        self._cancel.clear()
+        gh.set_accepted()
+        threading.Thread(target=self._run, args=(gh,), daemon=True).start()
+
+    def on_cancel(self, gh: actionlib.ServerGoalHandle) -> None:
+        if self._active is not None and gh.get_goal_id().id == self._active.get_goal_id().id:
+            self._cancel.set()
+
+    def _run(self, gh: actionlib.ServerGoalHandle) -> None:
+        try:
+            outcome = self._pour(gh)
+        except Canceled:
+            outcome = _Outcome(False, f'canceled in {self._phase} (the arm did not move)', True)
+        except Exception as err:   # a bug: the caller still gets an answer, the log the trace
+            rospy.logerr('/pourAmount: internal error:\n%s', traceback.format_exc())
+            self.pour.arm.cancel_all()
+            outcome = _Outcome(False, f'internal error: {err!r}')
+        finally:
+            self._active = None
+            self.pour.lock.release()
+        result = PourAmountResult(success=outcome.success, poured=outcome.poured * 1000,
+                                  spilled=outcome.spilled * 1000, reason=outcome.reason,
+                                  motion_id=outcome.motion, fill=outcome.fill * 1000,
+                                  predicted=outcome.predicted * 1000)
+        self.pour.publish('/pourAmount', outcome.success, outcome.reason,
+                          {'poured_g': round(result.poured, 1),
+                           'spilled_g': round(result.spilled, 1), 'motion': outcome.motion,
+                           'fill_g': round(result.fill, 1),
+                           'predicted_g': round(result.predicted, 1)})
+        (rospy.loginfo if outcome.success else rospy.logwarn)('/pourAmount: %s', outcome.reason)
+        if outcome.canceled:
+            gh.set_canceled(result, outcome.reason)
+        elif outcome.success:
+            gh.set_succeeded(result, outcome.reason)
+        else:
+            gh.set_aborted(result, outcome.reason)
+
+    def _feedback(self, gh, phase: str, poured: float = 0.0, predicted: float = 0.0) -> None:
+        self._phase = phase
+        gh.publish_feedback(PourAmountFeedback(phase=phase, poured=poured * 1000,
+                                               predicted=predicted * 1000))
+
+    def _check_cancel(self) -> None:
+        if self._cancel.is_set():
+            raise Canceled()
+
+    def _pour(self, gh) -> _Outcome:
+        goal = gh.get_goal()
+        pour, cell = self.pour, self.cell
+        self._feedback(gh, 'choose')
+        request = AmountRequest(goal.amount / 1000 if math.isfinite(goal.amount) else goal.amount,
+                                goal.type, goal.motion_id, goal.open_loop)
+        try:
+            pour.arm.wait(5.0)
+            q_home = pour.arm.current()
+            frame = goal.glass_frame or cell.frame('glass')
+            table2glass = pour.table2glass(pour.lookup(cell.frame('table'), frame),
+                                           f'glass frame {frame!r} on tf')
+            base2glass = pour.pourer.base2table @ table2glass
+            pour.check_bottle_held()
+            fill = self.weigh_bottle()
+            tare = self.read_scale()
+            in_glass = max(tare - cell.glass.empty_mass, 0.0)
+            model = BottleModel(cell.bottle, spout=request.kind == 'spout',
+                                liquid=self.config.control.liquid)
+            room = cell.glass.capacity * model.liquid.density - in_glass
+            check_request(request, fill, room, {m.meta.id: m for m in self.motions})
+        except (RequestRefused, ExecutionError, tf2_ros.TransformException) as err:
+            return _Outcome(False, f'refused: {err}')
+        self._check_cancel()
+        self._feedback(gh, 'plan')
+        pour.pourer.set_glass(base2glass)
+        glass_frame = GlassGeometry(np.eye(4), cell.glass.inner_radius, cell.glass.inner_height)
+        try:
+            prepared = prepare_pour(pour.pourer, self.motions, request, fill, q_home,
+                                    self.config.planner, model, glass_frame,
+                                    progress=lambda text: rospy.loginfo('/pourAmount: %s', text))
+        except (RequestRefused, PlanningError, PlanningTimeError, ValueError) as err:
+            return _Outcome(False, f'no plan: {err}', fill=fill)
+        self._check_cancel()
+        plan = prepared.plan
+        motion_id = prepared.adaptation.motion.meta.id
+        rospy.loginfo('/pourAmount: %.0f g (%s) from %.0f g: motion %d, tilt %+.1f deg, flow '
+                      'x%.2f, expected %.0f g open loop; planned in %.2f s', request.amount * 1000,
+                      request.kind, fill * 1000, motion_id,
+                      math.degrees(prepared.adaptation.tilt_shift), prepared.adaptation.stretch,
+                      prepared.adaptation.expected * 1000, plan.planning_time)
+        pour.show(plan)
+        pour.plan_pub.publish(msg_from_joint_trajectory(cell.joint_names,
+                                                        plan.trajectory.joint_trajectory()))
+        world2base = pour.lookup(cell.world_frame, cell.base_frame)
+        world2glass = world2base @ base2glass
+        kin, tool, tool2mouth = pour.kin, cell.tool_frame, pour.pourer.tool2mouth
+
+        def world2mouth(q: Array) -> Array:
+            return world2base @ kin.fk(np.atleast_2d(q), tool) @ tool2mouth
+        controller = PourController(cell.bottle, GlassGeometry.of(world2glass, cell.glass),
+                                    self.config.control, fill, request.amount,
+                                    request.kind == 'spout')
+        controller.set_tare(tare)
+        limits = prepared.params.limits(cell.limits)
+        loop = PourLoop(plan.trajectory, (plan.pour_start, plan.pour_start + plan.pour.duration),
+                        plan.retreat, controller, world2mouth, limits,
+                        lambda q: pour.pourer.collision.first_collisions([q])[0] < 0)
+        outcome = _Outcome(False, '', motion=motion_id, fill=fill)
+        pour.arm.start_recording()
+        try:
+            t0 = rospy.get_time() + START_DELAY
+            pour.arm.send(plan.trajectory.joint_trajectory(), t0)
+            canceled_in = self._execute(gh, loop, plan, t0, q_home, prepared.params,
+                                        request.open_loop)
+        except (TrajectoryRefused, ExecutionError, PlanningError) as err:
+            pour.arm.cancel_all()               # whatever runs: brake within the limits
+            pour.arm.wait_at_rest()
+            pour.arm.stop_recording()
+            outcome.reason = f'not executed: {err}'
+            return outcome
+        t, q, qd = pour.arm.stop_recording()
+        rospy.sleep(SETTLE)
+        outcome.poured = self.read_scale() - tare
+        try:
+            outcome.spilled = max((fill - self.weigh_bottle()) - outcome.poured, 0.0)
+        except RequestRefused:
+            outcome.spilled = math.nan
+        cut = loop.cut
+        outcome.predicted = cut.prediction.final if cut and cut.prediction else math.nan
+        within = len(t) >= 3 and executed_limits(t, q, qd, cell.limits).within
+        error = outcome.poured - request.amount
+        text = (f'poured {outcome.poured * 1000:.1f} g of {request.amount * 1000:.1f} g '
+                f'({error * 1000:+.1f} g), motion {motion_id}, executed within the limits: '
+                f'{within}')
+        if canceled_in:
+            outcome.canceled, outcome.reason = True, f'canceled in {canceled_in}; {text}'
+        elif not within:
+            outcome.reason = f'a limit was exceeded on the executed joint states; {text}'
+        elif cut is None and not request.open_loop:
+            outcome.reason = f'short: the motion ended before the target was reached; {text}'
+        else:
+            outcome.success, outcome.reason = True, text
+        return outcome
+
+    def _execute(self, gh, loop: PourLoop, plan, t0: float, q_home: Array, params,
+                 open_loop: bool) -> str:
+        """Run the sent trajectory with the loop until the arm is back; returns the phase a
+        cancel came in ('' without one)."""
+        pour = self.pour
+        pour_start, pour_end = loop.pour_window
+        period = loop.controller.p.cycle
+        canceled_in = ''
+        last_reading = last_feedback = rospy.get_time()
+        while not rospy.is_shutdown():
+            now = rospy.get_time()
+            t = now - t0
+            end = loop.spline.end
+            phase = ('approach' if t < pour_start else
+                     'pour' if loop.cut is None and t < pour_end else 'return')
+            if self._cancel.is_set() and not canceled_in:
+                canceled_in = phase
+                if phase == 'approach':
+                    self._feedback(gh, phase)
+                    self._back_home(q_home, params)
+                    return canceled_in
+                if phase == 'pour':
+                    cut = loop.cancel(t)
+                    if cut is not None and not self._send_cut(loop, cut, t0):
+                        canceled_in = ''            # too late for this one: again next cycle
+            readings = self._scale.stamped_since(last_reading)
+            if readings:
+                last_reading = now
+            if not open_loop:
+                stamp, reading = readings[-1] if readings else (t0, None)
+                cut = loop.cycle(t, reading, stamp - t0)
+                if cut is not None:
+                    self._send_cut(loop, cut, t0)
+            history = loop.controller.history
+            latest = history[-1] if history else None
+            if phase != self._phase or now - last_feedback >= 0.1:
+                last_feedback = now
+                self._feedback(gh, phase, loop.controller.observer.landed,
+                               latest.final if latest else 0.0)
+            if t > end + 0.2:
+                break
+            rospy.sleep(max(period - (rospy.get_time() - now), 0.001))
+        result = pour.arm.wait_result(0.0, 5.0)
+        if not result.succeeded:
+            raise ExecutionError(f'the arm reported {result.state_name} ({result.error_code}): '
+                                 f'{result.error_string}')
+        return canceled_in
+
+    def _send_cut(self, loop: PourLoop, cut, t0: float) -> bool:
+        """Send the cut if it can still reach the arm before its start (and commit it);
+        False: too late, the running goal goes on."""
+        traj = cut.trajectory
+        joint_trajectory = traj.joint_trajectory()
+        self.pour.arm.check(joint_trajectory, start_state=(traj.q[0], traj.qd[0], traj.qdd[0]))
+        ahead = t0 + cut.start - rospy.get_time()
+        if ahead < MIN_AHEAD:
+            rospy.logwarn('/pourAmount: a cut for %.3f s was ready %.3f s before its start, too '
+                          'late to send; deciding again', cut.start, ahead)
+            return False
+        self.pour.arm.send(joint_trajectory, t0 + cut.start, checked=True)
+        loop.commit(cut)
+        p = cut.prediction
+        rospy.loginfo('/pourAmount: cut sent for %.3f s, %.3f s ahead of its start%s',
+                      cut.start, ahead, '' if p is None else
+                      f' (predicted {p.final * 1000:.1f} g: landed {p.landed * 1000:.1f}, in '
+                      f'flight {p.in_flight * 1000:.1f}, to come {p.to_come * 1000:.1f}, '
+                      f'k {p.k:.2f})')
+        return True
+
+    def _back_home(self, q_home: Array, params) -> None:
+        """A cancelled approach: brake, then the transport back to ``q_home``."""
+        arm = self.pour.arm
+        arm.cancel()
+        q_now = arm.wait_at_rest()
+        if np.abs(q_now - q_home).max() < 1e-4:
+            return                               # cancelled before it moved
+        back = self.pour.pourer.return_path(q_now, q_home, params)
+        result = arm.execute(back.joint_trajectory())
+        if not result.succeeded:
+            raise ExecutionError(f'the way back: the arm reported {result.state_name}: '
+                                 f'{result.error_string}')

@@ -1,0 +1,182 @@
+"""/pourAmount and the simulated liquid on the simulated cell (runs under test/pour_amount.test)."""
+import math
+import threading
+
+import actionlib
+import numpy as np
+import pytest
+import rospy
+from actionlib_msgs.msg import GoalStatus
+from std_msgs.msg import Float64
+
+from tams_pour.core.cell import load_cell
+from tams_pour.core.planning import Pourer
+from tams_pour.msg import LiquidState, PourAmountAction, PourAmountGoal
+from tams_pour.srv import SetLiquid
+
+from extracted import extracted_lab, trajectory_server
+from recorder import JointStates
+
+
+class Latest:
+    def __init__(self, topic, kind):
+        self.rows, self.lock = [], threading.Lock()
+        rospy.Subscriber(topic, kind, self.add, queue_size=100)
+
+    def add(self, msg):
+        with self.lock:
+            self.rows.append((rospy.get_time(), msg))
+
+    def last(self):
+        with self.lock:
+            return self.rows[-1][1]
+
+    def since(self, t):
+        with self.lock:
+            return [m for s, m in self.rows if s >= t]
+
+
+@pytest.fixture(scope='module')
+def cell_and_server(tmp_path_factory):
+    bag, _ = extracted_lab(tmp_path_factory, 6, 2, '2,8')
+    process = trajectory_server(bag)
+    rospy.init_node('test_pour_amount', anonymous=True, disable_signals=True)
+    cell = load_cell()
+    client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
+    assert client.wait_for_server(rospy.Duration(60))
+    set_liquid = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)
+    set_liquid.wait_for_service(30)
+    world = dict(cell=cell, client=client, set_liquid=set_liquid,
+                 states=JointStates(cell.joint_names),
+                 liquid=Latest('/sim_cell/liquid', LiquidState),
+                 scale=Latest('/glass_scale/weight', Float64), pourer=Pourer(cell))
+    rospy.sleep(1.5)
+    yield world
+    process.terminate()
+    process.wait(10)
+
+
+def fresh(world, fill=450.0):
+    answer = world['set_liquid'](fill, True, 0)
+    assert answer.success, answer.message
+    rospy.sleep(0.6)
+
+
+def run(world, goal, cancel_in=None, timeout=150.0):
+    """Send ``goal`` (cancelled on its first feedback of phase ``cancel_in``); returns (state,
+    result, phases seen)."""
+    client, phases = world['client'], []
+    done = threading.Event()
+
+    def feedback(f):
+        if not phases or phases[-1] != f.phase:
+            phases.append(f.phase)
+            if f.phase == cancel_in and not done.is_set():
+                done.set()
+                client.cancel_goal()
+    client.send_goal(goal, feedback_cb=feedback)
+    assert client.wait_for_result(rospy.Duration(timeout))
+    return client.get_state(), client.get_result(), phases
+
+
+def tilt_of(world, q):
+    pourer = world['pourer']
+    T = pourer.table2base @ pourer.kin.fk(q, world['cell'].tool_frame)
+    return math.degrees(math.acos(np.clip(T[2, 2], -1, 1)))
+
+
+def within_limits(world, t, q, qd):
+    limits = world['cell'].limits
+    acc = np.diff(qd, axis=0) / np.diff(t)[:, None]
+    return (np.all(np.abs(acc) <= limits.acceleration * (1 + 1e-6))
+            and np.all(np.abs(qd) <= limits.velocity * (1 + 1e-9)))
+
+
+@pytest.mark.parametrize('goal, because', [
+    (PourAmountGoal(amount=0.0, type='normal', motion_id=-1), 'positive number of grams'),
+    (PourAmountGoal(amount=float('nan'), type='normal', motion_id=-1), 'positive number'),
+    (PourAmountGoal(amount=50.0, type='sideways', motion_id=-1), "unknown pouring type"),
+    (PourAmountGoal(amount=600.0, type='normal', motion_id=-1), 'more than the bottle holds'),
+    (PourAmountGoal(amount=50.0, type='normal', motion_id=99999), 'unknown motion id'),
+    (PourAmountGoal(amount=50.0, type='normal', motion_id=-1, glass_frame='nowhere'),
+     'nowhere'),
+])
+def test_a_bad_goal_is_refused_with_the_reason_and_the_arm_does_not_move(cell_and_server,
+                                                                         goal, because):
+    world = cell_and_server
+    fresh(world)
+    before, t0 = world['states'].latest(), rospy.get_time()
+    state, result, _ = run(world, goal)
+    rospy.sleep(0.3)
+    _, q, _ = world['states'].between(t0)
+    assert state == GoalStatus.ABORTED and not result.success
+    assert because in result.reason, result.reason
+    assert np.abs(q - before).max() < 1e-12
+
+
+def test_the_simulated_liquid_answers_its_service_and_refuses_an_overfull_bottle(cell_and_server):
+    world = cell_and_server
+    answer = world['set_liquid'](5000.0, False, -1)
+    assert not answer.success and 'capacity' in answer.message
+    answer = world['set_liquid'](300.0, True, -1)
+    assert answer.success and answer.bottle_fill == pytest.approx(300.0)
+    rospy.sleep(0.5)
+    assert world['liquid'].last().bottle == pytest.approx(300.0)
+
+
+def test_a_pour_is_ended_by_the_loop_and_measured_on_the_glass_scale(cell_and_server):
+    world = cell_and_server
+    fresh(world)
+    tare = np.mean([m.data for m in world['scale'].since(rospy.get_time() - 0.5)])
+    t0 = rospy.get_time()
+    state, result, phases = run(world, PourAmountGoal(amount=50.0, type='normal',
+                                                      motion_id=-1))
+    assert state == GoalStatus.SUCCEEDED and result.success, result.reason
+    assert phases == ['choose', 'plan', 'approach', 'pour', 'return']
+    assert math.isfinite(result.predicted)                 # ended by the loop, not the plan
+    assert result.fill == pytest.approx(450.0, abs=10.0)    # the wrist sensor, 0.2 N steps
+    rospy.sleep(1.0)
+    settled = np.mean([m.data for m in world['scale'].since(rospy.get_time() - 0.5)])
+    assert result.poured == pytest.approx((settled - tare) * 1000, abs=0.5)
+    truth = world['liquid'].last()
+    assert truth.glass == pytest.approx(result.poured, abs=0.5)
+    assert truth.spilled < 0.5
+    t, q, qd = world['states'].between(t0)
+    assert within_limits(world, t, q, qd)
+    assert np.abs(q[-1] - q[0]).max() < 1e-3 and tilt_of(world, q[-1]) < 5.0
+
+
+@pytest.mark.parametrize('phase', ['plan', 'approach', 'pour'])
+def test_a_cancel_brings_the_bottle_upright_within_the_limits(cell_and_server, phase):
+    world = cell_and_server
+    fresh(world)
+    t0 = rospy.get_time()
+    state, result, phases = run(world, PourAmountGoal(amount=80.0, type='normal',
+                                                      motion_id=-1), cancel_in=phase)
+    assert state == GoalStatus.PREEMPTED, (state, result.reason)
+    assert f'canceled in {phase}' in result.reason, result.reason
+    rospy.sleep(0.5)
+    t, q, qd = world['states'].between(t0)
+    assert within_limits(world, t, q, qd)
+    assert tilt_of(world, q[-1]) < 5.0
+    assert np.abs(q[-1] - q[0]).max() < 1e-3               # back where it started
+    if phase == 'plan':
+        assert np.abs(q - q[0]).max() < 1e-12               # it never moved
+        assert result.poured == 0.0
+    assert world['liquid'].last().spilled < 0.5
+
+
+def test_a_second_goal_while_one_runs_is_rejected_with_the_reason(cell_and_server):
+    world = cell_and_server
+    fresh(world)
+    first = world['client']
+    first.send_goal(PourAmountGoal(amount=40.0, type='normal', motion_id=-1))
+    rospy.sleep(1.0)
+    second = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
+    assert second.wait_for_server(rospy.Duration(10))
+    second.send_goal(PourAmountGoal(amount=40.0, type='normal', motion_id=-1))
+    assert second.wait_for_result(rospy.Duration(10))
+    assert second.get_state() == GoalStatus.REJECTED
+    assert 'another pour is running' in second.get_result().reason
+    assert first.wait_for_result(rospy.Duration(150))
+    assert first.get_state() == GoalStatus.SUCCEEDED, first.get_result().reason
