@@ -50,6 +50,8 @@ camera:             # RGB-D camera on a tripod, looking at the table
   origin: {xyz: [0.75, -0.95, 1.45], rpy: [0, 0.62, 2.3]}   # in world
   size: [0.03, 0.17, 0.03]
   tripod_height: 1.42
+  # its colour image (a RealSense D435's 640 x 480 mode, no distortion)
+  intrinsics: {width: 640, height: 480, fx: 615.0, fy: 615.0, cx: 320.0, cy: 240.0}
   color: [0.1, 0.1, 0.1, 1.0]
 
 ur5:

@@ -37,6 +37,10 @@
       <param name="bottles_config" value="$(arg bottles_config)"/>
       <rosparam if="$(eval plant != '')" param="plant" subst_value="true">$(arg plant)</rosparam>
     </node>
+    <node pkg="tams_pour" type="sim_camera" name="sim_camera" output="screen">
+      <param name="cell_config" value="$(arg cell_config)"/>
+      <param name="bottles_config" value="$(arg bottles_config)"/>
+    </node>
     <node pkg="tams_pour" type="sim_gripper" name="sim_gripper" output="screen" required="true">
       <param name="service" value="$(arg gripper_service)"/>
       <param name="start_grasped" value="$(arg bottle_in_gripper)"/>
@@ -44,6 +48,12 @@
       <param name="bottles_config" value="$(arg bottles_config)"/>
     </node>
   </group>
+
+  <!-- the camera located by the table's AprilTag (the real camera's images, or the simulated) -->
+  <node pkg="tams_pour" type="apriltag_localizer" name="apriltag_localizer" output="screen">
+    <param name="cell_config" value="$(arg cell_config)"/>
+    <param name="bottles_config" value="$(arg bottles_config)"/>
+  </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(arg rviz_config)"/>
 </launch>

@@ -175,6 +175,8 @@ class CameraConfig:
 
     frame: str
     optical_frame: str
+    # pinhole intrinsics of its colour image (px): width, height, fx, fy, cx, cy
+    intrinsics: tuple[float, ...] = (640, 480, 615.0, 615.0, 320.0, 240.0)
 
 
 @dataclass(frozen=True)
@@ -287,6 +289,16 @@ def load_cell(path: str | None = None, bottles_path: str | None = None) -> Cell:
                 dh=dh, prefix=prefix, **parts)
 
 
+def _intrinsics(raw: dict | None) -> tuple[float, ...]:
+    if raw is None:
+        return CameraConfig('', '').intrinsics
+    try:
+        return tuple(float(raw[k]) for k in ('width', 'height', 'fx', 'fy', 'cx', 'cy'))
+    except (KeyError, TypeError, ValueError) as err:
+        raise ValueError(f'camera intrinsics: need width, height, fx, fy, cx, cy, got {raw}'
+                         ) from err
+
+
 def _floats(values) -> tuple:
     return tuple(float(v) for v in values)
 
@@ -313,7 +325,8 @@ def _parts(raw: dict, prefix: str) -> dict:
         'bottle_mount': BottleMount(str(b['frame']), str(b.get('home_frame', 'scale')),
                                     float(b.get('grasp_tolerance', 0.03))),
         'mount_plate': PlateConfig(prefix + 'mount_plate', _floats(plate['size'])),  # type: ignore[arg-type]
-        'camera': CameraConfig(str(raw['camera']['frame']), str(raw['camera']['optical_frame'])),
+        'camera': CameraConfig(str(raw['camera']['frame']), str(raw['camera']['optical_frame']),
+                               _intrinsics(raw['camera'].get('intrinsics'))),
     }
 
 

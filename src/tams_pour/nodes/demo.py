@@ -1,4 +1,4 @@
-"""The tams_pour demo: simulated lab, extraction, the simulated cell, and one pour.
+"""The tams_pour demo: simulated lab, extraction, the simulated cell, a pour, an amount.
 
 ``make demo`` runs it (``make demo ONCE=1`` exits when done). Steps print what they did; the
 exit status is non-zero if a step failed.
@@ -222,6 +222,46 @@ def pour_one() -> bool:
     return bool(r['executed_within_limits'])
 
 
+def pour_amount(grams: float = 60.0, fill: float = 450.0) -> bool:
+    """/pourAmount ``grams`` (type normal) from a bottle the simulated cell fills with
+    ``fill`` g, and print the request against the glass scale."""
+    import actionlib
+    import rospy
+    from std_msgs.msg import Float64
+
+    from tams_pour.msg import PourAmountAction, PourAmountGoal
+    from tams_pour.srv import SetLiquid
+    set_liquid = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)
+    set_liquid.wait_for_service(30)
+    if not set_liquid(fill, True, 0).success:
+        print('[demo] the simulated cell did not take the fill')
+        return False
+    readings: list[float] = []
+    rospy.Subscriber('/glass_scale/weight', Float64, lambda m: readings.append(m.data))
+    rospy.sleep(1.0)
+    tare = readings[-1] if readings else float('nan')
+    client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
+    if not client.wait_for_server(rospy.Duration(30)):
+        print('[demo] no /pourAmount action server')
+        return False
+    print(f'[demo] /pourAmount {grams:.0f} g (type normal) from a bottle holding {fill:.0f} g; '
+          f'the glass scale reads {tare * 1000:.1f} g')
+    started = time.time()
+    client.send_goal(PourAmountGoal(amount=grams, type='normal', motion_id=-1))
+    client.wait_for_result(rospy.Duration(300))
+    result = client.get_result()
+    if result is None or not result.success:
+        print(f'[demo] the pour failed: {result.reason if result else "no result"}')
+        return False
+    rospy.sleep(1.0)
+    scale = (readings[-1] - tare) * 1000 if readings else float('nan')
+    print(f'[demo]   requested {grams:.1f} g; the glass scale got {scale:.1f} g '
+          f'({scale - grams:+.1f} g) in {time.time() - started:.1f} s; the controller predicted '
+          f'{result.predicted:.1f} g when it ended the pour (motion {result.motion_id}, bottle '
+          f'weighed {result.fill:.0f} g on the wrist sensor)')
+    return True
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='demo', description=__doc__.splitlines()[0])
     parser.add_argument('--once', action='store_true', help='exit when done')
@@ -231,9 +271,9 @@ def main(argv=None) -> None:
     rviz = (args.rviz == 'true' or args.rviz == 'auto' and not args.once
             and bool(os.environ.get('DISPLAY')) and os.environ.get('CI') != 'true')
     cell_desc = load_cell()
-    print('[demo] 1/4 the simulated pouring lab')
+    print('[demo] 1/5 the simulated pouring lab')
     simulate_lab_once()
-    print('[demo] 2/4 the extractor')
+    print('[demo] 2/5 the extractor')
     if not extract_motions():
         print('[demo] FAILED: the extraction did not reproduce the ground truth')
         sys.exit(1)
@@ -243,12 +283,15 @@ def main(argv=None) -> None:
             wait_for_master()
             import rospy
             rospy.init_node('tams_pour_demo', anonymous=True, disable_signals=True)
-            print('[demo] 3/4 moving the simulated UR5 through '
+            print('[demo] 3/5 moving the simulated UR5 through '
                   '/scaled_pos_joint_traj_controller/follow_joint_trajectory')
             ok = move_arm(cell_desc) and check_page()
             if ok:
-                print('[demo] 4/4 the pourer: a recorded human motion on the simulated UR5')
+                print('[demo] 4/5 the pourer: a recorded human motion on the simulated UR5')
                 ok = pour_one()
+            if ok:
+                print('[demo] 5/5 a requested amount, closed loop on the glass scale')
+                ok = pour_amount()
             print(f'[demo] {"done" if ok else "FAILED"}')
             if not args.once:
                 print(f'[demo] the cell keeps running: open the web page {PAGE} (rviz: '

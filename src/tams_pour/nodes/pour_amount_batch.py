@@ -1,0 +1,128 @@
+"""Requested amounts through /pourAmount on the running cell, closed loop and open loop.
+
+    roslaunch tams_pour pour.launch rviz:=false [plant:="{...}"] &
+    rosrun tams_pour pour_amount_batch --count 30 [--seed 1] [--out amounts.json]
+    rosrun tams_pour pour_amount_batch --draw-plant 0.3 --seed 3     # the plant mapping
+
+Draws ``--count`` requests (20-150 g, initial fills 200-700 g, the four types in turn), sets
+the simulated bottle's fill and empties the glass (``/sim_cell/set_liquid``, with the spout
+for the spout type), sends each as a PourAmount goal closed loop and, with ``--open-loop``
+(default on), again replayed open loop (the thesis' behaviour), and tabulates like thesis
+table 7.2: request, type, initial fill, poured (the glass scale, settled, less its tare),
+spilled (the simulated cell's ground truth), error, and whether the executed joint states
+stayed within the limits. Prints the medians and maxima. ``--draw-plant S`` prints the
+``plant`` launch argument of a plant drawn S away from the controller's values (seeded) and
+exits: launch the cell with it to measure the robustness.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from .. import cli
+
+TYPES = ('normal', 'high', 'slow', 'spout')
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog='pour_amount_batch',
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument('--count', type=cli.count(1), default=30)
+    parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--no-open-loop', dest='open_loop', action='store_false',
+                        help='skip the open-loop baseline')
+    parser.add_argument('--draw-plant', type=cli.positive, default=None, metavar='S',
+                        help='print the plant launch argument drawn S away, and exit')
+    parser.add_argument('--out', type=cli.output_file, default=None,
+                        help='write the rows as JSON')
+    parser.add_argument('--timeout', type=cli.positive, default=30.0,
+                        help='s to wait for the master and the action server')
+    args = parser.parse_args(argv)
+    if args.draw_plant is not None:
+        print(plant_argument(args.draw_plant, args.seed))
+        return
+    cli.interruptible('pour_amount_batch', lambda: run(args))
+
+
+def plant_argument(spread: float, seed: int) -> str:
+    """The ``plant:=`` mapping of sim.launch for a plant ``spread`` away (seeded)."""
+    from ..core.cell import load_cell
+    from ..core.liquid_plant import PlantParameters, drawn_parameters
+    bottle = load_cell().bottle
+    plant = drawn_parameters(PlantParameters(), bottle, spread, np.random.default_rng(seed))
+    values = {'discharge_coefficient': plant.liquid.discharge_coefficient,
+              'glug_coefficient': plant.liquid.glug_coefficient,
+              'viscosity_factor': plant.liquid.viscosity_factor,
+              'bottle_empty_mass': plant.bottle_empty_mass, 'scale_lag': plant.scale.lag}
+    return '{' + ', '.join(f'{k}: {v:.6g}' for k, v in values.items()) + '}'
+
+
+def requests(count: int, seed: int) -> list[tuple[float, str, float]]:
+    """(amount g, type, initial fill g) of the batch."""
+    rng = np.random.default_rng(seed)
+    return [(float(rng.uniform(20, 150)), TYPES[k % 4], float(rng.uniform(200, 700)))
+            for k in range(count)]
+
+
+def run(args: argparse.Namespace) -> None:
+    import actionlib
+    import rospy
+
+    from tams_pour.msg import LiquidState, PourAmountAction, PourAmountGoal
+    from tams_pour.srv import SetLiquid
+
+    from ..core.files import write_text_atomic
+    cli.wait_for_master('pour_amount_batch', args.timeout)
+    rospy.init_node('pour_amount_batch', anonymous=True, disable_signals=True)
+    client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
+    if not client.wait_for_server(rospy.Duration(args.timeout)):
+        raise SystemExit('pour_amount_batch: no /pourAmount action server (is pour.launch '
+                         'running?)')
+    set_liquid = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)
+    set_liquid.wait_for_service(args.timeout)
+    truth: list = []
+    rospy.Subscriber('/sim_cell/liquid', LiquidState, lambda m: truth.append(m), queue_size=5)
+    rows = []
+    print('| request | type | initial | loop | poured | spilled | error | within limits | '
+          'motion |')
+    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+    for amount, kind, fill in requests(args.count, args.seed):
+        for open_loop in ((False, True) if args.open_loop else (False,)):
+            answer = set_liquid(fill, True, 1 if kind == 'spout' else 0)
+            if not answer.success:
+                raise SystemExit(f'pour_amount_batch: /sim_cell/set_liquid: {answer.message}')
+            rospy.sleep(1.0)
+            spilled_before = truth[-1].spilled if truth else 0.0
+            client.send_goal(PourAmountGoal(amount=amount, type=kind, motion_id=-1,
+                                            open_loop=open_loop))
+            client.wait_for_result(rospy.Duration(300))
+            result = client.get_result()
+            rospy.sleep(0.5)
+            spilled = (truth[-1].spilled - spilled_before) if truth else float('nan')
+            row = {'request_g': round(amount, 1), 'type': kind, 'initial_g': round(fill, 1),
+                   'open_loop': open_loop, 'success': bool(result and result.success),
+                   'poured_g': round(result.poured, 1) if result else None,
+                   'spilled_g': round(spilled, 1), 'motion': result.motion_id if result else -1,
+                   'reason': result.reason if result else 'no result'}
+            row['error_g'] = (round(row['poured_g'] - amount, 1)
+                              if row['poured_g'] is not None else None)
+            row['within_limits'] = 'within the limits: True' in row['reason']
+            rows.append(row)
+            print(f"| {amount:.1f} g | {kind} | {fill:.0f} g | "
+                  f"{'open' if open_loop else 'closed'} | {row['poured_g']} g | "
+                  f"{row['spilled_g']} g | {row['error_g']:+} g | {row['within_limits']} | "
+                  f"{row['motion']} |" if row['error_g'] is not None else
+                  f"| {amount:.1f} g | {kind} | {fill:.0f} g | failed: {row['reason']} |",
+                  flush=True)
+    for open_loop in (False, True):
+        mine = [r for r in rows if r['open_loop'] == open_loop and r['error_g'] is not None]
+        if mine:
+            error = np.abs([r['error_g'] for r in mine])
+            print(f"{'open' if open_loop else 'closed'} loop: {len(mine)} pours, median "
+                  f"|error| {np.median(error):.1f} g, max {error.max():.1f} g, max spilled "
+                  f"{max(r['spilled_g'] for r in mine):.1f} g, within the limits "
+                  f"{sum(r['within_limits'] for r in mine)}/{len(mine)}")
+    if args.out:
+        write_text_atomic(args.out, json.dumps(rows, indent=1))
