@@ -18,8 +18,9 @@ import os
 import numpy as np
 
 from tams_pour.core.amount_pour import AmountRequest
-from tams_pour.core.cell import load_cell
+from tams_pour.core.cell import Cell, load_cell
 from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
+from tams_pour.core.motion import Motion
 from tams_pour.core.planning import Pourer
 from tams_pour.core.pour_control import ControlParameters
 from tams_pour.core.pour_simulation import simulate_amount_pour
@@ -29,17 +30,27 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TYPES = ('normal', 'high', 'slow', 'spout')
 
 
+def parser_with_trajectories(doc: str) -> argparse.ArgumentParser:
+    """The bench's argument parser with ``--trajectories`` (the demo's bag by default)."""
+    parser = argparse.ArgumentParser(description=doc.split('\n\n')[0])
+    parser.add_argument('--trajectories', default=os.path.join(ROOT, '.cache',
+                                                               'trajectories.bag'))
+    return parser
+
+
+def in_process_cell(trajectories: str) -> tuple[Cell, Pourer, list[Motion]]:
+    """The cell, its pourer and the motions of ``trajectories``."""
+    cell = load_cell()
+    return cell, Pourer(cell), load_motions(trajectories)
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser = parser_with_trajectories(__doc__)
     parser.add_argument('--count', type=int, default=12)
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--spread', type=float, default=0.0)
-    parser.add_argument('--trajectories', default=os.path.join(ROOT, '.cache',
-                                                               'trajectories.bag'))
     args = parser.parse_args()
-    cell = load_cell()
-    pourer = Pourer(cell)
-    motions = load_motions(args.trajectories)
+    cell, pourer, motions = in_process_cell(args.trajectories)
     rng = np.random.default_rng(args.seed)
     rows = {False: [], True: []}
     print('| request | type | fill | closed: poured | spilled | error | open loop: poured | '

@@ -11,32 +11,22 @@ to 8 ms (below 1: fits a cycle of the arm's controller).
 """
 from __future__ import annotations
 
-import argparse
-import os
-
 import numpy as np
+from pour_amount import in_process_cell, parser_with_trajectories  # bench/, beside this
 
 from tams_pour.core.amount_pour import AmountRequest
-from tams_pour.core.cell import load_cell
 from tams_pour.core.liquid_plant import PlantParameters
-from tams_pour.core.planning import Pourer
 from tams_pour.core.pour_control import ControlParameters
 from tams_pour.core.pour_simulation import simulate_amount_pour
-from tams_pour.ros.motion_msgs import load_motions
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 UR_CYCLE = 0.008
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser = parser_with_trajectories(__doc__)
     parser.add_argument('--pours', type=int, default=4)
-    parser.add_argument('--trajectories', default=os.path.join(ROOT, '.cache',
-                                                               'trajectories.bag'))
     args = parser.parse_args()
-    cell = load_cell()
-    pourer = Pourer(cell)
-    motions = load_motions(args.trajectories)
+    cell, pourer, motions = in_process_cell(args.trajectories)
     rng = np.random.default_rng(0)
     times: list[float] = []
     for k in range(args.pours):

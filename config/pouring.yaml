@@ -11,5 +11,5 @@ liquid:
 scale_lag: 0.25
 offset: 0.0
 # s from a decision to the arm's new motion: the cycle, the limit checks of the client and of
-# the driver, and the message in between (the simulated cell needs about 0.1 s)
-latency: 0.25
+# the driver, and the message in between (the simulated cell needs 0.1-0.2 s; more under load)
+latency: 0.3

@@ -40,7 +40,7 @@ def test_the_localised_camera_is_within_5_mm_and_half_a_degree_of_the_true_one(w
     cell, buffer, statuses, _ = world
     truth, _ = lookup(buffer, cell.world_frame, cell.camera.optical_frame)
     found, stamp = lookup(buffer, cell.world_frame, 'camera_localized')
-    assert rospy.get_time() - stamp < 1.0                     # fresh
+    assert rospy.get_time() - stamp < 1.5                     # fresh (images at 1 Hz)
     assert np.linalg.norm(found[:3, 3] - truth[:3, 3]) < 0.005
     cos = (np.trace(found[:3, :3].T @ truth[:3, :3]) - 1) / 2
     assert np.degrees(np.arccos(np.clip(cos, -1, 1))) < 0.5
@@ -51,16 +51,16 @@ def test_without_the_tag_in_view_the_status_says_so_and_no_pose_is_fresh(world):
     cell, buffer, statuses, occlude = world
     assert occlude(True).success
     try:
-        rospy.sleep(2.0)
+        rospy.sleep(3.5)
         t = rospy.get_time()
         _, stamp = lookup(buffer, cell.world_frame, 'camera_localized')
-        assert t - stamp > 1.0                                 # the last pose, not renewed
-        recent = [s for when, s in statuses if when > t - 1.0]
+        assert t - stamp > 2.0                                 # the last pose, not renewed
+        recent = [s for when, s in statuses if when > t - 2.0]
         assert recent and all(s['status'] == 'tag not in view' for s in recent)
         assert 'not in view' in recent[-1]['reason']
         assert recent[-1]['last_located_age_s'] > 1.0
     finally:
         occlude(False)
-    rospy.sleep(1.5)
+    rospy.sleep(2.5)
     _, stamp = lookup(buffer, cell.world_frame, 'camera_localized')
-    assert rospy.get_time() - stamp < 1.0                     # located again
+    assert rospy.get_time() - stamp < 1.5                     # located again

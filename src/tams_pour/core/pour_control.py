@@ -66,7 +66,7 @@ class ControlParameters:
     flow_drift: float = 0.05                # 1/sqrt(s), random walk of k
     k_min: float = 0.3
     k_max: float = 3.0
-    latency: float = 0.25                   # s from a decision to the arm's new motion
+    latency: float = 0.3                    # s from a decision to the arm's new motion
     cycle: float = 0.02                     # s between decisions
     prediction_step: float = 0.01           # s, of the shadow along the return
     offset: float = 0.0                     # kg added to the prediction (tuned)

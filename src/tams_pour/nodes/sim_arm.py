@@ -78,7 +78,10 @@ class SimArmNode:
                                           clock=rospy.get_time)
                 previous, self._active, self._stopping = self._active, gh, False
         except GoalRejected as err:
-            self._reject(gh, err.code, err.reason)
+            late = now - stamp if stamp > 0 else 0.0
+            self._reject(gh, err.code, err.reason + (f' (the goal arrived {late:.3f} s after its '
+                                                     f'stamp; its earlier points were dropped)'
+                                                     if late > 0 else ''))
             return
         except ValueError as err:
             self._reject(gh, ErrorCode.INVALID_GOAL, str(err))

@@ -1,7 +1,8 @@
 """Simulated colour camera of the cell: renders the table's AprilTag as the camera sees it.
 
 Publishes ``~image`` (``/camera/color/image_raw``, ``sensor_msgs/Image`` mono8) and
-``~camera_info`` (``/camera/color/camera_info``) at ``~rate`` Hz (5), the tag (family, id, size
+``~camera_info`` (``/camera/color/camera_info``) at ``~rate`` Hz (1: the camera stands still,
+and rendering and detecting cost the cell's two cores), the tag (family, id, size
 from config/cell.yaml) posed by tf (the camera's optical frame and the tag frame of the cell's
 robot_description), with blur and noise (:func:`tams_pour.core.tag_camera.render_tag`). The
 service ``/sim_cell/occlude_camera`` (``std_srvs/SetBool``) hides the tag (for tests: someone
@@ -50,7 +51,7 @@ class SimCameraNode:
         self.info_pub = rospy.Publisher(param('camera_info', '/camera/color/camera_info'),
                                         CameraInfo, queue_size=2)
         self.service = rospy.Service('/sim_cell/occlude_camera', SetBool, self.on_occlude)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / param('rate', 5.0)), self.on_tick)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / param('rate', 1.0)), self.on_tick)
 
     def on_occlude(self, request) -> SetBoolResponse:
         self.occluded = bool(request.data)

@@ -50,8 +50,10 @@ from .server_config import ServerConfig
 
 __all__ = ['AmountService']
 
-START_DELAY = 0.3               # s from sending the whole trajectory to its start
-MIN_AHEAD = 0.03                # s: a cut is sent only this long before its start, or not
+START_DELAY = 0.6               # s from sending the whole trajectory to its start
+MIN_AHEAD = 0.12                # s: a cut is sent only this long before its start, or not
+#                                 (the driver checks it before it takes it over, and a cut
+#                                 that arrives after its start would jump)
 WEIGH_TIME = 0.5                # s of wrist sensor readings at rest for the fill
 SETTLE = 1.5                    # s for the scale to settle after the pour
 
@@ -211,7 +213,7 @@ class AmountService:
                                 goal.type, goal.motion_id, goal.open_loop)
         try:
             pour.arm.wait(5.0)
-            q_home = pour.arm.current()
+            q_home = pour.arm.wait_at_rest()     # the state the trajectory starts from, settled
             frame = goal.glass_frame or cell.frame('glass')
             table2glass = pour.table2glass(pour.lookup(cell.frame('table'), frame),
                                            f'glass frame {frame!r} on tf')
@@ -264,8 +266,10 @@ class AmountService:
         outcome = _Outcome(False, '', motion=motion_id, fill=fill)
         pour.arm.start_recording()
         try:
+            whole = plan.trajectory.joint_trajectory()
+            pour.arm.check(whole)                # first: the start must not pass meanwhile
             t0 = rospy.get_time() + START_DELAY
-            pour.arm.send(plan.trajectory.joint_trajectory(), t0)
+            pour.arm.send(whole, t0, checked=True)
             canceled_in = self._execute(gh, loop, plan, t0, q_home, prepared.params,
                                         request.open_loop)
         except (TrajectoryRefused, ExecutionError, PlanningError) as err:
@@ -337,6 +341,9 @@ class AmountService:
                 last_feedback = now
                 self._feedback(gh, phase, loop.controller.observer.landed,
                                latest.final if latest else 0.0)
+            refusal = pour.arm.refusal()
+            if refusal:
+                raise ExecutionError(f'the arm {refusal}')
             if t > end + 0.2:
                 break
             rospy.sleep(max(period - (rospy.get_time() - now), 0.001))

@@ -158,6 +158,16 @@ class ArmClient:
         """Cancel the running goal (the driver brakes within the limits)."""
         self.client.cancel_goal()
 
+    def refusal(self) -> str:
+        """'' while the goal sent last is pending, running or done; else what the driver
+        said when it refused or aborted it."""
+        state = self.client.get_state()
+        if state not in (GoalStatus.REJECTED, GoalStatus.ABORTED, GoalStatus.LOST):
+            return ''
+        result = self.client.get_result()
+        return (f'reported {_STATE_NAMES.get(state, state)}: '
+                f'{result.error_string if result else "no result"}')
+
     def cancel_all(self) -> None:
         """Cancel every goal on the driver, also one this client no longer tracks (a goal
         replaced by one the driver then refused goes on running)."""
