@@ -2,11 +2,11 @@
 
 Publishes ``~image`` (``/camera/color/image_raw``, ``sensor_msgs/Image`` mono8) and
 ``~camera_info`` (``/camera/color/camera_info``) at ``~rate`` Hz (1: the camera stands still,
-and rendering and detecting cost the cell's two cores), the tag (family, id, size
-from config/cell.yaml) posed by tf (the camera's optical frame and the tag frame of the cell's
-robot_description), with blur and noise (:func:`tams_pour.core.tag_camera.render_tag`). The
-service ``/sim_cell/occlude_camera`` (``std_srvs/SetBool``) hides the tag (for tests: someone
-stands in the way).
+and rendering and detecting cost the cell's two cores), the tag (family, id, size from
+config/cell.yaml) posed as the cell description places the camera's optical frame and the
+tag, with blur and noise (:func:`tams_pour.core.tag_camera.render_tag`). The service
+``/sim_cell/occlude_camera`` (``std_srvs/SetBool``) hides the tag (for tests: someone stands
+in the way).
 
 Parameters (private): rate, image, camera_info, blur (px, 0.8), noise (grey levels, 3),
 seed; cell_config, bottles_config.
@@ -15,14 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 import rospy
-import tf2_ros
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import SetBool, SetBoolResponse
 
-from ..core.cell import Cell
+from ..core.cell import Cell, cell_tree
 from ..core.geometry import transform_from
 from ..core.tag_camera import CameraModel, render_tag
-from ..ros.conversions import transform_from_transform_msg
 from ..ros.params import load_cell_from_params, param
 
 
@@ -44,8 +42,9 @@ class SimCameraNode:
         self.blur, self.noise = param('blur', 0.8), param('noise', 3.0)
         self.rng = np.random.default_rng(param('seed', 0))
         self.occluded = False
-        self.buffer = tf2_ros.Buffer()
-        self.listener = tf2_ros.TransformListener(self.buffer)
+        # both frames are fixed in the cell description (no tf listener: the cell's /tf
+        # carries every link at 125 Hz, and parsing it would cost more than the rendering)
+        self.camera2tag = cell_tree(cell).fixed_transform(self.frame, self.tag['frame'])
         self.image_pub = rospy.Publisher(param('image', '/camera/color/image_raw'), Image,
                                          queue_size=2)
         self.info_pub = rospy.Publisher(param('camera_info', '/camera/color/camera_info'),
@@ -58,12 +57,7 @@ class SimCameraNode:
         return SetBoolResponse(success=True, message='occluded' if self.occluded else 'clear')
 
     def on_tick(self, event) -> None:
-        try:
-            msg = self.buffer.lookup_transform(self.frame, self.tag['frame'], rospy.Time(0))
-        except tf2_ros.TransformException as err:
-            rospy.logwarn_throttle(5.0, f'sim_camera: no tag pose on tf yet: {err}')
-            return
-        camera2tag = transform_from_transform_msg(msg.transform)
+        camera2tag = self.camera2tag
         if self.occluded:                   # the tag far out of the image: a bare table
             camera2tag = transform_from(np.eye(3), [50.0, 0.0, 1.0]) @ camera2tag
         image = render_tag(self.camera, camera2tag, float(self.tag['size']),

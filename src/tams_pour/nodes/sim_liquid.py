@@ -1,8 +1,10 @@
 """Simulated liquid, glass scale and wrist force-torque sensor of the cell (thesis 4.2, 8.3.1).
 
-Integrates :class:`tams_pour.core.liquid_plant.LiquidPlant` along the bottle mouth's pose on
-tf (the ``bottle`` frame the gripper publishes) while the fingers hold the bottle, and
-publishes what a real lab's drivers would:
+Integrates :class:`tams_pour.core.liquid_plant.LiquidPlant` along the bottle mouth's pose
+while the fingers hold the bottle, and publishes what a real lab's drivers would. The pose
+comes from the arm's ``/joint_states`` through the cell's kinematics and the grasp (a tf
+listener would cost this node a core: the cell's /tf carries every link at 125 Hz); the glass
+and the arm's base stand where the cell description puts them.
 
 - ``~scale_topic`` (``/glass_scale/weight``, ``std_msgs/Float64``, kg): the scale under the
   glass, at its rate (10 Hz), lagged, rounded to 0.1 g;
@@ -28,7 +30,6 @@ import threading
 
 import numpy as np
 import rospy
-import tf2_ros
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -36,13 +37,13 @@ from std_msgs.msg import Float64
 from tams_pour.msg import LiquidState
 from tams_pour.srv import SetLiquid, SetLiquidResponse
 
-from ..core.cell import Cell
+from ..core.cell import Cell, cell_tree
 from ..core.geometry import Array, transform_from
-from ..core.gripper_simulation import FingerGeometry
+from ..core.gripper_simulation import FingerGeometry, grasp_transform
+from ..core.kinematics import UR5Kinematics
 from ..core.liquid import GlassGeometry, LiquidParameters
 from ..core.liquid_plant import LiquidPlant, PlantParameters
 from ..core.safety import bottle_held
-from ..ros.conversions import transform_from_transform_msg
 from ..ros.params import load_cell_from_params, param
 
 
@@ -69,14 +70,18 @@ class SimLiquidNode:
     def __init__(self, cell: Cell, parameters: PlantParameters) -> None:
         self.cell = cell
         self.world = cell.world_frame
-        self.bottle_frame = cell.bottle_mount.frame
         self.sensor_frame = cell.frame('ft150')
         self.fingers = FingerGeometry.from_cell(cell)
         self.finger_joints = list(cell.gripper.finger.joints)
         self._angles: dict[str, float] = {}
-        self.buffer = tf2_ros.Buffer()
-        self.listener = tf2_ros.TransformListener(self.buffer)
-        world2glass = self._lookup(cell.frame('glass'), 10.0)
+        tree = cell_tree(cell)
+        self.kin = UR5Kinematics.from_cell(cell, tree)
+        self.world2base = tree.fixed_transform(self.world, cell.base_frame)
+        self.tool2mouth = grasp_transform(cell.bottle)
+        self.tool2sensor = tree.fixed_transform(cell.tool_frame, self.sensor_frame)
+        self.arm_joints = list(cell.joint_names)
+        self._q: Array | None = None
+        world2glass = tree.fixed_transform(self.world, cell.frame('glass'))
         self.plant = LiquidPlant(cell.bottle, GlassGeometry.of(world2glass, cell.glass),
                                  parameters, param('initial_fill', 500.0) / 1000,
                                  spout=param('spout', False))
@@ -96,15 +101,13 @@ class SimLiquidNode:
         rospy.loginfo('sim_liquid: %.0f g in the bottle, glass at %s', self.plant.fill * 1000,
                       world2glass[:3, 3].round(3).tolist())
 
-    def _lookup(self, child: str, timeout: float = 0.0) -> Array:
-        msg = self.buffer.lookup_transform(self.world, child, rospy.Time(0),
-                                           rospy.Duration(timeout))
-        return transform_from_transform_msg(msg.transform)
-
     def _on_joints(self, msg: JointState) -> None:
         for name, angle in zip(msg.name, msg.position):
             if name in self.finger_joints:
                 self._angles[name] = angle
+        index = {n: i for i, n in enumerate(msg.name)}
+        if all(n in index for n in self.arm_joints):
+            self._q = np.array([msg.position[index[n]] for n in self.arm_joints])
 
     def held(self) -> bool:
         angles = [self._angles.get(n) for n in self.finger_joints]
@@ -130,12 +133,12 @@ class SimLiquidNode:
 
     def on_tick(self, event) -> None:
         now = rospy.get_time()
-        try:
-            world2mouth = self._lookup(self.bottle_frame)
-            world2sensor = self._lookup(self.sensor_frame)
-        except tf2_ros.TransformException as err:
-            rospy.logwarn_throttle(5.0, f'sim_liquid: no bottle or sensor pose yet: {err}')
+        if self._q is None:
+            rospy.logwarn_throttle(5.0, 'sim_liquid: no arm joint states yet')
             return
+        world2tool = self.world2base @ self.kin.fk(self._q, self.cell.tool_frame)
+        world2mouth = world2tool @ self.tool2mouth
+        world2sensor = world2tool @ self.tool2sensor
         held = self.held()
         with self._lock:
             plant = self.plant
@@ -170,7 +173,7 @@ def main() -> None:
     rospy.init_node('sim_liquid')
     try:
         SimLiquidNode(load_cell_from_params(), read_plant_parameters())
-    except (ValueError, tf2_ros.TransformException) as err:
+    except ValueError as err:
         rospy.logfatal('sim_liquid: %s', err)
         raise SystemExit(1) from err
     rospy.spin()
