@@ -42,8 +42,7 @@ class SimCameraNode:
         self.blur, self.noise = param('blur', 0.8), param('noise', 3.0)
         self.rng = np.random.default_rng(param('seed', 0))
         self.occluded = False
-        # both frames are fixed in the cell description (no tf listener: the cell's /tf
-        # carries every link at 125 Hz, and parsing it would cost more than the rendering)
+        # both frames are fixed in the cell description: no tf listener needed
         self.camera2tag = cell_tree(cell).fixed_transform(self.frame, self.tag['frame'])
         self.image_pub = rospy.Publisher(param('image', '/camera/color/image_raw'), Image,
                                          queue_size=2)
