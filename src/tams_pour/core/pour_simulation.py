@@ -23,7 +23,7 @@ import numpy as np
 from .amount_pour import AmountRequest, check_request, fill_from_wrench, prepare_pour
 from .arm_simulation import SimulatedArm
 from .errors import PlanningError, RequestRefused
-from .evaluation import executed_limits
+from .evaluation import executed_limits, mouth_path
 from .geometry import Array, transform_from
 from .liquid import BottleModel, GlassGeometry
 from .liquid_plant import LiquidPlant, PlantParameters
@@ -61,9 +61,9 @@ class SimulatedPour:
 
 
 def _mouths(pourer: Pourer) -> Callable[[Array], Array]:
-    def world2mouth(q: Array) -> Array:
-        return pourer.kin.fk(np.atleast_2d(q), pourer.tool) @ pourer.tool2mouth
-    return world2mouth
+    """Mouth poses (n, 4, 4) in the base frame (this cell's world) of joint states (n, 6)."""
+    return lambda q: mouth_path(pourer.kin, np.atleast_2d(q), np.eye(4), pourer.tool2mouth,
+                                pourer.tool)
 
 
 def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountRequest,

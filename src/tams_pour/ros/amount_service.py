@@ -36,7 +36,7 @@ from tams_pour.msg import PourAmountAction, PourAmountFeedback, PourAmountResult
 
 from ..core.amount_pour import AmountRequest, check_request, fill_from_wrench, prepare_pour
 from ..core.errors import PlanningError, RequestRefused
-from ..core.evaluation import executed_limits
+from ..core.evaluation import executed_limits, mouth_path
 from ..core.geometry import Array
 from ..core.liquid import BottleModel, GlassGeometry
 from ..core.motion import Motion
@@ -251,10 +251,10 @@ class AmountService:
                                                         plan.trajectory.joint_trajectory()))
         world2base = pour.lookup(cell.world_frame, cell.base_frame)
         world2glass = world2base @ base2glass
-        kin, tool, tool2mouth = pour.kin, cell.tool_frame, pour.pourer.tool2mouth
 
         def world2mouth(q: Array) -> Array:
-            return world2base @ kin.fk(np.atleast_2d(q), tool) @ tool2mouth
+            return mouth_path(pour.kin, np.atleast_2d(q), world2base, pour.pourer.tool2mouth,
+                              cell.tool_frame)
         controller = PourController(cell.bottle, GlassGeometry.of(world2glass, cell.glass),
                                     self.config.control, fill, request.amount,
                                     request.kind == 'spout')
