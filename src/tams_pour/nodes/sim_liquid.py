@@ -4,8 +4,8 @@ Integrates :class:`tams_pour.core.liquid_plant.LiquidPlant` along the bottle mou
 while the fingers hold the bottle, and publishes what a real lab's drivers would. The pose
 comes from the arm's ``/joint_states`` through the cell's kinematics and the grasp (the held
 bottle moves with the tool; the plant steps on the arm's own states), the glass and the arm's
-base stand where the cell description puts them. (This node takes about a core on the
-development machine for a reason not yet found: its ticks take about a fifth of it.)
+base stand where the cell description puts them. (Its ticks take about 15 % of a core;
+the whole core it took before was OpenBLAS spinning, see :mod:`tams_pour.nodes`.)
 
 - ``~scale_topic`` (``/glass_scale/weight``, ``std_msgs/Float64``, kg): the scale under the
   glass, at its rate (10 Hz), lagged, rounded to 0.1 g;
