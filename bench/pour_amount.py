@@ -19,10 +19,11 @@ import numpy as np
 
 from tams_pour.core.amount_pour import AmountRequest
 from tams_pour.core.cell import Cell, load_cell
+from tams_pour.core.liquid import LiquidParameters
 from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
 from tams_pour.core.motion import Motion
 from tams_pour.core.planning import Pourer
-from tams_pour.core.pour_control import ControlParameters
+from tams_pour.core.pour_control import load_control_parameters
 from tams_pour.core.pour_simulation import simulate_amount_pour
 from tams_pour.ros.motion_msgs import load_motions
 
@@ -49,8 +50,12 @@ def main() -> None:
     parser.add_argument('--count', type=int, default=12)
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--spread', type=float, default=0.0)
+    parser.add_argument('--control', default=os.path.join(ROOT, 'config', 'pouring.yaml'),
+                        help="the controller's parameters (tune_pouring's file)")
+    parser.add_argument('--no-open-loop', action='store_true')
     args = parser.parse_args()
     cell, pourer, motions = in_process_cell(args.trajectories)
+    control = load_control_parameters(args.control, cell.liquid)
     rng = np.random.default_rng(args.seed)
     rows = {False: [], True: []}
     print('| request | type | fill | closed: poured | spilled | error | open loop: poured | '
@@ -58,15 +63,15 @@ def main() -> None:
     print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
     for k in range(args.count):
         amount, fill, kind = rng.uniform(0.02, 0.15), rng.uniform(0.2, 0.7), TYPES[k % 4]
-        plant = PlantParameters(seed=k)
+        plant = PlantParameters(LiquidParameters().of(cell.liquid), seed=k)
         if args.spread:
             plant = drawn_parameters(plant, cell.bottle, args.spread, rng)
         cells = []
-        for open_loop in (False, True):
+        for open_loop in (False,) if args.no_open_loop else (False, True):
             result = simulate_amount_pour(pourer, motions,
                                           AmountRequest(amount, kind, open_loop=open_loop),
                                           fill, cell.named_states['pour_default'], plant,
-                                          ControlParameters())
+                                          control)
             if result.success:
                 rows[open_loop].append((result.error, result.spilled))
                 cells.append(f'{result.measured * 1000:.1f} g | {result.spilled * 1000:.1f} g '

@@ -35,11 +35,8 @@ glass:              # frame at the inside bottom centre of the glass, z up (thes
   origin: {xyz: [0.0, -0.10, 0.093], rpy: [0, 0, 0]}
   stand_height: 0.085
   stand_radius: 0.04
-  outer_radius: 0.037
-  inner_radius: 0.034
-  height: 0.115          # outer height from the table
-  bottom_thickness: 0.008
-  empty_mass: 0.21       # kg on the scale under it (thesis 4.3: the glass' empty weight)
+  # its type in config/glasses.yaml (radii, height, bottom, empty mass; keys given here win)
+  type: tumbler_390
   # Pour markers 1-3 (thesis table 5.1): liquid heights above the glass frame, ~55, 80, 110 g
   markers: [0.015, 0.022, 0.030]
   color: [0.75, 0.88, 1.0, 0.45]
@@ -121,9 +118,10 @@ gripper:
   color: [0.25, 0.25, 0.27, 1.0]
   finger_color: [0.4, 0.4, 0.42, 1.0]
 
-# The bottle the cell pours from, by name in config/bottles.yaml.
+# The bottle the cell pours from, by name in config/bottles.yaml, and what it holds.
 bottle:
   type: water_075
+  liquid: water                                       # by name in config/liquids.yaml
   frame: bottle
   home_frame: scale                                   # stands upright on the scale when free
   grasp_tolerance: 0.03                               # m, gripper to grasp point for a grasp

@@ -30,3 +30,25 @@ def tree(cell):
 def kin(cell, tree):
     from tams_pour.core.kinematics import UR5Kinematics
     return UR5Kinematics.from_cell(cell, tree)
+
+
+@pytest.fixture(scope='session')
+def recorded_motions():
+    """Valid motions extracted from a small simulated lab (configurations 2 and 8: all four
+    pour types), for the pours of a requested amount."""
+    from tams_pour.core.extraction import extract_recording
+    from tams_pour.core.lab import load_lab, plan_recordings, simulate_recording
+    lab = load_lab()
+    out = []
+    for plan in plan_recordings(lab, 5, 2, [2, 8]):
+        recording, _ = simulate_recording(plan, lab)
+        out += [m.motion for m in extract_recording(recording, bag=plan.path,
+                                                    configuration=plan.configuration)
+                if m.valid]
+    return out
+
+
+@pytest.fixture(scope='session')
+def pourer(cell):
+    from tams_pour.core.planning import Pourer
+    return Pourer(cell)

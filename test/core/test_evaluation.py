@@ -41,7 +41,7 @@ def test_closed_form_pours(setup, tilt, x, initial, poured, spilled):
     score = score_pour(model, t, path, initial, glass)
     assert score.poured + score.spilled + score.left == pytest.approx(initial, abs=1e-6)
     if poured is None:                         # the glass full, the rest on the table
-        capacity = glass.capacity * 1000.0     # kg of water
+        capacity = glass.capacity * model.liquid.density     # kg of water
         assert score.poured == pytest.approx(capacity, abs=0.001)
         assert score.spilled == pytest.approx(initial - capacity - score.left, abs=1e-6)
         assert score.left < 0.001

@@ -7,29 +7,14 @@ import pytest
 
 from tams_pour.core.adaptation import pour_type, shift_tilt, stretch_flow
 from tams_pour.core.amount_pour import AmountRequest
-from tams_pour.core.extraction import extract_recording
-from tams_pour.core.lab import load_lab, plan_recordings, simulate_recording
 from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
-from tams_pour.core.planning import Pourer
 from tams_pour.core.pour_control import ControlParameters
 from tams_pour.core.pour_simulation import simulate_amount_pour
 
 
 @pytest.fixture(scope='module')
-def motions():
-    lab = load_lab()
-    out = []
-    for plan in plan_recordings(lab, 5, 2, [2, 8]):
-        recording, _ = simulate_recording(plan, lab)
-        out += [m.motion for m in extract_recording(recording, bag=plan.path,
-                                                    configuration=plan.configuration)
-                if m.valid]
-    return out
-
-
-@pytest.fixture(scope='module')
-def pourer(cell):
-    return Pourer(cell)
+def motions(recorded_motions):
+    return recorded_motions
 
 
 def test_the_tilt_shift_keeps_the_mouth_and_the_upright_poses(motions):

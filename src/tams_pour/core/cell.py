@@ -1,4 +1,8 @@
-"""The pouring cell read from ``config/cell.yaml`` and ``config/bottles.yaml``.
+"""The pouring cell read from ``config/cell.yaml`` and the object database beside it.
+
+The database (thesis 4.2) is three tables: ``bottles.yaml`` (geometry, empty mass, spout),
+``glasses.yaml`` (inner radius, height, empty mass) and ``liquids.yaml`` (density,
+viscosity). The cell names its bottle, its glass and the liquid by their keys.
 
 :func:`load_cell` gives a typed :class:`Cell`; :func:`cell_tree` and :func:`bottle_tree` build
 the kinematic trees that the URDF generator writes and the kinematics computes with. The UR5
@@ -19,9 +23,10 @@ from .errors import ConfigError
 from .geometry import Array
 from .robot_model import Joint, JointLimit, Link, Origin, Shape, Tree
 
-__all__ = ['CONFIG_DIR', 'DH', 'ArmLimits', 'Bottle', 'Cell', 'GlassConfig', 'PlateConfig',
-           'FingerConfig', 'GripperConfig', 'BottleMount', 'CameraConfig', 'load_cell',
-           'load_bottles', 'cell_tree', 'bottle_tree']
+__all__ = ['CONFIG_DIR', 'DH', 'ArmLimits', 'Bottle', 'Cell', 'GlassConfig', 'Liquid',
+           'PlateConfig', 'FingerConfig', 'GripperConfig', 'BottleMount', 'CameraConfig',
+           'load_cell', 'load_bottles', 'load_glasses', 'load_liquids', 'cell_tree',
+           'bottle_tree']
 
 
 
@@ -113,8 +118,19 @@ class Bottle:
 
 
 @dataclass(frozen=True)
+class Liquid:
+    """A liquid of the liquid table."""
+
+    name: str
+    density: float                # kg/m^3
+    viscosity: float              # mPa s, dynamic (for the record)
+    viscosity_factor: float       # the liquid model's factor on the outflow (1: water)
+
+
+@dataclass(frozen=True)
 class GlassConfig:
-    """The glass: frame at the inside bottom centre, z up (thesis 5.2, 5.4); metres."""
+    """The glass: frame at the inside bottom centre, z up (thesis 5.2, 5.4); metres. Its
+    shape and empty mass come from the glass table (``type``)."""
 
     frame: str
     outer_radius: float
@@ -194,6 +210,7 @@ class Cell:
 
     raw: dict
     bottle: Bottle
+    liquid: Liquid
     joint_names: tuple[str, ...]
     limits: ArmLimits
     dh: DH
@@ -258,10 +275,64 @@ def load_bottles(path: str | None = None) -> dict[str, Bottle]:
     return bottles
 
 
+def _table(path: str, what: str) -> dict[str, dict]:
+    table = _read_yaml(path)
+    for name, entry in table.items():
+        if not isinstance(entry, dict):
+            raise ConfigError(f'{path}: {what} {name!r}: expected a mapping, got {entry!r}')
+    return table
+
+
+def load_glasses(path: str | None = None) -> dict[str, dict]:
+    """The glass table, by type: the keys of the cell's ``glass`` entry they provide."""
+    path = path or os.path.join(CONFIG_DIR, 'glasses.yaml')
+    glasses = _table(path, 'glass')
+    for name, g in glasses.items():
+        try:
+            radii = float(g['inner_radius']), float(g['outer_radius'])
+            ok = (0 < radii[0] < radii[1] and float(g['height']) > float(g['bottom_thickness'])
+                  >= 0 and float(g['empty_mass']) > 0)
+        except (KeyError, TypeError, ValueError) as err:
+            raise ConfigError(f'{path}: glass {name!r}: missing or bad entry {err}') from err
+        if not ok:
+            raise ConfigError(f'{path}: glass {name!r}: need 0 < inner_radius < outer_radius, '
+                              'height > bottom_thickness >= 0, empty_mass > 0')
+    return glasses
+
+
+def load_liquids(path: str | None = None) -> dict[str, Liquid]:
+    """The liquid table, by name."""
+    path = path or os.path.join(CONFIG_DIR, 'liquids.yaml')
+    liquids = {}
+    for name, entry in _table(path, 'liquid').items():
+        try:
+            liquid = Liquid(name, float(entry['density']), float(entry['viscosity']),
+                            float(entry.get('viscosity_factor', 1.0)))
+        except (KeyError, TypeError, ValueError) as err:
+            raise ConfigError(f'{path}: liquid {name!r}: missing or bad entry {err}') from err
+        if not (liquid.density > 0 and liquid.viscosity > 0 and liquid.viscosity_factor > 0):
+            raise ConfigError(f'{path}: liquid {name!r}: density, viscosity and '
+                              'viscosity_factor must be positive')
+        liquids[name] = liquid
+    return liquids
+
+
+def _entry(table: dict, key, path: str, what: str):
+    if key not in table:
+        raise ConfigError(f'{path}: {what} {key!r} is not in the {what} table ({sorted(table)})')
+    return table[key]
+
+
 def load_cell(path: str | None = None, bottles_path: str | None = None) -> Cell:
-    """Read the cell description (defaults: the package's ``config/cell.yaml``)."""
+    """Read the cell description (defaults: the package's ``config/cell.yaml``); the glass and
+    liquid tables are read from the bottle table's folder."""
     path = path or os.path.join(CONFIG_DIR, 'cell.yaml')
+    database = os.path.dirname(bottles_path) if bottles_path else CONFIG_DIR
     raw = _read_yaml(path)
+    glass = raw.get('glass')
+    if isinstance(glass, dict) and 'type' in glass:
+        glasses = load_glasses(os.path.join(database, 'glasses.yaml'))
+        raw = {**raw, 'glass': {**_entry(glasses, glass['type'], path, 'glass'), **glass}}
     try:
         ur5 = raw['ur5']
         lim = ur5['limits']
@@ -278,14 +349,14 @@ def load_cell(path: str | None = None, bottles_path: str | None = None) -> Cell:
         prefix = str(ur5.get('prefix', ''))
         joint_names = tuple(prefix + j for j in ur5['joints'])
         bottle_type = raw['bottle']['type']
+        liquid_name = raw['bottle'].get('liquid', 'water')
         parts = _parts(raw, prefix)
     except (KeyError, TypeError, ValueError) as err:
         raise ConfigError(f'{path}: missing or bad entry {err}') from err
-    bottles = load_bottles(bottles_path)
-    if bottle_type not in bottles:
-        raise ConfigError(f'{path}: bottle type {bottle_type!r} is not in the bottle table '
-                         f'({sorted(bottles)})')
-    return Cell(raw=raw, bottle=bottles[bottle_type], joint_names=joint_names, limits=limits,
+    bottle = _entry(load_bottles(bottles_path), bottle_type, path, 'bottle')
+    liquid = _entry(load_liquids(os.path.join(database, 'liquids.yaml')), liquid_name, path,
+                    'liquid')
+    return Cell(raw=raw, bottle=bottle, liquid=liquid, joint_names=joint_names, limits=limits,
                 dh=dh, prefix=prefix, **parts)
 
 
@@ -317,7 +388,7 @@ def _parts(raw: dict, prefix: str) -> dict:
                              float(g['height']), float(g['bottom_thickness']),
                              float(g.get('stand_height', 0.0)),
                              float(g.get('stand_radius', g['outer_radius'])),
-                             _floats(g.get('markers', ())), float(g.get('empty_mass', 0.21))),
+                             _floats(g.get('markers', ())), float(g['empty_mass'])),
         'gripper': GripperConfig(str(gr['palm_frame']), str(gr['tool_frame']), FingerConfig(
             tuple(str(j) for j in f['joints']), float(f['open']), float(f['closed']),
             float(f['velocity']), tuple(_floats(xyz) for xyz in f['base_xyz']),

@@ -54,20 +54,22 @@ pulses and sprays) that lands inside the rim circle goes into the glass, the res
 A stream leaving below the rim goes in if the lip is inside the glass. An overfull glass spills.
 Mass is conserved exactly: every outflow step is split into glass and spill shares summing to it.
 
-Assumptions: water at 1000 kg/m^3, no surface tension or dripping along the outside of the
+Assumptions: a Newtonian liquid (the liquid table's density; its viscosity only through
+``viscosity_factor``), no surface tension or dripping along the outside of the
 neck, no sloshing, instant transit of the stream. Constants C_g = 0.2, k_i = 1, C_a = 1 are
 order-of-magnitude calibrations (an upright-to-inverted 0.75 l bottle with a 22 mm mouth
 empties at tens of ml/s), exposed in :class:`LiquidParameters`.
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .cell import Bottle, GlassConfig
+from .cell import Bottle, GlassConfig, Liquid
 from .geometry import Array
 
 __all__ = ['LiquidParameters', 'GlassGeometry', 'BottleModel', 'PourResult', 'simulate_pour',
@@ -79,12 +81,20 @@ _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(24)
 
 @dataclass(frozen=True)
 class LiquidParameters:
-    density: float = 1000.0             # kg/m^3
+    """The liquid (density, viscosity factor: the liquid table's; defaults water) and the
+    model's coefficients (module docstring; ``tune_pouring`` fits them)."""
+
+    density: float = 998.0              # kg/m^3
     discharge_coefficient: float = 0.62
     viscosity_factor: float = 1.0
     glug_coefficient: float = 0.2
     inclination_gain: float = 1.0
     air_gap_coefficient: float = 1.0
+
+    def of(self, liquid: Liquid) -> LiquidParameters:
+        """These coefficients for ``liquid`` of the liquid table."""
+        return dataclasses.replace(self, density=liquid.density,
+                                   viscosity_factor=liquid.viscosity_factor)
 
 
 @dataclass(frozen=True)

@@ -11,12 +11,14 @@ with the controller's own, tuned parameters) along the mouth poses the arm is co
 shadow says how much lands in the glass in each step, Δl. The true plant differs (its
 discharge, glugging, lag), which a factor ``k`` on the flow absorbs. A Kalman filter estimates
 
-    x = [m, y, k]:   m+ = m + k Δl,   y+ = y + α (m+ - y),   k+ = k,
+    x = [m, y, k, b]:   m+ = m + k Δl,   y+ = y + α (m+ - y),   k+ = k,   b+ = b,
 
 m the liquid landed in the glass (kg above the tare), y the scale's first-order-lagged reading
-(α = 1 - exp(-dt / τ), τ the scale's lag), from the scale readings z = y + noise. The filter
-is linearised about its estimate (the k Δl term); k starts at 1 with the spread
-``flow_spread``, and is kept within [``k_min``, ``k_max``].
+(α = 1 - exp(-dt / τ), τ the scale's lag), b the error of the tare, from the scale readings
+z = y + b + noise. The filter is linearised about its estimate (the k Δl term); k starts at 1
+with the spread ``flow_spread``, and is kept within [``k_min``, ``k_max``]. Without b, the
+tare's error (a tenth of a gram: the scale's rounding) would read as a flow 20 % off while
+the first gram lands, and swing the prediction by grams.
 
 Prediction and decision
 -----------------------
@@ -43,7 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import yaml
 
-from .cell import Bottle
+from .cell import Bottle, Liquid
 from .errors import ConfigError
 from .files import write_text_atomic
 from .geometry import Array
@@ -62,6 +64,7 @@ class ControlParameters:
     liquid: LiquidParameters = field(default_factory=LiquidParameters)
     scale_lag: float = 0.25                 # s
     scale_noise: float = 6e-5               # kg, reading noise with the rounding
+    tare_spread: float = 5e-5               # kg, error of the tare (its mean reading)
     flow_spread: float = 0.3                # prior spread of the flow factor k
     flow_drift: float = 0.05                # 1/sqrt(s), random walk of k
     k_min: float = 0.3
@@ -70,19 +73,33 @@ class ControlParameters:
     cycle: float = 0.02                     # s between decisions
     prediction_step: float = 0.01           # s, of the shadow along the return
     offset: float = 0.0                     # kg added to the prediction (tuned)
+    # kg: the empty bottle as tune_pouring found it from where the flow starts (None: the
+    # bottle table's); the fill is the wrist sensor at rest less it
+    bottle_empty_mass: float | None = None
+
+    def empty_mass(self, bottle: Bottle) -> float:
+        """The empty mass (kg) the fill is weighed against."""
+        return bottle.empty_mass if self.bottle_empty_mass is None else self.bottle_empty_mass
 
     def __post_init__(self) -> None:
         if not (self.scale_lag >= 0 and self.scale_noise > 0 and self.flow_spread > 0
+                and self.tare_spread > 0
                 and 0 < self.k_min < 1 < self.k_max and self.latency >= 0
                 and self.cycle > 0 and self.prediction_step > 0
-                and math.isfinite(self.offset)):
+                and math.isfinite(self.offset)
+                and (self.bottle_empty_mass is None or self.bottle_empty_mass > 0)):
             raise ValueError(f'control parameters out of range: {self}')
 
 
-def load_control_parameters(path: str) -> ControlParameters:
+_FROM_TABLE = ('density', 'viscosity_factor')       # the liquid table's, not the controller's
+
+
+def load_control_parameters(path: str, liquid: Liquid | None = None) -> ControlParameters:
     """The controller's parameters from a YAML file (``tune_pouring`` writes it): the keys of
-    :class:`ControlParameters`, ``liquid`` a mapping of :class:`LiquidParameters`' keys; what is
-    missing keeps its default. Raises ConfigError naming the file and the key."""
+    :class:`ControlParameters`, ``liquid`` a mapping of :class:`LiquidParameters`' model
+    coefficients; what is missing keeps its default. The density and viscosity factor are
+    ``liquid``'s (the liquid table's; None: water). Raises ConfigError naming the file and the
+    key."""
     try:
         with open(path) as f:
             raw = yaml.safe_load(f) or {}
@@ -90,26 +107,43 @@ def load_control_parameters(path: str) -> ControlParameters:
         raise ConfigError(f'{path}: cannot read the control parameters: {err}') from err
     try:
         values = dict(raw)
-        liquid = LiquidParameters(**(values.pop('liquid', None) or {}))
-        return ControlParameters(liquid=liquid, **values)
+        coefficients = dict(values.pop('liquid', None) or {})
+        for key in _FROM_TABLE:
+            if key in coefficients:
+                raise ConfigError(f'{path}: liquid.{key}: the liquid\'s {key} comes from the '
+                                  'liquid table (config/liquids.yaml), not from here')
+        model = LiquidParameters(**coefficients)
+        return ControlParameters(liquid=model.of(liquid) if liquid else model, **values)
     except (TypeError, ValueError) as err:
         raise ConfigError(f'{path}: {err}') from err
 
 
 def save_control_parameters(path: str, parameters: ControlParameters, comment: str) -> None:
-    """Write ``parameters`` as YAML (atomically), ``comment`` lines on top."""
+    """Write ``parameters`` as YAML (atomically; without the liquid table's values), ``comment``
+    lines on top."""
     values = dataclasses.asdict(parameters)
+    for key in _FROM_TABLE:
+        values['liquid'].pop(key)
+    values = _plain(values)
     text = ''.join(f'# {line}\n' for line in comment.splitlines())
     write_text_atomic(path, text + yaml.safe_dump(values, sort_keys=False))
 
 
+def _plain(value):
+    """``value`` with numpy scalars as Python numbers (YAML's safe dumper knows only those)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value.item() if isinstance(value, np.generic) else value
+
+
 class GlassObserver:
-    """Kalman filter of [landed mass, lagged reading, flow factor] (module docstring)."""
+    """Kalman filter of [landed mass, lagged reading, flow factor, tare error] (module
+    docstring)."""
 
     def __init__(self, parameters: ControlParameters) -> None:
         self.p = parameters
-        self.x = np.array([0.0, 0.0, 1.0])
-        self.P = np.diag([1e-8, 1e-8, parameters.flow_spread ** 2])
+        self.x = np.array([0.0, 0.0, 1.0, 0.0])
+        self.P = np.diag([1e-8, 1e-8, parameters.flow_spread ** 2, parameters.tare_spread ** 2])
 
     @property
     def landed(self) -> float:
@@ -125,21 +159,22 @@ class GlassObserver:
             return
         p = self.p
         alpha = 1.0 if p.scale_lag <= 0 else 1.0 - math.exp(-dt / p.scale_lag)
-        m, y, k = self.x
+        m, y, k, b = self.x
         m_new = m + k * landed_model
-        self.x = np.array([m_new, y + alpha * (m_new - y), k])
-        F = np.array([[1.0, 0.0, landed_model],
-                      [alpha, 1.0 - alpha, alpha * landed_model],
-                      [0.0, 0.0, 1.0]])
-        Q = np.diag([(0.05 * landed_model) ** 2 + 1e-12, 1e-12, p.flow_drift ** 2 * dt])
+        self.x = np.array([m_new, y + alpha * (m_new - y), k, b])
+        F = np.array([[1.0, 0.0, landed_model, 0.0],
+                      [alpha, 1.0 - alpha, alpha * landed_model, 0.0],
+                      [0.0, 0.0, 1.0, 0.0],
+                      [0.0, 0.0, 0.0, 1.0]])
+        Q = np.diag([(0.05 * landed_model) ** 2 + 1e-12, 1e-12, p.flow_drift ** 2 * dt, 0.0])
         self.P = F @ self.P @ F.T + Q
 
     def correct(self, reading: float) -> None:
         """A scale reading (kg above the tare)."""
-        H = np.array([0.0, 1.0, 0.0])
+        H = np.array([0.0, 1.0, 0.0, 1.0])
         S = float(H @ self.P @ H) + self.p.scale_noise ** 2
         gain = self.P @ H / S
-        self.x = self.x + gain * (reading - self.x[1])
+        self.x = self.x + gain * (reading - self.x[1] - self.x[3])
         self.P = self.P - np.outer(gain, H @ self.P)
         self.x[2] = float(np.clip(self.x[2], self.p.k_min, self.p.k_max))
 

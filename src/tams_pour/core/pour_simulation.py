@@ -31,6 +31,7 @@ from .motion import Motion
 from .planning import Pourer, PourParameters
 from .pour_control import ControlParameters, PourController
 from .pour_loop import PourLoop
+from .pour_tuning import PourRecord
 
 __all__ = ['SimulatedPour', 'simulate_amount_pour']
 
@@ -54,6 +55,7 @@ class SimulatedPour:
     cut_time: float = float('nan')   # s into the trajectory
     duration: float = 0.0            # s of the executed trajectory
     within_limits: bool = True
+    record: PourRecord | None = None # what the sensors saw (for tune_pouring)
 
     @property
     def error(self) -> float:
@@ -84,7 +86,7 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     base2tool = pourer.kin.fk(q_home, pourer.tool)
     centre = (pourer.tool2mouth @ transform_from(np.eye(3), [0, 0, -cell.bottle.height / 2]))
     forces = np.array([liquid.wrench(base2tool, centre[:3, 3], True)[0] for _ in range(50)])
-    measured_fill = fill_from_wrench(forces, cell.bottle.empty_mass)
+    measured_fill = fill_from_wrench(forces, control.empty_mass(cell.bottle))
     model = BottleModel(cell.bottle, spout=spout, liquid=control.liquid)
     room = (cell.glass.capacity * model.liquid.density - liquid.state.in_glass)
     glass_frame = GlassGeometry(np.eye(4), cell.glass.inner_radius, cell.glass.inner_height)
@@ -99,7 +101,7 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     arm.execute(cell.joint_names, plan.trajectory.joint_trajectory(), 0.0, 0.0)
     controller = PourController(cell.bottle, glass, control, measured_fill, request.amount,
                                 spout)
-    tare = liquid.scale.reading()
+    tare = float(np.mean([liquid.scale.reading() for _ in range(5)]))   # 0.5 s at rest
     controller.set_tare(tare)
     limits = prepared.params.limits(cell.limits)
     loop = PourLoop(plan.trajectory, (plan.pour_start, plan.pour_start + plan.pour.duration),
@@ -108,16 +110,18 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     scale_period = 1.0 / plant.scale.rate
     t, next_scale, next_cycle, reading, read_at = 0.0, scale_period, 0.0, None, 0.0
     pending = None
-    times, qs, qds = [], [], []
+    times, qs, qds, mouths, readings = [], [], [], [], []
     while t < arm.end_time + settle:
         state = arm.state(t)
         times.append(t)
         qs.append(state.q)
         qds.append(state.qd)
-        liquid.advance(t + ARM_STEP, world2mouth(state.q)[0])
+        mouths.append(world2mouth(state.q)[0])
+        liquid.advance(t + ARM_STEP, mouths[-1])
         t = round(t + ARM_STEP, 9)
         if t >= next_scale - 1e-9:
             reading, read_at = liquid.scale.reading(), t
+            readings.append((t, reading - tare))
             next_scale += scale_period
         if pending is not None and t >= pending[0]:
             arm.execute(cell.joint_names, pending[1].trajectory.joint_trajectory(),
@@ -146,4 +150,6 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
         poured=liquid.landed, measured=measured, spilled=liquid.spilled,
         predicted=cut.prediction.final if cut and cut.prediction else math.nan,
         cut_time=cut.start if cut else math.nan, duration=arm.end_time,
-        within_limits=bool(within))
+        within_limits=bool(within),
+        record=PourRecord(np.array(times), np.array(mouths), np.array([r[0] for r in readings]),
+                          np.array([r[1] for r in readings]), measured_fill, spout))

@@ -20,9 +20,10 @@ glass, put the pour spout on or off (tests and tuning only).
 Parameters (private; the plant's physics, independent of what the controller believes):
 rate (Hz, 125), scale_topic, wrench_topic, initial_fill (g, 500), spout (false),
 plant/discharge_coefficient, plant/glug_coefficient, plant/viscosity_factor,
-plant/bottle_empty_mass (kg; default the database's), plant/glass_empty_mass (kg, 0.21),
+plant/bottle_empty_mass, plant/glass_empty_mass (kg; defaults the database's),
 plant/scale_lag (s, 0.25), plant/scale_noise (kg), plant/ft_noise (N), plant/ft_bias (3 N),
-plant/seed; cell_config, bottles_config.
+plant/seed; cell_config, bottles_config. The liquid's density is the liquid table's (the
+cell's ``bottle/liquid``); its viscosity factor the default of plant/viscosity_factor.
 """
 from __future__ import annotations
 
@@ -48,13 +49,16 @@ from ..core.safety import bottle_held
 from ..ros.params import load_cell_from_params, param
 
 
-def read_plant_parameters() -> PlantParameters:
-    """``~plant/*`` into the typed record (defaults: the model's nominal values)."""
-    base = PlantParameters()
-    liquid = LiquidParameters(**{
+def read_plant_parameters(cell: Cell) -> PlantParameters:
+    """``~plant/*`` into the typed record (defaults: the model's nominal values for the cell's
+    liquid, glass and bottle of the database)."""
+    liquid = cell.liquid
+    base = PlantParameters(liquid=LiquidParameters().of(liquid),
+                           glass_empty_mass=cell.glass.empty_mass)
+    coefficients = LiquidParameters(**{
         name: param(f'plant/{name}', getattr(base.liquid, name))
         for name in ('discharge_coefficient', 'glug_coefficient', 'viscosity_factor',
-                     'inclination_gain', 'air_gap_coefficient')})
+                     'inclination_gain', 'air_gap_coefficient')}, density=liquid.density)
     scale = dataclasses.replace(base.scale, lag=param('plant/scale_lag', base.scale.lag),
                                 noise=param('plant/scale_noise', base.scale.noise))
     bias = [float(x) for x in param('plant/ft_bias', list(base.force_torque.bias))]
@@ -62,7 +66,8 @@ def read_plant_parameters() -> PlantParameters:
                                        noise=param('plant/ft_noise', base.force_torque.noise),
                                        bias=tuple(bias))
     empty = rospy.get_param('~plant/bottle_empty_mass', None)
-    return PlantParameters(liquid, scale, force_torque, None if empty is None else float(empty),
+    return PlantParameters(coefficients, scale, force_torque,
+                           None if empty is None else float(empty),
                            param('plant/glass_empty_mass', base.glass_empty_mass),
                            param('plant/seed', base.seed))
 
@@ -173,7 +178,8 @@ class SimLiquidNode:
 def main() -> None:
     rospy.init_node('sim_liquid')
     try:
-        SimLiquidNode(load_cell_from_params(), read_plant_parameters())
+        cell = load_cell_from_params()
+        SimLiquidNode(cell, read_plant_parameters(cell))
     except ValueError as err:
         rospy.logfatal('sim_liquid: %s', err)
         raise SystemExit(1) from err

@@ -48,6 +48,7 @@ from tams_pour.msg import ShowTrajectoryAction, ShowTrajectoryFeedback, ShowTraj
 from tams_pour.srv import GetMotion, GetMotionResponse, Smooth, SmoothResponse
 
 from ..core import analysis
+from ..core.cell import Cell
 from ..core.errors import ConfigError
 from ..core.lab import load_lab
 from ..core.safety import check_smooth_request
@@ -62,7 +63,7 @@ from ..ros.server_config import ServerConfig, read_server_config
 
 
 class TrajectoryServer:
-    def __init__(self, config: ServerConfig) -> None:
+    def __init__(self, cell: Cell, config: ServerConfig) -> None:
         self.config = config
         self.motions = load_motions(config.trajectories, rospy.logwarn)
         self.lock = threading.Lock()
@@ -79,7 +80,7 @@ class TrajectoryServer:
         self.show = actionlib.SimpleActionServer('/showTrajectory', ShowTrajectoryAction,
                                                  self.on_show, auto_start=False)
         self.show.start()
-        self.pour = PourService(load_cell_from_params(), self.motions, config)
+        self.pour = PourService(cell, self.motions, config)
         self.amount = AmountService(self.pour, self.motions, config)
         self.reload_service = rospy.Service('~reload', Trigger, self.on_reload)
         rospy.loginfo('trajectory_server: %d motions from %s (%d valid)', len(self.motions),
@@ -89,7 +90,7 @@ class TrajectoryServer:
         """Read the private parameters again (the explicit way to change them at run time);
         bad values are refused with the reason and the old ones kept."""
         try:
-            config = read_server_config()
+            config = read_server_config(self.pour.cell.liquid)
         except ConfigError as err:
             rospy.logwarn('trajectory_server: ~reload refused: %s', err)
             return TriggerResponse(success=False, message=f'refused: {err}')
@@ -178,7 +179,8 @@ class TrajectoryServer:
 def main() -> None:
     rospy.init_node('trajectory_server')
     try:
-        TrajectoryServer(read_server_config())
+        cell = load_cell_from_params()
+        TrajectoryServer(cell, read_server_config(cell.liquid))
     except (ValueError, BagError) as err:
         rospy.logfatal('trajectory_server: %s', err)
         raise SystemExit(1) from err

@@ -142,7 +142,7 @@ class AmountService:
         """The liquid in the held bottle (kg): the wrist sensor at rest less the empty bottle."""
         forces = np.array(self._readings(self._wrench, WEIGH_TIME, 10,
                                          f'wrist sensor readings on {self.config.wrench_topic}'))
-        return fill_from_wrench(forces, self.cell.bottle.empty_mass)
+        return fill_from_wrench(forces, self.config.control.empty_mass(self.cell.bottle))
 
     def read_scale(self) -> float:
         """The glass scale at rest (kg): the mean of its readings over 0.5 s."""

@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields, replace
 
 import rospy
 
+from ..core.cell import Liquid
 from ..core.colormaps import COLOR_MAPS
 from ..core.errors import ConfigError
 from ..core.planning import PourParameters
@@ -87,8 +88,10 @@ def read_safety() -> SafetyConfig:
     return config
 
 
-def read_server_config() -> ServerConfig:
-    """Every private parameter of the server, checked; raises ConfigError naming the bad one."""
+def read_server_config(liquid: Liquid | None = None) -> ServerConfig:
+    """Every private parameter of the server, checked; raises ConfigError naming the bad one.
+    ``liquid`` (the cell's, of the liquid table) gives the controller its density and
+    viscosity."""
     d = ServerConfig('')
     try:
         config = ServerConfig(
@@ -104,7 +107,8 @@ def read_server_config() -> ServerConfig:
             pouring_config=param('pouring_config', config_path('pouring.yaml')),
             scale_topic=param('scale_topic', d.scale_topic),
             wrench_topic=param('wrench_topic', d.wrench_topic))
-        config = replace(config, control=load_control_parameters(config.pouring_config))
+        config = replace(config, control=load_control_parameters(config.pouring_config,
+                                                                  liquid))
     except ValueError as err:
         raise ConfigError(str(err)) from err
     if not config.trajectories:

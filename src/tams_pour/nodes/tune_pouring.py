@@ -1,0 +1,222 @@
+"""Self-tuning (thesis 8.3.1): pour on the cell, weigh on the glass scale, fit, write the file.
+
+    roslaunch tams_pour pour.launch rviz:=false [plant:="{...}"] &
+    rosrun tams_pour tune_pouring [--pours 4] [--validate 4] [--output FILE]
+
+Needs **4 pours** to fit (one of each type, fills from 350 to 600 g: the glugging of a full
+bottle, the weir of an emptier one, the spout), each a ``/pourAmount`` goal (closed loop,
+with the parameters the server has now) from a fill set through ``/sim_cell/set_liquid``
+into an emptied glass. While each runs it records the arm's ``/joint_states`` (the mouth
+through the kinematics and the grasp) and the glass scale; then
+:func:`tams_pour.core.pour_tuning.fit_pours` finds the liquid's discharge and glugging
+coefficients, the scale's lag and the empty bottle's mass (from where the flow started) that
+make the model reproduce the scale, and the flow factor's remaining spread. The result is
+written to ``--output`` (default: the file the trajectory server reads, its
+``~pouring_config``, by default the package's ``config/pouring.yaml``), the server is told to read it (``<server>/reload``), and ``--validate``
+further requests (drawn with ``--seed``) are poured with it and tabulated. Nothing reads the
+simulated cell's own parameters: only the sensors.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import threading
+
+import numpy as np
+
+from .. import cli
+
+#: the fitting pours: (amount g, type, fill g)
+FIT_POURS = ((80.0, 'normal', 600.0), (50.0, 'high', 350.0), (70.0, 'slow', 500.0),
+             (60.0, 'spout', 400.0), (100.0, 'normal', 300.0), (40.0, 'high', 650.0),
+             (90.0, 'slow', 250.0), (110.0, 'spout', 550.0))
+SETTLE = 1.0                     # s after setting the liquid, for the tare
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog='tune_pouring', description=__doc__.splitlines()[0])
+    parser.add_argument('--pours', type=cli.count(1, len(FIT_POURS)), default=4,
+                        help='pours to fit from (the first N of a fixed set)')
+    parser.add_argument('--validate', type=cli.count(0), default=4,
+                        help='requests poured afterwards with the fitted values')
+    parser.add_argument('--seed', type=int, default=7, help='of the validation requests')
+    parser.add_argument('--output', default=None,
+                        help="the controller's file (default: the server's ~pouring_config)")
+    parser.add_argument('--server', default='/trajectory_server',
+                        help='the trajectory server node (its ~pouring_config and ~reload)')
+    parser.add_argument('--timeout', type=cli.positive, default=30.0,
+                        help='s to wait for the master and the action server')
+    args = parser.parse_args(argv)
+    cli.interruptible('tune_pouring', lambda: run(args))
+
+
+class _Recorder:
+    """The arm's joint states and the glass scale's readings, stamped (thread-safe)."""
+
+    def __init__(self, joints: list[str], scale_topic: str) -> None:
+        import rospy
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64
+        self.joints = joints
+        self.states: list[tuple[float, np.ndarray]] = []
+        self.readings: list[tuple[float, float]] = []
+        self._lock = threading.Lock()
+        self._subs = [rospy.Subscriber('/joint_states', JointState, self._on_joints,
+                                       queue_size=50),
+                      rospy.Subscriber(scale_topic, Float64, self._on_scale, queue_size=20)]
+
+    def _on_joints(self, msg) -> None:
+        index = {n: i for i, n in enumerate(msg.name)}
+        if all(n in index for n in self.joints):
+            q = np.array([msg.position[index[n]] for n in self.joints])
+            with self._lock:
+                self.states.append((msg.header.stamp.to_sec(), q))
+
+    def _on_scale(self, msg) -> None:
+        import rospy
+        with self._lock:
+            self.readings.append((rospy.get_time(), float(msg.data)))
+
+    def clear(self) -> None:
+        with self._lock:
+            self.states, self.readings = [], []
+
+    def taken(self) -> tuple[list, list]:
+        with self._lock:
+            return list(self.states), list(self.readings)
+
+
+def run(args: argparse.Namespace) -> None:
+    import actionlib
+    import rospy
+
+    from tams_pour.msg import PourAmountAction, PourAmountGoal
+    from tams_pour.srv import SetLiquid
+
+    from ..core.cell import cell_tree
+    from ..core.evaluation import mouth_path
+    from ..core.gripper_simulation import grasp_transform
+    from ..core.kinematics import UR5Kinematics
+    from ..core.liquid import GlassGeometry
+    from ..core.pour_control import load_control_parameters, save_control_parameters
+    from ..core.pour_tuning import PourRecord, fit_pours, tuned_parameters
+    from ..ros.params import config_path, load_cell_from_params
+    from ..ros.server_config import set_server_params
+    from .pour_amount_batch import requests
+
+    cli.wait_for_master('tune_pouring', args.timeout)
+    rospy.init_node('tune_pouring', anonymous=True, disable_signals=True)
+    cell = load_cell_from_params()
+    # the server's file: its parameter, or the package's as the server defaults to it
+    output = args.output or rospy.get_param(f'{args.server}/pouring_config',
+                                            config_path('pouring.yaml'))
+    believed = load_control_parameters(output, cell.liquid)
+    scale_topic = rospy.get_param(f'{args.server}/scale_topic', '/glass_scale/weight')
+    client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
+    if not client.wait_for_server(rospy.Duration(args.timeout)):
+        raise SystemExit('tune_pouring: no /pourAmount action server (is pour.launch running?)')
+    set_liquid = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)
+    try:
+        set_liquid.wait_for_service(args.timeout)
+    except rospy.ROSException as err:
+        raise SystemExit('tune_pouring: no /sim_cell/set_liquid: it refills the bottle and '
+                         'empties the glass between pours (the simulated cell)') from err
+    tree = cell_tree(cell)
+    kin = UR5Kinematics.from_cell(cell, tree)
+    world2base = tree.fixed_transform(cell.world_frame, cell.base_frame)
+    world2glass = tree.fixed_transform(cell.world_frame, cell.frame('glass'))
+    glass = GlassGeometry.of(world2glass, cell.glass)
+    tool2mouth = grasp_transform(cell.bottle)
+    recorder = _Recorder(list(cell.joint_names), scale_topic)
+
+    def pour(amount: float, kind: str, fill: float) -> tuple[object, PourRecord | None]:
+        answer = set_liquid(fill, True, 1 if kind == 'spout' else 0)
+        if not answer.success:
+            raise SystemExit(f'tune_pouring: /sim_cell/set_liquid: {answer.message}')
+        recorder.clear()
+        rospy.sleep(SETTLE)
+        _, before = recorder.taken()
+        if len(before) < 3:
+            raise SystemExit(f'tune_pouring: {len(before)} readings on {scale_topic} in '
+                             f'{SETTLE} s: is the glass scale running?')
+        tare = float(np.mean([v for _, v in before[-5:]]))
+        start = rospy.get_time()
+        client.send_goal(PourAmountGoal(amount=amount, type=kind, motion_id=-1))
+        if not client.wait_for_result(rospy.Duration(300)):
+            client.cancel_goal()
+            raise SystemExit('tune_pouring: no result in 300 s')
+        result = client.get_result()
+        states, readings = recorder.taken()
+        states = [(t, q) for t, q in states if t >= start]
+        readings = [(t, v) for t, v in readings if t >= start]
+        if not (result and result.success) or len(states) < 2 or len(readings) < 3:
+            return result, None
+        times = np.array([t for t, _ in states])
+        keep = np.concatenate([[True], np.diff(times) > 0])
+        q = np.array([q for _, q in states])[keep]
+        record = PourRecord(times[keep], mouth_path(kin, q, world2base, tool2mouth,
+                                                    cell.tool_frame),
+                            np.array([t for t, _ in readings]),
+                            np.array([v - tare for _, v in readings]), result.fill / 1000,
+                            kind == 'spout')
+        return result, record
+
+    records = []
+    print(f'tune_pouring: {args.pours} pours to fit from, with {output}', flush=True)
+    for k, (amount, kind, fill) in enumerate(FIT_POURS[:args.pours]):
+        result, record = pour(amount, kind, fill)
+        reason = result.reason if result else 'no result'
+        if record is None:
+            raise SystemExit(f'tune_pouring: pour {k + 1} ({amount:.0f} g {kind} from '
+                             f'{fill:.0f} g) failed: {reason}')
+        records.append(record)
+        print(f'  pour {k + 1}/{args.pours}: {amount:.0f} g {kind} from {fill:.0f} g -> '
+              f'{result.poured:.1f} g ({len(record.times)} joint states, '
+              f'{len(record.readings)} scale readings)', flush=True)
+    result = fit_pours(records, cell.bottle, glass, believed,
+                       progress=lambda text: print(f'  {text}', flush=True))
+    tuned = tuned_parameters(believed, result, believed.empty_mass(cell.bottle))
+    comment = _comment(believed, tuned, result, args.pours)
+    print(comment, flush=True)
+    save_control_parameters(output, tuned, comment)
+    set_server_params(args.server, {'pouring_config': output})
+    print(f'tune_pouring: wrote {output}; {args.server} reloaded it', flush=True)
+    if args.validate:
+        print('| request | type | initial | poured | error |\n| --- | --- | --- | --- | --- |')
+        errors = []
+        for amount, kind, fill in requests(args.validate, args.seed):
+            answer, _ = pour(amount, kind, fill)
+            if answer and answer.success:
+                errors.append(answer.poured - amount)
+                print(f'| {amount:.1f} g | {kind} | {fill:.0f} g | {answer.poured:.1f} g | '
+                      f'{errors[-1]:+.1f} g |', flush=True)
+            else:
+                print(f'| {amount:.1f} g | {kind} | {fill:.0f} g | failed: '
+                      f'{answer.reason if answer else "no result"} | |', flush=True)
+        if errors:
+            print(f'validation: {len(errors)} pours, median |error| '
+                  f'{np.median(np.abs(errors)):.1f} g, max {np.max(np.abs(errors)):.1f} g')
+
+
+def _comment(believed, tuned, result, pours: int) -> str:
+    """The file's header: what was fitted from what, before and after."""
+    lines = [f'tune_pouring: fitted from {pours} pours on the glass scale '
+             f'({result.evaluations} model replays); scale residual '
+             f'{result.rms_before * 1000:.2f} g -> {result.rms_after * 1000:.2f} g rms']
+    for name, old, new in (
+            ('discharge_coefficient', believed.liquid.discharge_coefficient,
+             tuned.liquid.discharge_coefficient),
+            ('glug_coefficient', believed.liquid.glug_coefficient,
+             tuned.liquid.glug_coefficient),
+            ('scale_lag (s)', believed.scale_lag, tuned.scale_lag),
+            ('bottle_empty_mass (kg)', believed.bottle_empty_mass, tuned.bottle_empty_mass),
+            ('flow_spread', believed.flow_spread, tuned.flow_spread)):
+        was = 'the bottle table' if old is None else f'{old:.4g}'
+        lines.append(f'  {name}: {was} -> {new:.4g}')
+    lines.append('flow factors left per pour: '
+                 + ', '.join(f'{f:.3f}' for f in result.flow_factors))
+    lines.append("the liquid's density and viscosity factor come from config/liquids.yaml")
+    if not all(math.isfinite(f) for f in result.flow_factors):
+        lines.append('WARNING: a pour could not be fitted')
+    return '\n'.join(lines)
+
