@@ -143,18 +143,26 @@ def test_smooth_requests_beyond_the_limits_are_refused(server):
         smooth(5, [poses[0]] * 20001)
 
 
-def test_pour_humanly_picks_the_closest_motion(server):
+def test_pour_humanly_pours_the_amount_through_the_adaptive_pour(server):
+    """Listing 6.4's request, served by /pourAmount's machinery (type normal): the bottle
+    weighed, a motion chosen and adapted, the loop on the glass scale."""
+    from tams_pour.srv import SetLiquid
     cell, states, results, summary = server
+    answer = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)(450.0, True, 0)
+    assert answer.success, answer.message
+    rospy.sleep(1.0)
     humanly = rospy.ServiceProxy('/pourHumanly', PourHumanly)
     glass = Pose()
     glass.position.x, glass.position.y = 0.0, -0.10        # where the cell's glass stands
     glass.orientation.w = 1.0
-    valid = [m for m in summary if m['valid']]
-    target = valid[len(valid) // 2]
-    assert humanly(glass, target['poured_amount'], target['initial_amount']).success
+    assert humanly(glass, 60.0, 450.0).success, results[-1]
     rospy.sleep(0.5)
-    chosen = summary[results[-1]['motion']]
-    assert abs(chosen['poured_amount'] - target['poured_amount']) < 5
+    report = results[-1]
+    assert report['service'] == '/pourHumanly' and report['success']
+    assert abs(report['fill_g'] - 450.0) < 3                  # weighed on the wrist sensor
+    assert abs(report['poured_g'] - 60.0) <= 5, report        # the glass scale, closed loop
+    assert 'executed within the limits: True' in report['reason']
+    assert summary[report['motion']]['valid']
 
 
 def test_the_gripper_does_not_let_go_in_mid_air_and_no_bottle_means_no_pour(server):

@@ -12,9 +12,10 @@ through the kinematics and the grasp) and the glass scale; then
 coefficients, the scale's lag and the empty bottle's mass (from where the flow started) that
 make the model reproduce the scale, and the flow factor's remaining spread. The result is
 written to ``--output`` (default: the file the trajectory server reads, its
-``~pouring_config``, by default the package's ``config/pouring.yaml``), the server is told to read it (``<server>/reload``), and ``--validate``
-further requests (drawn with ``--seed``) are poured with it and tabulated. Nothing reads the
-simulated cell's own parameters: only the sensors.
+``~pouring_config``, by default the package's ``config/pouring.yaml``), the server is told to
+read it (``<server>/reload``), and ``--validate`` further requests (drawn with ``--seed``)
+are poured with it and tabulated. Nothing reads the simulated cell's own parameters: only the
+sensors. ``--records`` saves the recorded pours (``.npz``).
 """
 from __future__ import annotations
 
@@ -30,7 +31,6 @@ from .. import cli
 FIT_POURS = ((80.0, 'normal', 600.0), (50.0, 'high', 350.0), (70.0, 'slow', 500.0),
              (60.0, 'spout', 400.0), (100.0, 'normal', 300.0), (40.0, 'high', 650.0),
              (90.0, 'slow', 250.0), (110.0, 'spout', 550.0))
-SETTLE = 1.0                     # s after setting the liquid, for the tare
 
 
 def main(argv=None) -> None:
@@ -44,6 +44,8 @@ def main(argv=None) -> None:
                         help="the controller's file (default: the server's ~pouring_config)")
     parser.add_argument('--server', default='/trajectory_server',
                         help='the trajectory server node (its ~pouring_config and ~reload)')
+    parser.add_argument('--records', type=cli.output_file, default=None,
+                        help='also save the recorded pours (.npz)')
     parser.add_argument('--timeout', type=cli.positive, default=30.0,
                         help='s to wait for the master and the action server')
     args = parser.parse_args(argv)
@@ -94,12 +96,14 @@ def run(args: argparse.Namespace) -> None:
     from tams_pour.srv import SetLiquid
 
     from ..core.cell import cell_tree
+    from ..core.errors import ConfigError
     from ..core.evaluation import mouth_path
     from ..core.gripper_simulation import grasp_transform
     from ..core.kinematics import UR5Kinematics
     from ..core.liquid import GlassGeometry
     from ..core.pour_control import load_control_parameters, save_control_parameters
     from ..core.pour_tuning import PourRecord, fit_pours, tuned_parameters
+    from ..ros.amount_service import SETTLED
     from ..ros.params import config_path, load_cell_from_params
     from ..ros.server_config import set_server_params
     from .pour_amount_batch import requests
@@ -107,10 +111,14 @@ def run(args: argparse.Namespace) -> None:
     cli.wait_for_master('tune_pouring', args.timeout)
     rospy.init_node('tune_pouring', anonymous=True, disable_signals=True)
     cell = load_cell_from_params()
-    # the server's file: its parameter, or the package's as the server defaults to it
-    output = args.output or rospy.get_param(f'{args.server}/pouring_config',
-                                            config_path('pouring.yaml'))
-    believed = load_control_parameters(output, cell.liquid)
+    # what the server pours with: its file (its parameter, or the package's as the server
+    # defaults to it); the fit goes to --output, by default the same file
+    current = rospy.get_param(f'{args.server}/pouring_config', config_path('pouring.yaml'))
+    output = args.output or current
+    try:
+        believed = load_control_parameters(current, cell.liquid)
+    except ConfigError as err:
+        raise SystemExit(f'tune_pouring: {err}') from err
     scale_topic = rospy.get_param(f'{args.server}/scale_topic', '/glass_scale/weight')
     client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
     if not client.wait_for_server(rospy.Duration(args.timeout)):
@@ -134,12 +142,17 @@ def run(args: argparse.Namespace) -> None:
         if not answer.success:
             raise SystemExit(f'tune_pouring: /sim_cell/set_liquid: {answer.message}')
         recorder.clear()
-        rospy.sleep(SETTLE)
-        _, before = recorder.taken()
-        if len(before) < 3:
-            raise SystemExit(f'tune_pouring: {len(before)} readings on {scale_topic} in '
-                             f'{SETTLE} s: is the glass scale running?')
-        tare = float(np.mean([v for _, v in before[-5:]]))
+        deadline = rospy.get_time() + 10.0
+        while True:                   # the emptied glass's reading settles first
+            rospy.sleep(0.5)
+            _, before = recorder.taken()
+            last = [v for _, v in before[-5:]]
+            if len(last) == 5 and max(last) - min(last) < SETTLED:
+                break
+            if rospy.get_time() > deadline:
+                raise SystemExit(f'tune_pouring: the glass scale on {scale_topic} does not '
+                                 f'settle ({len(before)} readings in 10 s)')
+        tare = float(np.mean(last))
         start = rospy.get_time()
         client.send_goal(PourAmountGoal(amount=amount, type=kind, motion_id=-1))
         if not client.wait_for_result(rospy.Duration(300)):
@@ -162,7 +175,7 @@ def run(args: argparse.Namespace) -> None:
         return result, record
 
     records = []
-    print(f'tune_pouring: {args.pours} pours to fit from, with {output}', flush=True)
+    print(f'tune_pouring: {args.pours} pours to fit from, with {current}', flush=True)
     for k, (amount, kind, fill) in enumerate(FIT_POURS[:args.pours]):
         result, record = pour(amount, kind, fill)
         reason = result.reason if result else 'no result'
@@ -173,6 +186,8 @@ def run(args: argparse.Namespace) -> None:
         print(f'  pour {k + 1}/{args.pours}: {amount:.0f} g {kind} from {fill:.0f} g -> '
               f'{result.poured:.1f} g ({len(record.times)} joint states, '
               f'{len(record.readings)} scale readings)', flush=True)
+    if args.records:
+        save_records(args.records, records)
     result = fit_pours(records, cell.bottle, glass, believed,
                        progress=lambda text: print(f'  {text}', flush=True))
     tuned = tuned_parameters(believed, result, believed.empty_mass(cell.bottle))
@@ -196,6 +211,18 @@ def run(args: argparse.Namespace) -> None:
         if errors:
             print(f'validation: {len(errors)} pours, median |error| '
                   f'{np.median(np.abs(errors)):.1f} g, max {np.max(np.abs(errors)):.1f} g')
+
+
+def save_records(path: str, records: list) -> None:
+    """The recorded pours as one ``.npz`` (arrays ``<field>_<k>``), written atomically."""
+    import os
+    import tempfile
+    arrays = {f'{name}_{k}': np.asarray(getattr(r, name)) for k, r in enumerate(records)
+              for name in ('times', 'mouths', 'reading_times', 'readings', 'fill', 'spout')}
+    folder = os.path.dirname(os.path.abspath(path))
+    with tempfile.NamedTemporaryFile(dir=folder, suffix='.npz', delete=False) as f:
+        np.savez_compressed(f, **arrays)
+    os.replace(f.name, path)
 
 
 def _comment(believed, tuned, result, pours: int) -> str:

@@ -55,7 +55,9 @@ MIN_AHEAD = 0.12                # s: a cut is sent only this long before its sta
 #                                 (the driver checks it before it takes it over, and a cut
 #                                 that arrives after its start would jump)
 WEIGH_TIME = 0.5                # s of wrist sensor readings at rest for the fill
-SETTLE = 1.5                    # s for the scale to settle after the pour
+SETTLE = 1.0                    # s after the pour before the scale is read (then settled)
+SETTLED = 3e-4                  # kg: the scale is at rest when 0.5 s of readings vary less
+SETTLE_TIMEOUT = 8.0            # s to wait for that
 
 
 class Canceled(Exception):
@@ -109,6 +111,7 @@ class AmountService:
         self._active: actionlib.ServerGoalHandle | None = None
         self._cancel = threading.Event()
         self._phase = ''
+        pour.amount = self                  # /pourHumanly pours through this machinery
         self.server = actionlib.ActionServer('/pourAmount', PourAmountAction, self.on_goal,
                                              self.on_cancel, auto_start=False)
         self.server.start()
@@ -145,9 +148,20 @@ class AmountService:
         return fill_from_wrench(forces, self.config.control.empty_mass(self.cell.bottle))
 
     def read_scale(self) -> float:
-        """The glass scale at rest (kg): the mean of its readings over 0.5 s."""
-        return float(np.mean(self._readings(self._scale, 0.5, 3,
-                                            f'glass scale readings on {self.config.scale_topic}')))
+        """The glass scale at rest (kg): the mean of its readings over 0.5 s once they vary by
+        less than :data:`SETTLED` (a glass just emptied or put down still moves the reading
+        for a second or two, and a tare taken then would read as a flow that is not there)."""
+        deadline = rospy.get_time() + SETTLE_TIMEOUT
+        while True:
+            rows = self._readings(self._scale, 0.5, 3,
+                                  f'glass scale readings on {self.config.scale_topic}')
+            spread = max(rows) - min(rows)
+            if spread < SETTLED:
+                return float(np.mean(rows))
+            if rospy.get_time() > deadline:
+                raise RequestRefused(f'the glass scale on {self.config.scale_topic} does not '
+                                     f'settle: its readings vary by {spread * 1000:.1f} g '
+                                     f'over 0.5 s after {SETTLE_TIMEOUT:.0f} s')
 
     # -- the action -----------------------------------------------------------------------------
 
@@ -167,9 +181,26 @@ class AmountService:
         if self._active is not None and gh.get_goal_id().id == self._active.get_goal_id().id:
             self._cancel.set()
 
+    def serve(self, goal, table2glass: Array, name: str) -> _Outcome:
+        """A pour of ``goal`` (a PourAmount goal's fields) into the glass at ``table2glass``
+        (4, 4), for a service (``/pourHumanly``): the same choice, adaptation, fallback to the
+        next motion, planning and loop as the action, synchronously, without feedback or
+        cancel. Refused while any pour runs."""
+        if not self.pour.lock.acquire(blocking=False):
+            return _Outcome(False, 'refused: another pour is running')
+        self._cancel.clear()
+        try:
+            return self._pour(None, goal, table2glass)
+        except Exception as err:   # a bug: the caller still gets an answer, the log the trace
+            rospy.logerr('%s: internal error:\n%s', name, traceback.format_exc())
+            self.pour.arm.cancel_all()
+            return _Outcome(False, f'internal error: {err!r}')
+        finally:
+            self.pour.lock.release()
+
     def _run(self, gh: actionlib.ServerGoalHandle) -> None:
         try:
-            outcome = self._pour(gh)
+            outcome = self._pour(gh, gh.get_goal())
         except Canceled:
             outcome = _Outcome(False, f'canceled in {self._phase} (the arm did not move)', True)
         except Exception as err:   # a bug: the caller still gets an answer, the log the trace
@@ -198,15 +229,17 @@ class AmountService:
 
     def _feedback(self, gh, phase: str, poured: float = 0.0, predicted: float = 0.0) -> None:
         self._phase = phase
-        gh.publish_feedback(PourAmountFeedback(phase=phase, poured=poured * 1000,
-                                               predicted=predicted * 1000))
+        if gh is not None:
+            gh.publish_feedback(PourAmountFeedback(phase=phase, poured=poured * 1000,
+                                                   predicted=predicted * 1000))
 
     def _check_cancel(self) -> None:
         if self._cancel.is_set():
             raise Canceled()
 
-    def _pour(self, gh) -> _Outcome:
-        goal = gh.get_goal()
+    def _pour(self, gh, goal, table2glass: Array | None = None) -> _Outcome:
+        """One pour; ``gh`` the action's goal handle (None: a service's), ``table2glass`` the
+        glass (None: the goal's frame on tf)."""
         pour, cell = self.pour, self.cell
         self._feedback(gh, 'choose')
         request = AmountRequest(goal.amount / 1000 if math.isfinite(goal.amount) else goal.amount,
@@ -214,9 +247,10 @@ class AmountService:
         try:
             pour.arm.wait(5.0)
             q_home = pour.arm.wait_at_rest()     # the state the trajectory starts from, settled
-            frame = goal.glass_frame or cell.frame('glass')
-            table2glass = pour.table2glass(pour.lookup(cell.frame('table'), frame),
-                                           f'glass frame {frame!r} on tf')
+            if table2glass is None:
+                frame = goal.glass_frame or cell.frame('glass')
+                table2glass = pour.table2glass(pour.lookup(cell.frame('table'), frame),
+                                               f'glass frame {frame!r} on tf')
             base2glass = pour.pourer.base2table @ table2glass
             pour.check_bottle_held()
             fill = self.weigh_bottle()
@@ -280,7 +314,11 @@ class AmountService:
             return outcome
         t, q, qd = pour.arm.stop_recording()
         rospy.sleep(SETTLE)
-        outcome.poured = self.read_scale() - tare
+        try:
+            outcome.poured = self.read_scale() - tare
+        except RequestRefused as err:
+            outcome.reason = f'poured, but not weighed: {err}'
+            return outcome
         try:
             outcome.spilled = max((fill - self.weigh_bottle()) - outcome.poured, 0.0)
         except RequestRefused:

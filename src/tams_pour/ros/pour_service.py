@@ -1,5 +1,10 @@
 """The pourer behind the trajectory server: /pour, /pourHumanly, /gripperControl (thesis 6.7, 6.8).
 
+``/pour`` replays one motion (6.7). ``/pourHumanly`` keeps the request of listing 6.4 and is
+served by the adaptive pour (:mod:`tams_pour.ros.amount_service`, type normal): the motion
+that fits the amount and the weighed fill best, adapted, the next best where planning fails,
+the loop on the glass scale; its ``initialAmount`` is checked, the wrist sensor's fill used.
+
 Plans with :class:`tams_pour.core.planning.Pourer`, shows each step as markers, sends the
 trajectory through the arm's FollowJointTrajectory interface (checked against the limits first),
 records the executed joint states, checks the limits on them and pours the executed bottle-mouth
@@ -18,6 +23,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+from typing import Any
 
 import numpy as np
 import rospy
@@ -28,6 +34,7 @@ from std_srvs.srv import Trigger, TriggerResponse
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from visualization_msgs.msg import MarkerArray
 
+from tams_pour.msg import PourAmountGoal
 from tams_pour.srv import (
     GripperControl,
     GripperControlResponse,
@@ -38,7 +45,6 @@ from tams_pour.srv import (
 )
 
 from ..core import colormaps
-from ..core.analysis import choose_motion
 from ..core.cell import Cell
 from ..core.evaluation import report_pour
 from ..core.geometry import Array, transform_from
@@ -78,6 +84,7 @@ class PourService:
         self.pourer = Pourer(cell)
         self.kin = self.pourer.kin
         self.lock = threading.Lock()
+        self.amount: Any = None         # the AmountService, which serves /pourHumanly too
         self.buffer = tf2_ros.Buffer()
         self.listener = tf2_ros.TransformListener(self.buffer)
         self.arm = ArmClient(cell.joint_names, cell.limits, config.action_ns,
@@ -224,21 +231,23 @@ class PourService:
             table = self.cell.frame('table')
             glass = self.table2glass(self.lookup(table, frame) @ frame2glass,
                                      f'glassPose (in {frame})')
-            base2glass = self.pourer.base2table @ glass
             check_amounts(request.pouredAmount, request.initialAmount,
                           self.cell.bottle.capacity * 1e6, self.glass_capacity_g)
-            self.check_bottle_held()
-            motion = choose_motion(self.motions.values(), request.pouredAmount,
-                                   request.initialAmount)
-            params = self.config.planner
         except (ValueError, tf2_ros.TransformException) as err:
             return self._refuse(name, err, PourHumanlyResponse,
                                 {'poured_amount_g': request.pouredAmount,
                                  'initial_amount_g': request.initialAmount})
-        rospy.loginfo('%s: %.0f g from %.0f g: motion %d (%.0f g from %.0f g)', name,
-                      request.pouredAmount, request.initialAmount, motion.meta.id,
-                      motion.meta.poured_mass * 1000, motion.meta.initial_mass * 1000)
-        return PourHumanlyResponse(success=self.pour(motion, base2glass, params, name))
+        # the adaptive pour's machinery, type normal: the best fitting motion adapted to the
+        # weighed fill, the next one where it cannot be planned, the loop on the glass scale
+        goal = PourAmountGoal(amount=request.pouredAmount, type='normal', motion_id=-1)
+        outcome = self.amount.serve(goal, glass, name)
+        report = {'poured_amount_g': request.pouredAmount,
+                  'initial_amount_g': request.initialAmount, 'motion': outcome.motion,
+                  'poured_g': round(outcome.poured * 1000, 1),
+                  'fill_g': round(outcome.fill * 1000, 1)}
+        (rospy.loginfo if outcome.success else rospy.logerr)('%s: %s', name, outcome.reason)
+        self.publish(name, outcome.success, outcome.reason, report)
+        return PourHumanlyResponse(success=outcome.success)
 
     def _refuse(self, name: str, err, response, extra: dict | None = None):
         rospy.logerr('%s refused: %s', name, err)
