@@ -1,6 +1,7 @@
 """Pouring a requested amount on the in-process cell, closed loop against open loop (the ROS
 acceptance runs through the nodes)."""
 import math
+import os
 
 import numpy as np
 import pytest
@@ -8,7 +9,8 @@ import pytest
 from tams_pour.core.adaptation import pour_type, shift_tilt, stretch_flow
 from tams_pour.core.amount_pour import AmountRequest
 from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
-from tams_pour.core.pour_control import ControlParameters
+from tams_pour.core.cell import CONFIG_DIR
+from tams_pour.core.pour_control import ControlParameters, load_control_parameters
 from tams_pour.core.pour_simulation import simulate_amount_pour
 
 
@@ -45,10 +47,12 @@ def test_closed_loop_pours_the_amount_where_open_loop_misses(pourer, motions, ce
                                                               fill, kind, seed):
     assert any(pour_type(m.meta) == kind for m in motions)
     plant = PlantParameters(seed=seed)          # noise and rounding of its own, nominal physics
+    # the controller as tune_pouring left it on the simulated cell (the package's file)
+    control = load_control_parameters(os.path.join(CONFIG_DIR, 'pouring.yaml'), cell.liquid)
     closed, opened = (simulate_amount_pour(pourer, motions, AmountRequest(amount, kind,
                                                                           open_loop=open_loop),
                                            fill, cell.named_states['pour_default'], plant,
-                                           ControlParameters())
+                                           control)
                       for open_loop in (False, True))
     assert closed.success, closed.reason
     assert abs(closed.error) <= 0.005, closed           # the goal's maximum, on the scale

@@ -11,7 +11,7 @@ from tams_pour.core.pour_control import ControlParameters
 from tams_pour.core.pour_simulation import simulate_amount_pour
 from tams_pour.core.pour_tuning import MIN_FLOW_SPREAD, fit_pours, replay_scale, tuned_parameters
 
-FIT = ((0.08, 0.6, 'normal'), (0.05, 0.35, 'high'), (0.06, 0.4, 'spout'))
+FIT = ((0.08, 0.6, 'normal'), (0.05, 0.35, 'normal'), (0.06, 0.4, 'spout'))   # the lab's types
 
 
 @pytest.fixture(scope='module')
@@ -44,7 +44,7 @@ def test_the_replay_of_the_plants_own_values_reproduces_its_scale(pourer, cell, 
 def test_the_fit_recovers_the_plant_from_three_pours(pourer, recorded_motions, cell, plant,
                                                      pours):
     control, results = pours
-    assert all(r.success for r in results)
+    assert all(r.success for r in results), [r.reason for r in results]
     glass = GlassGeometry.of(pourer.base2glass, cell.glass)
     result = fit_pours([r.record for r in results], cell.bottle, glass, control)
     lip = plant.liquid.discharge_coefficient * plant.liquid.viscosity_factor
@@ -57,7 +57,7 @@ def test_the_fit_recovers_the_plant_from_three_pours(pourer, recorded_motions, c
     assert tuned.flow_spread == MIN_FLOW_SPREAD
     assert result.rms_after < result.rms_before / 5
     # a request the fitting pours did not make: the tuned loop meets it, the untuned misses
-    request = AmountRequest(0.1, 'high')
+    request = AmountRequest(0.1, 'normal')
     untuned, tuned_pour = (simulate_amount_pour(pourer, recorded_motions, request, 0.3,
                                                 cell.named_states['pour_default'], plant, c)
                            for c in (control, tuned))

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -55,7 +55,7 @@ class SimulatedPour:
     cut_time: float = float('nan')   # s into the trajectory
     duration: float = 0.0            # s of the executed trajectory
     within_limits: bool = True
-    record: PourRecord | None = None # what the sensors saw (for tune_pouring)
+    record: PourRecord | None = field(default=None, repr=False)   # what the sensors saw
 
     @property
     def error(self) -> float:

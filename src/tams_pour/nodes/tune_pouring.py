@@ -227,7 +227,10 @@ def save_records(path: str, records: list) -> None:
 
 def _comment(believed, tuned, result, pours: int) -> str:
     """The file's header: what was fitted from what, before and after."""
-    lines = [f'tune_pouring: fitted from {pours} pours on the glass scale '
+    lines = ["What the adaptive pour's controller believes and how it decides "
+             '(tams_pour.core.pour_control.ControlParameters),',
+             'written by rosrun tams_pour tune_pouring (run it again, or edit by hand).',
+             f'tune_pouring: fitted from {pours} pours on the glass scale '
              f'({result.evaluations} model replays); scale residual '
              f'{result.rms_before * 1000:.2f} g -> {result.rms_after * 1000:.2f} g rms']
     for name, old, new in (
