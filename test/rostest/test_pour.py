@@ -159,7 +159,7 @@ def test_pour_humanly_pours_the_amount_through_the_adaptive_pour(server):
     rospy.sleep(0.5)
     report = results[-1]
     assert report['service'] == '/pourHumanly' and report['success']
-    assert abs(report['fill_g'] - 450.0) < 3                  # weighed on the wrist sensor
+    assert abs(report['fill_g'] - 450.0) < 6      # the wrist sensor (0.2 N steps), the tuned empty bottle
     assert abs(report['poured_g'] - 60.0) <= 5, report        # the glass scale, closed loop
     assert 'executed within the limits: True' in report['reason']
     assert summary[report['motion']]['valid']
