@@ -19,7 +19,6 @@ import numpy as np
 
 from tams_pour.core.amount_pour import AmountRequest
 from tams_pour.core.cell import Cell, load_cell
-from tams_pour.core.liquid import LiquidParameters
 from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
 from tams_pour.core.motion import Motion
 from tams_pour.core.planning import Pourer
@@ -63,7 +62,7 @@ def main() -> None:
     print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
     for k in range(args.count):
         amount, fill, kind = rng.uniform(0.02, 0.15), rng.uniform(0.2, 0.7), TYPES[k % 4]
-        plant = PlantParameters(LiquidParameters().of(cell.liquid), seed=k)
+        plant = PlantParameters.nominal(cell, seed=k)
         if args.spread:
             plant = drawn_parameters(plant, cell.bottle, args.spread, rng)
         cells = []

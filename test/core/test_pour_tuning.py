@@ -18,7 +18,7 @@ FIT = ((0.08, 0.6, 'normal'), (0.05, 0.35, 'normal'), (0.06, 0.4, 'spout'))   # 
 def plant(cell):
     """30 % away in every drawn value (seeded: the discharge and the glugging lower, the scale
     faster, the bottle lighter than the table says)."""
-    base = PlantParameters(LiquidParameters().of(cell.liquid), seed=3)
+    base = PlantParameters.nominal(cell, seed=3)
     return drawn_parameters(base, cell.bottle, 0.3, np.random.default_rng(3))
 
 

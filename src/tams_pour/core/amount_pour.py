@@ -6,8 +6,8 @@ server (:mod:`tams_pour.ros.amount_service`) and the in-process cell
 
 1. the goal is checked: a known type, an amount > 0 that the bottle holds now and the glass
    still takes, finite numbers, a known motion id of that type (or -1);
-2. the bottle's fill is what the wrist sensor weighs at rest minus the database's empty mass
-   (:func:`fill_from_wrench`);
+2. the bottle's fill is what the wrist sensor weighs at rest minus the empty bottle (the
+   bottle table's, or the one ``tune_pouring`` found: :func:`fill_from_wrench`);
 3. the recorded motions of the type are ranked for amount and fill, adapted
    (:mod:`tams_pour.core.adaptation`) and planned in that order until one plan succeeds, the
    transports with an upright tolerance that follows the fill (:func:`transport_tolerance`,
@@ -84,7 +84,7 @@ def check_request(request: AmountRequest, fill: float, glass_room: float,
 
 def fill_from_wrench(forces: Array, empty_mass: float) -> float:
     """The liquid (kg) in a bottle weighing ``forces`` (k, 3) N at rest (the wrist sensor's
-    readings with the gripper calibrated out) with the database's ``empty_mass`` kg."""
+    readings with the gripper calibrated out) with an empty bottle of ``empty_mass`` kg."""
     forces = np.asarray(forces, dtype=float)
     if forces.ndim != 2 or forces.shape[1] != 3 or len(forces) == 0:
         raise ValueError(f'forces: expected shape (k, 3) with k > 0, got {forces.shape}')

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cell import Bottle
+from .cell import Bottle, Cell
 from .geometry import Array
 from .liquid import GRAVITY, BottleModel, GlassGeometry, LiquidParameters, PourState
 from .sensors import ForceTorqueParameters, ForceTorqueSensor, KitchenScale, ScaleParameters
@@ -39,6 +39,12 @@ class PlantParameters:
     bottle_empty_mass: float | None = None      # kg
     glass_empty_mass: float = 0.21              # kg, the glass on the scale
     seed: int = 0
+
+    @classmethod
+    def nominal(cls, cell: Cell, seed: int = 0) -> PlantParameters:
+        """The model's nominal physics for ``cell``'s liquid and glass of the database."""
+        return cls(LiquidParameters().of(cell.liquid), glass_empty_mass=cell.glass.empty_mass,
+                   seed=seed)
 
 
 _DRAWN = ('discharge_coefficient', 'glug_coefficient', 'viscosity_factor')

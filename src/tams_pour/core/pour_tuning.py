@@ -48,6 +48,7 @@ MIN_FLOW_SPREAD = 0.05
 _BOUNDS = (('discharge_coefficient', 0.4, 2.5), ('glug_coefficient', 0.3, 3.0),
            ('scale_lag', 0.2, 5.0))
 _FILL_OFFSET = 0.15             # kg, the bound of the fill offset either way
+_OFFSET_UNIT = 0.1              # kg per unit of the fill offset's search variable
 
 
 @dataclass(frozen=True)
@@ -134,14 +135,14 @@ def fit_pours(records: Sequence[PourRecord], bottle: Bottle, glass: GlassGeometr
     names = [name for name, _, _ in _BOUNDS]
     start = np.array([base.discharge_coefficient, base.glug_coefficient,
                       max(believed.scale_lag, 0.02)])
-    lower = np.array([lo for _, lo, _ in _BOUNDS] + [-_FILL_OFFSET / 0.1])
-    upper = np.array([hi for _, _, hi in _BOUNDS] + [_FILL_OFFSET / 0.1])
+    lower = np.array([lo for _, lo, _ in _BOUNDS] + [-_FILL_OFFSET / _OFFSET_UNIT])
+    upper = np.array([hi for _, _, hi in _BOUNDS] + [_FILL_OFFSET / _OFFSET_UNIT])
     count = [0]
 
     def unpack(x: Array) -> tuple[LiquidParameters, float, float]:
         liquid = dataclasses.replace(base, **{names[0]: start[0] * x[0],
                                               names[1]: start[1] * x[1]})
-        return liquid, float(start[2] * x[2]), float(x[3] * 0.1)
+        return liquid, float(start[2] * x[2]), float(x[3] * _OFFSET_UNIT)
 
     def errors(x: Array) -> list[Array]:
         """The replayed scale less the readings, per pour (kg)."""

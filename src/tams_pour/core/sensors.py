@@ -23,7 +23,18 @@ from .geometry import Array
 from .liquid import GRAVITY
 
 __all__ = ['ScaleParameters', 'KitchenScale', 'ForceTorqueParameters', 'ForceTorqueSensor',
-           'payload_wrench', 'quantise']
+           'payload_wrench', 'quantise', 'settled', 'SETTLED_SPREAD']
+
+#: kg: a scale is at rest when its readings over half a second vary by less than this (a glass
+#: just emptied or put down moves the reading for a second or two; a tare taken then would
+#: read as a flow that is not there)
+SETTLED_SPREAD = 3e-4
+
+
+def settled(readings) -> bool:
+    """Whether scale ``readings`` (kg, half a second of them, at least 3) show it at rest."""
+    values = np.asarray(readings, dtype=float)
+    return len(values) >= 3 and float(values.max() - values.min()) < SETTLED_SPREAD
 
 
 def quantise(value, step: float):

@@ -50,8 +50,9 @@ def plant_argument(spread: float, seed: int) -> str:
     """The ``plant:=`` mapping of sim.launch for a plant ``spread`` away (seeded)."""
     from ..core.cell import load_cell
     from ..core.liquid_plant import PlantParameters, drawn_parameters
-    bottle = load_cell().bottle
-    plant = drawn_parameters(PlantParameters(), bottle, spread, np.random.default_rng(seed))
+    cell = load_cell()
+    plant = drawn_parameters(PlantParameters.nominal(cell), cell.bottle, spread,
+                             np.random.default_rng(seed))
     values = {'discharge_coefficient': plant.liquid.discharge_coefficient,
               'glug_coefficient': plant.liquid.glug_coefficient,
               'viscosity_factor': plant.liquid.viscosity_factor,

@@ -43,7 +43,7 @@ from ..core.cell import Cell, cell_tree
 from ..core.geometry import Array, transform_from
 from ..core.gripper_simulation import FingerGeometry, grasp_transform
 from ..core.kinematics import UR5Kinematics
-from ..core.liquid import GlassGeometry, LiquidParameters
+from ..core.liquid import GlassGeometry
 from ..core.liquid_plant import LiquidPlant, PlantParameters
 from ..core.safety import bottle_held
 from ..ros.params import load_cell_from_params, param
@@ -52,13 +52,11 @@ from ..ros.params import load_cell_from_params, param
 def read_plant_parameters(cell: Cell) -> PlantParameters:
     """``~plant/*`` into the typed record (defaults: the model's nominal values for the cell's
     liquid, glass and bottle of the database)."""
-    liquid = cell.liquid
-    base = PlantParameters(liquid=LiquidParameters().of(liquid),
-                           glass_empty_mass=cell.glass.empty_mass)
-    coefficients = LiquidParameters(**{
+    base = PlantParameters.nominal(cell)
+    coefficients = dataclasses.replace(base.liquid, **{
         name: param(f'plant/{name}', getattr(base.liquid, name))
         for name in ('discharge_coefficient', 'glug_coefficient', 'viscosity_factor',
-                     'inclination_gain', 'air_gap_coefficient')}, density=liquid.density)
+                     'inclination_gain', 'air_gap_coefficient')})
     scale = dataclasses.replace(base.scale, lag=param('plant/scale_lag', base.scale.lag),
                                 noise=param('plant/scale_noise', base.scale.noise))
     bias = [float(x) for x in param('plant/ft_bias', list(base.force_torque.bias))]

@@ -20,7 +20,6 @@ sensors. ``--records`` saves the recorded pours (``.npz``).
 from __future__ import annotations
 
 import argparse
-import math
 import threading
 
 import numpy as np
@@ -103,7 +102,7 @@ def run(args: argparse.Namespace) -> None:
     from ..core.liquid import GlassGeometry
     from ..core.pour_control import load_control_parameters, save_control_parameters
     from ..core.pour_tuning import PourRecord, fit_pours, tuned_parameters
-    from ..ros.amount_service import SETTLED
+    from ..core.sensors import settled
     from ..ros.params import config_path, load_cell_from_params
     from ..ros.server_config import set_server_params
     from .pour_amount_batch import requests
@@ -147,7 +146,7 @@ def run(args: argparse.Namespace) -> None:
             rospy.sleep(0.5)
             _, before = recorder.taken()
             last = [v for _, v in before[-5:]]
-            if len(last) == 5 and max(last) - min(last) < SETTLED:
+            if len(last) == 5 and settled(last):
                 break
             if rospy.get_time() > deadline:
                 raise SystemExit(f'tune_pouring: the glass scale on {scale_topic} does not '
@@ -246,7 +245,5 @@ def _comment(believed, tuned, result, pours: int) -> str:
     lines.append('flow factors left per pour: '
                  + ', '.join(f'{f:.3f}' for f in result.flow_factors))
     lines.append("the liquid's density and viscosity factor come from config/liquids.yaml")
-    if not all(math.isfinite(f) for f in result.flow_factors):
-        lines.append('WARNING: a pour could not be fitted')
     return '\n'.join(lines)
 

@@ -42,6 +42,7 @@ from ..core.liquid import BottleModel, GlassGeometry
 from ..core.motion import Motion
 from ..core.pour_control import PourController
 from ..core.pour_loop import PourLoop
+from ..core.sensors import settled
 from ..core.timing import PlanningTimeError
 from .arm_client import ExecutionError, TrajectoryRefused
 from .conversions import msg_from_joint_trajectory
@@ -56,8 +57,7 @@ MIN_AHEAD = 0.12                # s: a cut is sent only this long before its sta
 #                                 that arrives after its start would jump)
 WEIGH_TIME = 0.5                # s of wrist sensor readings at rest for the fill
 SETTLE = 1.0                    # s after the pour before the scale is read (then settled)
-SETTLED = 3e-4                  # kg: the scale is at rest when 0.5 s of readings vary less
-SETTLE_TIMEOUT = 8.0            # s to wait for that
+SETTLE_TIMEOUT = 8.0            # s to wait for the scale to be at rest
 
 
 class Canceled(Exception):
@@ -148,17 +148,16 @@ class AmountService:
         return fill_from_wrench(forces, self.config.control.empty_mass(self.cell.bottle))
 
     def read_scale(self) -> float:
-        """The glass scale at rest (kg): the mean of its readings over 0.5 s once they vary by
-        less than :data:`SETTLED` (a glass just emptied or put down still moves the reading
-        for a second or two, and a tare taken then would read as a flow that is not there)."""
+        """The glass scale at rest (kg): the mean of its readings over 0.5 s once they are
+        :func:`~tams_pour.core.sensors.settled`."""
         deadline = rospy.get_time() + SETTLE_TIMEOUT
         while True:
             rows = self._readings(self._scale, 0.5, 3,
                                   f'glass scale readings on {self.config.scale_topic}')
-            spread = max(rows) - min(rows)
-            if spread < SETTLED:
+            if settled(rows):
                 return float(np.mean(rows))
             if rospy.get_time() > deadline:
+                spread = max(rows) - min(rows)
                 raise RequestRefused(f'the glass scale on {self.config.scale_topic} does not '
                                      f'settle: its readings vary by {spread * 1000:.1f} g '
                                      f'over 0.5 s after {SETTLE_TIMEOUT:.0f} s')
