@@ -244,7 +244,8 @@ class PourService:
         report = {'poured_amount_g': request.pouredAmount,
                   'initial_amount_g': request.initialAmount, 'motion': outcome.motion,
                   'poured_g': round(outcome.poured * 1000, 1),
-                  'fill_g': round(outcome.fill * 1000, 1)}
+                  'fill_g': round(outcome.fill * 1000, 1),
+                  'predicted_g': round(outcome.predicted * 1000, 1)}
         (rospy.loginfo if outcome.success else rospy.logerr)('%s: %s', name, outcome.reason)
         self.publish(name, outcome.success, outcome.reason, report)
         return PourHumanlyResponse(success=outcome.success)
