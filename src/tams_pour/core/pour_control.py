@@ -29,9 +29,9 @@ At each cycle the controller predicts the final amount if the pour were ended no
 
 the last integrated with the shadow along the return's mouth poses. ``offset`` is a tuned bias
 (``tune_pouring``). The prediction grows by about Δ a cycle (what the last cycle added); once
-``final + Δ`` reaches the target, the cut is timed ``(target - final) / Δ`` of a cycle later
-(``reach``): cuts are not bound to the cycle's grid, so the decision does not overshoot by up
-to a cycle's flow.
+``final + Δ`` reaches the target, the cut is timed ``(target - final) / Δ`` of the last
+cycle's duration later (``reach``): cuts are not bound to the cycle's grid, so the decision
+does not overshoot by up to a cycle's flow.
 
 Units: kg, seconds, poses (4, 4) in the world frame.
 """
@@ -190,8 +190,8 @@ class Prediction:
     final: float
     k: float
     rate: float                      # kg/s landing, the shadow's times k
-    reach: float | None              # in cycles from now, when a cut reaches the target
-                                     # (0: already; None: not within the next cycle)
+    reach: float | None              # s from now, when a cut reaches the target (0:
+                                     # already; None: not before the next cycle)
 
     @property
     def stop(self) -> bool:
@@ -260,9 +260,13 @@ class PourController:
         dt = t - self._time
         if dt <= 0:
             return
-        # the shadow's bottle follows the estimated true outflow, not its own
+        # the shadow's bottle holds what the scale says has left it (landed, and in flight by
+        # the flow factor), not the shadow's own outflow nor k times it: near the onset a
+        # small error in the flow grows k, k times the outflow empties the shadow, its flow
+        # stops, and k grows on (a runaway to k_max seen on slow pours)
         k = self.observer.k
-        self.shadow.state.bottle = max(self.fill - k * self._outflow_model, 0.0)
+        left = max(self.observer.landed, 0.0) + k * self.shadow.in_flight
+        self.shadow.state.bottle = max(self.fill - left, 0.0)
         before_landed, before_bottle = self.shadow.landed, self.shadow.state.bottle
         self.shadow.advance(t, self._pose)
         self._outflow_model += before_bottle - self.shadow.state.bottle
@@ -310,15 +314,20 @@ class PourController:
         in_flight = k * self.shadow.in_flight
         rate = k * self.shadow.rate
         final = self.observer.landed + in_flight + to_come + p.offset
-        # a cut one cycle later would add about what the last cycle added
-        step = final - self.history[-1].final if self.history else 0.0
+        # a cut one cycle later would add about what the last cycle added, over the time the
+        # last cycle took (through ROS cycles run late: a step timed as a nominal cycle would
+        # start the cut early by the difference)
+        now = float(self._time or 0.0)
+        last = self.history[-1] if self.history else None
+        step = final - last.final if last else 0.0
+        interval = now - last.time if last else 0.0
         if final >= self.target:
             reach: float | None = 0.0
-        elif step > 0 and final + step >= self.target:
-            reach = (self.target - final) / step
+        elif step > 0 and interval > 0 and final + step >= self.target:
+            reach = (self.target - final) / step * interval
         else:
             reach = None
-        prediction = Prediction(float(self._time or 0.0), self.observer.landed, in_flight,
+        prediction = Prediction(now, self.observer.landed, in_flight,
                                 to_come, final, k, rate, reach)
         self.history.append(prediction)
         return prediction

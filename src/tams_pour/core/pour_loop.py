@@ -104,7 +104,10 @@ class PourLoop:
     def _advance(self, t: float, reading: float | None, reading_time: float | None) -> None:
         """Feed the controller the commanded motion since the last cycle in steps of at most
         the arm's 8 ms, each with its middle pose (a pose held over a whole cycle would make
-        the shadow's flow lead or lag a rising flow, and the flow factor with it)."""
+        the shadow's flow lead or lag a rising flow, and the flow factor with it). The reading
+        goes with the step its time falls in: the controller compares it with the state of
+        that moment, not of the cycle's end (through ROS a reading arrives anywhere in a
+        cycle; compared 10-30 ms late against a rising flow it would read as a weaker flow)."""
         last = self._fed
         self._fed = t
         if last is None or t <= last:
@@ -114,9 +117,13 @@ class PourLoop:
         ends = np.linspace(last, t, n + 1)[1:]
         mids = ends - (t - last) / n / 2
         poses = self.world2mouth(self.spline.sample(mids)[0])
-        for end, pose in zip(ends[:-1], poses[:-1]):
-            self.controller.advance(float(end), pose, None)
-        self.controller.advance(t, poses[-1], reading, reading_time)
+        at = n - 1 if reading_time is None else min(int(np.searchsorted(ends, reading_time)),
+                                                     n - 1)
+        for k, (end, pose) in enumerate(zip(ends, poses)):
+            if k == at:
+                self.controller.advance(float(end), pose, reading, reading_time)
+            else:
+                self.controller.advance(float(end), pose, None)
 
     def cut_from(self, t: float) -> TimedPath:
         """The cut that starts at ``t`` s: back to where the planned pour was last
@@ -151,7 +158,7 @@ class PourLoop:
         if prediction.reach is None:
             return None
         if prediction.reach > 0:                 # the target falls between two cycles
-            begin += prediction.reach * self.controller.p.cycle
+            begin += prediction.reach
             if begin >= end:
                 return None
             cut = self.cut_from(begin)

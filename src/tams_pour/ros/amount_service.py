@@ -365,8 +365,8 @@ class AmountService:
                     if cut is not None and not self._send_cut(loop, cut, t0):
                         canceled_in = ''            # too late for this one: again next cycle
             readings = self._scale.stamped_since(last_reading)
-            if readings:
-                last_reading = now
+            if readings:                          # each reading once, by its own stamp
+                last_reading = readings[-1][0] + 1e-6
             if not open_loop:
                 stamp, reading = readings[-1] if readings else (t0, None)
                 cut = loop.cycle(t, reading, stamp - t0)
@@ -408,7 +408,7 @@ class AmountService:
                       cut.start, ahead, '' if p is None else
                       f' (predicted {p.final * 1000:.1f} g: landed {p.landed * 1000:.1f}, in '
                       f'flight {p.in_flight * 1000:.1f}, to come {p.to_come * 1000:.1f}, '
-                      f'k {p.k:.2f})')
+                      f'k {p.k:.2f}, {p.reach * 1000:.0f} ms on)')
         return True
 
     def _back_home(self, q_home: Array, params) -> None:
