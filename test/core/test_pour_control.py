@@ -41,8 +41,8 @@ def test_prediction_counts_what_runs_out_while_the_bottle_comes_upright(cell):
     slowly = np.array([pose(t) for t in np.linspace(110, 0, 60)])
     for k in range(1, 50):                                # pour for a second at 110 deg
         controller.advance(0.02 * k, pose(110), None)
-    quick = controller.predict(lambda s: pose(110), 0.0, upright_at_once, 0.02)
-    slow = controller.predict(lambda s: pose(110), 0.0, slowly, 0.02)
+    quick = controller.predict(lambda s: np.array([pose(110)] * len(s)), 0.0, upright_at_once, 0.02)
+    slow = controller.predict(lambda s: np.array([pose(110)] * len(s)), 0.0, slowly, 0.02)
     assert quick.in_flight > 0.0 and quick.to_come == 0.0
     assert slow.to_come > 0.005                            # more than 5 g on the way back
     assert slow.final == pytest.approx(quick.final + slow.to_come, abs=1e-9)

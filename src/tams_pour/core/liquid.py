@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,6 +110,11 @@ class GlassGeometry:
     def capacity(self) -> float:
         return float(np.pi * self.inner_radius ** 2 * self.height)
 
+    @functools.cached_property
+    def glass2world(self) -> Array:
+        """The inverse of ``world2glass`` (4, 4), once per glass."""
+        return np.linalg.inv(self.world2glass)
+
     @classmethod
     def of(cls, world2glass: Array, glass: GlassConfig) -> GlassGeometry:
         """The cell's glass (its inner radius and rim height) at ``world2glass`` (4, 4)."""
@@ -132,6 +138,10 @@ def _volume_table(profile: tuple, step: float, n_theta: int, n_h: int) -> tuple:
         area = radius ** 2 * (np.arccos(u) - u * np.sqrt(1.0 - u * u))
         table[i] = area.sum(axis=1) * step
     return theta, h, np.maximum.accumulate(table, axis=1)
+
+
+#: the tilts (rad) at which :meth:`BottleModel.onset_tilt` looks for the onset
+_ONSET_TILTS = np.radians(np.arange(0.0, 180.01, 0.25))
 
 
 class BottleModel:
@@ -165,19 +175,40 @@ class BottleModel:
         self.theta_grid, self.h_grid, self.table = _volume_table(
             tuple(np.round(radius, 9)), slice_step, 181, 700)
         self.capacity = float(self.table[0, -1])
+        self._onset_holds: Array | None = None
 
     # -- statics ------------------------------------------------------------------------------
 
-    def _row(self, theta: float) -> Array:
-        theta = float(np.clip(theta, 0.0, np.pi))
-        pos = theta / np.pi * (len(self.theta_grid) - 1)
+    def _theta_index(self, theta: float) -> tuple[int, float]:
+        """Row below ``theta`` (rad, clipped to [0, pi]) and the fraction towards the next."""
+        theta = min(max(float(theta), 0.0), math.pi)
+        pos = theta / math.pi * (len(self.theta_grid) - 1)
         i = min(int(pos), len(self.theta_grid) - 2)
-        f = pos - i
+        return i, pos - i
+
+    def _row(self, theta: float) -> Array:
+        i, f = self._theta_index(theta)
         return (1 - f) * self.table[i] + f * self.table[i + 1]
 
     def volume_below(self, theta: float, h: float) -> float:
         """Liquid volume (m^3) below a horizontal plane h m above the lip centre at tilt theta."""
-        return float(np.interp(h, self.h_grid, self._row(theta)))
+        # bilinear on the table's uniform grids, in scalars: the same value as interpolating
+        # the tilt's row at h, without building the row (the controller asks this thousands
+        # of times a cycle)
+        i, f = self._theta_index(theta)
+        grid = self.h_grid
+        pos = (float(h) - grid[0]) / (grid[1] - grid[0])
+        if pos <= 0:
+            j, g = 0, 0.0
+        elif pos >= len(grid) - 1:
+            j, g = len(grid) - 2, 1.0
+        else:
+            j = int(pos)
+            g = pos - j
+        t = self.table
+        below = (1 - f) * t[i, j] + f * t[i + 1, j]
+        above = (1 - f) * t[i, j + 1] + f * t[i + 1, j + 1]
+        return float(below + g * (above - below))
 
     def surface_height(self, theta: float, volume: float) -> float:
         """Height (m) of the free surface above the lip centre holding ``volume`` m^3."""
@@ -193,11 +224,12 @@ class BottleModel:
         return self.volume_below(theta, self.lip_height(theta))
 
     def onset_tilt(self, volume: float) -> float:
-        """Smallest tilt (rad) at which ``volume`` m^3 starts to flow out."""
-        for theta in np.radians(np.arange(0.0, 180.01, 0.25)):
-            if self.hold_volume(theta) < volume:
-                return float(theta)
-        return float(np.pi)
+        """Smallest tilt (rad), in steps of 0.25 deg, at which ``volume`` m^3 starts to flow
+        out."""
+        if self._onset_holds is None:         # what each step holds, once per model
+            self._onset_holds = np.array([self.hold_volume(th) for th in _ONSET_TILTS])
+        pouring = np.flatnonzero(self._onset_holds < volume)
+        return float(_ONSET_TILTS[pouring[0]]) if len(pouring) else float(np.pi)
 
     # -- outflow ------------------------------------------------------------------------------
 
@@ -205,7 +237,7 @@ class BottleModel:
         """(Q m^3/s, wetted area m^2, air-limited) at tilt theta holding ``volume`` m^3."""
         r = self.mouth_radius
         h_s = self.surface_height(theta, volume)
-        s = float(np.sin(theta))
+        s = math.sin(theta)
         if h_s <= -r * s or volume <= 0:
             return 0.0, 0.0, False
         low = -r if s < 1e-9 else max(-r, -h_s / s)
@@ -216,16 +248,16 @@ class BottleModel:
         depth = np.maximum(h_s + x * s, 0.0)
         kappa = s if theta <= np.pi / 2 else 1.0
         p = self.liquid
-        q_lip = (p.discharge_coefficient * p.viscosity_factor * np.sqrt(2 * GRAVITY) * kappa
-                 * float(np.sum(w * chord * np.sqrt(depth))))
-        wetted = float(np.sum(w * chord))
+        q_lip = (p.discharge_coefficient * p.viscosity_factor * math.sqrt(2 * GRAVITY) * kappa
+                 * float(np.dot(w * chord, np.sqrt(depth))))
+        wetted = float(np.dot(w, chord))
         if self.spout:
             return q_lip, wetted, False
         area = np.pi * r * r
         dry = max(area - wetted, 0.0)
         D = 2 * r
         opening = p.glug_coefficient * area * (1 + p.inclination_gain * s * s)
-        q_air = np.sqrt(GRAVITY * D) * (opening + p.air_gap_coefficient * dry)
+        q_air = math.sqrt(GRAVITY * D) * (opening + p.air_gap_coefficient * dry)
         if q_air < q_lip:
             return float(q_air), wetted, True
         return q_lip, wetted, False
@@ -265,14 +297,14 @@ class PourState:
         self.in_glass = float(glass_mass)
         self.spilled = 0.0
         self.last_flow = (0.0, 0.0, False)        # (Q m^3/s, wetted m^2, air-limited)
-        self._glass2world = np.linalg.inv(glass.world2glass)
+        self._glass2world = glass.glass2world
 
     def step(self, world2mouth: Array, dt: float, substep: float = 1.0 / 480) -> tuple[float, bool]:
         """Advance by ``dt`` s holding the mouth at ``world2mouth`` (4, 4); returns
         (outflow kg/s, glugging)."""
         model, rho = self.model, self.model.liquid.density
         axis = world2mouth[:3, 2]
-        theta = float(np.arccos(np.clip(axis[2], -1.0, 1.0)))
+        theta = math.acos(min(max(float(axis[2]), -1.0), 1.0))
         n = max(1, int(np.ceil(dt / substep)))
         h = dt / n
         total, glug = 0.0, False
@@ -317,19 +349,20 @@ class PourState:
         rim = self.glass.height
         if p[2] <= rim:
             return p[:2], 0.0, True
-        t = (v[2] + np.sqrt(v[2] ** 2 + 2 * GRAVITY * (p[2] - rim))) / GRAVITY
-        speed_rim = np.sqrt(v @ v + 2 * GRAVITY * (p[2] - rim))
-        width = np.sqrt(q / max(speed_rim, 1e-6) / np.pi) * (2.0 if air_limited else 1.0)
+        fall = 2 * GRAVITY * (float(p[2]) - rim)
+        t = (float(v[2]) + math.sqrt(float(v[2]) ** 2 + fall)) / GRAVITY
+        speed_rim = math.sqrt(float(v @ v) + fall)
+        width = math.sqrt(q / max(speed_rim, 1e-6) / math.pi) * (2.0 if air_limited else 1.0)
         return p[:2] + v[:2] * t, float(width), False
 
     def _glass_share(self, world2mouth: Array, theta: float, q: float, wetted: float,
                      air_limited: bool) -> float:
         landing, width, below_rim = self.stream(world2mouth, q, wetted, air_limited)
-        d = float(np.hypot(*landing))
+        d = math.hypot(float(landing[0]), float(landing[1]))
         R = self.glass.inner_radius
         if below_rim:
             return 1.0 if d < R else 0.0
-        return float(np.clip((R - d + width) / (2 * width), 0.0, 1.0))
+        return min(max((R - d + width) / (2 * width), 0.0), 1.0)
 
 
 def simulate_pour(model: BottleModel, t: ArrayLike, world2mouth: ArrayLike,

@@ -285,14 +285,14 @@ class PourController:
 
     # -- prediction ---------------------------------------------------------------------------
 
-    def predict(self, ahead: Callable[[float], Array], ahead_duration: float,
+    def predict(self, ahead: Callable[[Array], Array], ahead_duration: float,
                 returning: Array, return_dt: float) -> Prediction:
         """The final amount if the pour ended now.
 
         Parameters
         ----------
-        ahead : callable, s -> (4, 4)
-            The mouth pose the current motion reaches ``s`` s from now (0 <= s <= latency).
+        ahead : callable, s (m,) -> (m, 4, 4)
+            The mouth poses the current motion reaches ``s`` s from now (0 <= s <= latency).
         ahead_duration : float, s
             How long the current motion goes on before the return starts (the latency).
         returning : array, shape (n, 4, 4)
@@ -303,8 +303,9 @@ class PourController:
                           self.shadow.state.in_glass)
         before = trial.in_glass
         h = p.prediction_step
-        for s in np.arange(0.0, ahead_duration, h):
-            trial.step(ahead(float(s)), min(h, ahead_duration - s), substep=h)
+        times = np.arange(0.0, ahead_duration, h)
+        for s, pose in zip(times, ahead(times) if len(times) else ()):
+            trial.step(pose, min(h, ahead_duration - s), substep=h)
         for pose in returning:
             rate, _ = trial.step(pose, return_dt, substep=return_dt)
             if rate <= 0 and trial.model.hold_volume(_tilt(pose)) > trial.bottle / (

@@ -153,7 +153,8 @@ class PourLoop:
         cut = self.cut_from(begin)
         step = max(1, int(round(self.return_step / max(cut.t[1] - cut.t[0], 1e-9))))
         poses = self.world2mouth(cut.q[::step])
-        prediction = self.controller.predict(lambda s: self._mouth_at(t + s), latency, poses,
+        prediction = self.controller.predict(lambda s: self.world2mouth(
+            self.spline.sample(t + s)[0]), latency, poses,
                                              float(cut.t[step] - cut.t[0]))
         if prediction.reach is None:
             return None
