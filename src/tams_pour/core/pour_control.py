@@ -18,7 +18,8 @@ m the liquid landed in the glass (kg above the tare), y the scale's first-order-
 z = y + b + noise. The filter is linearised about its estimate (the k Δl term); k starts at 1
 with the spread ``flow_spread``, and is kept within [``k_min``, ``k_max``]. Without b, the
 tare's error (a tenth of a gram: the scale's rounding) would read as a flow 20 % off while
-the first gram lands, and swing the prediction by grams.
+the first gram lands, and swing the prediction by grams. A reading's noise is the scale's plus
+its rise rate times ``reading_jitter``: how well its time is known.
 
 Prediction and decision
 -----------------------
@@ -64,6 +65,10 @@ class ControlParameters:
     liquid: LiquidParameters = field(default_factory=LiquidParameters)
     scale_lag: float = 0.25                 # s
     scale_noise: float = 6e-5               # kg, reading noise with the rounding
+    # s, how well a reading's time is known (through ROS: its arrival, a few ms after the
+    # scale took it); while the reading rises, that is weight: (rise rate * this) adds to the
+    # noise, or the first readings of a pour swing the flow factor by 10 %
+    reading_jitter: float = 0.005
     tare_spread: float = 5e-5               # kg, error of the tare (its mean reading)
     flow_spread: float = 0.3                # prior spread of the flow factor k
     flow_drift: float = 0.05                # 1/sqrt(s), random walk of k
@@ -83,7 +88,7 @@ class ControlParameters:
 
     def __post_init__(self) -> None:
         if not (self.scale_lag >= 0 and self.scale_noise > 0 and self.flow_spread > 0
-                and self.tare_spread > 0
+                and self.tare_spread > 0 and self.reading_jitter >= 0
                 and 0 < self.k_min < 1 < self.k_max and self.latency >= 0
                 and self.cycle > 0 and self.prediction_step > 0
                 and math.isfinite(self.offset)
@@ -172,7 +177,9 @@ class GlassObserver:
     def correct(self, reading: float) -> None:
         """A scale reading (kg above the tare)."""
         H = np.array([0.0, 1.0, 0.0, 1.0])
-        S = float(H @ self.P @ H) + self.p.scale_noise ** 2
+        p = self.p
+        rise = (self.x[0] - self.x[1]) / p.scale_lag if p.scale_lag > 0 else 0.0   # kg/s
+        S = float(H @ self.P @ H) + p.scale_noise ** 2 + (rise * p.reading_jitter) ** 2
         gain = self.P @ H / S
         self.x = self.x + gain * (reading - self.x[1] - self.x[3])
         self.P = self.P - np.outer(gain, H @ self.P)

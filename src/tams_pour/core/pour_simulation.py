@@ -82,10 +82,10 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     world2mouth = _mouths(pourer)
     glass = GlassGeometry.of(pourer.base2glass, cell.glass)
     liquid = LiquidPlant(cell.bottle, glass, plant, fill, spout)
-    # the fill, weighed at rest by the wrist sensor (the database's empty mass)
+    # the fill, weighed at rest by the wrist sensor over 2 s at 100 Hz, as the server weighs
     base2tool = pourer.kin.fk(q_home, pourer.tool)
     centre = (pourer.tool2mouth @ transform_from(np.eye(3), [0, 0, -cell.bottle.height / 2]))
-    forces = np.array([liquid.wrench(base2tool, centre[:3, 3], True)[0] for _ in range(50)])
+    forces = np.array([liquid.wrench(base2tool, centre[:3, 3], True)[0] for _ in range(200)])
     measured_fill = fill_from_wrench(forces, control.empty_mass(cell.bottle))
     model = BottleModel(cell.bottle, spout=spout, liquid=control.liquid)
     room = (cell.glass.capacity * model.liquid.density - liquid.state.in_glass)
