@@ -70,3 +70,23 @@ def test_the_scan_plot_says_what_green_red_and_grey_mean():
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert labels == ['planned (Cartesian path reached)', 'not reached in a reachable rotation',
                       'rotation unreachable (first pose)', 'glass']
+
+
+def test_tune_pouring_asks_a_person_at_a_real_cell():
+    from tams_pour.nodes.tune_pouring import ask_to_prepare
+    asked = []
+    ask_to_prepare(3, 412.4, True, ask=asked.append)
+    assert 'pour 3' in asked[0] and 'about 412 g' in asked[0]
+    assert 'put the pour spout on' in asked[0] and 'empty the glass' in asked[0]
+    ask_to_prepare(4, 300.0, False, ask=asked.append)
+    assert 'take the pour spout off' in asked[1]
+
+    def closed(text):
+        raise EOFError
+    with pytest.raises(SystemExit, match='stopped before pour 5'):
+        ask_to_prepare(5, 300.0, False, ask=closed)
+
+
+def test_tune_pouring_help_offers_the_prompt_mode():
+    result = rosrun('tune_pouring', '--help')
+    assert '--prompt' in result.stdout and 'a real cell' in result.stdout

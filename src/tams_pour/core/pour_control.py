@@ -8,7 +8,8 @@ Model and observer
 ------------------
 The controller runs a *shadow* of the liquid (:class:`~tams_pour.core.liquid_plant.LiquidPlant`
 with the controller's own, tuned parameters) along the mouth poses the arm is commanded to. The
-shadow says how much lands in the glass in each step, Δl. The true plant differs (its
+shadow says how much lands in the glass in each step, Δl; its bottle holds the measured fill
+less what the filter says has landed and is in flight. The true plant differs (its
 discharge, glugging, lag), which a factor ``k`` on the flow absorbs. A Kalman filter estimates
 
     x = [m, y, k, b]:   m+ = m + k Δl,   y+ = y + α (m+ - y),   k+ = k,   b+ = b,
@@ -235,7 +236,6 @@ class PourController:
         self.tare: float | None = None
         self._time: float | None = None
         self._pose = np.eye(4)
-        self._outflow_model = 0.0
         self.history: list[Prediction] = []
 
     # -- measurements -------------------------------------------------------------------------
@@ -274,9 +274,8 @@ class PourController:
         k = self.observer.k
         left = max(self.observer.landed, 0.0) + k * self.shadow.in_flight
         self.shadow.state.bottle = max(self.fill - left, 0.0)
-        before_landed, before_bottle = self.shadow.landed, self.shadow.state.bottle
+        before_landed = self.shadow.landed
         self.shadow.advance(t, self._pose)
-        self._outflow_model += before_bottle - self.shadow.state.bottle
         self.observer.predict(self.shadow.landed - before_landed, dt)
         self._time = t
 

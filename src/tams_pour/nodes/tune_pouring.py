@@ -16,6 +16,11 @@ written to ``--output`` (default: the file the trajectory server reads, its
 read it (``<server>/reload``), and ``--validate`` further requests (drawn with ``--seed``)
 are poured with it and tabulated. Nothing reads the simulated cell's own parameters: only the
 sensors. ``--records`` saves the recorded pours (``.npz``).
+
+On a real cell (``--prompt``) there is no ``/sim_cell/set_liquid``: before each pour the tool
+says what to do (fill the bottle to about the fill asked for, on a scale or by the bottle's
+marks: the wrist sensor weighs it anyway; put the spout on or take it off; empty the glass and
+set it back on its scale; hand the bottle to the gripper) and waits for Enter.
 """
 from __future__ import annotations
 
@@ -45,6 +50,9 @@ def main(argv=None) -> None:
                         help='the trajectory server node (its ~pouring_config and ~reload)')
     parser.add_argument('--records', type=cli.output_file, default=None,
                         help='also save the recorded pours (.npz)')
+    parser.add_argument('--prompt', action='store_true',
+                        help='a real cell: ask a person to refill the bottle and empty the '
+                             'glass before each pour (no /sim_cell/set_liquid)')
     parser.add_argument('--timeout', type=cli.positive, default=30.0,
                         help='s to wait for the master and the action server')
     args = parser.parse_args(argv)
@@ -87,6 +95,19 @@ class _Recorder:
             return list(self.states), list(self.readings)
 
 
+def ask_to_prepare(number: int, fill: float, spout: bool, ask=input) -> None:
+    """Ask the person at a real cell to prepare pour ``number`` from about ``fill`` g (with
+    the spout when ``spout``) and wait for Enter (``ask``: :func:`input` or a stand-in)."""
+    text = (f'pour {number}: fill the bottle with about {fill:.0f} g of the liquid, '
+            f'{"put the pour spout on" if spout else "take the pour spout off"}, empty the '
+            f'glass and set it back on its scale, give the bottle to the gripper; then press '
+            f'Enter (Ctrl-D stops) ')
+    try:
+        ask(text)
+    except EOFError:
+        raise SystemExit(f'tune_pouring: stopped before pour {number}') from None
+
+
 def run(args: argparse.Namespace) -> None:
     import actionlib
     import rospy
@@ -123,11 +144,13 @@ def run(args: argparse.Namespace) -> None:
     if not client.wait_for_server(rospy.Duration(args.timeout)):
         raise SystemExit('tune_pouring: no /pourAmount action server (is pour.launch running?)')
     set_liquid = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)
-    try:
-        set_liquid.wait_for_service(args.timeout)
-    except rospy.ROSException as err:
-        raise SystemExit('tune_pouring: no /sim_cell/set_liquid: it refills the bottle and '
-                         'empties the glass between pours (the simulated cell)') from err
+    if not args.prompt:
+        try:
+            set_liquid.wait_for_service(args.timeout)
+        except rospy.ROSException as err:
+            raise SystemExit('tune_pouring: no /sim_cell/set_liquid: it refills the bottle '
+                             'and empties the glass between pours on the simulated cell (on '
+                             'a real cell: --prompt)') from err
     tree = cell_tree(cell)
     kin = UR5Kinematics.from_cell(cell, tree)
     world2base = tree.fixed_transform(cell.world_frame, cell.base_frame)
@@ -136,10 +159,17 @@ def run(args: argparse.Namespace) -> None:
     tool2mouth = grasp_transform(cell.bottle)
     recorder = _Recorder(list(cell.joint_names), scale_topic)
 
+    poured = 0
+
     def pour(amount: float, kind: str, fill: float) -> tuple[object, PourRecord | None]:
-        answer = set_liquid(fill, True, 1 if kind == 'spout' else 0)
-        if not answer.success:
-            raise SystemExit(f'tune_pouring: /sim_cell/set_liquid: {answer.message}')
+        nonlocal poured
+        poured += 1
+        if args.prompt:
+            ask_to_prepare(poured, fill, kind == 'spout')
+        else:
+            answer = set_liquid(fill, True, 1 if kind == 'spout' else 0)
+            if not answer.success:
+                raise SystemExit(f'tune_pouring: /sim_cell/set_liquid: {answer.message}')
         recorder.clear()
         deadline = rospy.get_time() + 10.0
         while True:                   # the emptied glass's reading settles first
