@@ -200,6 +200,7 @@ class Prediction:
     rate: float                      # kg/s landing, the shadow's times k
     reach: float | None              # s from now, when a cut reaches the target (0:
                                      # already; None: not before the next cycle)
+    spill: float = 0.0               # what the return would spill, by the model
 
     @property
     def stop(self) -> bool:
@@ -292,7 +293,7 @@ class PourController:
     # -- prediction ---------------------------------------------------------------------------
 
     def predict(self, ahead: Callable[[Array], Array], ahead_duration: float,
-                returning: Array, return_dt: float) -> Prediction:
+                returning: Array, return_dt: float, keep: bool = True) -> Prediction:
         """The final amount if the pour ended now.
 
         Parameters
@@ -303,6 +304,9 @@ class PourController:
             How long the current motion goes on before the return starts (the latency).
         returning : array, shape (n, 4, 4)
             Mouth poses of the return, ``return_dt`` s apart, from where it starts.
+        keep : bool
+            Add it to :attr:`history` (the next prediction's step is taken from the last
+            kept; a caller weighing several returns keeps the one it takes).
         """
         p, k = self.p, self.observer.k
         trial = PourState(self.shadow.model, self.shadow.glass, self.shadow.state.bottle,
@@ -318,6 +322,7 @@ class PourController:
                     trial.model.liquid.density):
                 break                          # upright enough for what is left: no more flow
         to_come = k * (trial.in_glass - before)
+        spill = k * trial.spilled
         in_flight = k * self.shadow.in_flight
         rate = k * self.shadow.rate
         final = self.observer.landed + in_flight + to_come + p.offset
@@ -335,8 +340,9 @@ class PourController:
         else:
             reach = None
         prediction = Prediction(now, self.observer.landed, in_flight,
-                                to_come, final, k, rate, reach)
-        self.history.append(prediction)
+                                to_come, final, k, rate, reach, spill)
+        if keep:
+            self.history.append(prediction)
         return prediction
 
 

@@ -7,7 +7,11 @@ reading, builds the *cut*: from the state the arm will have one latency from now
 joint moves (Ruckig, phase-synchronised) back to the last planned state that was tilted
 :data:`UNTILT` below the onset of the liquid left (the short way upright: the arm just came
 from there), on to the pour path's last state, then the planned return, and asks the
-controller what the glass would get if that cut were sent now. When the prediction reaches
+controller what the glass would get if that cut were sent now. Where the model says that way
+spills (a joint move back bends the mouth's path, and a slowing stream can then fall short of
+the glass), the cut goes *forward* instead, to the next planned state :data:`UNTILT` below the
+onset: the person's own way out of the pour, which the adaptation checked for spills; the one
+that spills less is taken. When the prediction reaches
 the target, the cut is returned for the caller to send; it replaces the running
 FollowJointTrajectory goal from the current state, as joint_trajectory_controller replaces a
 goal (continuous in position, velocity and acceleration).
@@ -34,6 +38,8 @@ __all__ = ['Cut', 'PourLoop', 'upright_cut', 'UNTILT']
 
 #: the cut goes back to a tilt this far below the onset of the liquid left (rad)
 UNTILT = np.radians(12.0)
+#: kg: a cut the model expects to spill more than this is weighed against the forward one
+SPILL_TOLERANCE = 2e-5
 ARM_STEP = 0.008                 # s, the arm controller's cycle (125 Hz)
 
 
@@ -125,17 +131,32 @@ class PourLoop:
             else:
                 self.controller.advance(float(end), pose, None)
 
-    def cut_from(self, t: float) -> TimedPath:
+    def cut_from(self, t: float, forward: bool = False) -> TimedPath:
         """The cut that starts at ``t`` s: back to where the planned pour was last
         :data:`UNTILT` below the onset of what the bottle holds now (the short way upright:
-        the arm came from there), then to the pour path's end."""
-        return upright_cut(self.commanded(t), self._back_state(t), self.retreat.q[0],
+        the arm came from there), or ``forward`` to where it next is, then to the pour path's
+        end."""
+        return upright_cut(self.commanded(t), self._via_state(t, forward), self.retreat.q[0],
                            self.retreat, self.limits)
 
-    def _back_state(self, t: float) -> Array:
-        onset = self.controller.onset()
-        index = np.flatnonzero((self._plan_t <= t) & (self._plan_tilt <= onset - UNTILT))
+    def _via_state(self, t: float, forward: bool) -> Array:
+        below = self._plan_tilt <= self.controller.onset() - UNTILT
+        if forward:
+            index = np.flatnonzero((self._plan_t > t) & below)
+            return self._plan_q[index[0]] if len(index) else self.retreat.q[0]
+        index = np.flatnonzero((self._plan_t <= t) & below)
         return self._plan_q[index[-1]] if len(index) else self._plan_q[0]
+
+    def _predicted(self, t: float, begin: float,
+                   forward: bool) -> tuple[TimedPath, Prediction]:
+        """The cut from ``begin`` s and what the controller predicts for it at ``t`` s."""
+        cut = self.cut_from(begin, forward)
+        step = max(1, int(round(self.return_step / max(cut.t[1] - cut.t[0], 1e-9))))
+        poses = self.world2mouth(cut.q[::step])
+        prediction = self.controller.predict(
+            lambda s: self.world2mouth(self.spline.sample(t + s)[0]), begin - t, poses,
+            float(cut.t[step] - cut.t[0]), keep=False)
+        return cut, prediction
 
     def cycle(self, t: float, reading: float | None,
               reading_time: float | None = None) -> Cut | None:
@@ -150,19 +171,20 @@ class PourLoop:
         begin = t + latency
         if begin >= end:
             return None                      # the plan brings the bottle back by itself
-        cut = self.cut_from(begin)
-        step = max(1, int(round(self.return_step / max(cut.t[1] - cut.t[0], 1e-9))))
-        poses = self.world2mouth(cut.q[::step])
-        prediction = self.controller.predict(lambda s: self.world2mouth(
-            self.spline.sample(t + s)[0]), latency, poses,
-                                             float(cut.t[step] - cut.t[0]))
+        forward = False
+        cut, prediction = self._predicted(t, begin, forward)
+        if prediction.spill > SPILL_TOLERANCE:
+            other = self._predicted(t, begin, True)
+            if other[1].spill < prediction.spill:
+                (cut, prediction), forward = other, True
+        self.controller.history.append(prediction)
         if prediction.reach is None:
             return None
         if prediction.reach > 0:                 # the target falls between two cycles
             begin += prediction.reach
             if begin >= end:
                 return None
-            cut = self.cut_from(begin)
+            cut = self.cut_from(begin, forward)
         if not self.collision_free(cut.q):
             self.refused += 1
             return None
