@@ -7,11 +7,15 @@
   <arg name="sim" default="true"/>
   <arg name="kernels" default="20"/>
   <arg name="controller" default="scaled_pos_joint_traj_controller"/>
+  <!-- the simulated plant's own physics (YAML mapping, see sim.launch): the controller and
+       tune_pouring never read it -->
+  <arg name="plant" default=""/>
   <include file="$(find tams_pour)/launch/sim.launch">
     <arg name="sim" value="$(arg sim)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="rviz_config" value="$(find tams_pour)/rviz/pour.rviz"/>
     <arg name="controller" value="$(arg controller)"/>
+    <arg name="plant" value="$(arg plant)"/>
   </include>
   <node pkg="tams_pour" type="trajectory_server" name="trajectory_server" output="screen"
         required="true">
