@@ -53,3 +53,26 @@ def test_a_reading_before_the_tare_is_refused(cell):
     controller = PourController(cell.bottle, glass, ControlParameters(), 0.3, 0.05)
     with pytest.raises(ValueError, match='before the tare'):
         controller.advance(0.0, np.eye(4), 0.21)
+
+
+def test_the_cut_is_timed_by_the_last_cycles_real_duration(cell):
+    """Two predictions 50 ms apart (a late cycle, as through ROS) that rose by 10 g, 4 g short
+    of the target: the target is reached 40 % of that cycle on, 20 ms, not 40 % of the
+    nominal 20 ms cycle."""
+    glass = GlassGeometry.of(transform_from(np.eye(3), [0.0, 0.0, 0.8]), cell.glass)
+    controller = PourController(cell.bottle, glass, ControlParameters(cycle=0.02), fill=0.5,
+                                target=0.05)
+    controller.set_tare(0.21)
+    tilted = transform_from(matrix_from_rpy([0, math.radians(110), 0]), [0, 0, 0.95])
+    upright = np.array([transform_from(np.eye(3), [0, 0, 0.95])] * 5)
+    ahead = lambda s: np.array([tilted] * len(s))           # noqa: E731
+    controller.advance(0.0, tilted, None)
+    first = controller.predict(ahead, 0.0, upright, 0.02)
+    controller.advance(0.05, tilted, None)
+    second = controller.predict(ahead, 0.0, upright, 0.02)
+    step = second.final - first.final
+    assert step > 0 and second.final < controller.target
+    controller.target = second.final + 0.4 * step            # 40 % of the last step short
+    controller.history.pop()
+    again = controller.predict(ahead, 0.0, upright, 0.02)
+    assert again.reach == pytest.approx(0.4 * 0.05, rel=1e-6)

@@ -26,8 +26,9 @@ import numpy as np
 from .adaptation import POUR_TYPES, Adaptation, adapt_motion, choose_and_adapt, pour_type
 from .analysis import rank_by_amounts
 from .errors import PlanningError, RequestRefused
+from .evaluation import mouth_path
 from .geometry import Array
-from .liquid import GRAVITY, BottleModel, GlassGeometry
+from .liquid import GRAVITY, BottleModel, GlassGeometry, simulate_pour
 from .motion import Motion
 from .planning import Pourer, PourParameters, PourPlan
 
@@ -38,6 +39,10 @@ __all__ = ['AmountRequest', 'check_request', 'fill_from_wrench', 'transport_tole
 #: liquid model knows no sloshing, and a transport accelerates
 TRANSPORT_RESERVE = math.radians(30.0)
 TRANSPORT_TOLERANCE = (math.radians(20.0), math.radians(60.0))
+#: kg: a plan the model sees spilling more than this before the amount is in is not taken
+MAX_PLANNED_SPILL = 1e-4
+#: how far the stream's speed at the lip may be from the model's, for the same flow
+JET_SPREAD = 0.3
 
 
 @dataclass(frozen=True)
@@ -142,9 +147,50 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
         except (PlanningError, ValueError) as err:
             tried.append(f'motion {motion.meta.id}: {err}')
             continue
+        if not request.open_loop:
+            spilled = planned_spill(pourer, plan, model, fill, request.amount,
+                                    glass_in_glass)
+            if spilled > MAX_PLANNED_SPILL:
+                tried.append(f'motion {motion.meta.id}: as planned it spills '
+                             f'{spilled * 1000:.1f} g in the model before the amount is in')
+                continue
         return PreparedPour(adaptation, plan, params, tuple(tried))
     raise PlanningError(f'no plan for {request.amount * 1000:.0f} g of type {request.kind!r}: '
                         + ('; '.join(tried) or 'no candidate motion'))
+
+
+def planned_spill(pourer: Pourer, plan: PourPlan, model: BottleModel, fill: float,
+                  amount: float, glass: GlassGeometry, step: float = 0.02) -> float:
+    """What the model spills (kg) along the planned trajectory from ``fill`` kg until the
+    glass (the size of ``glass``, at the pourer's glass pose) holds ``amount`` kg. The
+    adaptation checks the recorded poses at the person's pace; the arm follows them slower
+    and a few centimetres off (the planner's tolerance), and a stream that landed in the
+    glass can then fall short of it."""
+    traj = plan.trajectory
+    every = max(1, int(round(step / max(float(traj.t[1] - traj.t[0]), 1e-9))))
+    index = np.union1d(np.arange(0, len(traj.t), every), [len(traj.t) - 1])
+    mouths = mouth_path(pourer.kin, traj.q[index], np.eye(4), pourer.tool2mouth,
+                        pourer.cell.tool_frame)
+    placed = GlassGeometry(pourer.base2glass, glass.inner_radius, glass.height)
+    worst = 0.0
+    for variant in _jet_variants(model):
+        result = simulate_pour(variant, traj.t[index], mouths, fill, placed, substep=step)
+        reached = np.flatnonzero(result.glass - result.glass[0] >= amount)
+        worst = max(worst, float(result.spilled[reached[0] if len(reached) else -1]))
+    return worst
+
+
+def _jet_variants(model: BottleModel) -> list[BottleModel]:
+    """``model`` with the stream leaving :data:`JET_SPREAD` slower and faster for the same
+    flow. The scale tells the flow (the discharge coefficient times the viscosity factor), not
+    how fast the stream leaves the lip, which sets where it lands."""
+    variants = []
+    for factor in (1.0 + JET_SPREAD, 1.0 - JET_SPREAD):
+        liquid = replace(model.liquid,
+                         discharge_coefficient=model.liquid.discharge_coefficient * factor,
+                         viscosity_factor=model.liquid.viscosity_factor / factor)
+        variants.append(model.with_liquid(liquid))
+    return variants
 
 
 def _as_recorded(motion: Motion) -> Adaptation:

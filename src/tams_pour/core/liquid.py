@@ -62,6 +62,7 @@ empties at tens of ml/s), exposed in :class:`LiquidParameters`.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import math
@@ -176,6 +177,12 @@ class BottleModel:
             tuple(np.round(radius, 9)), slice_step, 181, 700)
         self.capacity = float(self.table[0, -1])
         self._onset_holds: Array | None = None
+
+    def with_liquid(self, liquid: LiquidParameters) -> BottleModel:
+        """The same bottle with ``liquid`` (the geometry's tables are shared)."""
+        other = copy.copy(self)
+        other.liquid = liquid
+        return other
 
     # -- statics ------------------------------------------------------------------------------
 

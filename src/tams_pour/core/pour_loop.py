@@ -136,10 +136,12 @@ class PourLoop:
         :data:`UNTILT` below the onset of what the bottle holds now (the short way upright:
         the arm came from there), or ``forward`` to where it next is, then to the pour path's
         end."""
-        return upright_cut(self.commanded(t), self._via_state(t, forward), self.retreat.q[0],
+        return upright_cut(self.commanded(t), self.via_state(t, forward), self.retreat.q[0],
                            self.retreat, self.limits)
 
-    def _via_state(self, t: float, forward: bool) -> Array:
+    def via_state(self, t: float, forward: bool) -> Array:
+        """The planned state (6,) a cut from ``t`` s goes through: the last before ``t``
+        :data:`UNTILT` below the onset of what the bottle holds, or the next after it."""
         below = self._plan_tilt <= self.controller.onset() - UNTILT
         if forward:
             index = np.flatnonzero((self._plan_t > t) & below)

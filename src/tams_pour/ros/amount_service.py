@@ -41,7 +41,7 @@ from ..core.geometry import Array
 from ..core.liquid import BottleModel, GlassGeometry
 from ..core.motion import Motion
 from ..core.pour_control import PourController
-from ..core.pour_loop import PourLoop
+from ..core.pour_loop import PourLoop, upright_cut
 from ..core.sensors import settled
 from ..core.timing import PlanningTimeError
 from .arm_client import ExecutionError, TrajectoryRefused
@@ -300,6 +300,7 @@ class AmountService:
                         lambda q: pour.pourer.collision.first_collisions([q])[0] < 0)
         outcome = _Outcome(False, '', motion=motion_id, fill=fill)
         pour.arm.start_recording()
+        t0 = rospy.get_time() + START_DELAY
         try:
             whole = plan.trajectory.joint_trajectory()
             pour.arm.check(whole)                # first: the start must not pass meanwhile
@@ -309,9 +310,12 @@ class AmountService:
                                         request.open_loop)
         except (TrajectoryRefused, ExecutionError, PlanningError) as err:
             pour.arm.cancel_all()               # whatever runs: brake within the limits
-            pour.arm.wait_at_rest()
+            q_now = pour.arm.wait_at_rest()
             pour.arm.stop_recording()
             outcome.reason = f'not executed: {err}'
+            upright = self._upright(loop, q_now, rospy.get_time() - t0, world2mouth)
+            if upright:
+                outcome.reason += f'; {upright}'
             return outcome
         t, q, qd = pour.arm.stop_recording()
         rospy.sleep(SETTLE)
@@ -412,6 +416,27 @@ class AmountService:
                       f'flight {p.in_flight * 1000:.1f}, to come {p.to_come * 1000:.1f}, '
                       f'k {p.k:.2f}, {p.reach * 1000:.0f} ms on)')
         return True
+
+    def _upright(self, loop: PourLoop, q_now: Array, t: float, world2mouth) -> str:
+        """After a failed execution, the arm braked to ``q_now`` (6,) at ``t`` s of the sent
+        trajectory: bring a tilted bottle upright the way a cut does, from rest (a bottle
+        left tilted goes on pouring). Returns what happened ('' when it was upright)."""
+        tilt = math.degrees(math.acos(min(max(float(world2mouth(q_now)[0][2, 2]), -1.0), 1.0)))
+        if tilt < math.degrees(loop.controller.onset()) - 10.0:
+            return ''
+        still = np.zeros(6)
+        way = upright_cut((q_now, still, still), loop.via_state(t, forward=False),
+                          loop.retreat.q[0], loop.retreat, loop.limits)
+        try:
+            result = self.pour.arm.execute(way.joint_trajectory())
+        except (TrajectoryRefused, ExecutionError) as err:
+            text = f'the bottle stopped {tilt:.0f} deg tilted and could not be brought upright'
+            rospy.logerr('/pourAmount: %s: %s', text, err)
+            return f'{text}: {err}'
+        if not result.succeeded:
+            return (f'the bottle stopped {tilt:.0f} deg tilted; bringing it upright the arm '
+                    f'reported {result.state_name}: {result.error_string}')
+        return f'the bottle stopped {tilt:.0f} deg tilted and was brought upright'
 
     def _back_home(self, q_home: Array, params) -> None:
         """A cancelled approach: brake, then the transport back to ``q_home``."""
