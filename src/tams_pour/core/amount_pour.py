@@ -183,12 +183,13 @@ def planned_spill(pourer: Pourer, plan: PourPlan, model: BottleModel, fill: floa
 def _jet_variants(model: BottleModel) -> list[BottleModel]:
     """``model`` with the stream leaving :data:`JET_SPREAD` slower and faster for the same
     flow. The scale tells the flow (the discharge coefficient times the viscosity factor), not
-    how fast the stream leaves the lip, which sets where it lands."""
+    how fast the stream leaves the lip (the flow over the discharge coefficient), which sets
+    where it lands: a viscosity factor ``JET_SPREAD`` off moves the speed as much."""
     variants = []
-    for factor in (1.0 + JET_SPREAD, 1.0 - JET_SPREAD):
+    for speed in (1.0 - JET_SPREAD, 1.0 + JET_SPREAD):
         liquid = replace(model.liquid,
-                         discharge_coefficient=model.liquid.discharge_coefficient * factor,
-                         viscosity_factor=model.liquid.viscosity_factor / factor)
+                         discharge_coefficient=model.liquid.discharge_coefficient / speed,
+                         viscosity_factor=model.liquid.viscosity_factor * speed)
         variants.append(model.with_liquid(liquid))
     return variants
 
