@@ -157,9 +157,7 @@ def _poured(model: BottleModel, motion: Motion, fill: float, glass: GlassGeometr
     index = np.union1d(index, [len(motion) - 1])
     result = simulate_pour(model, motion.time[index], motion.transforms()[index], fill, glass,
                            substep=step)
-    reached = np.flatnonzero(result.glass - result.glass[0] >= amount)
-    until = reached[0] if len(reached) else -1
-    return result.poured, float(result.spilled[until])
+    return result.poured, result.spilled_before(amount)
 
 
 def adapt_motion(motion: Motion, model: BottleModel, fill: float, amount: float,

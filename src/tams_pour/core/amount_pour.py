@@ -33,12 +33,15 @@ from .motion import Motion
 from .planning import Pourer, PourParameters, PourPlan
 
 __all__ = ['AmountRequest', 'check_request', 'fill_from_wrench', 'transport_tolerance',
-           'PreparedPour', 'prepare_pour']
+           'PreparedPour', 'prepare_pour', 'planned_spill', 'mouths_in_base', 'WEIGH_TIME']
 
 #: below the onset of the fill, the transports keep this much tilt in reserve: the quasi-static
 #: liquid model knows no sloshing, and a transport accelerates
 TRANSPORT_RESERVE = math.radians(30.0)
 TRANSPORT_TOLERANCE = (math.radians(20.0), math.radians(60.0))
+# s of wrist sensor readings at rest for the fill: the FT150's noise (0.08 N, 8 g) averages
+# to 0.6 g over 2 s at 100 Hz (over 0.5 s to 1.2 g: near the onset that is a flow 10 % off)
+WEIGH_TIME = 2.0
 #: kg: a plan the model sees spilling more than this before the amount is in is not taken
 MAX_PLANNED_SPILL = 1e-4
 #: how far the stream's speed at the lip may be from the model's, for the same flow
@@ -148,8 +151,7 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
             tried.append(f'motion {motion.meta.id}: {err}')
             continue
         if not request.open_loop:
-            spilled = planned_spill(pourer, plan, model, fill, request.amount,
-                                    glass_in_glass)
+            spilled = planned_spill(pourer, plan, model, fill, request.amount)
             if spilled > MAX_PLANNED_SPILL:
                 tried.append(f'motion {motion.meta.id}: as planned it spills '
                              f'{spilled * 1000:.1f} g in the model before the amount is in')
@@ -159,25 +161,26 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
                         + ('; '.join(tried) or 'no candidate motion'))
 
 
+def mouths_in_base(pourer: Pourer, q: Array) -> Array:
+    """Mouth poses (n, 4, 4) in the arm's base frame of joint states ``q`` (n, 6)."""
+    return mouth_path(pourer.kin, np.atleast_2d(q), np.eye(4), pourer.tool2mouth, pourer.tool)
+
+
 def planned_spill(pourer: Pourer, plan: PourPlan, model: BottleModel, fill: float,
-                  amount: float, glass: GlassGeometry, step: float = 0.02) -> float:
+                  amount: float, step: float = 0.02) -> float:
     """What the model spills (kg) along the planned trajectory from ``fill`` kg until the
-    glass (the size of ``glass``, at the pourer's glass pose) holds ``amount`` kg. The
+    cell's glass (at the pourer's glass pose) holds ``amount`` kg. The
     adaptation checks the recorded poses at the person's pace; the arm follows them slower
     and a few centimetres off (the planner's tolerance), and a stream that landed in the
     glass can then fall short of it."""
     traj = plan.trajectory
     every = max(1, int(round(step / max(float(traj.t[1] - traj.t[0]), 1e-9))))
     index = np.union1d(np.arange(0, len(traj.t), every), [len(traj.t) - 1])
-    mouths = mouth_path(pourer.kin, traj.q[index], np.eye(4), pourer.tool2mouth,
-                        pourer.cell.tool_frame)
-    placed = GlassGeometry(pourer.base2glass, glass.inner_radius, glass.height)
-    worst = 0.0
-    for variant in _jet_variants(model):
-        result = simulate_pour(variant, traj.t[index], mouths, fill, placed, substep=step)
-        reached = np.flatnonzero(result.glass - result.glass[0] >= amount)
-        worst = max(worst, float(result.spilled[reached[0] if len(reached) else -1]))
-    return worst
+    mouths = mouths_in_base(pourer, traj.q[index])
+    placed = GlassGeometry.of(pourer.base2glass, pourer.cell.glass)
+    return max(simulate_pour(variant, traj.t[index], mouths, fill, placed,
+                             substep=step).spilled_before(amount)
+               for variant in _jet_variants(model))
 
 
 def _jet_variants(model: BottleModel) -> list[BottleModel]:

@@ -286,6 +286,12 @@ class PourResult:
     def poured(self) -> float:
         return float(self.glass[-1] - self.glass[0])
 
+    def spilled_before(self, amount: float) -> float:
+        """kg spilled until the glass had gained ``amount`` kg (all of it, if it never did):
+        where a controller ends the pour."""
+        reached = np.flatnonzero(self.glass - self.glass[0] >= amount)
+        return float(self.spilled[reached[0] if len(reached) else -1])
+
     @property
     def outflow_duration(self) -> float:
         """Seconds with a noticeable outflow (> 1 g/s)."""

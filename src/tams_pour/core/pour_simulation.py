@@ -15,15 +15,21 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .amount_pour import AmountRequest, check_request, fill_from_wrench, prepare_pour
+from .amount_pour import (
+    WEIGH_TIME,
+    AmountRequest,
+    check_request,
+    fill_from_wrench,
+    mouths_in_base,
+    prepare_pour,
+)
 from .arm_simulation import SimulatedArm
 from .errors import PlanningError, RequestRefused
-from .evaluation import executed_limits, mouth_path
+from .evaluation import executed_limits
 from .geometry import Array, transform_from
 from .liquid import BottleModel, GlassGeometry
 from .liquid_plant import LiquidPlant, PlantParameters
@@ -62,12 +68,6 @@ class SimulatedPour:
         return self.measured - self.request.amount
 
 
-def _mouths(pourer: Pourer) -> Callable[[Array], Array]:
-    """Mouth poses (n, 4, 4) in the base frame (this cell's world) of joint states (n, 6)."""
-    return lambda q: mouth_path(pourer.kin, np.atleast_2d(q), np.eye(4), pourer.tool2mouth,
-                                pourer.tool)
-
-
 def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountRequest,
                          fill: float, q_home: Array, plant: PlantParameters,
                          control: ControlParameters, params: PourParameters = PourParameters(),
@@ -79,13 +79,16 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     (wall clock, for ``bench/pour_loop.py``)."""
     cell = pourer.cell
     spout = request.kind == 'spout'
-    world2mouth = _mouths(pourer)
+    def world2mouth(q: Array) -> Array:     # the base frame is this cell's world
+        return mouths_in_base(pourer, q)
     glass = GlassGeometry.of(pourer.base2glass, cell.glass)
     liquid = LiquidPlant(cell.bottle, glass, plant, fill, spout)
-    # the fill, weighed at rest by the wrist sensor over 2 s at 100 Hz, as the server weighs
+    # the fill, weighed at rest by the wrist sensor for as long as the server weighs it
     base2tool = pourer.kin.fk(q_home, pourer.tool)
     centre = (pourer.tool2mouth @ transform_from(np.eye(3), [0, 0, -cell.bottle.height / 2]))
-    forces = np.array([liquid.wrench(base2tool, centre[:3, 3], True)[0] for _ in range(200)])
+    samples = round(WEIGH_TIME * plant.force_torque.rate)
+    forces = np.array([liquid.wrench(base2tool, centre[:3, 3], True)[0]
+                       for _ in range(samples)])
     measured_fill = fill_from_wrench(forces, control.empty_mass(cell.bottle))
     model = BottleModel(cell.bottle, spout=spout, liquid=control.liquid)
     room = (cell.glass.capacity * model.liquid.density - liquid.state.in_glass)

@@ -34,7 +34,13 @@ from std_msgs.msg import Float64
 
 from tams_pour.msg import PourAmountAction, PourAmountFeedback, PourAmountResult
 
-from ..core.amount_pour import AmountRequest, check_request, fill_from_wrench, prepare_pour
+from ..core.amount_pour import (
+    WEIGH_TIME,
+    AmountRequest,
+    check_request,
+    fill_from_wrench,
+    prepare_pour,
+)
 from ..core.errors import PlanningError, RequestRefused
 from ..core.evaluation import executed_limits, mouth_path
 from ..core.geometry import Array
@@ -55,9 +61,6 @@ START_DELAY = 0.6               # s from sending the whole trajectory to its sta
 MIN_AHEAD = 0.12                # s: a cut is sent only this long before its start, or not
 #                                 (the driver checks it before it takes it over, and a cut
 #                                 that arrives after its start would jump)
-# s of wrist sensor readings at rest for the fill: the FT150's noise (0.08 N, 8 g) averages
-# to 0.6 g over 2 s at 100 Hz (over 0.5 s to 1.2 g: near the onset that is a flow 10 % off)
-WEIGH_TIME = 2.0
 SETTLE = 1.0                    # s after the pour before the scale is read (then settled)
 SETTLE_TIMEOUT = 8.0            # s to wait for the scale to be at rest
 
