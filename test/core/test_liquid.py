@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from tams_pour.core.geometry import rotation_about_axis, transform_from
-from tams_pour.core.liquid import BottleModel, GlassGeometry, PourState, simulate_pour
+from tams_pour.core.liquid import BottleModel, GlassGeometry, PourState, jet_variants, simulate_pour
 
 
 @pytest.fixture(scope='module')
@@ -71,6 +71,21 @@ def test_mass_is_conserved(model, glass):
     total = r.bottle + r.glass + r.spilled
     assert np.abs(total - 0.5).max() < 1e-12
     assert r.spilled[-1] > 0.001 and r.glass[-1] > 0.001
+
+
+def test_a_slower_stream_of_the_same_flow_falls_short_of_the_glass(model, glass):
+    """The cheap check of the control cycle (the landing of a stream 30 % slower and faster,
+    :attr:`PourState.jet_spilled`) spills what whole pours of :func:`jet_variants` spill."""
+    t = np.arange(0, 4, 1 / 240)
+    poses = mouth_poses(human_tilt(t, 95))
+    state = PourState(model, glass, 0.5, jet_speeds=(0.7, 1.3))
+    for i in range(1, len(t)):
+        state.step(poses[i - 1], t[i] - t[i - 1])
+    whole = [simulate_pour(variant, t, poses, 0.5, glass) for variant in jet_variants(model)]
+    assert all(w.poured + w.spilled[-1] == pytest.approx(state.in_glass + state.spilled, abs=1e-6)
+               for w in whole)                          # the same flow
+    assert state.jet_spilled == pytest.approx([w.spilled[-1] for w in whole], abs=1e-6)
+    assert state.spilled < 1e-4 and state.jet_spilled[0] > 0.01   # the slow one falls short
 
 
 def test_pouring_beside_the_glass_spills_everything(model, glass):

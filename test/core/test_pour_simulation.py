@@ -6,10 +6,12 @@ import os
 import numpy as np
 import pytest
 
-from tams_pour.core.adaptation import pour_type, shift_tilt, stretch_flow
+from tams_pour.core.adaptation import adapt_motion, pour_type, shift_tilt, stretch_flow
 from tams_pour.core.amount_pour import AmountRequest
+from tams_pour.core.liquid import BottleModel, GlassGeometry, jet_variants, simulate_pour
 from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
 from tams_pour.core.cell import CONFIG_DIR
+from tams_pour.core.errors import RequestRefused
 from tams_pour.core.pour_control import ControlParameters, load_control_parameters
 from tams_pour.core.pour_simulation import simulate_amount_pour
 
@@ -39,6 +41,36 @@ def test_stretching_the_flow_slows_only_its_window(motions):
     assert np.allclose(stretched.time[:index[0] + 1], motion.time[:index[0] + 1])
     span = motion.time[index[-1]] - motion.time[index[0]]
     assert stretched.duration == pytest.approx(motion.duration + span)
+
+
+def test_the_adaptation_keeps_a_full_bottles_fast_stream_in_the_glass(motions, cell):
+    """From a full bottle the spout's stream leaves the lip fast. The scale cannot tell the
+    tuner how fast (only the flow), so a stream 30 % faster for the same flow must land in the
+    glass too: adapted for the model alone, some spout motions overshoot the glass."""
+    control = load_control_parameters(os.path.join(CONFIG_DIR, 'pouring.yaml'), cell.liquid)
+    model = BottleModel(cell.bottle, spout=True, liquid=control.liquid)
+    glass = GlassGeometry(np.eye(4), cell.glass.inner_radius, cell.glass.inner_height)
+    amount, fill = 0.083, 0.69
+
+    def spilled(adapted):
+        poses = adapted.motion.transforms()
+        return max(simulate_pour(variant, adapted.motion.time, poses, fill, glass,
+                                 substep=0.02).spilled_before(amount)
+                   for variant in jet_variants(model))
+
+    def adapted(motion, jets):
+        try:
+            return adapt_motion(motion, model, fill, amount, glass, jets=jets)
+        except RequestRefused:                 # spills even as recorded: not offered
+            return None
+
+    spout = [m for m in motions if pour_type(m.meta) == 'spout']
+    model_only = [spilled(a) for a in (adapted(m, False) for m in spout) if a is not None]
+    checked = [a for a in (adapted(m, True) for m in spout) if a is not None]
+    assert max(model_only) > 0.005                       # the case exists in these motions
+    assert len(checked) >= len(model_only) // 2          # a few refuse: they spill however tilted
+    assert max(spilled(a) for a in checked) < 1e-4
+    assert min(a.expected for a in checked) > amount     # and they still pour enough
 
 
 @pytest.mark.parametrize('amount, fill, kind, seed', [(0.06, 0.45, 'normal', 1),

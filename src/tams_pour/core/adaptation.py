@@ -18,22 +18,28 @@ motion itself, and this module does both before the motion is planned:
   bottle flows is stretched (the person's hold, slowed), and where that is not enough the
   bottle tilts further (5 deg steps: a recorded tilt just past the onset leaves little head
   over the lip, so the flow is slow however long it lasts), the least change that would pour
-  enough without the model seeing a spill. Shortening needs no change of the motion: the
-  controller ends the pour early.
+  enough without the model seeing a spill. Where the motion spills as shifted (a full bottle's
+  stream leaves the lip fast and can overshoot the glass), the bottle tilts 4, 8 or 12 deg less.
+  Shortening needs no change of the motion: the controller ends the pour early.
+
+The spill is checked with the stream leaving the lip
+:data:`~tams_pour.core.liquid.JET_SPREAD` slower and faster for the same flow
+(:func:`~tams_pour.core.liquid.jet_variants`): the scale tells the tuner the flow, not the
+jet's speed, which sets where the stream lands.
 
 Types (thesis p. 45, table 5.1): ``normal``, ``high``, ``slow``, ``spout``.
 Angles in rad, masses in kg, times in seconds.
 """
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .errors import RequestRefused
 from .geometry import Array, matrix_from_rotation_vector, quaternion_from_matrix
-from .liquid import BottleModel, GlassGeometry, simulate_pour
+from .liquid import BottleModel, GlassGeometry, jet_variants, simulate_pour
 from .motion import Motion, MotionMeta
 
 __all__ = ['POUR_TYPES', 'pour_type', 'rank_motions', 'Adaptation', 'adapt_motion',
@@ -46,7 +52,8 @@ _STRETCHES = (1.0, 1.5, 2.0, 3.0, 4.0)
 #: tilt (and the amount) while it brakes
 APPROACH = np.radians(20.0)
 MAX_TILT_RATE = 0.35                     # rad/s
-_EXTRA_TILTS = tuple(np.radians([0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0]))   # beyond the shift
+#: beyond the shift, the least change first; the lower ones for a stream that overshoots
+_EXTRA_TILTS = tuple(np.radians([0.0, -4.0, 5.0, -8.0, 10.0, -12.0, 15.0, 20.0, 25.0, 30.0]))
 
 
 def pour_type(meta: MotionMeta) -> str:
@@ -148,21 +155,22 @@ def needed(amount: float, fill: float, margin: float) -> float:
     return min(margin * amount, amount + 0.8 * max(fill - amount, 0.0))
 
 
-def _poured(model: BottleModel, motion: Motion, fill: float, glass: GlassGeometry,
-            amount: float, step: float = 0.02) -> tuple[float, float]:
-    """(poured, spilled) kg of the model along the motion's poses about ``step`` s apart; the
-    spill counts until the glass holds ``amount`` (where the controller will end the pour)."""
+def _poured(models: Sequence[BottleModel], motion: Motion, fill: float,
+            glass: GlassGeometry, amount: float, step: float = 0.02) -> tuple[float, float]:
+    """(poured by the first model, most spilled by any) kg along the motion's poses about
+    ``step`` s apart; the spill counts until the glass holds ``amount`` (where the controller
+    will end the pour)."""
     index = np.unique(np.searchsorted(motion.time, np.arange(motion.time[0], motion.time[-1],
                                                              step)))
     index = np.union1d(index, [len(motion) - 1])
-    result = simulate_pour(model, motion.time[index], motion.transforms()[index], fill, glass,
-                           substep=step)
-    return result.poured, result.spilled_before(amount)
+    t, poses = motion.time[index], motion.transforms()[index]
+    results = [simulate_pour(model, t, poses, fill, glass, substep=step) for model in models]
+    return results[0].poured, max(result.spilled_before(amount) for result in results)
 
 
 def adapt_motion(motion: Motion, model: BottleModel, fill: float, amount: float,
-                 glass: GlassGeometry, margin: float = 1.5, max_spill: float = 1e-4
-                 ) -> Adaptation:
+                 glass: GlassGeometry, margin: float = 1.5, max_spill: float = 1e-4,
+                 jets: bool = True) -> Adaptation:
     """Shift the tilt for ``fill`` kg, and stretch the flow and tilt further for ``amount``
     kg (module docstring).
 
@@ -180,7 +188,10 @@ def adapt_motion(motion: Motion, model: BottleModel, fill: float, amount: float,
         what the bottle holds beyond the amount, where that is less.
     max_spill : float, kg
         A variant the model sees spilling more is not taken.
+    jets : bool
+        Check the spill with :func:`jet_variants` of the model too.
     """
+    models = [model, *jet_variants(model)] if jets else [model]
     rho = model.liquid.density
     recorded = min(max(motion.meta.initial_mass, 1e-3), model.capacity * rho)
     fill = min(fill, model.capacity * rho)
@@ -196,7 +207,7 @@ def adapt_motion(motion: Motion, model: BottleModel, fill: float, amount: float,
         slowest = _slowing(shifted.time, tilt, flowing)
         for factor in sorted({max(f, slowest) for f in _STRETCHES}):
             candidate = stretch_flow(shifted, flowing, factor)
-            poured, spilled = _poured(model, candidate, fill, glass, amount)
+            poured, spilled = _poured(models, candidate, fill, glass, amount)
             if spilled > max_spill:
                 break                           # stretching further spills more
             if best is None or poured > best.expected:

@@ -28,7 +28,7 @@ from .analysis import rank_by_amounts
 from .errors import PlanningError, RequestRefused
 from .evaluation import mouth_path
 from .geometry import Array
-from .liquid import GRAVITY, BottleModel, GlassGeometry, simulate_pour
+from .liquid import GRAVITY, BottleModel, GlassGeometry, jet_variants, simulate_pour
 from .motion import Motion
 from .planning import Pourer, PourParameters, PourPlan
 
@@ -44,8 +44,6 @@ TRANSPORT_TOLERANCE = (math.radians(20.0), math.radians(60.0))
 WEIGH_TIME = 2.0
 #: kg: a plan the model sees spilling more than this before the amount is in is not taken
 MAX_PLANNED_SPILL = 1e-4
-#: how far the stream's speed at the lip may be from the model's, for the same flow
-JET_SPREAD = 0.3
 
 
 @dataclass(frozen=True)
@@ -168,11 +166,11 @@ def mouths_in_base(pourer: Pourer, q: Array) -> Array:
 
 def planned_spill(pourer: Pourer, plan: PourPlan, model: BottleModel, fill: float,
                   amount: float, step: float = 0.02) -> float:
-    """What the model spills (kg) along the planned trajectory from ``fill`` kg until the
-    cell's glass (at the pourer's glass pose) holds ``amount`` kg. The
-    adaptation checks the recorded poses at the person's pace; the arm follows them slower
-    and a few centimetres off (the planner's tolerance), and a stream that landed in the
-    glass can then fall short of it."""
+    """The most the model's :func:`~tams_pour.core.liquid.jet_variants` spill (kg) along
+    the planned trajectory from ``fill`` kg until the cell's glass (at the pourer's glass
+    pose) holds ``amount`` kg. The adaptation checks the recorded poses at the person's pace;
+    the arm follows them slower and a few centimetres off (the planner's tolerance), and a
+    stream that landed in the glass can then fall short of it."""
     traj = plan.trajectory
     every = max(1, int(round(step / max(float(traj.t[1] - traj.t[0]), 1e-9))))
     index = np.union1d(np.arange(0, len(traj.t), every), [len(traj.t) - 1])
@@ -180,21 +178,7 @@ def planned_spill(pourer: Pourer, plan: PourPlan, model: BottleModel, fill: floa
     placed = GlassGeometry.of(pourer.base2glass, pourer.cell.glass)
     return max(simulate_pour(variant, traj.t[index], mouths, fill, placed,
                              substep=step).spilled_before(amount)
-               for variant in _jet_variants(model))
-
-
-def _jet_variants(model: BottleModel) -> list[BottleModel]:
-    """``model`` with the stream leaving :data:`JET_SPREAD` slower and faster for the same
-    flow. The scale tells the flow (the discharge coefficient times the viscosity factor), not
-    how fast the stream leaves the lip (the flow over the discharge coefficient), which sets
-    where it lands: a viscosity factor ``JET_SPREAD`` off moves the speed as much."""
-    variants = []
-    for speed in (1.0 - JET_SPREAD, 1.0 + JET_SPREAD):
-        liquid = replace(model.liquid,
-                         discharge_coefficient=model.liquid.discharge_coefficient / speed,
-                         viscosity_factor=model.liquid.viscosity_factor * speed)
-        variants.append(model.with_liquid(liquid))
-    return variants
+               for variant in jet_variants(model))
 
 
 def _as_recorded(motion: Motion) -> Adaptation:

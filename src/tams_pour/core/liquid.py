@@ -75,9 +75,14 @@ from .cell import Bottle, GlassConfig, Liquid
 from .geometry import Array
 
 __all__ = ['LiquidParameters', 'GlassGeometry', 'BottleModel', 'PourResult', 'simulate_pour',
-           'GRAVITY']
+           'GRAVITY', 'JET_SPREAD', 'jet_variants']
 
 GRAVITY = 9.81
+#: how far the stream's speed at the lip may be from the model's for the same flow: the scale
+#: tells a tuner the flow (the discharge coefficient times the viscosity factor), not how fast
+#: the stream leaves the lip (the flow over the discharge coefficient), which sets where it
+#: lands; a viscosity factor this far off moves the speed as much
+JET_SPREAD = 0.3
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(24)
 
 
@@ -303,12 +308,16 @@ class PourState:
     """Integrates a pour step by step (used by the simulated person, who reacts to it)."""
 
     def __init__(self, model: BottleModel, glass: GlassGeometry, liquid_mass: float,
-                 glass_mass: float = 0.0) -> None:
+                 glass_mass: float = 0.0, jet_speeds: tuple[float, ...] = ()) -> None:
         self.model = model
         self.glass = glass
         self.bottle = float(liquid_mass)
         self.in_glass = float(glass_mass)
         self.spilled = 0.0
+        # what a stream leaving the lip this many times as fast would have spilled (kg) of
+        # the same outflow: the landing only, a cheap check of :func:`jet_variants`' kind
+        self.jet_speeds = tuple(jet_speeds)
+        self.jet_spilled = [0.0] * len(self.jet_speeds)
         self.last_flow = (0.0, 0.0, False)        # (Q m^3/s, wetted m^2, air-limited)
         self._glass2world = glass.glass2world
 
@@ -322,6 +331,7 @@ class PourState:
         h = dt / n
         total, glug = 0.0, False
         self.last_flow = (0.0, 0.0, False)
+        origin: tuple[Array, Array] | None = None     # the pose holds over the step
         for _ in range(n):
             volume = self.bottle / rho
             q, wetted, air_limited = model.outflow(theta, volume)
@@ -331,9 +341,13 @@ class PourState:
             if dv <= 0:
                 break
             dm = min(dv * rho, self.bottle)
-            share = self._glass_share(world2mouth, theta, q, wetted, air_limited)
+            if origin is None:
+                origin = self._jet_origin(world2mouth)
             room = max(self.glass.capacity * rho - self.in_glass, 0.0)
-            into = min(dm * share, room)
+            into = min(dm * self._glass_share(origin, q, wetted, air_limited), room)
+            for i, speed in enumerate(self.jet_speeds):
+                other = self._glass_share(origin, q, wetted, air_limited, speed)
+                self.jet_spilled[i] += dm - min(dm * other, room)
             self.last_flow = (q, wetted, air_limited)
             self.bottle -= dm
             self.in_glass += into
@@ -342,10 +356,16 @@ class PourState:
             glug |= air_limited
         return total / dt, glug
 
-    def stream(self, world2mouth: Array, q: float, wetted: float,
-               air_limited: bool) -> tuple[Array, float, bool]:
-        """Where the stream meets the rim plane: (x, y) in the glass frame (m), its radius (m),
-        and whether it leaves the lip below the rim (then (x, y) is the lip itself)."""
+    def stream(self, world2mouth: Array, q: float, wetted: float, air_limited: bool,
+               speed_factor: float = 1.0) -> tuple[Array, float, bool]:
+        """Where the stream (leaving the lip ``speed_factor`` times as fast as the model says)
+        meets the rim plane: (x, y) in the glass frame (m), its radius (m), and whether it
+        leaves the lip below the rim (then (x, y) is the lip itself)."""
+        return self._landing(self._jet_origin(world2mouth), q, wetted, air_limited,
+                             speed_factor)
+
+    def _jet_origin(self, world2mouth: Array) -> tuple[Array, Array]:
+        """Where the stream starts (3,) and its direction (3,), in the glass frame."""
         model = self.model
         axis = world2mouth[:3, 2]
         down = np.array([0.0, 0.0, -1.0])
@@ -355,10 +375,14 @@ class PourState:
         lip = world2mouth[:3, 3] + axis * model.lip_offset + lateral * model.mouth_radius
         # start from the centroid of the wetted part, about halfway between lip and centre
         start = lip - lateral * model.mouth_radius * 0.5
-        speed = q / max(model.liquid.discharge_coefficient * wetted, 1e-9)
         g2w = self._glass2world
-        p = g2w[:3, :3] @ start + g2w[:3, 3]                       # in the glass frame
-        v = g2w[:3, :3] @ (axis * speed)
+        return g2w[:3, :3] @ start + g2w[:3, 3], g2w[:3, :3] @ axis
+
+    def _landing(self, origin: tuple[Array, Array], q: float, wetted: float,
+                 air_limited: bool, speed_factor: float = 1.0) -> tuple[Array, float, bool]:
+        p, direction = origin
+        speed = speed_factor * q / max(self.model.liquid.discharge_coefficient * wetted, 1e-9)
+        v = direction * speed
         rim = self.glass.height
         if p[2] <= rim:
             return p[:2], 0.0, True
@@ -368,14 +392,27 @@ class PourState:
         width = math.sqrt(q / max(speed_rim, 1e-6) / math.pi) * (2.0 if air_limited else 1.0)
         return p[:2] + v[:2] * t, float(width), False
 
-    def _glass_share(self, world2mouth: Array, theta: float, q: float, wetted: float,
-                     air_limited: bool) -> float:
-        landing, width, below_rim = self.stream(world2mouth, q, wetted, air_limited)
+    def _glass_share(self, origin: tuple[Array, Array], q: float, wetted: float,
+                     air_limited: bool, speed_factor: float = 1.0) -> float:
+        landing, width, below_rim = self._landing(origin, q, wetted, air_limited,
+                                                  speed_factor)
         d = math.hypot(float(landing[0]), float(landing[1]))
         R = self.glass.inner_radius
         if below_rim:
             return 1.0 if d < R else 0.0
         return min(max((R - d + width) / (2 * width), 0.0), 1.0)
+
+
+def jet_variants(model: BottleModel) -> list[BottleModel]:
+    """``model`` with the stream leaving the lip :data:`JET_SPREAD` slower and faster for the
+    same flow."""
+    variants = []
+    for speed in (1.0 - JET_SPREAD, 1.0 + JET_SPREAD):
+        liquid = dataclasses.replace(
+            model.liquid, discharge_coefficient=model.liquid.discharge_coefficient / speed,
+            viscosity_factor=model.liquid.viscosity_factor * speed)
+        variants.append(model.with_liquid(liquid))
+    return variants
 
 
 def simulate_pour(model: BottleModel, t: ArrayLike, world2mouth: ArrayLike,

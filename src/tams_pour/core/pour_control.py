@@ -51,7 +51,7 @@ from .cell import Bottle, Liquid
 from .errors import ConfigError
 from .files import write_text_atomic
 from .geometry import Array
-from .liquid import GlassGeometry, LiquidParameters, PourState
+from .liquid import JET_SPREAD, GlassGeometry, LiquidParameters, PourState
 from .liquid_plant import LiquidPlant, PlantParameters
 from .sensors import ScaleParameters
 
@@ -97,6 +97,9 @@ class ControlParameters:
             raise ValueError(f'control parameters out of range: {self}')
 
 
+#: a cut's spill is checked with the stream 30 % slower and faster too (the scale tells the
+#: flow, not the jet's speed), by the landing only: three whole trials would not fit a cycle
+_JET_SPEEDS = (1.0 - JET_SPREAD, 1.0 + JET_SPREAD)
 _FROM_TABLE = ('density', 'viscosity_factor')       # the liquid table's, not the controller's
 
 
@@ -200,7 +203,8 @@ class Prediction:
     rate: float                      # kg/s landing, the shadow's times k
     reach: float | None              # s from now, when a cut reaches the target (0:
                                      # already; None: not before the next cycle)
-    spill: float = 0.0               # what the return would spill, by the model
+    spill: float = 0.0               # what the return would spill, by the model with the
+                                     # stream leaving the lip as fast or 30 % off
 
     @property
     def stop(self) -> bool:
@@ -310,7 +314,7 @@ class PourController:
         """
         p, k = self.p, self.observer.k
         trial = PourState(self.shadow.model, self.shadow.glass, self.shadow.state.bottle,
-                          self.shadow.state.in_glass)
+                          self.shadow.state.in_glass, _JET_SPEEDS)
         before = trial.in_glass
         h = p.prediction_step
         times = np.arange(0.0, ahead_duration, h)
@@ -322,7 +326,7 @@ class PourController:
                     trial.model.liquid.density):
                 break                          # upright enough for what is left: no more flow
         to_come = k * (trial.in_glass - before)
-        spill = k * trial.spilled
+        spill = k * max(trial.spilled, *trial.jet_spilled)
         in_flight = k * self.shadow.in_flight
         rate = k * self.shadow.rate
         final = self.observer.landed + in_flight + to_come + p.offset
