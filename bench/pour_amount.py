@@ -1,12 +1,16 @@
 """Requested amounts on the in-process cell: closed loop against open loop (table 7.2 style).
 
     ./env.sh python3 bench/pour_amount.py [--count 12] [--seed 1] [--spread 0.3]
+    ./env.sh python3 bench/pour_amount.py --count 30 --draw-plant 0.3 --plant-seed 3 \
+        --control TUNED.yaml --no-open-loop         # the +-30 % table of the README, in-process
 
 Draws ``--count`` requests (20-150 g, fills 200-700 g, the four types in turn) and pours each
 on the in-process cell (:mod:`tams_pour.core.pour_simulation`), closed loop and replayed open
 loop (the thesis' behaviour), measured on the settled glass scale. With ``--spread S`` the
 plant's discharge and glugging coefficients, viscosity factor, bottle empty mass and scale lag
-are each drawn S away from the controller's values (seeded). Prints one row per request and
+are each drawn S away from the controller's values (seeded), for each request; with
+``--draw-plant S`` one plant is drawn for all, the one ``pour_amount_batch --draw-plant S
+--seed N`` gives the simulated cell (``--plant-seed N``). Prints one row per request and
 the median and largest |error| and spill of each column. The acceptance table runs through
 the ROS interfaces; this one runs without a master in a few minutes.
 """
@@ -51,6 +55,9 @@ def main() -> None:
     parser.add_argument('--spread', type=float, default=0.0)
     parser.add_argument('--control', default=os.path.join(ROOT, 'config', 'pouring.yaml'),
                         help="the controller's parameters (tune_pouring's file)")
+    parser.add_argument('--draw-plant', type=float, default=None, metavar='S',
+                        help='one plant S away for all requests, seeded by --plant-seed')
+    parser.add_argument('--plant-seed', type=int, default=3)
     parser.add_argument('--no-open-loop', action='store_true')
     args = parser.parse_args()
     cell, pourer, motions = in_process_cell(args.trajectories)
@@ -63,7 +70,10 @@ def main() -> None:
     for k in range(args.count):
         amount, fill, kind = rng.uniform(0.02, 0.15), rng.uniform(0.2, 0.7), TYPES[k % 4]
         plant = PlantParameters.nominal(cell, seed=k)
-        if args.spread:
+        if args.draw_plant is not None:
+            plant = drawn_parameters(plant, cell.bottle, args.draw_plant,
+                                     np.random.default_rng(args.plant_seed))
+        elif args.spread:
             plant = drawn_parameters(plant, cell.bottle, args.spread, rng)
         cells = []
         for open_loop in (False,) if args.no_open_loop else (False, True):
