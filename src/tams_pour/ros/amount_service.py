@@ -413,11 +413,15 @@ class AmountService:
         self.pour.arm.send(joint_trajectory, t0 + cut.start, checked=True)
         loop.commit(cut)
         p = cut.prediction
+        # the cycles before, for a cut that overshoots (a late cycle, or k moving)
+        before = '' if p is None else '; '.join(
+            f'{h.final * 1000:.1f} g k {h.k:.2f} at {(h.time - p.time) * 1000:+.0f} ms'
+            for h in loop.controller.history[-4:-1])
         rospy.loginfo('/pourAmount: cut sent for %.3f s, %.3f s ahead of its start%s',
                       cut.start, ahead, '' if p is None else
                       f' (predicted {p.final * 1000:.1f} g: landed {p.landed * 1000:.1f}, in '
                       f'flight {p.in_flight * 1000:.1f}, to come {p.to_come * 1000:.1f}, '
-                      f'k {p.k:.2f}, {p.reach * 1000:.0f} ms on)')
+                      f'k {p.k:.2f}, {p.reach * 1000:.0f} ms on; before: {before})')
         return True
 
     def _upright(self, loop: PourLoop, q_now: Array, t: float, world2mouth) -> str:
