@@ -25,6 +25,7 @@ __all__ = [
     'transform_from_pq', 'pq_from_transform', 'invert_transform', 'matrix_from_quaternion',
     'quaternion_from_matrix', 'quaternion_from_rpy', 'rpy_from_quaternion', 'rpy_from_matrix',
     'matrix_from_rpy', 'rotation_about_axis', 'rotation_z', 'rotate_about_z', 'tilt_angle',
+    'pose_tilt',
     'quaternion_multiply', 'quaternion_conjugate', 'align_quaternion_signs',
     'matrix_from_rotation_vector', 'rotation_vector_from_matrix',
 ]
@@ -264,6 +265,12 @@ def tilt_angle(q: ArrayLike) -> Array:
     unit = unit / np.linalg.norm(unit, axis=-1, keepdims=True)
     axis_z = 1 - 2 * (unit[..., 0] ** 2 + unit[..., 1] ** 2)      # R[2, 2]
     return np.arccos(np.clip(axis_z, -1.0, 1.0))
+
+
+def pose_tilt(poses: ArrayLike) -> Array:
+    """Tilt (...,) in rad of poses (..., 4, 4): the angle between their local +z and the
+    vertical of their frame (:func:`tilt_angle` of a transform)."""
+    return np.arccos(np.clip(np.asarray(poses, dtype=float)[..., 2, 2], -1.0, 1.0))
 
 
 def quaternion_multiply(q1: ArrayLike, q2: ArrayLike) -> Array:

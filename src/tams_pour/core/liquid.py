@@ -72,10 +72,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .cell import Bottle, GlassConfig, Liquid
-from .geometry import Array
+from .geometry import Array, pose_tilt
 
 __all__ = ['LiquidParameters', 'GlassGeometry', 'BottleModel', 'PourResult', 'simulate_pour',
-           'GRAVITY', 'JET_SPREAD', 'jet_variants']
+           'GRAVITY', 'JET_SPREAD', 'JET_SPEEDS', 'jet_variants']
 
 GRAVITY = 9.81
 #: how far the stream's speed at the lip may be from the model's for the same flow: the scale
@@ -83,6 +83,7 @@ GRAVITY = 9.81
 #: the stream leaves the lip (the flow over the discharge coefficient), which sets where it
 #: lands; a viscosity factor this far off moves the speed as much
 JET_SPREAD = 0.3
+JET_SPEEDS = (1.0 - JET_SPREAD, 1.0 + JET_SPREAD)     # times the model's
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(24)
 
 
@@ -407,7 +408,7 @@ def jet_variants(model: BottleModel) -> list[BottleModel]:
     """``model`` with the stream leaving the lip :data:`JET_SPREAD` slower and faster for the
     same flow."""
     variants = []
-    for speed in (1.0 - JET_SPREAD, 1.0 + JET_SPREAD):
+    for speed in JET_SPEEDS:
         liquid = dataclasses.replace(
             model.liquid, discharge_coefficient=model.liquid.discharge_coefficient / speed,
             viscosity_factor=model.liquid.viscosity_factor * speed)
@@ -442,5 +443,5 @@ def simulate_pour(model: BottleModel, t: ArrayLike, world2mouth: ArrayLike,
         out['rate'][i] = rate
         out['bottle'][i], out['glass'][i], out['spilled'][i] = (state.bottle, state.in_glass,
                                                                 state.spilled)
-    tilt = np.arccos(np.clip(poses[:, 2, 2], -1.0, 1.0))
+    tilt = pose_tilt(poses)
     return PourResult(t, out['bottle'], out['glass'], out['spilled'], out['rate'], tilt, glug)

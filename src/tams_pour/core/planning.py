@@ -38,7 +38,7 @@ from .cartesian import CartesianPath, Stop
 from .cell import ArmLimits, Cell, cell_tree
 from .collision import CollisionModel
 from .errors import PlanningError
-from .geometry import Array, Mask, invert_transform
+from .geometry import Array, Mask, invert_transform, pose_tilt
 from .gripper_simulation import grasp_transform
 from .joint_trajectory import check_limits, spline_through
 from .kinematics import UR5Kinematics
@@ -675,7 +675,7 @@ class Pourer:
     def _tilts(self, q: Array) -> Array:
         """Angles (m,) in rad of the bottle axis (tool z) from the table vertical, states q
         (m, 6)."""
-        return np.arccos(np.clip(self._table2tool(q)[:, 2, 2], -1, 1))
+        return pose_tilt(self._table2tool(q))
 
 
 def _tolerance(params: PourParameters, tilts: Array) -> float:

@@ -50,8 +50,8 @@ import yaml
 from .cell import Bottle, Liquid
 from .errors import ConfigError
 from .files import write_text_atomic
-from .geometry import Array
-from .liquid import JET_SPREAD, GlassGeometry, LiquidParameters, PourState
+from .geometry import Array, pose_tilt
+from .liquid import JET_SPEEDS, GlassGeometry, LiquidParameters, PourState
 from .liquid_plant import LiquidPlant, PlantParameters
 from .sensors import ScaleParameters
 
@@ -97,9 +97,6 @@ class ControlParameters:
             raise ValueError(f'control parameters out of range: {self}')
 
 
-#: a cut's spill is checked with the stream 30 % slower and faster too (the scale tells the
-#: flow, not the jet's speed), by the landing only: three whole trials would not fit a cycle
-_JET_SPEEDS = (1.0 - JET_SPREAD, 1.0 + JET_SPREAD)
 _FROM_TABLE = ('density', 'viscosity_factor')       # the liquid table's, not the controller's
 
 
@@ -314,7 +311,7 @@ class PourController:
         """
         p, k = self.p, self.observer.k
         trial = PourState(self.shadow.model, self.shadow.glass, self.shadow.state.bottle,
-                          self.shadow.state.in_glass, _JET_SPEEDS)
+                          self.shadow.state.in_glass, JET_SPEEDS)
         before = trial.in_glass
         h = p.prediction_step
         times = np.arange(0.0, ahead_duration, h)
@@ -322,10 +319,12 @@ class PourController:
             trial.step(pose, min(h, ahead_duration - s), substep=h)
         for pose in returning:
             rate, _ = trial.step(pose, return_dt, substep=return_dt)
-            if rate <= 0 and trial.model.hold_volume(_tilt(pose)) > trial.bottle / (
+            if rate <= 0 and trial.model.hold_volume(float(pose_tilt(pose))) > trial.bottle / (
                     trial.model.liquid.density):
                 break                          # upright enough for what is left: no more flow
         to_come = k * (trial.in_glass - before)
+        # the stream 30 % slower and faster too (the scale tells the flow, not the jet's
+        # speed), by where it lands only: three whole trials would not fit a cycle
         spill = k * max(trial.spilled, *trial.jet_spilled)
         in_flight = k * self.shadow.in_flight
         rate = k * self.shadow.rate
@@ -349,7 +348,4 @@ class PourController:
             self.history.append(prediction)
         return prediction
 
-
-def _tilt(pose: Array) -> float:
-    return float(np.arccos(np.clip(pose[2, 2], -1.0, 1.0)))
 

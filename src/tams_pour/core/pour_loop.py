@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cell import ArmLimits
-from .geometry import Array
+from .geometry import Array, pose_tilt
 from .joint_trajectory import Spline, spline_through
 from .pour_control import PourController, Prediction
 from .timing import TimedPath, concatenate, move_to
@@ -95,7 +95,7 @@ class PourLoop:
         # the planned states and their tilts, every 40 ms, for the way back
         every = max(1, int(round(0.04 / max(trajectory.t[1] - trajectory.t[0], 1e-9))))
         self._plan_t, self._plan_q = trajectory.t[::every], trajectory.q[::every]
-        self._plan_tilt = np.arccos(np.clip(world2mouth(self._plan_q)[:, 2, 2], -1.0, 1.0))
+        self._plan_tilt = pose_tilt(world2mouth(self._plan_q))
         self.cut: Cut | None = None
         self._fed: float | None = None          # the time the controller was fed up to
         self.refused = 0                     # cuts not sent because they would collide

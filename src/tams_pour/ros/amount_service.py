@@ -43,7 +43,7 @@ from ..core.amount_pour import (
 )
 from ..core.errors import PlanningError, RequestRefused
 from ..core.evaluation import executed_limits, mouth_path
-from ..core.geometry import Array
+from ..core.geometry import Array, pose_tilt
 from ..core.liquid import BottleModel, GlassGeometry
 from ..core.motion import Motion
 from ..core.pour_control import PourController
@@ -428,7 +428,7 @@ class AmountService:
         """After a failed execution, the arm braked to ``q_now`` (6,) at ``t`` s of the sent
         trajectory: bring a tilted bottle upright the way a cut does, from rest (a bottle
         left tilted goes on pouring). Returns what happened ('' when it was upright)."""
-        tilt = math.degrees(math.acos(min(max(float(world2mouth(q_now)[0][2, 2]), -1.0), 1.0)))
+        tilt = math.degrees(float(pose_tilt(world2mouth(q_now)[0])))
         if tilt < math.degrees(loop.controller.onset()) - 10.0:
             return ''
         still = np.zeros(6)
