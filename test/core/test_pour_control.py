@@ -76,3 +76,26 @@ def test_the_cut_is_timed_by_the_last_cycles_real_duration(cell):
     controller.history.pop()
     again = controller.predict(ahead, 0.0, upright, 0.02)
     assert again.reach == pytest.approx(0.4 * 0.05, rel=1e-6)
+
+
+def test_the_tuned_flow_prior_holds_through_the_approach_until_liquid_lands():
+    """Seconds of approach with nothing landing tell the filter nothing of k: its spread at
+    the onset is still the tuned one, and the first grams, read to the scale's 0.1 g, do not
+    swing k (a drift over the approach widened it 2.4-fold, and k then swung by 10 %)."""
+    params = ControlParameters(scale_lag=0.2, flow_spread=0.05)
+    scale = KitchenScale(ScaleParameters(lag=0.2, noise=0.0), load=0.0, seed=2)
+    observer = GlassObserver(params)
+    dt, landed, worst = 0.02, 0.0, 0.0
+    for k in range(300):                         # 5 s still, then the flow swells over 1 s
+        rate = 0.0 if k < 250 else 0.01 * (k - 250) / 50          # kg/s, the model's = true
+        landed += rate * dt
+        scale.advance(landed, dt)
+        observer.predict(rate * dt, dt)
+        if k % 5 == 4:
+            observer.correct(scale.reading())
+        if k == 249:
+            assert math.sqrt(observer.P[2, 2]) == pytest.approx(0.05, rel=0.01)
+        if landed > 5e-4:                       # from half a gram on
+            worst = max(worst, abs(observer.k - 1.0))
+    assert landed > 2e-3
+    assert worst < 0.04

@@ -72,7 +72,7 @@ class ControlParameters:
     reading_jitter: float = 0.005
     tare_spread: float = 5e-5               # kg, error of the tare (its mean reading)
     flow_spread: float = 0.3                # prior spread of the flow factor k
-    flow_drift: float = 0.05                # 1/sqrt(s), random walk of k
+    flow_drift: float = 0.05                # 1/sqrt(s), random walk of k while liquid lands
     k_min: float = 0.3
     k_max: float = 3.0
     latency: float = 0.3                    # s from a decision to the arm's new motion
@@ -172,7 +172,11 @@ class GlassObserver:
                       [alpha, 1.0 - alpha, alpha * landed_model, 0.0],
                       [0.0, 0.0, 1.0, 0.0],
                       [0.0, 0.0, 0.0, 1.0]])
-        Q = np.diag([(0.05 * landed_model) ** 2 + 1e-12, 1e-12, p.flow_drift ** 2 * dt, 0.0])
+        # k drifts only while liquid lands: before the flow the scale says nothing of k, and a
+        # drift over the approach (seconds) would widen the tuned prior threefold by the
+        # onset, where a tenth of a gram then swings k by 10 %
+        drift = p.flow_drift ** 2 * dt if landed_model > 0 else 0.0
+        Q = np.diag([(0.05 * landed_model) ** 2 + 1e-12, 1e-12, drift, 0.0])
         self.P = F @ self.P @ F.T + Q
 
     def correct(self, reading: float) -> None:

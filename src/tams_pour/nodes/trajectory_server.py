@@ -23,7 +23,9 @@ trajectories (bag path), marker_topic (``/tams_pour/markers``), color_map
 markers of the recordings' lab); action_ns (the arm's
 FollowJointTrajectory), gripper_service (``/gripper/control``), pouring_config (the
 controller's YAML, ``config/pouring.yaml``), scale_topic (``/glass_scale/weight``),
-wrench_topic (``/ft_sensor/wrench``), glass_pose_frame (frame of
+wrench_topic (``/ft_sensor/wrench``), pour_records (a folder: each ``/pourAmount`` pour's
+scale readings, the controller's cycles and the executed joint states as ``.npz``, for the
+analysis of a pour that missed; '' off), glass_pose_frame (frame of
 PourHumanly's glassPose, ``table_top``), planner/<name> (PourParameters: kernels, angle_step,
 max_distance, min_tilt, min_plan_completion, point_skip, eef_step ...), cell_config,
 bottles_config.

@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import collections
 import math
+import os
 import threading
+import time
 import traceback
 from dataclasses import dataclass
 
@@ -43,6 +45,7 @@ from ..core.amount_pour import (
 )
 from ..core.errors import PlanningError, RequestRefused
 from ..core.evaluation import executed_limits, mouth_path
+from ..core.files import atomic_path
 from ..core.geometry import Array, pose_tilt
 from ..core.liquid import BottleModel, GlassGeometry
 from ..core.motion import Motion
@@ -303,6 +306,7 @@ class AmountService:
                         lambda q: pour.pourer.collision.first_collisions([q])[0] < 0)
         outcome = _Outcome(False, '', motion=motion_id, fill=fill)
         pour.arm.start_recording()
+        fed: list[tuple[float, float]] = []        # (s after t0, kg) the readings the loop got
         t0 = rospy.get_time() + START_DELAY
         try:
             whole = plan.trajectory.joint_trajectory()
@@ -310,7 +314,7 @@ class AmountService:
             t0 = rospy.get_time() + START_DELAY
             pour.arm.send(whole, t0, checked=True)
             canceled_in = self._execute(gh, loop, plan, t0, q_home, prepared.params,
-                                        request.open_loop)
+                                        request.open_loop, fed)
         except (TrajectoryRefused, ExecutionError, PlanningError) as err:
             pour.arm.cancel_all()               # whatever runs: brake within the limits
             q_now = pour.arm.wait_at_rest()
@@ -326,6 +330,7 @@ class AmountService:
             outcome.poured = self.read_scale() - tare
         except RequestRefused as err:
             outcome.reason = f'poured, but not weighed: {err}'
+            self._record(request, fill, tare, loop, fed, np.asarray(t) - t0, q, outcome)
             return outcome
         try:
             outcome.spilled = max((fill - self.weigh_bottle()) - outcome.poured, 0.0)
@@ -346,12 +351,13 @@ class AmountService:
             outcome.reason = f'short: the motion ended before the target was reached; {text}'
         else:
             outcome.success, outcome.reason = True, text
+        self._record(request, fill, tare, loop, fed, np.asarray(t) - t0, q, outcome)
         return outcome
 
     def _execute(self, gh, loop: PourLoop, plan, t0: float, q_home: Array, params,
-                 open_loop: bool) -> str:
+                 open_loop: bool, fed: list) -> str:
         """Run the sent trajectory with the loop until the arm is back; returns the phase a
-        cancel came in ('' without one)."""
+        cancel came in ('' without one). The scale readings the loop gets go to ``fed``."""
         pour = self.pour
         pour_start, pour_end = loop.pour_window
         period = loop.controller.p.cycle
@@ -378,6 +384,8 @@ class AmountService:
                 last_reading = readings[-1][0] + 1e-6
             if not open_loop:
                 stamp, reading = readings[-1] if readings else (t0, None)
+                if reading is not None:
+                    fed.append((stamp - t0, reading))
                 cut = loop.cycle(t, reading, stamp - t0)
                 if cut is not None:
                     self._send_cut(loop, cut, t0)
@@ -398,6 +406,34 @@ class AmountService:
             raise ExecutionError(f'the arm reported {result.state_name} ({result.error_code}): '
                                  f'{result.error_string}')
         return canceled_in
+
+    def _record(self, request: AmountRequest, fill: float, tare: float, loop: PourLoop,
+                fed: list, t: Array, q: Array, outcome: _Outcome) -> None:
+        """Write the pour's record to ``~pour_records`` (if set): what a pour that missed
+        needs for its analysis. Times in s of the sent trajectory, masses kg, q rad."""
+        folder = self.config.pour_records
+        if not folder:
+            return
+        h = loop.controller.history
+        cut = loop.cut
+        name = (f'pour_{time.strftime("%Y%m%d_%H%M%S")}_{request.amount * 1000:.0f}g_'
+                f'{request.kind}.npz')
+        try:
+            os.makedirs(folder, exist_ok=True)
+            with atomic_path(os.path.join(folder, name)) as tmp, open(tmp, 'wb') as f:
+                np.savez(f, amount=request.amount, kind=request.kind, fill=fill, tare=tare,
+                         poured=outcome.poured, reason=outcome.reason,
+                         cut_start=cut.start if cut else math.nan,
+                         readings=np.array(fed, dtype=float).reshape(-1, 2),
+                         cycles=np.array([(p.time, p.landed, p.in_flight, p.to_come,
+                                           p.final, p.k) for p in h],
+                                         dtype=float).reshape(-1, 6),
+                         cycle_columns='time landed in_flight to_come final k',
+                         t=np.asarray(t, dtype=float), q=np.asarray(q, dtype=float),
+                         pour_window=np.array(loop.pour_window, dtype=float))
+        except OSError as err:
+            rospy.logwarn('/pourAmount: the pour record %s was not written: %s',
+                          os.path.join(folder, name), err)
 
     def _send_cut(self, loop: PourLoop, cut, t0: float) -> bool:
         """Send the cut if it can still reach the arm before its start (and commit it);

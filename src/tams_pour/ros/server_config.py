@@ -46,6 +46,7 @@ class ServerConfig:
     control: ControlParameters = ControlParameters()
     scale_topic: str = '/glass_scale/weight'
     wrench_topic: str = '/ft_sensor/wrench'
+    pour_records: str = ''                     # folder for a record of each /pourAmount ('' off)
 
 
 def read_planner() -> PourParameters:
@@ -106,7 +107,8 @@ def read_server_config(liquid: Liquid | None = None) -> ServerConfig:
             planner=read_planner(), safety=read_safety(),
             pouring_config=param('pouring_config', config_path('pouring.yaml')),
             scale_topic=param('scale_topic', d.scale_topic),
-            wrench_topic=param('wrench_topic', d.wrench_topic))
+            wrench_topic=param('wrench_topic', d.wrench_topic),
+            pour_records=param('pour_records', d.pour_records))
         config = replace(config, control=load_control_parameters(config.pouring_config,
                                                                   liquid))
     except ValueError as err:
