@@ -19,6 +19,9 @@ scale:
   noise: 0.0003
   settle_time: 0.35        # bounce after putting the bottle down
 motion_capture_noise: 0.00005
+# The markers' case on the bottle: where the mocap rigid body's origin is. The mouth in the
+# body frame (what `calibrate mouth` measures; only the live lab, simulate_lab --live, uses it).
+body_to_mouth: {xyz: [0.012, -0.008, 0.142], rpy: [0.04, -0.03, 0.6]}
 
 fill: [0.62, 0.70]         # liquid mass after a refill, kg
 empty_below: 0.012         # a bottle with less than this is refilled

@@ -1,5 +1,7 @@
 """Recording helpers: configurations from bag paths and from the thesis' flags (table 5.1),
-and the motion summary's JSON round trip."""
+the motion summary's JSON round trip, and where the next recording goes (listing 5.1)."""
+import pytest
+
 from tams_pour.core.recording import (CONFIGURATIONS, MotionSummary, configuration_from_flags,
                                       configuration_from_path)
 
@@ -27,3 +29,24 @@ def test_summary_json_round_trip_keeps_the_extra_keys():
     d = s.to_json()
     assert d['max_tilt_deg'] == 101.5 and d['poured_amount'] == 55.0
     assert MotionSummary.from_json(d) == s
+
+
+def test_the_next_bag_counts_up_and_a_recording_cut_off_keeps_its_number(tmp_path):
+    from tams_pour.core.recording import next_bag_path
+    assert next_bag_path(str(tmp_path), 3, 'anna') == str(tmp_path / '3' / 'anna' / '1.bag')
+    folder = tmp_path / '3' / 'anna'
+    folder.mkdir(parents=True)
+    (folder / '1.bag').write_bytes(b'')
+    (folder / '2.bag.active').write_bytes(b'')          # rosbag was killed while recording
+    (folder / 'notes.txt').write_text('')
+    assert next_bag_path(str(tmp_path), 3, 'anna') == str(folder / '3.bag')
+
+
+@pytest.mark.parametrize('configuration, person, reason', [
+    (10, 'anna', 'not in thesis table 5.1'), (0, 'anna', 'not in thesis table 5.1'),
+    (3, '', 'a name of letters'), (3, '../etc', 'a name of letters')])
+def test_a_bag_outside_table_5_1_or_the_recordings_folder_is_refused(tmp_path, configuration,
+                                                                       person, reason):
+    from tams_pour.core.recording import next_bag_path
+    with pytest.raises(ValueError, match=reason):
+        next_bag_path(str(tmp_path), configuration, person)

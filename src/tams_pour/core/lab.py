@@ -67,6 +67,7 @@ class Lab:
     scale: ScaleModel
     scale_in_glass: tuple[float, float, float]   # m, the weighing plate in the glass frame
     motion_capture_noise: float         # m
+    body2mouth: Array                   # (4, 4) the mouth on the mocap rigid body (true)
     fill: tuple[float, float]           # kg of liquid after a refill
     empty_below: float                  # kg: a bottle with less is refilled
     rest: tuple[float, float]           # s on the scale between pours
@@ -116,6 +117,8 @@ def load_lab(path: str | None = None, cell: Cell | None = None) -> Lab:
                                    float(raw['scale_in_glass'][1]),
                                    float(raw['scale_in_glass'][2])),
                    motion_capture_noise=float(raw['motion_capture_noise']),
+                   body2mouth=transform_from_xyz_rpy(raw['body_to_mouth']['xyz'],
+                                                     raw['body_to_mouth']['rpy']),
                    fill=(float(raw['fill'][0]), float(raw['fill'][1])),
                    empty_below=float(raw['empty_below']),
                    rest=(float(raw['rest'][0]), float(raw['rest'][1])),

@@ -97,6 +97,7 @@ class PourLoop:
         self._plan_t, self._plan_q = trajectory.t[::every], trajectory.q[::every]
         self._plan_tilt = pose_tilt(world2mouth(self._plan_q))
         self.cut: Cut | None = None
+        self._before_cut = self.spline
         self._fed: float | None = None          # the time the controller was fed up to
         self.refused = 0                     # cuts not sent because they would collide
 
@@ -193,10 +194,20 @@ class PourLoop:
         return Cut(begin, cut, prediction)
 
     def commit(self, cut: Cut) -> None:
-        """The cut was sent and accepted: it is the commanded motion from now on (a cut that
-        could not be sent in time is not committed, and the next cycle decides again)."""
+        """The cut was sent: it is the commanded motion from now on (a cut that could not be
+        sent in time is not committed, and the next cycle decides again)."""
+        self._before_cut = self.spline
         self.cut = cut
         self.spline = _spline(_joined(self.spline, cut.start, cut.trajectory))
+
+    def withdraw(self) -> Cut:
+        """The arm refused the committed cut (it came after its start): the motion it was to
+        replace goes on, and the next cycle decides again. Returns the withdrawn cut."""
+        if self.cut is None:
+            raise ValueError('no cut to withdraw')
+        cut, self.cut = self.cut, None
+        self.spline = self._before_cut
+        return cut
 
     def cancel(self, t: float) -> Cut | None:
         """The cut for a cancel at ``t`` s in the pour part (None outside it: the caller stops

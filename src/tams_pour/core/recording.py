@@ -6,12 +6,13 @@ between bags and :class:`Recording`.
 from __future__ import annotations
 
 import enum
+import os
 from dataclasses import asdict, dataclass, field
 
 from .geometry import Array
 
 __all__ = ['Recording', 'Failure', 'MotionSummary', 'CONFIGURATIONS', 'Configuration',
-           'configuration_from_path', 'configuration_from_flags']
+           'configuration_from_path', 'configuration_from_flags', 'next_bag_path']
 
 
 @dataclass(frozen=True)
@@ -126,3 +127,24 @@ def configuration_from_path(path: str) -> int:
         if part.isdigit() and int(part) in CONFIGURATIONS:
             return int(part)
     return 0
+
+
+def next_bag_path(root: str, configuration: int, person: str) -> str:
+    """Where the next recording of ``person`` in ``configuration`` goes (thesis listing 5.1):
+    ``<root>/<configuration>/<person>/<n>.bag``, ``n`` one more than the highest number there
+    (1 for the first: a recording is made until its bottles are emptied, so the count of
+    emptied bottles goes up with each one). Raises ValueError for a configuration outside
+    table 5.1 or a person's name that is not a plain folder name."""
+    if configuration not in CONFIGURATIONS:
+        raise ValueError(f'configuration {configuration} is not in thesis table 5.1 '
+                         f'(1-{max(CONFIGURATIONS)})')
+    if not person or not all(c.isalnum() or c in '_-' for c in person):
+        raise ValueError(f'person {person!r}: a name of letters, digits, _ and - (it is a '
+                         'folder of the recordings)')
+    folder = os.path.join(root, str(configuration), person)
+    names = os.listdir(folder) if os.path.isdir(folder) else []
+    # rosbag writes <n>.bag.active until it closes: a recording cut off keeps its number
+    stems = [name.split('.', 1)[0] for name in names
+             if name.endswith('.bag') or name.endswith('.bag.active')]
+    numbers = [int(stem) for stem in stems if stem.isdigit()]
+    return os.path.join(folder, f'{max(numbers, default=0) + 1}.bag')

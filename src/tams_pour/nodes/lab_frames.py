@@ -2,7 +2,9 @@
 
 The motions of the analysis and the extraction are in the glass frame of the lab the people
 were recorded in (thesis 5.2); rviz's fixed frame there is ``glass``, which nothing else
-publishes when no cell runs. Parameters (private): lab_config (default the package's).
+publishes when no cell runs. With ``~glass_calibration`` (the YAML ``calibrate glass``
+writes) it publishes that world -> glass instead, for record.launch: the glass of a real lab.
+Parameters (private): lab_config (default the package's), glass_calibration ('').
 """
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import rospy
 import tf2_ros
 
 from ..core.lab import load_lab
+from ..ros.bag_io import BagError, glass_calibration_frames, read_glass_calibration
 from ..ros.conversions import stamped_transform
 from ..ros.params import param
 
@@ -25,7 +28,18 @@ def main() -> None:
     world, table, glass = cell.world_frame, cell.table.frame, cell.glass.frame
     broadcaster = tf2_ros.StaticTransformBroadcaster()
     stamp = rospy.Time.now()
-    broadcaster.sendTransform([stamped_transform(world, table, lab.world2table, stamp),
-                               stamped_transform(table, glass, lab.table2glass, stamp)])
-    rospy.loginfo('lab_frames: %s -> %s -> %s (the recording lab)', world, table, glass)
+    calibration = param('glass_calibration', '')
+    if calibration:
+        try:
+            world2glass = read_glass_calibration(calibration)
+            parent, child = glass_calibration_frames(calibration)
+        except BagError as err:
+            rospy.logfatal('lab_frames: %s', err)
+            raise SystemExit(1) from err
+        broadcaster.sendTransform([stamped_transform(parent, child, world2glass, stamp)])
+        rospy.loginfo('lab_frames: %s -> %s from %s', parent, child, calibration)
+    else:
+        broadcaster.sendTransform([stamped_transform(world, table, lab.world2table, stamp),
+                                   stamped_transform(table, glass, lab.table2glass, stamp)])
+        rospy.loginfo('lab_frames: %s -> %s -> %s (the recording lab)', world, table, glass)
     rospy.spin()

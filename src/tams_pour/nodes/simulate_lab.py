@@ -4,6 +4,18 @@
 
 Writes ``DIR/<configuration>/<person>/<emptied bottles>.bag`` in the format of
 docs/recording_format.md and ``DIR/ground_truth.json``. Deterministic for a seed. No master.
+
+    rosrun tams_pour simulate_lab --live pivot|glass|record [--config N --person NAME
+        --motions K --truth FILE] [--body-topic T] [--pty-link PATH] [--preset and]
+
+plays a session live instead (:mod:`tams_pour.core.live_lab`), for the recording tools
+without hardware: the mocap rigid body on ``--body-topic`` (``geometry_msgs/PoseStamped``),
+the scale as a byte stream on a pseudo-terminal linked at ``--pty-link`` (open it with
+``scale_driver _port:=PATH``). ``pivot`` turns the bottle about its held mouth and stands it
+empty on the scale (``calibrate mouth``, then ``calibrate bottle``), ``glass`` holds the mouth
+at the glass (``calibrate glass``), ``record`` is a person pouring (``record.launch``); its
+ground truth (``t0``, the session's start in ROS time, and the motions' times from it)
+goes to ``--truth``. Needs a master.
 """
 from __future__ import annotations
 
@@ -13,6 +25,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 
 from .. import cli
 from ..core.files import write_text_atomic
@@ -68,10 +81,71 @@ def simulate(out: str, seed: int, n_bags: int = 13, configs=None, persons=None,
     return ordered
 
 
+def play_live(args: argparse.Namespace) -> None:
+    """``--live``: one session played in real time (module docstring)."""
+    import rospy
+
+    from ..core.lab import plan_recordings
+    from ..core.live_lab import glass_session, pivot_session, recording_session
+    from ..ros.live_lab import LivePlayer
+    lab = load_lab(args.lab)
+    if args.live == 'record':
+        people = [p for p in lab.people if p.name == args.person]
+        if not people:
+            raise ValueError(f'--person {args.person!r}: not one of the lab\'s people '
+                             f'{[p.name for p in lab.people]}')
+        plan = plan_recordings(lab, args.seed, 1, [args.config])[0]
+        plan = replace(plan, person=people[0], bottles=1)
+        bag = args.bag or f'{args.config}/{args.person}/1.bag'
+        session = recording_session(lab, plan, args.motions, bag)
+    elif args.live == 'pivot':
+        session = pivot_session(lab, args.seed)
+    else:
+        session = glass_session(lab, args.seed)
+    cli.wait_for_master('simulate_lab', args.timeout)
+    rospy.init_node('simulate_lab_live', disable_signals=True)
+    player = LivePlayer(args.body_topic, lab.frames[0], args.pty_link, args.preset)
+    print(f'simulate_lab: playing {args.live} ({session.duration:.0f} s): the body on '
+          f'{args.body_topic}, the scale ({args.preset}) on {args.pty_link} -> '
+          f'{player.scale.device}', flush=True)
+    rospy.sleep(args.wait)                      # the subscribers connect
+    try:
+        t0 = player.play(session, lambda line: print(f'simulate_lab: {line}', flush=True))
+    finally:
+        player.close()
+    if args.truth:
+        truths = [m.to_json() for m in session.truths]
+        write_text_atomic(args.truth, json.dumps({'t0': t0, 'motions': truths}, indent=1)
+                          + '\n')
+    print(f'simulate_lab: played {len(session.truths)} motions' if args.live == 'record'
+          else f'simulate_lab: played {args.live}', flush=True)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog='simulate_lab', description=__doc__.splitlines()[0])
-    parser.add_argument('--out', type=cli.output_folder, required=True, help='output folder')
-    parser.add_argument('--seed', type=cli.count(0), required=True)
+    parser.add_argument('--out', type=cli.output_folder, help='output folder (batch mode)')
+    parser.add_argument('--seed', type=cli.count(0), default=None)
+    parser.add_argument('--live', choices=('pivot', 'glass', 'record'), default=None,
+                        help='play a session live instead (needs a master)')
+    parser.add_argument('--config', type=cli.count(1, 9), default=1,
+                        help='--live record: the configuration of table 5.1 (1)')
+    parser.add_argument('--person', default='anna', help='--live record: who pours (anna)')
+    parser.add_argument('--motions', type=cli.count(1), default=3,
+                        help='--live record: motions before the recording ends (3)')
+    parser.add_argument('--truth', type=cli.output_file, default='',
+                        help='--live record: the ground truth of the played motions (JSON)')
+    parser.add_argument('--bag', default='',
+                        help='--live record: the bag the truth names, relative to the '
+                             'recordings\' root (<config>/<person>/1.bag)')
+    parser.add_argument('--body-topic', default='/mocap/bottle/pose',
+                        help='--live: the rigid body\'s PoseStamped topic')
+    parser.add_argument('--pty-link', default='/tmp/tams_pour_scale',
+                        help='--live: where the scale\'s terminal is linked')
+    parser.add_argument('--preset', default='and', help='--live: the scale\'s line format')
+    parser.add_argument('--wait', type=cli.in_range(0.0, low_open=False), default=1.0,
+                        help='--live: s before playing (the subscribers connect)')
+    parser.add_argument('--timeout', type=cli.in_range(0.0), default=10.0,
+                        help='--live: s to wait for the master')
     parser.add_argument('--bags', type=cli.count(1), default=13, help='number of recordings (13)')
     parser.add_argument('--configs', type=parse_configs, default=None,
                         help='configurations of table 5.1 to record, e.g. 1-9 or 1,3,7')
@@ -82,7 +156,15 @@ def main(argv=None) -> None:
     parser.add_argument('--jobs', type=cli.count(0), default=0,
                         help='parallel workers (0: the cores)')
     args = parser.parse_args(argv)
+    if args.seed is None:
+        args.seed = 0 if args.live else parser.error('--seed is required')
     try:
-        simulate(args.out, args.seed, args.bags, args.configs, args.persons, args.lab, args.jobs)
+        if args.live:
+            play_live(args)
+        elif not args.out:
+            parser.error('--out is required (or --live)')
+        else:
+            simulate(args.out, args.seed, args.bags, args.configs, args.persons, args.lab,
+                     args.jobs)
     except ValueError as err:
         sys.exit(f'simulate_lab: {err}')

@@ -37,6 +37,7 @@ smooth_max_kernels (200), check_bottle_held (true), driver_timeout (s, 1.5).
 """
 from __future__ import annotations
 
+import gc
 import math
 import threading
 
@@ -186,4 +187,8 @@ def main() -> None:
     except (ValueError, BagError) as err:
         rospy.logfatal('trajectory_server: %s', err)
         raise SystemExit(1) from err
+    # what is loaded stays: the collector no longer scans it (a full collection of this heap
+    # took a quarter of a second; /pourAmount also pauses collection while the arm pours)
+    gc.collect()
+    gc.freeze()
     rospy.spin()

@@ -20,6 +20,7 @@ brings the bottle upright and returns; in ``return`` the return finishes. The re
 from __future__ import annotations
 
 import collections
+import gc
 import math
 import os
 import threading
@@ -308,6 +309,10 @@ class AmountService:
         pour.arm.start_recording()
         fed: list[tuple[float, float]] = []        # (s after t0, kg) the readings the loop got
         t0 = rospy.get_time() + START_DELAY
+        # no collector pause between a cut's check and its send (one of 270 ms let a cut
+        # reach the arm after its start): the heap is frozen at start-up, and the cycle's
+        # garbage waits until the arm is back
+        gc.disable()
         try:
             whole = plan.trajectory.joint_trajectory()
             pour.arm.check(whole)                # first: the start must not pass meanwhile
@@ -316,6 +321,7 @@ class AmountService:
             canceled_in = self._execute(gh, loop, plan, t0, q_home, prepared.params,
                                         request.open_loop, fed)
         except (TrajectoryRefused, ExecutionError, PlanningError) as err:
+            gc.enable()
             pour.arm.cancel_all()               # whatever runs: brake within the limits
             q_now = pour.arm.wait_at_rest()
             pour.arm.stop_recording()
@@ -323,7 +329,14 @@ class AmountService:
             upright = self._upright(loop, q_now, rospy.get_time() - t0, world2mouth)
             if upright:
                 outcome.reason += f'; {upright}'
+            rospy.sleep(SETTLE)
+            try:                                # what did land reaches the caller too
+                outcome.poured = self.read_scale() - tare
+            except RequestRefused as weigh_error:
+                outcome.reason += f'; not weighed: {weigh_error}'
             return outcome
+        finally:
+            gc.enable()
         t, q, qd = pour.arm.stop_recording()
         rospy.sleep(SETTLE)
         try:
@@ -362,6 +375,7 @@ class AmountService:
         pour_start, pour_end = loop.pour_window
         period = loop.controller.p.cycle
         canceled_in = ''
+        aside = False                 # the last goal was a refused cut: the one before runs
         last_reading = last_feedback = rospy.get_time()
         while not rospy.is_shutdown():
             now = rospy.get_time()
@@ -377,8 +391,11 @@ class AmountService:
                     return canceled_in
                 if phase == 'pour':
                     cut = loop.cancel(t)
-                    if cut is not None and not self._send_cut(loop, cut, t0):
-                        canceled_in = ''            # too late for this one: again next cycle
+                    if cut is not None:
+                        if self._send_cut(loop, cut, t0):
+                            aside = False
+                        else:
+                            canceled_in = ''        # too late for this one: again next cycle
             readings = self._scale.stamped_since(last_reading)
             if readings:                          # each reading once, by its own stamp
                 last_reading = readings[-1][0] + 1e-6
@@ -387,8 +404,8 @@ class AmountService:
                 if reading is not None:
                     fed.append((stamp - t0, reading))
                 cut = loop.cycle(t, reading, stamp - t0)
-                if cut is not None:
-                    self._send_cut(loop, cut, t0)
+                if cut is not None and self._send_cut(loop, cut, t0):
+                    aside = False
             history = loop.controller.history
             latest = history[-1] if history else None
             if phase != self._phase or now - last_feedback >= 0.1:
@@ -396,11 +413,27 @@ class AmountService:
                 self._feedback(gh, phase, loop.controller.observer.landed,
                                latest.final if latest else 0.0)
             refusal = pour.arm.refusal()
+            if refusal and loop.cut is not None and pour.arm.rejected():
+                # a cut that reached the arm after its start (this process stalled between
+                # the check and the send): the driver refused it whole, so the motion before
+                # it runs on; decide again (a refused cancel is sent again)
+                withdrawn = loop.withdraw()
+                pour.arm.set_aside()
+                aside, refusal = True, ''
+                if withdrawn.prediction is None:
+                    canceled_in = ''
+                rospy.logwarn('/pourAmount: the arm refused the cut for %.3f s (%s); the '
+                              'motion before it goes on, deciding again', withdrawn.start,
+                              pour.arm.client.get_result().error_string
+                              if pour.arm.client.get_result() else 'no result')
             if refusal:
                 raise ExecutionError(f'the arm {refusal}')
             if t > end + 0.2:
                 break
             rospy.sleep(max(period - (rospy.get_time() - now), 0.001))
+        if aside:                     # the goal before the refused cut ran to its end
+            pour.arm.wait_at_rest()
+            return canceled_in
         result = pour.arm.wait_result(0.0, 5.0)
         if not result.succeeded:
             raise ExecutionError(f'the arm reported {result.state_name} ({result.error_code}): '

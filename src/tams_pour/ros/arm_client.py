@@ -75,6 +75,7 @@ class ArmClient:
                                      queue_size=50)
         self.client = actionlib.SimpleActionClient(action_ns, FollowJointTrajectoryAction)
         self.action_ns = action_ns
+        self._set_aside = False
 
     def _on_status(self, msg: GoalStatusArray) -> None:
         self._last_status = time.monotonic()
@@ -151,18 +152,30 @@ class ArmClient:
         message = msg_from_joint_trajectory(self.joint_names, traj)
         if stamp > 0:
             message.header.stamp = rospy.Time.from_sec(stamp)
+        self._set_aside = False
         self.client.send_goal(FollowJointTrajectoryGoal(trajectory=message))
         self._last_status = max(self._last_status, time.monotonic())
+
+    def rejected(self) -> bool:
+        """The driver refused the goal sent last outright (it never ran: the one before it
+        goes on)."""
+        return self.client.get_state() == GoalStatus.REJECTED and not self._set_aside
+
+    def set_aside(self) -> None:
+        """The caller has handled the refusal of the goal sent last (:meth:`rejected`): the
+        goal before it still runs, and :meth:`refusal` is '' until the next :meth:`send`."""
+        self._set_aside = True
 
     def cancel(self) -> None:
         """Cancel the running goal (the driver brakes within the limits)."""
         self.client.cancel_goal()
 
     def refusal(self) -> str:
-        """'' while the goal sent last is pending, running or done; else what the driver
-        said when it refused or aborted it."""
+        """'' while the goal sent last is pending, running or done (or its refusal was
+        :meth:`set_aside`); else what the driver said when it refused or aborted it."""
         state = self.client.get_state()
-        if state not in (GoalStatus.REJECTED, GoalStatus.ABORTED, GoalStatus.LOST):
+        if state not in (GoalStatus.REJECTED, GoalStatus.ABORTED, GoalStatus.LOST) or \
+                self._set_aside:
             return ''
         result = self.client.get_result()
         return (f'reported {_STATE_NAMES.get(state, state)}: '

@@ -25,6 +25,7 @@ from ..core.recording import Recording
 from .conversions import stamped_transform, transform_from_transform_msg
 
 __all__ = ['BagError', 'write_recording', 'read_recording', 'read_glass_calibration',
+           'glass_calibration_frames',
            'write_messages', 'read_messages']
 
 _POSE_MD5 = PoseStamped._md5sum
@@ -96,6 +97,16 @@ def read_glass_calibration(path: str) -> Array:
     if not np.all(np.isfinite(T)):
         raise BagError(f'{path}: the calibration contains NaN')
     return T
+
+
+def glass_calibration_frames(path: str) -> tuple[str, str]:
+    """(frame_id, child_frame_id) of a glass calibration file (world, glass when absent)."""
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f) or {}
+        return str(data.get('frame_id', 'world')), str(data.get('child_frame_id', 'glass'))
+    except (OSError, yaml.YAMLError, AttributeError) as err:
+        raise BagError(f'{path}: not a glass calibration: {err}') from err
 
 
 def _static_transforms(bag: rosbag.Bag) -> dict[tuple[str, str], Array]:

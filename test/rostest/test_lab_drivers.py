@@ -1,0 +1,167 @@
+"""The lab's drivers (runs under test/lab_drivers.test): the scale driver reads a pseudo-
+terminal that plays a real scale's bytes, garbage, lines cut across writes and an unplug;
+the mouth publisher moves the rigid body to the mouth and reports a lost body."""
+import threading
+import time
+
+import numpy as np
+import pytest
+import rospy
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import Bool, Float64, String
+
+from tams_pour.core.geometry import pq_from_transform, rotation_about_axis, transform_from
+from tams_pour.core.mouth_tracking import load_mouth_offset
+from tams_pour.core.pty_scale import PtyScale
+from tams_pour.core.scale_protocol import format_line
+
+LINK = '/tmp/tams_pour_test_scale'
+
+
+class Topic:
+    """Messages of a topic with their arrival, thread-safe."""
+
+    def __init__(self, name, kind):
+        self.rows, self.lock = [], threading.Lock()
+        rospy.Subscriber(name, kind, self._on, queue_size=500)
+
+    def _on(self, msg):
+        with self.lock:
+            self.rows.append((time.monotonic(), msg))
+
+    def since(self, t):
+        with self.lock:
+            return [m for s, m in self.rows if s >= t]
+
+    def wait(self, test, timeout, since=0.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            found = [m for m in self.since(since) if test(m)]
+            if found:
+                return found
+            time.sleep(0.02)
+        return []
+
+
+@pytest.fixture(scope='module')
+def scale():
+    rospy.init_node('test_lab_drivers', anonymous=True, disable_signals=True)
+    device = PtyScale(LINK)
+    topics = (Topic('/scale/weight', Float64), Topic('/scale/stable', Bool),
+              Topic('/scale/status', String))
+    yield device, topics
+    device.close()
+
+
+def _send_until(device, line, topic, value, timeout=10.0):
+    """Send ``line`` at 10 Hz until ``value`` (kg) is published."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        device.send(line)
+        if topic.wait(lambda m: abs(m.data - value) < 5e-5, 0.1):
+            return True
+    return False
+
+
+def test_the_driver_publishes_kilograms_and_the_scales_stability_flag(scale):
+    device, (weight, stable, status) = scale
+    assert _send_until(device, format_line('and', 0.6523, True), weight, 0.6523), \
+        'no reading published: is the driver reading the pty?'
+    start = time.monotonic()
+    device.send(b'US,+00650')                 # a line cut across two writes
+    time.sleep(0.05)
+    device.send(b'.1  g\r\n')
+    got = weight.wait(lambda m: abs(m.data - 0.6501) < 5e-5, 3.0, start)
+    assert got, 'the cut line was not read whole'
+    assert stable.wait(lambda m: m.data is False, 3.0, start)
+    assert status.wait(lambda m: m.data.startswith('reading'), 3.0)
+
+
+def test_garbage_and_an_overload_are_refused_and_never_published(scale):
+    device, (weight, _, status) = scale
+    start = time.monotonic()
+    device.send(b'\xff\xfe\x00garbage\r\nOL,+9999.9  g\r\n')
+    device.send(format_line('and', 0.3001, True))
+    assert weight.wait(lambda m: abs(m.data - 0.3001) < 5e-5, 3.0, start)
+    values = [m.data for m in weight.since(start)]
+    assert all(abs(v - 0.3001) < 5e-5 for v in values), values      # nothing else came out
+    assert status.wait(lambda m: 'lines refused' in m.data, 3.0, start)
+
+
+def test_an_unplugged_scale_is_reported_and_its_return_is_read(scale):
+    device, (weight, _, status) = scale
+    start = time.monotonic()
+    device.unplug()
+    lost = status.wait(lambda m: m.data.startswith('DISCONNECTED'), 5.0, start)
+    assert lost, [m.data for m in status.since(start)]
+    time.sleep(1.0)                                 # it stays away a while
+    device.plug()
+    assert _send_until(device, format_line('and', 0.4242, True), weight, 0.4242), \
+        'no reading after the scale came back'
+    assert status.wait(lambda m: m.data.startswith('reading'), 3.0, start)
+
+
+@pytest.fixture(scope='module')
+def mocap():
+    rospy.init_node('test_lab_drivers', anonymous=True, disable_signals=True)
+    import rospkg
+    path = rospkg.RosPack().get_path('tams_pour') + '/config/mouth_offset.yaml'
+    body = rospy.Publisher('/test_mocap/body/pose', PoseStamped, queue_size=50)
+    mouth, tracking = Topic('/bottle/pose', PoseStamped), Topic('/bottle/tracking', String)
+    deadline = time.monotonic() + 10
+    while body.get_num_connections() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return body, mouth, tracking, load_mouth_offset(path)
+
+
+def _pose_msg(T, frame='world', stamp=None):
+    msg = PoseStamped()
+    msg.header.frame_id = frame
+    msg.header.stamp = stamp or rospy.Time.now()
+    p, q = pq_from_transform(T)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = p
+    (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
+     msg.pose.orientation.w) = q
+    return msg
+
+
+def test_the_mouth_is_the_body_moved_by_the_offset_with_the_bodys_stamp(mocap):
+    body, mouth, tracking, offset = mocap
+    start = time.monotonic()
+    world2body = transform_from(rotation_about_axis([0.2, 1, 0], 0.8), [0.9, 0.4, 1.1])
+    stamp = rospy.Time.from_sec(1234.5)
+    for _ in range(20):
+        body.publish(_pose_msg(world2body, stamp=stamp))
+        time.sleep(0.01)
+    got = mouth.wait(lambda m: m.header.stamp == stamp, 3.0, start)
+    assert got
+    p = got[-1].pose.position
+    expected = (world2body @ offset)[:3, 3]
+    assert np.abs(np.array([p.x, p.y, p.z]) - expected).max() < 1e-6
+    assert got[-1].header.frame_id == 'world'
+    assert tracking.wait(lambda m: m.data.startswith('tracked'), 3.0, start)
+
+
+def test_a_lost_body_is_reported_never_bridged(mocap):
+    body, mouth, tracking, _ = mocap
+    start = time.monotonic()
+    nan = np.eye(4)
+    nan[:3, 3] = np.nan
+    for _ in range(10):
+        body.publish(_pose_msg(nan))
+        time.sleep(0.01)
+    assert tracking.wait(lambda m: 'NaN' in m.data, 3.0, start)
+    time.sleep(0.3)
+    assert not mouth.since(start), 'a pose was published for a NaN body'
+    # seen again, then silence: the status says for how long
+    start = time.monotonic()
+    body.publish(_pose_msg(np.eye(4)))
+    assert tracking.wait(lambda m: m.data.startswith('tracked'), 3.0, start)
+    assert tracking.wait(lambda m: m.data.startswith('LOST: no pose for'), 3.0, start)
+    # a body in another frame is not published as if it were in the world
+    start = time.monotonic()
+    for _ in range(10):
+        body.publish(_pose_msg(np.eye(4), frame='camera'))
+        time.sleep(0.01)
+    time.sleep(0.3)
+    assert not mouth.since(start)
