@@ -24,7 +24,7 @@ def test_the_pivot_recovers_the_mouth_on_the_body_within_a_millimetre(lab):
     truth = lab.body2mouth[:3, 3]
     assert np.linalg.norm(result.offset - truth) < 1e-3
     # the residual is the hand's tremor and the mocap's noise: a fraction of a millimetre
-    assert 5e-5 < result.rms < 5e-4
+    assert 1e-4 < result.rms < 8e-4
     assert math.degrees(result.turn) > 30
 
 
@@ -64,7 +64,7 @@ def test_the_glass_is_where_the_mouth_was_held_still(lab):
     assert window is not None
     held = mouths[window]
     glass = glass_from_mouth(mean_pose(held))
-    assert np.linalg.norm(glass[:3, 3] - lab.world2glass[:3, 3]) < 3e-4
+    assert np.linalg.norm(glass[:3, 3] - lab.world2glass[:3, 3]) < 5e-4
     assert glass[:3, 2] == pytest.approx([0, 0, 1])
     # the window is one of the hold, not of the approach
     assert 1.5 <= session.pose_time[window][0] and session.pose_time[window][-1] <= 4.6

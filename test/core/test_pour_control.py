@@ -99,3 +99,36 @@ def test_the_tuned_flow_prior_holds_through_the_approach_until_liquid_lands():
             worst = max(worst, abs(observer.k - 1.0))
     assert landed > 2e-3
     assert worst < 0.04
+
+
+def test_a_refused_cut_is_withdrawn_and_the_motion_it_was_to_replace_goes_on(cell, pourer):
+    """The arm refuses a cut that reaches it after its start (it never runs): the loop takes
+    it back, commands the motion before it again, and decides anew."""
+    from tams_pour.core.evaluation import mouth_path
+    from tams_pour.core.pour_loop import PourLoop
+    from tams_pour.core.timing import move_to
+    q0 = np.asarray(cell.named_states['pour_default'], dtype=float)
+    tilted = q0 + [0, 0, 0, 0, 0, 1.2]
+    rest = (q0, np.zeros(6), np.zeros(6))
+    trajectory = move_to([tilted, q0], cell.limits, rest)
+    retreat = move_to([q0 + [0.1, 0, 0, 0, 0, 0]], cell.limits, rest)
+    kin = pourer.kin
+    glass = GlassGeometry(transform_from(np.eye(3), [0.5, 0.2, 0.0]), 0.035, 0.1)
+    controller = PourController(cell.bottle, glass, ControlParameters(), 0.4, 0.05)
+    controller.set_tare(0.2)
+
+    def world2mouth(q):
+        return mouth_path(kin, np.atleast_2d(q), np.eye(4), np.eye(4), cell.tool_frame)
+    loop = PourLoop(trajectory, (0.0, trajectory.t[-1]), retreat, controller, world2mouth,
+                    cell.limits, lambda q: True)
+    before = loop.commanded(1.5)
+    cut = loop.cancel(0.5)
+    assert cut is not None
+    loop.commit(cut)
+    assert np.abs(loop.commanded(1.5)[0] - before[0]).max() > 1e-3     # the cut commands now
+    assert loop.withdraw() is cut and loop.cut is None
+    for now, then in zip(loop.commanded(1.5), before):
+        assert np.allclose(now, then)
+    assert loop.cancel(0.6) is not None                    # and it can be cut again
+    with pytest.raises(ValueError, match='no cut'):
+        loop.withdraw()

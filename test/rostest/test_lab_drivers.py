@@ -165,3 +165,46 @@ def test_a_lost_body_is_reported_never_bridged(mocap):
         time.sleep(0.01)
     time.sleep(0.3)
     assert not mouth.since(start)
+
+
+def test_a_polled_scale_is_asked_at_its_rate_and_its_answers_read(scale):
+    device = PtyScale('/tmp/tams_pour_test_scale_polled')
+    weight, stable = Topic('/polled_scale/weight', Float64), Topic('/polled_scale/stable', Bool)
+    try:
+        asked, deadline = b'', time.monotonic() + 10
+        while asked.count(b'SI\r\n') < 5 and time.monotonic() < deadline:
+            asked += device.read_commands()
+            time.sleep(0.05)
+        assert asked.count(b'SI\r\n') >= 5, asked        # MT-SICS: "send the weight now"
+        start = time.monotonic()
+        device.send(format_line('sics', 0.1234, False))
+        assert weight.wait(lambda m: abs(m.data - 0.1234) < 5e-5, 3.0, start)
+        assert stable.wait(lambda m: m.data is False, 3.0, start)      # "S D": dynamic
+    finally:
+        device.close()
+
+
+def test_the_body_can_come_from_tf(mocap):
+    import tf2_ros
+    from geometry_msgs.msg import TransformStamped
+    _, _, _, offset = mocap
+    mouth = Topic('/bottle_tf/pose', PoseStamped)
+    broadcaster = tf2_ros.TransformBroadcaster()
+    world2body = transform_from(rotation_about_axis([1, 0, 0.3], 0.5), [0.7, 0.2, 1.0])
+    p, q = pq_from_transform(world2body)
+    start = time.monotonic()
+    deadline = start + 10
+    while not mouth.since(start) and time.monotonic() < deadline:
+        t = TransformStamped()
+        t.header.stamp, t.header.frame_id, t.child_frame_id = rospy.Time.now(), 'world', \
+            'test_body'
+        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = p
+        (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+         t.transform.rotation.w) = q
+        broadcaster.sendTransform(t)
+        time.sleep(0.02)
+    got = mouth.since(start)
+    assert got, 'nothing on /bottle_tf/pose'
+    position = got[-1].pose.position
+    assert np.abs(np.array([position.x, position.y, position.z])
+                  - (world2body @ offset)[:3, 3]).max() < 1e-6

@@ -19,7 +19,6 @@ Times in s from the session's start; poses (n, 4, 4) of the body in the world fr
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,8 +37,9 @@ from .recording import MotionSummary
 __all__ = ['LiveSession', 'pivot_session', 'glass_session', 'recording_session',
            'HAND_TREMOR']
 
-#: m, how far a hand holding the mouth still wanders (the pivot slips in its dimple as much)
-HAND_TREMOR = 0.0002
+#: m rms, how far a hand holding the mouth still wanders (the pivot slips in its dimple as
+#: much)
+HAND_TREMOR = 0.0003
 
 
 @dataclass(frozen=True)
@@ -66,6 +66,17 @@ def _bodies(lab: Lab, world2mouth: Array, rng: np.random.Generator) -> Array:
     body = world2mouth @ invert_transform(lab.body2mouth)
     body[:, :3, 3] += rng.normal(0.0, lab.motion_capture_noise, (len(body), 3))
     return body
+
+
+def _tremor(rng: np.random.Generator, n: int, rate: float, rms: float) -> Array:
+    """(n, 3) m of a hand's wander: noise smoothed over 0.1 s (a hand drifts, it does not
+    jitter from sample to sample, so averaging many poses does not undo it), ``rms`` m."""
+    width = max(1, int(0.1 * rate))
+    raw = rng.normal(0.0, 1.0, (n + width, 3))
+    kernel = np.ones(width) / width
+    smooth = np.column_stack([np.convolve(raw[:, k], kernel, mode='valid')[:n]
+                              for k in range(3)])
+    return smooth * rms / max(float(np.sqrt(np.mean(np.sum(smooth ** 2, axis=1)))), 1e-12)
 
 
 def _flags(weight: Array, step: float = 0.0015) -> Array:
@@ -102,7 +113,7 @@ def pivot_session(lab: Lab, seed: int = 0, turning: float = 8.0,
     mouths = np.repeat(pivot[None], len(t), axis=0)
     for i in range(len(t)):
         mouths[i, :3, :3] = rotation_about_axis(axes[i], tilt[i]) @ pivot[:3, :3]
-    mouths[:, :3, 3] += rng.normal(0.0, HAND_TREMOR / math.sqrt(3), (len(t), 3))
+    mouths[:, :3, 3] += _tremor(rng, len(t), lab.pose_rate, HAND_TREMOR)
     t_up = np.arange(turning, turning + upright, dt)
     rest = np.repeat(_upright_on_scale(lab)[None], len(t_up), axis=0)
     rest[:, :3, 3] += rng.normal(0.0, HAND_TREMOR / 10, (len(t_up), 3))   # on the scale
@@ -127,7 +138,7 @@ def glass_session(lab: Lab, seed: int = 0, hold: float = 3.0) -> LiveSession:
     s = 0.5 - 0.5 * np.cos(np.pi * s)
     mouths = np.repeat(start[None], len(t), axis=0)
     mouths[:, :3, 3] = start[:3, 3] + s[:, None] * (at_glass[:3, 3] - start[:3, 3])
-    mouths[:, :3, 3] += rng.normal(0.0, HAND_TREMOR / math.sqrt(3), (len(t), 3))
+    mouths[:, :3, 3] += _tremor(rng, len(t), lab.pose_rate, HAND_TREMOR)
     weight_time, weight = _resting_scale(lab, 0.0, 3.0 + hold, rng)
     return LiveSession(t, _bodies(lab, mouths, rng), weight_time, weight, _flags(weight))
 

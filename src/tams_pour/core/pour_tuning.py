@@ -16,8 +16,9 @@ the model reproduce what the scale saw:
 Each candidate is scored by replaying the recorded mouth poses through a noise-free
 :class:`~tams_pour.core.liquid_plant.LiquidPlant` from the weighed fill plus the offset and
 comparing its lagged scale with the readings (``scipy.optimize.least_squares``, trust region,
-within bounds). What the fit leaves, the spread of the per-pour flow factors, becomes the
-controller's prior ``flow_spread``. Nothing here reads the plant's true parameters: only what
+within bounds, started at three fill offsets: the offset has a mirror minimum). What the
+fit leaves, the spread of the per-pour flow factors, becomes the controller's prior
+``flow_spread``. Nothing here reads the plant's true parameters: only what
 the sensors said.
 
 Masses in kg, times in seconds, poses (4, 4) in the world frame.
@@ -49,6 +50,7 @@ _BOUNDS = (('discharge_coefficient', 0.4, 2.5), ('glug_coefficient', 0.3, 3.0),
            ('scale_lag', 0.2, 5.0))
 _FILL_OFFSET = 0.15             # kg, the bound of the fill offset either way
 _OFFSET_UNIT = 0.1              # kg per unit of the fill offset's search variable
+_OFFSET_STARTS = (0.0, -0.05, 0.05)   # kg, where the fill offset's search starts
 
 
 @dataclass(frozen=True)
@@ -160,8 +162,22 @@ def fit_pours(records: Sequence[PourRecord], bottle: Bottle, glass: GlassGeometr
 
     x0 = np.array([1.0, 1.0, 1.0, 0.0])
     before = _rms(errors(x0))
-    solution = least_squares(residuals, x0, bounds=(lower, upper), diff_step=1e-2,
-                             x_scale=np.array([0.3, 0.3, 0.3, 0.1]), max_nfev=60)
+    # the fill offset has a mirror minimum: a fill tens of grams too high starts the flow
+    # early, and a stronger discharge with a shorter lag nearly hides it (a ±30 % plant's
+    # 39 g offset was once fitted as +37 g, 0.77 g rms against 0.06 at -38 g); so the search
+    # starts at no offset and at either side, and the best fit is kept
+    solution = None
+    for offset_start in _OFFSET_STARTS:
+        x_start = np.array([1.0, 1.0, 1.0, offset_start / _OFFSET_UNIT])
+        candidate = least_squares(residuals, x_start, bounds=(lower, upper), diff_step=1e-2,
+                                  x_scale=np.array([0.3, 0.3, 0.3, 0.1]), max_nfev=60)
+        if progress is not None:
+            progress(f'fit from a fill offset of {offset_start * 1000:+.0f} g: '
+                     f'{candidate.x[3] * _OFFSET_UNIT * 1000:+.1f} g, scale residual '
+                     f'{_rms(errors(candidate.x)) * 1000:.2f} g rms')
+        if solution is None or candidate.cost < solution.cost:
+            solution = candidate
+    assert solution is not None
     liquid, lag, offset = unpack(solution.x)
     after = _rms(errors(solution.x))
     factors = tuple(_flow_factor(r, bottle, glass, liquid, lag, offset) for r in records)
