@@ -180,3 +180,21 @@ def test_a_recording_is_extracted_into_the_lab_s_true_motions(lab, calibrated):
                        f'valid {m.valid}' for m in extracted)
     assert agreement.truths == 3
     assert agreement.correct == 3 and agreement.invented == 0, report
+
+
+@pytest.mark.parametrize('arguments, reason', [
+    (['config:=10', 'person:=anna'], 'configuration 10 is not in thesis table 5.1'),
+    (['config:=1', 'person:=anna', 'number:=1'], '1.bag exists: recordings are never '
+                                                 'overwritten')])
+def test_record_refuses_a_configuration_outside_table_5_1_and_an_existing_bag(
+        lab, calibrated, arguments, reason):
+    _, tmp = lab
+    root = tmp / 'recordings'
+    (root / '1' / 'anna').mkdir(parents=True, exist_ok=True)
+    (root / '1' / 'anna' / '1.bag').touch(exist_ok=True)
+    before = sorted(p.name for p in (root / '1' / 'anna').iterdir())
+    record = start('record.launch', *arguments, f'root:={root}', f'glass:={calibrated[1]}',
+                   'drivers:=false', name='record_refused')
+    code, output = finish(record, 60)
+    assert reason in output, output[-2000:]
+    assert sorted(p.name for p in (root / '1' / 'anna').iterdir()) == before

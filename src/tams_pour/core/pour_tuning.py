@@ -162,10 +162,11 @@ def fit_pours(records: Sequence[PourRecord], bottle: Bottle, glass: GlassGeometr
 
     x0 = np.array([1.0, 1.0, 1.0, 0.0])
     before = _rms(errors(x0))
-    # the fill offset has a mirror minimum: a fill tens of grams too high starts the flow
-    # early, and a stronger discharge with a shorter lag nearly hides it (a ±30 % plant's
-    # 39 g offset was once fitted as +37 g, 0.77 g rms against 0.06 at -38 g); so the search
-    # starts at no offset and at either side, and the best fit is kept
+    # the fill offset has mirror minima: a fill tens of grams off shifts the onset, and the
+    # discharge and the lag nearly hide it (a ±30 % plant's +38 g, 88 g empty against the
+    # 128 g believed, was fitted as -37 g at 0.77 g rms from no offset, and as -24 g at
+    # 0.59 g rms, where +38 g leaves 0.08 g); so the search starts at no offset and at either
+    # side, and the best fit is kept
     solution = None
     for offset_start in _OFFSET_STARTS:
         x_start = np.array([1.0, 1.0, 1.0, offset_start / _OFFSET_UNIT])
