@@ -104,7 +104,8 @@ def calibrated(lab):
         publisher = start('mouth_publisher', f'_offset:={mouth_yaml}',
                           '_input:=/mocap/bottle/pose', '__name:=mouth_calibration',
                           name='mouth_calibration')
-        glass = start('calibrate', 'glass', '--out', glass_yaml, name='calibrate_glass')
+        glass = start('calibrate', 'glass', '--out', glass_yaml, '--launch',
+                      str(tmp / 'glass.launch'), name='calibrate_glass')
         wait_for_output(glass, 'hold the bottle mouth', 30)
         player = start('simulate_lab', '--live', 'glass', '--pty-link', LINK, name='glass')
         for process in (glass, player):
@@ -132,6 +133,12 @@ def test_the_bottle_and_the_glass_are_where_the_lab_has_them(lab, calibrated):
     assert abs(empty - truth.cell.bottle.empty_mass) < 1e-3           # to the gram
     world2glass = read_glass_calibration(calibrated[1])
     assert np.linalg.norm(world2glass[:3, 3] - truth.world2glass[:3, 3]) < 2e-3
+    # the launch snippet publishes that file on /tf_static
+    import xml.etree.ElementTree as ElementTree
+    node = ElementTree.parse(os.path.join(os.path.dirname(calibrated[1]),
+                                          'glass.launch')).getroot().find('node')
+    assert node.get('type') == 'lab_frames'
+    assert node.find('param').get('value') == os.path.abspath(calibrated[1])
 
 
 def test_a_recording_is_extracted_into_the_lab_s_true_motions(lab, calibrated):

@@ -199,8 +199,9 @@ class LineSplitter:
             self.overflows += 1
             self._buffer = b''
 
-    def reset(self) -> None:
-        """Start again on an opened port: what comes up to the first line end is the tail of
-        a line the scale began before (cut, ``52.3 g`` of ``652.3 g``), and is skipped."""
+    def reset(self, skip_partial: bool = True) -> None:
+        """Start again on an opened port. With ``skip_partial`` (a scale that sends on its
+        own) what comes up to the first line end is the tail of a line the scale began before
+        (cut, ``52.3 g`` of ``652.3 g``), and is skipped; a polled scale sends nothing unasked."""
         self._buffer = b''
-        self._skip = True
+        self._skip = skip_partial

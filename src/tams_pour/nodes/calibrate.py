@@ -1,8 +1,11 @@
 """Calibrating the recording lab (thesis 5.2, 5.4), in the order a lab does it.
 
-    rosrun tams_pour calibrate mouth --out mouth.yaml     # the mouth on the rigid body
+    rosrun tams_pour calibrate mouth                      # the mouth on the rigid body
     rosrun tams_pour calibrate bottle --bottle water_075  # its empty weight, from the scale
-    rosrun tams_pour calibrate glass --out glass.yaml     # where the glass stands
+    rosrun tams_pour calibrate glass                      # where the glass stands
+
+(mouth and glass write ``~/tams_pour_recordings/{mouth,glass}.yaml`` unless ``--out``,
+where record.launch looks for them.)
 
 ``mouth``: hold the bottle mouth in one point (a dimple in the table) and turn the bottle
 about it for ``--duration`` s, then stand it upright and still (on the scale); the pivot
@@ -49,6 +52,9 @@ from ..core.errors import RequestRefused
 from ..core.files import write_text_atomic
 from ..core.geometry import transform_from, transform_from_pq
 from ..core.mouth_tracking import save_mouth_offset
+
+#: where record.launch looks for the calibrations (its root's default)
+RECORDINGS = os.path.expanduser('~/tams_pour_recordings')
 
 
 class _Poses:
@@ -229,14 +235,20 @@ def main(argv=None) -> None:
                        help='s of turning about the held mouth (8)')
     mouth.add_argument('--max-residual', type=cli.in_range(0.0), default=0.002,
                        help='m rms the pivot may miss by (0.002)')
-    mouth.add_argument('--out', type=cli.output_file, required=True, help='offset YAML')
+    mouth.add_argument('--out', type=cli.output_file,
+                       default=os.path.join(RECORDINGS, 'mouth.yaml'),
+                       help='offset YAML (~/tams_pour_recordings/mouth.yaml, where '
+                            'record.launch looks)')
     glass = commands.add_parser('glass', help='the glass, from the mouth held in it')
     glass.add_argument('--pose-topic', default='/bottle/pose', help='the mouth (PoseStamped)')
     glass.add_argument('--duration', type=cli.in_range(0.2), default=1.0,
                        help='s the mouth must be still (1)')
     glass.add_argument('--world-frame', default='world')
     glass.add_argument('--glass-frame', default='glass')
-    glass.add_argument('--out', type=cli.output_file, required=True, help='calibration YAML')
+    glass.add_argument('--out', type=cli.output_file,
+                       default=os.path.join(RECORDINGS, 'glass.yaml'),
+                       help='calibration YAML (~/tams_pour_recordings/glass.yaml, where '
+                            'record.launch looks)')
     glass.add_argument('--launch', type=cli.output_file, default='',
                        help='also a launch snippet publishing it on /tf_static')
     bottle = commands.add_parser('bottle', help='the empty bottle\'s weight, from the scale')
@@ -258,6 +270,9 @@ def main(argv=None) -> None:
         sub.add_argument('--timeout', type=cli.in_range(0.0), default=60.0,
                          help='s to wait for the input (60)')
     args = parser.parse_args(argv)
+    for path in (getattr(args, 'out', ''), getattr(args, 'launch', '')):
+        if path:
+            os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     cli.wait_for_master('calibrate', 10.0)
     import rospy
     rospy.init_node(f'calibrate_{args.what}', anonymous=True, disable_signals=True)

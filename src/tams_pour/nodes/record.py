@@ -36,6 +36,7 @@ import time
 
 import rospy
 from geometry_msgs.msg import PoseStamped
+from roslib.packages import find_node
 from std_msgs.msg import Bool, Float64, String
 from std_srvs.srv import Trigger, TriggerResponse
 
@@ -86,7 +87,11 @@ class Recorder:
 
     def start(self) -> None:
         os.makedirs(os.path.dirname(self.path), exist_ok=True)
-        command = ['rosbag', 'record', '--quiet', '-O', self.path, *self.topics]
+        # the recorder itself, not the `rosbag record` wrapper: the wrapper runs it as a child
+        # and leaves on SIGINT before the child has closed the bag
+        found = find_node('rosbag', 'record')
+        command = [*(found[:1] or ['rosbag', 'record']), '--quiet', '-O', self.path,
+                   *self.topics]
         # its own process group: a Ctrl-C of the launch reaches it through us, in order
         self._process = subprocess.Popen(command, start_new_session=True)
         self._started = time.monotonic()
@@ -105,12 +110,15 @@ class Recorder:
         if process is None:
             return 'not recording'
         if process.poll() is None:
-            process.send_signal(signal.SIGINT)
+            os.killpg(process.pid, signal.SIGINT)          # the group: a wrapper's child too
             try:
                 process.wait(15.0)
             except subprocess.TimeoutExpired:
-                process.kill()
+                os.killpg(process.pid, signal.SIGKILL)
                 process.wait()
+        deadline = time.monotonic() + 5.0                   # the rename after the close
+        while os.path.exists(self.path + '.active') and time.monotonic() < deadline:
+            time.sleep(0.05)
         self._process = None
         if os.path.exists(self.path):
             size = os.path.getsize(self.path) / 1e6

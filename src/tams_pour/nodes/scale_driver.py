@@ -68,7 +68,7 @@ class ScaleDriver:
                 with serial.Serial(self.port, self.baud, parity=PARITIES[self.parity],
                                    timeout=0.05) as port:
                     port.reset_input_buffer()     # readings from before we listened
-                    self.splitter.reset()
+                    self.splitter.reset(skip_partial=not self.protocol.poll)
                     self._set_problem('')
                     rospy.loginfo('scale_driver: %s open at %d baud', self.port, self.baud)
                     self._read(port)
