@@ -187,8 +187,8 @@ def main() -> None:
     except (ValueError, BagError) as err:
         rospy.logfatal('trajectory_server: %s', err)
         raise SystemExit(1) from err
-    # what is loaded stays: the collector no longer scans it (a full collection of this heap
-    # took a quarter of a second; /pourAmount also pauses collection while the arm pours)
+    # what is loaded stays: the collector no longer scans it (a full collection walks the
+    # whole heap; /pourAmount also pauses collection while the arm pours)
     gc.collect()
     gc.freeze()
     rospy.spin()

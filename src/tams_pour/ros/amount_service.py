@@ -309,9 +309,9 @@ class AmountService:
         pour.arm.start_recording()
         fed: list[tuple[float, float]] = []        # (s after t0, kg) the readings the loop got
         t0 = rospy.get_time() + START_DELAY
-        # no collector pause between a cut's check and its send (one of 270 ms let a cut
-        # reach the arm after its start): the heap is frozen at start-up, and the cycle's
-        # garbage waits until the arm is back
+        # no collector pause between a cut's check and its send (a pause of 270 ms there, the
+        # collector's most likely, let a cut reach the arm after its start): the heap is
+        # frozen at start-up, and the cycle's garbage waits until the arm is back
         gc.disable()
         try:
             whole = plan.trajectory.joint_trajectory()
