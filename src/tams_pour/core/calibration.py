@@ -20,12 +20,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import yaml
 
 from .errors import RequestRefused
-from .geometry import Array, matrix_from_quaternion, quaternion_from_matrix, transform_from
+from .geometry import (
+    Array,
+    matrix_from_quaternion,
+    quaternion_from_matrix,
+    transform_from,
+    transform_from_pq,
+)
 
 __all__ = ['still_window', 'mean_pose', 'glass_from_mouth', 'PivotResult',
-           'pivot_calibration', 'upright_rotation', 'transform_yaml', 'MIN_PIVOT_TURN']
+           'pivot_calibration', 'upright_rotation', 'transform_yaml', 'read_transform_yaml',
+           'MIN_PIVOT_TURN']
 
 #: rad: the bottle must be turned this far about the pivot (the spread of the body's axes),
 #: or the offset along the turning axis is not determined
@@ -100,16 +108,14 @@ def pivot_calibration(world2body: Array, min_turn: float = MIN_PIVOT_TURN) -> Pi
     if not np.all(np.isfinite(poses)):
         raise RequestRefused('pivot calibration: the poses contain NaN (tracking lost)')
     rotations, positions = poses[:, :3, :3], poses[:, :3, 3]
-    axes = rotations[:, :, 2]
-    mean_axis = axes.mean(axis=0)
-    mean_axis /= np.linalg.norm(mean_axis)
-    turn = float(np.max(np.arccos(np.clip(axes @ mean_axis, -1.0, 1.0))))
-    # the turn about the body's own axis does not show in its axis: take every axis
-    for column in (0, 1):
-        ax = rotations[:, :, column]
-        mean = ax.mean(axis=0)
+    # the largest angle of each body axis from its mean: every axis, as a turn about the
+    # body's own z does not show in its z
+    turn = 0.0
+    for column in range(3):
+        axes = rotations[:, :, column]
+        mean = axes.mean(axis=0)
         mean /= max(np.linalg.norm(mean), 1e-12)
-        turn = max(turn, float(np.max(np.arccos(np.clip(ax @ mean, -1.0, 1.0)))))
+        turn = max(turn, float(np.max(np.arccos(np.clip(axes @ mean, -1.0, 1.0)))))
     if turn < min_turn:
         raise RequestRefused(f'pivot calibration: the bottle was turned by '
                              f'{np.degrees(turn):.1f} deg, at least {np.degrees(min_turn):.0f} '
@@ -130,6 +136,19 @@ def upright_rotation(world2body: Array) -> Array:
     body's x projected on the horizontal (so the mouth's heading follows the body's)."""
     world2level = glass_from_mouth(world2body)
     return world2body[:3, :3].T @ world2level[:3, :3]
+
+
+def read_transform_yaml(path: str, parent: str = 'world',
+                        child: str = '') -> tuple[str, str, Array]:
+    """(frame_id, child_frame_id, transform (4, 4)) of a YAML written by
+    :func:`transform_yaml` (the frames default to ``parent`` and ``child`` when absent).
+    Raises OSError, yaml.YAMLError, KeyError, TypeError or ValueError (callers name the file's
+    role); the transform may hold NaN."""
+    with open(path) as f:
+        data = yaml.safe_load(f)
+    transform = transform_from_pq(data['translation'], data['rotation'])
+    return (str(data.get('frame_id', parent)), str(data.get('child_frame_id', child)),
+            transform)
 
 
 def transform_yaml(parent: str, child: str, transform: Array, comment: str = '') -> str:

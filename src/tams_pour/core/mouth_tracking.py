@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from .calibration import transform_yaml
+from .calibration import read_transform_yaml, transform_yaml
 from .errors import ConfigError
 from .files import write_text_atomic
-from .geometry import Array, check_transform, transform_from_pq
+from .geometry import Array, check_transform
 
 __all__ = ['load_mouth_offset', 'save_mouth_offset', 'TrackingMonitor', 'TrackingState']
 
@@ -30,9 +30,7 @@ def load_mouth_offset(path: str) -> Array:
     """body2mouth (4, 4) from a YAML file (``translation`` [x, y, z] m, ``rotation``
     [x, y, z, w]); raises ConfigError naming the file and the reason."""
     try:
-        with open(path) as f:
-            data = yaml.safe_load(f)
-        offset = transform_from_pq(data['translation'], data['rotation'])
+        _, _, offset = read_transform_yaml(path)
         return check_transform(offset, f'{path}: the mouth offset')
     except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as err:
         raise ConfigError(f'{path}: not a mouth offset (needs translation [x, y, z] and '

@@ -50,8 +50,9 @@ from ..core.calibration import (
 from ..core.cell import CONFIG_DIR
 from ..core.errors import RequestRefused
 from ..core.files import write_text_atomic
-from ..core.geometry import transform_from, transform_from_pq
+from ..core.geometry import transform_from
 from ..core.mouth_tracking import save_mouth_offset
+from ..ros.conversions import transform_from_pose
 
 #: where record.launch looks for the calibrations (its root's default)
 RECORDINGS = os.path.expanduser('~/tams_pour_recordings')
@@ -70,14 +71,14 @@ class _Poses:
         self._sub = rospy.Subscriber(topic, PoseStamped, self._on_pose, queue_size=500)
 
     def _on_pose(self, msg) -> None:
-        p, q = msg.pose.position, msg.pose.orientation
-        values = np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w])
         with self._lock:
-            if not np.all(np.isfinite(values)):
+            try:
+                pose = transform_from_pose(msg.pose)
+            except ValueError:                   # NaN or no rotation: the body is not seen
                 self.lost += 1
                 return
             self.times.append(msg.header.stamp.to_sec())
-            self.poses.append(transform_from_pq(values[:3], values[3:]))
+            self.poses.append(pose)
 
     def since(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         with self._lock:

@@ -12,7 +12,7 @@ import rospy
 import tf2_ros
 
 from ..core.lab import load_lab
-from ..ros.bag_io import BagError, glass_calibration_frames, read_glass_calibration
+from ..ros.bag_io import BagError, glass_calibration
 from ..ros.conversions import stamped_transform
 from ..ros.params import param
 
@@ -31,8 +31,7 @@ def main() -> None:
     calibration = param('glass_calibration', '')
     if calibration:
         try:
-            world2glass = read_glass_calibration(calibration)
-            parent, child = glass_calibration_frames(calibration)
+            parent, child, world2glass = glass_calibration(calibration)
         except BagError as err:
             rospy.logfatal('lab_frames: %s', err)
             raise SystemExit(1) from err

@@ -26,9 +26,9 @@ from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import String
 
 from ..core.errors import ConfigError
-from ..core.geometry import pq_from_transform, transform_from_pq
+from ..core.geometry import transform_from_pq
 from ..core.mouth_tracking import TrackingMonitor, load_mouth_offset
-from ..ros.conversions import transform_from_transform_msg
+from ..ros.conversions import pose_from_transform, transform_from_transform_msg
 from ..ros.params import param
 
 
@@ -95,12 +95,8 @@ class MouthPublisher:
         if not self.monitor.pose(rospy.get_time(), world2body):
             self._report()
             return
-        position, quaternion = pq_from_transform(world2body @ self.body2mouth)
-        out = PoseStamped()
+        out = PoseStamped(pose=pose_from_transform(world2body @ self.body2mouth))
         out.header.stamp, out.header.frame_id = stamp, self.world_frame
-        (out.pose.position.x, out.pose.position.y, out.pose.position.z) = position
-        (out.pose.orientation.x, out.pose.orientation.y, out.pose.orientation.z,
-         out.pose.orientation.w) = quaternion
         self.pub.publish(out)
         self._report()
 

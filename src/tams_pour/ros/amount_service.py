@@ -419,13 +419,11 @@ class AmountService:
                 # it runs on; decide again (a refused cancel is sent again)
                 withdrawn = loop.withdraw()
                 pour.arm.set_aside()
+                rospy.logwarn('/pourAmount: the arm %s, for the cut at %.3f s; the motion '
+                              'before it goes on, deciding again', refusal, withdrawn.start)
                 aside, refusal = True, ''
                 if withdrawn.prediction is None:
                     canceled_in = ''
-                rospy.logwarn('/pourAmount: the arm refused the cut for %.3f s (%s); the '
-                              'motion before it goes on, deciding again', withdrawn.start,
-                              pour.arm.client.get_result().error_string
-                              if pour.arm.client.get_result() else 'no result')
             if refusal:
                 raise ExecutionError(f'the arm {refusal}')
             if t > end + 0.2:

@@ -18,14 +18,15 @@ from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Float32, Float64
 from tf2_msgs.msg import TFMessage
 
+from ..core.calibration import read_transform_yaml
 from ..core.errors import ExtractionError
 from ..core.files import atomic_path
-from ..core.geometry import Array, invert_transform, transform_from_pq
+from ..core.geometry import Array, invert_transform
 from ..core.recording import Recording
 from .conversions import stamped_transform, transform_from_transform_msg
 
 __all__ = ['BagError', 'write_recording', 'read_recording', 'read_glass_calibration',
-           'glass_calibration_frames',
+           'glass_calibration',
            'write_messages', 'read_messages']
 
 _POSE_MD5 = PoseStamped._md5sum
@@ -87,26 +88,20 @@ def write_recording(path: str, rec: Recording, pose_topic: str = '/bottle/pose',
 
 def read_glass_calibration(path: str) -> Array:
     """world2glass (4, 4) from a YAML calibration file (docs/recording_format.md)."""
+    return glass_calibration(path)[2]
+
+
+def glass_calibration(path: str) -> tuple[str, str, Array]:
+    """(frame_id, child_frame_id, parent2glass (4, 4)) of a glass calibration file (the
+    frames world and glass when absent); raises BagError naming the file and the reason."""
     try:
-        with open(path) as f:
-            data = yaml.safe_load(f)
-        T = transform_from_pq(data['translation'], data['rotation'])
+        calibration = read_transform_yaml(path, 'world', 'glass')
     except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as err:
         raise BagError(f'{path}: not a glass calibration (needs translation [x, y, z] and '
                        f'rotation [x, y, z, w]): {err}') from err
-    if not np.all(np.isfinite(T)):
+    if not np.all(np.isfinite(calibration[2])):
         raise BagError(f'{path}: the calibration contains NaN')
-    return T
-
-
-def glass_calibration_frames(path: str) -> tuple[str, str]:
-    """(frame_id, child_frame_id) of a glass calibration file (world, glass when absent)."""
-    try:
-        with open(path) as f:
-            data = yaml.safe_load(f) or {}
-        return str(data.get('frame_id', 'world')), str(data.get('child_frame_id', 'glass'))
-    except (OSError, yaml.YAMLError, AttributeError) as err:
-        raise BagError(f'{path}: not a glass calibration: {err}') from err
+    return calibration
 
 
 def _static_transforms(bag: rosbag.Bag) -> dict[tuple[str, str], Array]:

@@ -13,10 +13,10 @@ from collections.abc import Callable
 import rospy
 from geometry_msgs.msg import PoseStamped
 
-from ..core.geometry import pq_from_transform
 from ..core.live_lab import LiveSession
 from ..core.pty_scale import PtyScale
 from ..core.scale_protocol import format_line
+from .conversions import pose_from_transform
 
 __all__ = ['LivePlayer']
 
@@ -42,12 +42,8 @@ class LivePlayer:
         while (poses < n_poses or readings < n_readings) and not rospy.is_shutdown():
             now = rospy.get_time() - t0
             while poses < n_poses and session.pose_time[poses] <= now:
-                position, quaternion = pq_from_transform(session.world2body[poses])
+                message.pose = pose_from_transform(session.world2body[poses])
                 message.header.stamp = rospy.Time.from_sec(t0 + session.pose_time[poses])
-                (message.pose.position.x, message.pose.position.y,
-                 message.pose.position.z) = position
-                (message.pose.orientation.x, message.pose.orientation.y,
-                 message.pose.orientation.z, message.pose.orientation.w) = quaternion
                 self.pub.publish(message)
                 poses += 1
             while readings < n_readings and session.weight_time[readings] <= now:
