@@ -1,5 +1,7 @@
-"""Every /joint_states message of the arm, for the rostest suites: stamps, positions, velocities."""
+"""What the rostest suites record: every /joint_states message of the arm (stamps, positions,
+velocities), and every message of a topic with its arrival."""
 import threading
+import time
 
 import numpy as np
 import rospy
@@ -30,3 +32,34 @@ class JointStates:
             rows = [r for r in self.rows if t0 <= r[0] <= t1]
         return (np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
                 np.array([r[2] for r in rows]))
+
+
+class Messages:
+    """Every message of a topic with its arrival (ROS time, s), for the rostest suites."""
+
+    def __init__(self, topic, kind, queue_size=500):
+        self.rows, self.lock = [], threading.Lock()
+        rospy.Subscriber(topic, kind, self.add, queue_size=queue_size)
+
+    def add(self, msg):
+        with self.lock:
+            self.rows.append((rospy.get_time(), msg))
+
+    def last(self):
+        with self.lock:
+            return self.rows[-1][1]
+
+    def since(self, t):
+        with self.lock:
+            return [m for s, m in self.rows if s >= t]
+
+    def wait(self, test, timeout, since=0.0):
+        """The messages since ``since`` that pass ``test``, waiting up to ``timeout`` s for
+        one ([] if none came)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            found = [m for m in self.since(since) if test(m)]
+            if found:
+                return found
+            time.sleep(0.02)
+        return []

@@ -1,13 +1,13 @@
 """The lab's drivers (runs under test/lab_drivers.test): the scale driver reads a pseudo-
 terminal that plays a real scale's bytes, garbage, lines cut across writes and an unplug;
 the mouth publisher moves the rigid body to the mouth and reports a lost body."""
-import threading
 import time
 
 import numpy as np
 import pytest
 import rospy
 from geometry_msgs.msg import PoseStamped
+from recorder import Messages
 from std_msgs.msg import Bool, Float64, String
 
 from tams_pour.core.geometry import pq_from_transform, rotation_about_axis, transform_from
@@ -18,45 +18,20 @@ from tams_pour.core.scale_protocol import format_line
 LINK = '/tmp/tams_pour_test_scale'
 
 
-class Topic:
-    """Messages of a topic with their arrival, thread-safe."""
-
-    def __init__(self, name, kind):
-        self.rows, self.lock = [], threading.Lock()
-        rospy.Subscriber(name, kind, self._on, queue_size=500)
-
-    def _on(self, msg):
-        with self.lock:
-            self.rows.append((time.monotonic(), msg))
-
-    def since(self, t):
-        with self.lock:
-            return [m for s, m in self.rows if s >= t]
-
-    def wait(self, test, timeout, since=0.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            found = [m for m in self.since(since) if test(m)]
-            if found:
-                return found
-            time.sleep(0.02)
-        return []
-
-
 @pytest.fixture(scope='module')
 def scale():
     rospy.init_node('test_lab_drivers', anonymous=True, disable_signals=True)
     device = PtyScale(LINK)
-    topics = (Topic('/scale/weight', Float64), Topic('/scale/stable', Bool),
-              Topic('/scale/status', String))
+    topics = (Messages('/scale/weight', Float64), Messages('/scale/stable', Bool),
+              Messages('/scale/status', String))
     yield device, topics
     device.close()
 
 
 def _send_until(device, line, topic, value, timeout=10.0):
     """Send ``line`` at 10 Hz until ``value`` (kg) is published."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+    deadline = rospy.get_time() + timeout
+    while rospy.get_time() < deadline:
         device.send(line)
         if topic.wait(lambda m: abs(m.data - value) < 5e-5, 0.1):
             return True
@@ -67,7 +42,7 @@ def test_the_driver_publishes_kilograms_and_the_scales_stability_flag(scale):
     device, (weight, stable, status) = scale
     assert _send_until(device, format_line('and', 0.6523, True), weight, 0.6523), \
         'no reading published: is the driver reading the pty?'
-    start = time.monotonic()
+    start = rospy.get_time()
     device.send(b'US,+00650')                 # a line cut across two writes
     time.sleep(0.05)
     device.send(b'.1  g\r\n')
@@ -79,7 +54,7 @@ def test_the_driver_publishes_kilograms_and_the_scales_stability_flag(scale):
 
 def test_garbage_and_an_overload_are_refused_and_never_published(scale):
     device, (weight, _, status) = scale
-    start = time.monotonic()
+    start = rospy.get_time()
     device.send(b'\xff\xfe\x00garbage\r\nOL,+9999.9  g\r\n')
     device.send(format_line('and', 0.3001, True))
     assert weight.wait(lambda m: abs(m.data - 0.3001) < 5e-5, 3.0, start)
@@ -90,7 +65,7 @@ def test_garbage_and_an_overload_are_refused_and_never_published(scale):
 
 def test_an_unplugged_scale_is_reported_and_its_return_is_read(scale):
     device, (weight, _, status) = scale
-    start = time.monotonic()
+    start = rospy.get_time()
     device.unplug()
     lost = status.wait(lambda m: m.data.startswith('DISCONNECTED'), 5.0, start)
     assert lost, [m.data for m in status.since(start)]
@@ -107,9 +82,9 @@ def mocap():
     import rospkg
     path = rospkg.RosPack().get_path('tams_pour') + '/config/mouth_offset.yaml'
     body = rospy.Publisher('/test_mocap/body/pose', PoseStamped, queue_size=50)
-    mouth, tracking = Topic('/bottle/pose', PoseStamped), Topic('/bottle/tracking', String)
-    deadline = time.monotonic() + 10
-    while body.get_num_connections() == 0 and time.monotonic() < deadline:
+    mouth, tracking = Messages('/bottle/pose', PoseStamped), Messages('/bottle/tracking', String)
+    deadline = rospy.get_time() + 10
+    while body.get_num_connections() == 0 and rospy.get_time() < deadline:
         time.sleep(0.05)
     return body, mouth, tracking, load_mouth_offset(path)
 
@@ -127,7 +102,7 @@ def _pose_msg(T, frame='world', stamp=None):
 
 def test_the_mouth_is_the_body_moved_by_the_offset_with_the_bodys_stamp(mocap):
     body, mouth, tracking, offset = mocap
-    start = time.monotonic()
+    start = rospy.get_time()
     world2body = transform_from(rotation_about_axis([0.2, 1, 0], 0.8), [0.9, 0.4, 1.1])
     stamp = rospy.Time.from_sec(1234.5)
     for _ in range(20):
@@ -144,7 +119,7 @@ def test_the_mouth_is_the_body_moved_by_the_offset_with_the_bodys_stamp(mocap):
 
 def test_a_lost_body_is_reported_never_bridged(mocap):
     body, mouth, tracking, _ = mocap
-    start = time.monotonic()
+    start = rospy.get_time()
     nan = np.eye(4)
     nan[:3, 3] = np.nan
     for _ in range(10):
@@ -154,12 +129,12 @@ def test_a_lost_body_is_reported_never_bridged(mocap):
     time.sleep(0.3)
     assert not mouth.since(start), 'a pose was published for a NaN body'
     # seen again, then silence: the status says for how long
-    start = time.monotonic()
+    start = rospy.get_time()
     body.publish(_pose_msg(np.eye(4)))
     assert tracking.wait(lambda m: m.data.startswith('tracked'), 3.0, start)
     assert tracking.wait(lambda m: m.data.startswith('LOST: no pose for'), 3.0, start)
     # a body in another frame is not published as if it were in the world
-    start = time.monotonic()
+    start = rospy.get_time()
     for _ in range(10):
         body.publish(_pose_msg(np.eye(4), frame='camera'))
         time.sleep(0.01)
@@ -169,14 +144,15 @@ def test_a_lost_body_is_reported_never_bridged(mocap):
 
 def test_a_polled_scale_is_asked_at_its_rate_and_its_answers_read(scale):
     device = PtyScale('/tmp/tams_pour_test_scale_polled')
-    weight, stable = Topic('/polled_scale/weight', Float64), Topic('/polled_scale/stable', Bool)
+    weight = Messages('/polled_scale/weight', Float64)
+    stable = Messages('/polled_scale/stable', Bool)
     try:
-        asked, deadline = b'', time.monotonic() + 10
-        while asked.count(b'SI\r\n') < 5 and time.monotonic() < deadline:
+        asked, deadline = b'', rospy.get_time() + 10
+        while asked.count(b'SI\r\n') < 5 and rospy.get_time() < deadline:
             asked += device.read_commands()
             time.sleep(0.05)
         assert asked.count(b'SI\r\n') >= 5, asked        # MT-SICS: "send the weight now"
-        start = time.monotonic()
+        start = rospy.get_time()
         device.send(format_line('sics', 0.1234, False))
         assert weight.wait(lambda m: abs(m.data - 0.1234) < 5e-5, 3.0, start)
         assert stable.wait(lambda m: m.data is False, 3.0, start)      # "S D": dynamic
@@ -188,13 +164,13 @@ def test_the_body_can_come_from_tf(mocap):
     import tf2_ros
     from geometry_msgs.msg import TransformStamped
     _, _, _, offset = mocap
-    mouth = Topic('/bottle_tf/pose', PoseStamped)
+    mouth = Messages('/bottle_tf/pose', PoseStamped)
     broadcaster = tf2_ros.TransformBroadcaster()
     world2body = transform_from(rotation_about_axis([1, 0, 0.3], 0.5), [0.7, 0.2, 1.0])
     p, q = pq_from_transform(world2body)
-    start = time.monotonic()
+    start = rospy.get_time()
     deadline = start + 10
-    while not mouth.since(start) and time.monotonic() < deadline:
+    while not mouth.since(start) and rospy.get_time() < deadline:
         t = TransformStamped()
         t.header.stamp, t.header.frame_id, t.child_frame_id = rospy.Time.now(), 'world', \
             'test_body'

@@ -15,25 +15,7 @@ from tams_pour.msg import LiquidState, PourAmountAction, PourAmountGoal
 from tams_pour.srv import SetLiquid
 
 from extracted import extracted_lab, trajectory_server
-from recorder import JointStates
-
-
-class Latest:
-    def __init__(self, topic, kind):
-        self.rows, self.lock = [], threading.Lock()
-        rospy.Subscriber(topic, kind, self.add, queue_size=100)
-
-    def add(self, msg):
-        with self.lock:
-            self.rows.append((rospy.get_time(), msg))
-
-    def last(self):
-        with self.lock:
-            return self.rows[-1][1]
-
-    def since(self, t):
-        with self.lock:
-            return [m for s, m in self.rows if s >= t]
+from recorder import JointStates, Messages
 
 
 @pytest.fixture(scope='module')
@@ -48,8 +30,8 @@ def cell_and_server(tmp_path_factory):
     set_liquid.wait_for_service(30)
     world = dict(cell=cell, client=client, set_liquid=set_liquid,
                  states=JointStates(cell.joint_names),
-                 liquid=Latest('/sim_cell/liquid', LiquidState),
-                 scale=Latest('/glass_scale/weight', Float64), pourer=Pourer(cell))
+                 liquid=Messages('/sim_cell/liquid', LiquidState, 100),
+                 scale=Messages('/glass_scale/weight', Float64, 100), pourer=Pourer(cell))
     rospy.sleep(1.5)
     yield world
     process.terminate()
