@@ -1,5 +1,6 @@
 """Pouring a requested amount on the in-process cell, closed loop against open loop (the ROS
 acceptance runs through the nodes)."""
+import dataclasses
 import math
 import os
 
@@ -7,12 +8,13 @@ import numpy as np
 import pytest
 
 from tams_pour.core.adaptation import adapt_motion, pour_type, shift_tilt, stretch_flow
-from tams_pour.core.amount_pour import AmountRequest
+from tams_pour.core.amount_pour import AmountRequest, ending_spill, prepare_pour
 from tams_pour.core.liquid import BottleModel, GlassGeometry, jet_variants, simulate_pour
 from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
 from tams_pour.core.cell import CONFIG_DIR
 from tams_pour.core.errors import RequestRefused
 from tams_pour.core.pour_control import ControlParameters, load_control_parameters
+from tams_pour.core.planning import PourParameters
 from tams_pour.core.pour_simulation import simulate_amount_pour
 
 
@@ -105,3 +107,43 @@ def test_a_plant_thirty_percent_off_is_still_poured_without_spilling(pourer, mot
     assert result.spilled < 0.0005 and result.within_limits
     assert not math.isnan(result.cut_time)
     assert abs(result.error) < 0.035
+
+
+def _told_the_truth(control, plant):
+    """``control`` believing ``plant``'s own flow, lag and bottle (a perfect tune)."""
+    liquid = dataclasses.replace(control.liquid, discharge_coefficient=(
+        plant.liquid.discharge_coefficient * plant.liquid.viscosity_factor),
+        glug_coefficient=plant.liquid.glug_coefficient)
+    return dataclasses.replace(control, liquid=liquid, scale_lag=plant.scale.lag,
+                               bottle_empty_mass=plant.bottle_empty_mass)
+
+
+def test_a_motion_that_would_spill_as_the_pour_ends_gives_way_to_one_that_does_not(
+        pourer, motions, cell):
+    """On the +-30 % plant the stream leaves the lip 30 % slower than the model's for the same
+    flow: a tune cannot see it. The first-ranked motion for 90 g from 340 g then spills as
+    any cut brings the bottle upright (its slowing stream falls short of the rim), and the
+    controller knows it only at the cut, when every way upright spills. The plan's dry run
+    must see it before the arm moves and take another motion, which the plant pours clean."""
+    plant = drawn_parameters(PlantParameters(seed=3), cell.bottle, 0.3,
+                             np.random.default_rng(3))
+    assert plant.liquid.viscosity_factor == pytest.approx(0.7)     # the slow stream
+    control = _told_the_truth(
+        load_control_parameters(os.path.join(CONFIG_DIR, 'pouring.yaml'), cell.liquid), plant)
+    request, fill = AmountRequest(0.09, 'normal'), 0.34
+    model = BottleModel(cell.bottle, liquid=control.liquid)
+    glass = GlassGeometry(np.eye(4), cell.glass.inner_radius, cell.glass.inner_height)
+    home = cell.named_states['pour_default']
+    unchecked = prepare_pour(pourer, motions, request, fill, home, PourParameters(), model,
+                             glass)
+    spill, at = ending_spill(pourer, unchecked.plan, unchecked.params, control, fill,
+                             request.amount, False)
+    assert spill > 3e-4 and abs(at - request.amount) < 0.01    # the case exists: 0.64 g
+    checked = prepare_pour(pourer, motions, request, fill, home, PourParameters(), model,
+                           glass, control=control)
+    assert checked.adaptation.motion.meta.id != unchecked.adaptation.motion.meta.id
+    assert f'motion {unchecked.adaptation.motion.meta.id}: ended at' in checked.tried[0]
+    result = simulate_amount_pour(pourer, motions, request, fill, home, plant, control)
+    assert result.success and result.motion == checked.adaptation.motion.meta.id
+    assert result.spilled < 2e-5, result                  # what the ending check is for
+    assert abs(result.error) < 0.005 and result.within_limits

@@ -11,7 +11,13 @@ server (:mod:`tams_pour.ros.amount_service`) and the in-process cell
 3. the recorded motions of the type are ranked for amount and fill, adapted
    (:mod:`tams_pour.core.adaptation`) and planned in that order until one plan succeeds, the
    transports with an upright tolerance that follows the fill (:func:`transport_tolerance`,
-   thesis 8.3.3.2: the emptier the bottle, the freer the tilt).
+   thesis 8.3.3.2: the emptier the bottle, the freer the tilt);
+4. a closed-loop plan must also *end* without spilling: the loop is run dry on it with the
+   controller's model as the plant (:func:`ending_spill`), and a plan whose cuts near the
+   amount the model sees spilling (a stream slower than the model's falls short of the glass
+   as the bottle comes upright, for any cut of a motion held high and off the glass's centre:
+   0.15 g at 90 g and up to 3.6 g at 70 g on the +-30 % plant's high motion 153) gives way to
+   the next candidate; when none ends clean, the one that spills least is taken.
 
 Masses in kg, angles in rad.
 """
@@ -31,9 +37,12 @@ from .geometry import Array
 from .liquid import GRAVITY, BottleModel, GlassGeometry, jet_variants, simulate_pour
 from .motion import Motion
 from .planning import Pourer, PourParameters, PourPlan
+from .pour_control import ControlParameters, PourController
+from .pour_loop import SPILL_TOLERANCE, PourLoop
 
 __all__ = ['AmountRequest', 'check_request', 'fill_from_wrench', 'transport_tolerance',
-           'PreparedPour', 'prepare_pour', 'planned_spill', 'mouths_in_base', 'WEIGH_TIME']
+           'PreparedPour', 'prepare_pour', 'planned_spill', 'ending_spill', 'mouths_in_base',
+           'WEIGH_TIME']
 
 #: below the onset of the fill, the transports keep this much tilt in reserve: the quasi-static
 #: liquid model knows no sloshing, and a transport accelerates
@@ -44,6 +53,8 @@ TRANSPORT_TOLERANCE = (math.radians(20.0), math.radians(60.0))
 WEIGH_TIME = 2.0
 #: kg: a plan the model sees spilling more than this before the amount is in is not taken
 MAX_PLANNED_SPILL = 1e-4
+#: kg: a plan whose cuts near the amount the model sees spilling more is a last resort
+MAX_ENDING_SPILL = SPILL_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -118,9 +129,11 @@ class PreparedPour:
 def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountRequest,
                  fill: float, q_now: Array, params: PourParameters, model: BottleModel,
                  glass_in_glass: GlassGeometry, tries: int = 4,
-                 progress: Callable[[str], None] | None = None) -> PreparedPour:
+                 progress: Callable[[str], None] | None = None,
+                 control: ControlParameters | None = None) -> PreparedPour:
     """Choose, adapt and plan (module docstring); raises PlanningError with every reason when
-    no candidate plans."""
+    no candidate plans. With ``control`` (the closed loop's parameters), a plan must also end
+    clean (:func:`ending_spill`)."""
     params = replace(params, upright_tolerance=transport_tolerance(model, fill))
     motions = list(motions)
     if request.motion_id >= 0:
@@ -135,6 +148,7 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
         candidates = choose_and_adapt(motions, request.kind, request.amount, fill, model,
                                       glass_in_glass)
     tried = []
+    spilling: list[tuple[float, PreparedPour]] = []       # plans that do not end clean
     for k, adaptation in enumerate(candidates):
         if k >= tries:
             break
@@ -154,7 +168,20 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
                 tried.append(f'motion {motion.meta.id}: as planned it spills '
                              f'{spilled * 1000:.1f} g in the model before the amount is in')
                 continue
+        if control is not None and not request.open_loop:
+            ending, at = ending_spill(pourer, plan, params, control, fill, request.amount,
+                                      request.kind == 'spout')
+            if ending > MAX_ENDING_SPILL:
+                tried.append(f'motion {motion.meta.id}: ended at {at * 1000:.0f} g it spills '
+                             f'{ending * 1000:.2f} g in the model')
+                if progress:
+                    progress(tried[-1] + ': trying the next')
+                spilling.append((ending, PreparedPour(adaptation, plan, params, ())))
+                continue
         return PreparedPour(adaptation, plan, params, tuple(tried))
+    if spilling:                       # none ends clean: the least spilling
+        least = min(spilling, key=lambda item: item[0])[1]
+        return replace(least, tried=tuple(tried))
     raise PlanningError(f'no plan for {request.amount * 1000:.0f} g of type {request.kind!r}: '
                         + ('; '.join(tried) or 'no candidate motion'))
 
@@ -179,6 +206,26 @@ def planned_spill(pourer: Pourer, plan: PourPlan, model: BottleModel, fill: floa
     return max(simulate_pour(variant, traj.t[index], mouths, fill, placed,
                              substep=step).spilled_before(amount)
                for variant in jet_variants(model))
+
+
+def ending_spill(pourer: Pourer, plan: PourPlan, params: PourParameters,
+                 control: ControlParameters, fill: float, amount: float,
+                 spout: bool) -> tuple[float, float]:
+    """The most the controller expects a cut of ``plan`` to spill (kg), among the cuts that
+    would end the pour near ``amount`` kg, and where (the glass's kg then): the closed loop
+    (:class:`~tams_pour.core.pour_loop.PourLoop`) run dry on the plan from ``fill`` kg with the
+    controller's model as the plant (:meth:`~tams_pour.core.pour_loop.PourLoop.ending_spill`).
+    The real flow is the model's times the flow factor, known to ``control.flow_spread``: so
+    the model's amounts from ``amount / (1 + 2 spread)`` to ``amount / (1 - 2 spread)`` (the
+    spread at most 0.25) are where the loop may cut."""
+    cell = pourer.cell
+    controller = PourController(cell.bottle, GlassGeometry.of(pourer.base2glass, cell.glass),
+                                control, fill, amount, spout)
+    loop = PourLoop(plan.trajectory, (plan.pour_start, plan.pour_start + plan.pour.duration),
+                    plan.retreat, controller, lambda q: mouths_in_base(pourer, q),
+                    params.limits(cell.limits), lambda q: True)
+    spread = 2.0 * min(control.flow_spread, 0.25)
+    return loop.ending_spill(amount / (1.0 + spread), amount / (1.0 - spread))
 
 
 def _as_recorded(motion: Motion) -> Adaptation:

@@ -23,7 +23,7 @@ from .geometry import Array
 from .liquid import GRAVITY, BottleModel, GlassGeometry, LiquidParameters, PourState
 from .sensors import ForceTorqueParameters, ForceTorqueSensor, KitchenScale, ScaleParameters
 
-__all__ = ['PlantParameters', 'LiquidPlant', 'drawn_parameters']
+__all__ = ['PlantParameters', 'LiquidPlant', 'DRAWN', 'drawn_parameters', 'scaled_parameters']
 
 
 @dataclass(frozen=True)
@@ -47,22 +47,34 @@ class PlantParameters:
                    seed=seed)
 
 
-_DRAWN = ('discharge_coefficient', 'glug_coefficient', 'viscosity_factor')
+_LIQUID_DRAWN = ('discharge_coefficient', 'glug_coefficient', 'viscosity_factor')
+#: the plant's values a robustness test moves away from the controller's
+DRAWN = _LIQUID_DRAWN + ('bottle_empty_mass', 'scale_lag')
+
+
+def scaled_parameters(base: PlantParameters, bottle: Bottle,
+                      factors: dict[str, float]) -> PlantParameters:
+    """``base`` with each of the :data:`DRAWN` values named in ``factors`` multiplied by its
+    factor (the bottle's empty mass of None is ``bottle``'s)."""
+    unknown = set(factors) - set(DRAWN)
+    if unknown:
+        raise ValueError(f'not a drawn plant value: {sorted(unknown)} (one of {DRAWN})')
+    liquid = dataclasses.replace(base.liquid, **{k: getattr(base.liquid, k) * factors[k]
+                                                 for k in _LIQUID_DRAWN if k in factors})
+    empty = base.bottle_empty_mass if base.bottle_empty_mass is not None else bottle.empty_mass
+    return dataclasses.replace(
+        base, liquid=liquid, bottle_empty_mass=empty * factors.get('bottle_empty_mass', 1.0),
+        scale=dataclasses.replace(base.scale,
+                                  lag=base.scale.lag * factors.get('scale_lag', 1.0)))
 
 
 def drawn_parameters(base: PlantParameters, bottle: Bottle, spread: float,
                      rng: np.random.Generator) -> PlantParameters:
     """A plant ``spread`` (e.g. 0.3) away from ``base``: every one of the discharge and glugging
     coefficients, the viscosity factor, the bottle's empty mass and the scale's lag multiplied
-    by 1 +- ``spread`` (the sign drawn from ``rng``)."""
-    def away(value: float) -> float:
-        return float(value * (1.0 + spread * rng.choice((-1.0, 1.0))))
-    liquid = dataclasses.replace(base.liquid, **{k: away(getattr(base.liquid, k))
-                                                 for k in _DRAWN})
-    empty = base.bottle_empty_mass if base.bottle_empty_mass is not None else bottle.empty_mass
-    return dataclasses.replace(
-        base, liquid=liquid, bottle_empty_mass=away(empty),
-        scale=dataclasses.replace(base.scale, lag=away(base.scale.lag)))
+    by 1 +- ``spread`` (the sign drawn from ``rng``, in :data:`DRAWN`'s order)."""
+    return scaled_parameters(base, bottle, {
+        name: float(1.0 + spread * rng.choice((-1.0, 1.0))) for name in DRAWN})
 
 
 class LiquidPlant:

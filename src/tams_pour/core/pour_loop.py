@@ -23,6 +23,7 @@ rad.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -161,6 +162,37 @@ class PourLoop:
             float(cut.t[step] - cut.t[0]), keep=False)
         return cut, prediction
 
+    def best_cut(self, t: float, begin: float) -> tuple[TimedPath, Prediction, bool]:
+        """The cut from ``begin`` s and the controller's prediction for it at ``t`` s: back, or
+        forward where the way back spills more than :data:`SPILL_TOLERANCE` by the model and
+        the way forward less; (cut, prediction, forward)."""
+        cut, prediction = self._predicted(t, begin, False)
+        if prediction.spill > SPILL_TOLERANCE:
+            other_cut, other = self._predicted(t, begin, True)
+            if other.spill < prediction.spill:
+                return other_cut, other, True
+        return cut, prediction, False
+
+    def ending_spill(self, low: float, high: float, every: float = 0.04) -> tuple[float, float]:
+        """A dry run of the plan with the controller's model as the plant (no readings, before
+        the pour): the most a cut is expected to spill (kg) among the cuts, ``every`` s apart
+        through the pour part, that would end the pour with ``low`` to ``high`` kg in the glass
+        by the model (and the first cut beyond, where the range falls between two), and that
+        amount (kg). (0, nan) where the pour never reaches ``low``."""
+        start, end = self.pour_window
+        latency = self.controller.p.latency
+        worst, at = 0.0, math.nan
+        for t in np.arange(start, end - latency, every):
+            self._advance(float(t), None, None)
+            _, prediction, _ = self.best_cut(float(t), float(t) + latency)
+            if prediction.final < low:
+                continue
+            if math.isnan(at) or prediction.spill > worst:
+                worst, at = prediction.spill, prediction.final
+            if prediction.final > high:
+                break
+        return worst, at
+
     def cycle(self, t: float, reading: float | None,
               reading_time: float | None = None) -> Cut | None:
         """One control cycle at ``t`` s with a new scale reading (kg, taken at
@@ -174,12 +206,7 @@ class PourLoop:
         begin = t + latency
         if begin >= end:
             return None                      # the plan brings the bottle back by itself
-        forward = False
-        cut, prediction = self._predicted(t, begin, forward)
-        if prediction.spill > SPILL_TOLERANCE:
-            other = self._predicted(t, begin, True)
-            if other[1].spill < prediction.spill:
-                (cut, prediction), forward = other, True
+        cut, prediction, forward = self.best_cut(t, begin)
         self.controller.history.append(prediction)
         if prediction.reach is None:
             return None

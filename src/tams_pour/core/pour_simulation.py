@@ -58,6 +58,7 @@ class SimulatedPour:
     measured: float = 0.0
     spilled: float = 0.0
     predicted: float = float('nan')  # the controller's final at the cut
+    predicted_spill: float = float('nan')   # what the controller expected the cut to spill
     cut_time: float = float('nan')   # s into the trajectory
     duration: float = 0.0            # s of the executed trajectory
     within_limits: bool = True
@@ -96,7 +97,7 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     try:
         check_request(request, measured_fill, room, {m.meta.id: m for m in motions})
         prepared = prepare_pour(pourer, motions, request, measured_fill, q_home, params, model,
-                                glass_frame)
+                                glass_frame, control=control)
     except (RequestRefused, PlanningError) as err:
         return SimulatedPour(request, fill, measured_fill, False, str(err))
     plan = prepared.plan
@@ -152,6 +153,7 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
         request, fill, measured_fill, True, reason, prepared.adaptation.motion.meta.id,
         poured=liquid.landed, measured=measured, spilled=liquid.spilled,
         predicted=cut.prediction.final if cut and cut.prediction else math.nan,
+        predicted_spill=cut.prediction.spill if cut and cut.prediction else math.nan,
         cut_time=cut.start if cut else math.nan, duration=arm.end_time,
         within_limits=bool(within),
         record=PourRecord(np.array(times), np.array(mouths), np.array([r[0] for r in readings]),

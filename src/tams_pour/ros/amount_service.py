@@ -277,7 +277,8 @@ class AmountService:
         try:
             prepared = prepare_pour(pour.pourer, self.motions, request, fill, q_home,
                                     self.config.planner, model, glass_frame,
-                                    progress=lambda text: rospy.loginfo('/pourAmount: %s', text))
+                                    progress=lambda text: rospy.loginfo('/pourAmount: %s', text),
+                                    control=self.config.control)
         except (RequestRefused, PlanningError, PlanningTimeError, ValueError) as err:
             return _Outcome(False, f'no plan: {err}', fill=fill)
         self._check_cancel()
