@@ -143,6 +143,11 @@ def test_a_motion_that_would_spill_as_the_pour_ends_gives_way_to_one_that_does_n
                            glass, control=control)
     assert checked.adaptation.motion.meta.id != unchecked.adaptation.motion.meta.id
     assert f'motion {unchecked.adaptation.motion.meta.id}: ended at' in checked.tried[0]
+    # with no other candidate to try, the spilling plan is taken, not the request refused
+    only = prepare_pour(pourer, motions, request, fill, home, PourParameters(), model, glass,
+                        tries=1, control=control)
+    assert only.adaptation.motion.meta.id == unchecked.adaptation.motion.meta.id
+    assert 'ended at' in only.tried[0]
     result = simulate_amount_pour(pourer, motions, request, fill, home, plant, control)
     assert result.success and result.motion == checked.adaptation.motion.meta.id
     assert result.spilled < 2e-5, result                  # what the ending check is for

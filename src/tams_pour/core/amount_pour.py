@@ -180,7 +180,10 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
                 continue
         return PreparedPour(adaptation, plan, params, tuple(tried))
     if spilling:                       # none ends clean: the least spilling
-        least = min(spilling, key=lambda item: item[0])[1]
+        ending, least = min(spilling, key=lambda item: item[0])
+        if progress:
+            progress(f'no candidate ends clean: motion {least.adaptation.motion.meta.id}, '
+                     f'the least ({ending * 1000:.2f} g in the model)')
         return replace(least, tried=tuple(tried))
     raise PlanningError(f'no plan for {request.amount * 1000:.0f} g of type {request.kind!r}: '
                         + ('; '.join(tried) or 'no candidate motion'))

@@ -17,7 +17,10 @@ FollowJointTrajectory goal from the current state, as joint_trajectory_controlle
 goal (continuous in position, velocity and acceleration).
 
 A cut that would collide is not sent, and the loop tries again next cycle; a pour that ends
-before the target is reached is reported as short. The same cut brings the bottle upright when
+before the target is reached is reported as short. Before the arm moves,
+:meth:`PourLoop.ending_spill` runs the same cuts dry on the plan with the model as the plant:
+where every way upright spills near the amount, another motion is chosen
+(:func:`~tams_pour.core.amount_pour.ending_spill`). The same cut brings the bottle upright when
 a pour is cancelled. Times in seconds from the start of the sent trajectory; joint states in
 rad.
 """
