@@ -147,8 +147,13 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
     else:
         candidates = choose_and_adapt(motions, request.kind, request.amount, fill, model,
                                       glass_in_glass)
-    tried = []
+    tried: list[str] = []
     spilling: list[tuple[float, PreparedPour]] = []       # plans that do not end clean
+
+    def passed_over(reason: str) -> None:
+        tried.append(reason)
+        if progress:
+            progress(reason)
     for k, adaptation in enumerate(candidates):
         if k >= tries:
             break
@@ -160,22 +165,20 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
         try:
             plan = pourer.plan(motion, q_now, params, progress=progress)
         except (PlanningError, ValueError) as err:
-            tried.append(f'motion {motion.meta.id}: {err}')
+            passed_over(f'motion {motion.meta.id}: {err}')
             continue
         if not request.open_loop:
             spilled = planned_spill(pourer, plan, model, fill, request.amount)
             if spilled > MAX_PLANNED_SPILL:
-                tried.append(f'motion {motion.meta.id}: as planned it spills '
-                             f'{spilled * 1000:.1f} g in the model before the amount is in')
+                passed_over(f'motion {motion.meta.id}: as planned it spills '
+                            f'{spilled * 1000:.1f} g in the model before the amount is in')
                 continue
         if control is not None and not request.open_loop:
             ending, at = ending_spill(pourer, plan, params, control, fill, request.amount,
                                       request.kind == 'spout')
             if ending > MAX_ENDING_SPILL:
-                tried.append(f'motion {motion.meta.id}: ended at {at * 1000:.0f} g it spills '
-                             f'{ending * 1000:.2f} g in the model')
-                if progress:
-                    progress(tried[-1] + ': trying the next')
+                passed_over(f'motion {motion.meta.id}: ended at {at * 1000:.0f} g it spills '
+                            f'{ending * 1000:.2f} g in the model')
                 spilling.append((ending, PreparedPour(adaptation, plan, params, ())))
                 continue
         return PreparedPour(adaptation, plan, params, tuple(tried))
