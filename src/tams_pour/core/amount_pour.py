@@ -227,9 +227,8 @@ def ending_spill(pourer: Pourer, plan: PourPlan, params: PourParameters,
     cell = pourer.cell
     controller = PourController(cell.bottle, GlassGeometry.of(pourer.base2glass, cell.glass),
                                 control, fill, amount, spout)
-    loop = PourLoop(plan.trajectory, (plan.pour_start, plan.pour_start + plan.pour.duration),
-                    plan.retreat, controller, lambda q: mouths_in_base(pourer, q),
-                    params.limits(cell.limits), lambda q: True)
+    loop = PourLoop.for_plan(plan, controller, lambda q: mouths_in_base(pourer, q),
+                             params.limits(cell.limits), lambda q: True)
     spread = 2.0 * min(control.flow_spread, 0.25)
     return loop.ending_spill(amount / (1.0 + spread), amount / (1.0 - spread))
 

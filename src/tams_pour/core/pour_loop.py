@@ -35,6 +35,7 @@ import numpy as np
 from .cell import ArmLimits
 from .geometry import Array, pose_tilt
 from .joint_trajectory import Spline, spline_through
+from .planning import PourPlan
 from .pour_control import PourController, Prediction
 from .timing import TimedPath, concatenate, move_to
 
@@ -104,6 +105,14 @@ class PourLoop:
         self._before_cut = self.spline
         self._fed: float | None = None          # the time the controller was fed up to
         self.refused = 0                     # cuts not sent because they would collide
+
+    @classmethod
+    def for_plan(cls, plan: PourPlan, controller: PourController,
+                 world2mouth: Callable[[Array], Array], limits: ArmLimits,
+                 collision_free: Callable[[Array], bool]) -> PourLoop:
+        """The loop of ``plan``'s pour: its trajectory, its pour part and its return."""
+        return cls(plan.trajectory, (plan.pour_start, plan.pour_start + plan.pour.duration),
+                   plan.retreat, controller, world2mouth, limits, collision_free)
 
     def commanded(self, t: float) -> tuple[Array, Array, Array]:
         q, qd, qdd = self.spline.sample([t])

@@ -108,9 +108,8 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     tare = float(np.mean([liquid.scale.reading() for _ in range(5)]))   # 0.5 s at rest
     controller.set_tare(tare)
     limits = prepared.params.limits(cell.limits)
-    loop = PourLoop(plan.trajectory, (plan.pour_start, plan.pour_start + plan.pour.duration),
-                    plan.retreat, controller, world2mouth, limits,
-                    lambda q: pourer.collision.first_collisions([q])[0] < 0)
+    loop = PourLoop.for_plan(plan, controller, world2mouth, limits,
+                             lambda q: pourer.collision.first_collisions([q])[0] < 0)
     scale_period = 1.0 / plant.scale.rate
     t, next_scale, next_cycle, reading, read_at = 0.0, scale_period, 0.0, None, 0.0
     pending = None

@@ -303,9 +303,8 @@ class AmountService:
                                     request.kind == 'spout')
         controller.set_tare(tare)
         limits = prepared.params.limits(cell.limits)
-        loop = PourLoop(plan.trajectory, (plan.pour_start, plan.pour_start + plan.pour.duration),
-                        plan.retreat, controller, world2mouth, limits,
-                        lambda q: pour.pourer.collision.first_collisions([q])[0] < 0)
+        loop = PourLoop.for_plan(plan, controller, world2mouth, limits,
+                                 lambda q: pour.pourer.collision.first_collisions([q])[0] < 0)
         outcome = _Outcome(False, '', motion=motion_id, fill=fill)
         pour.arm.start_recording()
         fed: list[tuple[float, float]] = []        # (s after t0, kg) the readings the loop got
