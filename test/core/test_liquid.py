@@ -115,3 +115,38 @@ def test_bad_input(model, glass):
         simulate_pour(model, [0, 1], mouth_poses([0, 0]), 5.0, glass)
     with pytest.raises(ValueError, match='NaN'):
         simulate_pour(model, [0, 1], np.full((2, 4, 4), np.nan), 0.1, glass)
+
+
+def test_surface_height_inverts_the_tilts_volume_row_as_numpy_does(model):
+    """The compiled inversion (:func:`liquid_kernels.surface_height`) against ``np.interp`` of
+    the tilt's row, interpolated between the table's rows: off the grid, on it, in the flat
+    stretches of a full or empty bottle, and beyond both ends."""
+    table, h_grid = model.table, model.h_grid
+    for theta in np.radians([0.0, 0.3, 37.1, 89.9, 90.0, 133.7, 180.0]):
+        pos = theta / np.pi * (len(table) - 1)
+        i = min(int(pos), len(table) - 2)
+        row = (1 - (pos - i)) * table[i] + (pos - i) * table[i + 1]
+        volumes = np.concatenate([[-1e-6, 0.0, row[350], row[-1], 2 * row[-1]],
+                                  np.linspace(0.0, row[-1], 97)])
+        got = [model.surface_height(theta, v) for v in volumes]
+        assert got == pytest.approx(np.interp(volumes, row, h_grid), abs=1e-12)
+
+
+def test_steps_along_poses_are_the_single_steps_and_end_once_upright(model, glass):
+    """:meth:`PourState.steps` (the controller's way upright in one call) takes the same steps
+    as :meth:`PourState.step` pose by pose, and with ``upright_from`` ends at the first step
+    without flow that holds what is left."""
+    t = np.arange(0, 4, 0.02)
+    poses = mouth_poses(human_tilt(t, 95))
+    one, many = (PourState(model, glass, 0.5, jet_speeds=(0.7, 1.3)) for _ in range(2))
+    rates = [one.step(pose, 0.02, substep=0.01)[0] for pose in poses]
+    got, _, taken = many.steps(poses, np.full(len(t), 0.02), np.full(len(t), 0.01))
+    assert taken == len(t) and got == pytest.approx(rates, abs=1e-12)
+    assert (many.bottle, many.in_glass, many.spilled, *many.jet_spilled) == pytest.approx(
+        (one.bottle, one.in_glass, one.spilled, *one.jet_spilled), abs=1e-12)
+    flowing = np.flatnonzero(np.array(rates) > 0)
+    after = flowing[-1] + 1                       # the first step of the tilt back without flow
+    upright = PourState(model, glass, 0.5)
+    _, _, taken = upright.steps(poses, np.full(len(t), 0.02), np.full(len(t), 0.01),
+                                upright_from=flowing[0])
+    assert taken == after + 1 and upright.bottle == pytest.approx(one.bottle, abs=1e-12)

@@ -65,12 +65,12 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import liquid_kernels as kernels
 from .cell import Bottle, GlassConfig, Liquid
 from .geometry import Array, pose_tilt
 
@@ -84,7 +84,6 @@ GRAVITY = 9.81
 #: lands; a viscosity factor this far off moves the speed as much
 JET_SPREAD = 0.3
 JET_SPEEDS = (1.0 - JET_SPREAD, 1.0 + JET_SPREAD)     # times the model's
-_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(24)
 
 
 @dataclass(frozen=True)
@@ -121,6 +120,12 @@ class GlassGeometry:
     def glass2world(self) -> Array:
         """The inverse of ``world2glass`` (4, 4), once per glass."""
         return np.linalg.inv(self.world2glass)
+
+    @functools.cached_property
+    def record(self) -> Array:
+        """The glass as the compiled steps take it (:func:`.liquid_kernels.glass_record`)."""
+        return kernels.glass_record(self.glass2world, self.inner_radius, self.height,
+                                    self.capacity)
 
     @classmethod
     def of(cls, world2glass: Array, glass: GlassConfig) -> GlassGeometry:
@@ -183,50 +188,26 @@ class BottleModel:
             tuple(np.round(radius, 9)), slice_step, 181, 700)
         self.capacity = float(self.table[0, -1])
         self._onset_holds: Array | None = None
+        self.coefficients = kernels.coefficients(self.mouth_radius, self.lip_offset,
+                                                 self.spout, liquid)
 
     def with_liquid(self, liquid: LiquidParameters) -> BottleModel:
         """The same bottle with ``liquid`` (the geometry's tables are shared)."""
         other = copy.copy(self)
         other.liquid = liquid
+        other.coefficients = kernels.coefficients(self.mouth_radius, self.lip_offset,
+                                                  self.spout, liquid)
         return other
 
     # -- statics ------------------------------------------------------------------------------
 
-    def _theta_index(self, theta: float) -> tuple[int, float]:
-        """Row below ``theta`` (rad, clipped to [0, pi]) and the fraction towards the next."""
-        theta = min(max(float(theta), 0.0), math.pi)
-        pos = theta / math.pi * (len(self.theta_grid) - 1)
-        i = min(int(pos), len(self.theta_grid) - 2)
-        return i, pos - i
-
-    def _row(self, theta: float) -> Array:
-        i, f = self._theta_index(theta)
-        return (1 - f) * self.table[i] + f * self.table[i + 1]
-
     def volume_below(self, theta: float, h: float) -> float:
         """Liquid volume (m^3) below a horizontal plane h m above the lip centre at tilt theta."""
-        # bilinear on the table's uniform grids, in scalars: the same value as interpolating
-        # the tilt's row at h, without building the row (the controller asks this thousands
-        # of times a cycle)
-        i, f = self._theta_index(theta)
-        grid = self.h_grid
-        pos = (float(h) - grid[0]) / (grid[1] - grid[0])
-        if pos <= 0:
-            j, g = 0, 0.0
-        elif pos >= len(grid) - 1:
-            j, g = len(grid) - 2, 1.0
-        else:
-            j = int(pos)
-            g = pos - j
-        t = self.table
-        below = (1 - f) * t[i, j] + f * t[i + 1, j]
-        above = (1 - f) * t[i, j + 1] + f * t[i + 1, j + 1]
-        return float(below + g * (above - below))
+        return kernels.volume_below(self.table, self.h_grid, float(theta), float(h))
 
     def surface_height(self, theta: float, volume: float) -> float:
         """Height (m) of the free surface above the lip centre holding ``volume`` m^3."""
-        row = self._row(theta)
-        return float(np.interp(volume, row, self.h_grid))
+        return kernels.surface_height(self.table, self.h_grid, float(theta), float(volume))
 
     def lip_height(self, theta: float) -> float:
         """Lowest point of the lip relative to its centre (m)."""
@@ -234,7 +215,7 @@ class BottleModel:
 
     def hold_volume(self, theta: float) -> float:
         """Largest volume (m^3) the bottle holds at tilt theta without pouring."""
-        return self.volume_below(theta, self.lip_height(theta))
+        return kernels.hold_volume(self.table, self.h_grid, self.coefficients, float(theta))
 
     def onset_tilt(self, volume: float) -> float:
         """Smallest tilt (rad), in steps of 0.25 deg, at which ``volume`` m^3 starts to flow
@@ -248,32 +229,8 @@ class BottleModel:
 
     def outflow(self, theta: float, volume: float) -> tuple[float, float, bool]:
         """(Q m^3/s, wetted area m^2, air-limited) at tilt theta holding ``volume`` m^3."""
-        r = self.mouth_radius
-        h_s = self.surface_height(theta, volume)
-        s = math.sin(theta)
-        if h_s <= -r * s or volume <= 0:
-            return 0.0, 0.0, False
-        low = -r if s < 1e-9 else max(-r, -h_s / s)
-        high = r
-        x = (high - low) / 2 * _GAUSS_X + (high + low) / 2
-        w = (high - low) / 2 * _GAUSS_W
-        chord = 2 * np.sqrt(np.maximum(r * r - x * x, 0.0))
-        depth = np.maximum(h_s + x * s, 0.0)
-        kappa = s if theta <= np.pi / 2 else 1.0
-        p = self.liquid
-        q_lip = (p.discharge_coefficient * p.viscosity_factor * math.sqrt(2 * GRAVITY) * kappa
-                 * float(np.dot(w * chord, np.sqrt(depth))))
-        wetted = float(np.dot(w, chord))
-        if self.spout:
-            return q_lip, wetted, False
-        area = np.pi * r * r
-        dry = max(area - wetted, 0.0)
-        D = 2 * r
-        opening = p.glug_coefficient * area * (1 + p.inclination_gain * s * s)
-        q_air = math.sqrt(GRAVITY * D) * (opening + p.air_gap_coefficient * dry)
-        if q_air < q_lip:
-            return float(q_air), wetted, True
-        return q_lip, wetted, False
+        return kernels.outflow(self.table, self.h_grid, self.coefficients, float(theta),
+                               float(volume))
 
 
 @dataclass(frozen=True)
@@ -306,7 +263,8 @@ class PourResult:
 
 
 class PourState:
-    """Integrates a pour step by step (used by the simulated person, who reacts to it)."""
+    """Integrates a pour step by step (used by the simulated person, who reacts to it); the
+    steps are :func:`.liquid_kernels.pour_steps`."""
 
     def __init__(self, model: BottleModel, glass: GlassGeometry, liquid_mass: float,
                  glass_mass: float = 0.0, jet_speeds: tuple[float, ...] = ()) -> None:
@@ -318,90 +276,49 @@ class PourState:
         # what a stream leaving the lip this many times as fast would have spilled (kg) of
         # the same outflow: the landing only, a cheap check of :func:`jet_variants`' kind
         self.jet_speeds = tuple(jet_speeds)
+        self._jet_speeds = np.array(self.jet_speeds, dtype=float)
         self.jet_spilled = [0.0] * len(self.jet_speeds)
         self.last_flow = (0.0, 0.0, False)        # (Q m^3/s, wetted m^2, air-limited)
-        self._glass2world = glass.glass2world
 
     def step(self, world2mouth: Array, dt: float, substep: float = 1.0 / 480) -> tuple[float, bool]:
         """Advance by ``dt`` s holding the mouth at ``world2mouth`` (4, 4); returns
         (outflow kg/s, glugging)."""
-        model, rho = self.model, self.model.liquid.density
-        axis = world2mouth[:3, 2]
-        theta = math.acos(min(max(float(axis[2]), -1.0), 1.0))
-        n = max(1, int(np.ceil(dt / substep)))
-        h = dt / n
-        total, glug = 0.0, False
-        self.last_flow = (0.0, 0.0, False)
-        origin: tuple[Array, Array] | None = None     # the pose holds over the step
-        for _ in range(n):
-            volume = self.bottle / rho
-            q, wetted, air_limited = model.outflow(theta, volume)
-            if q <= 0:
-                break
-            dv = min(q * h, max(volume - model.hold_volume(theta), 0.0))
-            if dv <= 0:
-                break
-            dm = min(dv * rho, self.bottle)
-            if origin is None:
-                origin = self._jet_origin(world2mouth)
-            room = max(self.glass.capacity * rho - self.in_glass, 0.0)
-            into = min(dm * self._glass_share(origin, q, wetted, air_limited), room)
-            for i, speed in enumerate(self.jet_speeds):
-                other = self._glass_share(origin, q, wetted, air_limited, speed)
-                self.jet_spilled[i] += dm - min(dm * other, room)
-            self.last_flow = (q, wetted, air_limited)
-            self.bottle -= dm
-            self.in_glass += into
-            self.spilled += dm - into
-            total += dm
-            glug |= air_limited
-        return total / dt, glug
+        rates, glugging, _ = self.steps(np.asarray(world2mouth, dtype=float)[None],
+                                        np.array([dt], dtype=float),
+                                        np.array([substep], dtype=float))
+        return float(rates[0]), bool(glugging[0])
+
+    def steps(self, world2mouth: Array, durations: Array, substeps: Array,
+              upright_from: int | None = None) -> tuple[Array, Array, int]:
+        """:meth:`step` along poses (n, 4, 4), ``durations[k]`` (n,) s at pose k in steps of at
+        most ``substeps[k]`` (n,) s. From step ``upright_from`` on, they end at the first step
+        without flow whose tilt holds what is left (None: never). Returns the outflow (kg/s)
+        and glugging of each step taken, and their number."""
+        state = np.array([self.bottle, self.in_glass, self.spilled, *self.last_flow,
+                          *self.jet_spilled], dtype=float)
+        n = len(world2mouth)
+        rates, glugging, taken = kernels.pour_steps(
+            self.model.table, self.model.h_grid, self.model.coefficients, self.glass.record,
+            self._jet_speeds, np.ascontiguousarray(world2mouth, dtype=float),
+            np.asarray(durations, dtype=float), np.asarray(substeps, dtype=float), state,
+            n if upright_from is None else upright_from)
+        self.bottle, self.in_glass, self.spilled = (float(x) for x in state[:3])
+        self.last_flow = (float(state[3]), float(state[4]), bool(state[5]))
+        self.jet_spilled = [float(x) for x in state[kernels.STATE_FIXED:]]
+        return rates[:taken], glugging[:taken], int(taken)
 
     def stream(self, world2mouth: Array, q: float, wetted: float, air_limited: bool,
                speed_factor: float = 1.0) -> tuple[Array, float, bool]:
         """Where the stream (leaving the lip ``speed_factor`` times as fast as the model says)
         meets the rim plane: (x, y) in the glass frame (m), its radius (m), and whether it
         leaves the lip below the rim (then (x, y) is the lip itself)."""
-        return self._landing(self._jet_origin(world2mouth), q, wetted, air_limited,
-                             speed_factor)
-
-    def _jet_origin(self, world2mouth: Array) -> tuple[Array, Array]:
-        """Where the stream starts (3,) and its direction (3,), in the glass frame."""
-        model = self.model
-        axis = world2mouth[:3, 2]
-        down = np.array([0.0, 0.0, -1.0])
-        lateral = down - axis * float(axis @ down)
-        norm = np.linalg.norm(lateral)
-        lateral = lateral / norm if norm > 1e-9 else world2mouth[:3, 0]
-        lip = world2mouth[:3, 3] + axis * model.lip_offset + lateral * model.mouth_radius
-        # start from the centroid of the wetted part, about halfway between lip and centre
-        start = lip - lateral * model.mouth_radius * 0.5
-        g2w = self._glass2world
-        return g2w[:3, :3] @ start + g2w[:3, 3], g2w[:3, :3] @ axis
-
-    def _landing(self, origin: tuple[Array, Array], q: float, wetted: float,
-                 air_limited: bool, speed_factor: float = 1.0) -> tuple[Array, float, bool]:
-        p, direction = origin
-        speed = speed_factor * q / max(self.model.liquid.discharge_coefficient * wetted, 1e-9)
-        v = direction * speed
-        rim = self.glass.height
-        if p[2] <= rim:
-            return p[:2], 0.0, True
-        fall = 2 * GRAVITY * (float(p[2]) - rim)
-        t = (float(v[2]) + math.sqrt(float(v[2]) ** 2 + fall)) / GRAVITY
-        speed_rim = math.sqrt(float(v @ v) + fall)
-        width = math.sqrt(q / max(speed_rim, 1e-6) / math.pi) * (2.0 if air_limited else 1.0)
-        return p[:2] + v[:2] * t, float(width), False
-
-    def _glass_share(self, origin: tuple[Array, Array], q: float, wetted: float,
-                     air_limited: bool, speed_factor: float = 1.0) -> float:
-        landing, width, below_rim = self._landing(origin, q, wetted, air_limited,
-                                                  speed_factor)
-        d = math.hypot(float(landing[0]), float(landing[1]))
-        R = self.glass.inner_radius
-        if below_rim:
-            return 1.0 if d < R else 0.0
-        return min(max((R - d + width) / (2 * width), 0.0), 1.0)
+        coefficients, glass = self.model.coefficients, self.glass.record
+        start, direction = kernels.jet_origin(coefficients, glass,
+                                              np.asarray(world2mouth, dtype=float))
+        x, y, width, below_rim = kernels.landing(coefficients, glass, start, direction,
+                                                 float(q), float(wetted), bool(air_limited),
+                                                 float(speed_factor))
+        return np.array([x, y]), float(width), bool(below_rim)
 
 
 def jet_variants(model: BottleModel) -> list[BottleModel]:

@@ -50,7 +50,7 @@ import yaml
 from .cell import Bottle, Liquid
 from .errors import ConfigError
 from .files import write_text_atomic
-from .geometry import Array, pose_tilt
+from .geometry import Array
 from .liquid import JET_SPEEDS, GlassGeometry, LiquidParameters, PourState
 from .liquid_plant import LiquidPlant, PlantParameters
 from .sensors import ScaleParameters
@@ -319,13 +319,12 @@ class PourController:
         before = trial.in_glass
         h = p.prediction_step
         times = np.arange(0.0, ahead_duration, h)
-        for s, pose in zip(times, ahead(times) if len(times) else ()):
-            trial.step(pose, min(h, ahead_duration - s), substep=h)
-        for pose in returning:
-            rate, _ = trial.step(pose, return_dt, substep=return_dt)
-            if rate <= 0 and trial.model.hold_volume(float(pose_tilt(pose))) > trial.bottle / (
-                    trial.model.liquid.density):
-                break                          # upright enough for what is left: no more flow
+        poses = np.concatenate([ahead(times), returning]) if len(times) else returning
+        durations = np.concatenate([np.minimum(h, ahead_duration - times),
+                                    np.full(len(returning), return_dt)])
+        substeps = np.concatenate([np.full(len(times), h), np.full(len(returning), return_dt)])
+        # on the return, the steps end once it is upright enough for what is left
+        trial.steps(poses, durations, substeps, upright_from=len(times))
         to_come = k * (trial.in_glass - before)
         # the stream 30 % slower and faster too (the scale tells the flow, not the jet's
         # speed), by where it lands only: three whole trials would not fit a cycle

@@ -1,11 +1,12 @@
-"""Compile the planner's numba kernels ahead of use: ``python3 -m tams_pour.core.warm_up``.
+"""Compile the numba kernels ahead of use: ``python3 -m tams_pour.core.warm_up``.
 
-The IK, the branch following, the forward kinematics and the collision scan are compiled
-with numba on their first call and cached next to their modules (numba's ``cache=True``; a
-user-wide cache where the package directory is not writable). Compiling them all takes about
-half a minute on two cores, which would otherwise fall into the first plan (inside its time
-budget). ``make build`` runs this once; afterwards a process loads them from the cache in a
-fraction of a second, until a source file of theirs changes.
+The IK, the branch following, the forward kinematics, the collision scan and the liquid
+model's steps (:mod:`.liquid_kernels`) are compiled with numba on their first call and cached
+next to their modules (numba's ``cache=True``; a user-wide cache where the package directory
+is not writable). Compiling them all takes about half a minute on two cores, which would
+otherwise fall into the first plan (inside its time budget). ``make build`` runs this once;
+afterwards a process loads them from the cache in a fraction of a second, until a source file
+of theirs changes.
 
 Each kernel is called with the argument types the planner gives it, on the serial and the
 parallel path (:data:`~tams_pour.core.kinematics.PARALLEL_POSES`,
@@ -22,6 +23,7 @@ from .cartesian import follow_branches
 from .cell import Cell, load_cell
 from .collision import PARALLEL_STATES
 from .kinematics import PARALLEL_POSES
+from .liquid import BottleModel, GlassGeometry, PourState
 from .planning import Pourer
 from .rotation_search import _turned
 
@@ -29,8 +31,8 @@ __all__ = ['warm_up']
 
 
 def warm_up(cell: Cell | None = None) -> float:
-    """Compile (or load from the cache) every kernel of the planner; returns the seconds it
-    took."""
+    """Compile (or load from the cache) every kernel of the planner and the liquid model;
+    returns the seconds it took."""
     started = time.perf_counter()
     cell = cell or load_cell()
     pourer = Pourer(cell)
@@ -45,11 +47,17 @@ def warm_up(cell: Cell | None = None) -> float:
     pourer.collision.first_collisions([line])                    # serial scan
     paths = max(8, -(-PARALLEL_STATES // len(line)))
     pourer.collision.first_collisions([line] * paths)            # parallel scan
+    state = PourState(BottleModel(cell.bottle), GlassGeometry(np.eye(4), 0.03, 0.1), 0.5,
+                      jet_speeds=(0.7, 1.3))                     # the liquid model
+    state.step(poses[0], 0.01)
+    state.steps(poses[:3], np.full(3, 0.01), np.full(3, 0.01), upright_from=1)
+    state.stream(poses[0], 1e-5, 1e-4, False)
+    state.model.onset_tilt(1e-4)
     return time.perf_counter() - started
 
 
 def main() -> None:
-    print(f'warm_up: the planner\'s compiled kernels ready in {warm_up():.1f} s')
+    print(f'warm_up: the compiled kernels ready in {warm_up():.1f} s')
 
 
 if __name__ == '__main__':
