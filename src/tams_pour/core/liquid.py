@@ -73,11 +73,11 @@ from numpy.typing import ArrayLike
 from . import liquid_kernels as kernels
 from .cell import Bottle, GlassConfig, Liquid
 from .geometry import Array, pose_tilt
+from .liquid_kernels import GRAVITY
 
 __all__ = ['LiquidParameters', 'GlassGeometry', 'BottleModel', 'PourResult', 'simulate_pour',
            'GRAVITY', 'JET_SPREAD', 'JET_SPEEDS', 'jet_variants']
 
-GRAVITY = 9.81
 #: how far the stream's speed at the lip may be from the model's for the same flow: the scale
 #: tells a tuner the flow (the discharge coefficient times the viscosity factor), not how fast
 #: the stream leaves the lip (the flow over the discharge coefficient), which sets where it

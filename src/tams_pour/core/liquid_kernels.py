@@ -20,8 +20,9 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ['coefficients', 'glass_record', 'volume_below', 'surface_height', 'outflow',
-           'jet_origin', 'landing', 'glass_share', 'pour_steps', 'STATE_FIXED']
+__all__ = ['coefficients', 'glass_record', 'volume_below', 'surface_height', 'hold_volume',
+           'outflow', 'jet_origin', 'landing', 'glass_share', 'pour_steps', 'GRAVITY',
+           'N_COEFFICIENTS', 'N_GLASS', 'STATE_FIXED']
 
 GRAVITY = 9.81
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(24)
