@@ -5,10 +5,11 @@
 rosbridge_suite #192: its memory grew without bound behind a slow client. This starts its own
 master (port 11411) and bridge (port 9190), publishes a 100-joint JointState (about 4 kB of
 JSON) at ``--rate`` Hz and, after 15 s of warm-up, measures the bridge's resident memory every
-5 s in two phases of equal length, in this one run: the baseline with one client that reads everything, then the
-same plus a client that subscribed and never reads again. It prints both growth rates, the
-messages the reading client got per second in each phase (the slow one must not slow it
-down) and the ratio of the phases' growth. ``test/bridge.test`` has a 10 s version.
+5 s in two phases of equal length, in this one run: the baseline with one client that reads
+everything, then the same plus a client that subscribed and never reads again. It prints both
+growth rates, the messages the reading client got per second in each phase (the slow one
+must not slow it down) and the ratio of the phases' growth. ``test/bridge.test`` has a 10 s
+version.
 """
 from __future__ import annotations
 

@@ -18,8 +18,8 @@ import rosbag
 
 from tams_pour.core.extraction import ExtractionParams, extract_recording
 from tams_pour.core.recording import configuration_from_path
-from tams_pour.ros.extraction_run import find_bags
 from tams_pour.ros.bag_io import read_recording
+from tams_pour.ros.extraction_run import find_bags
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -12,8 +12,8 @@ export ROS_HOME=$root/.ws/ros_home
 failed=()
 
 if [ "$what" = all ] || [ "$what" = lint ]; then
-  echo "== lint: ruff check src, mypy (configuration in pyproject.toml)"
-  ./env.sh ruff check src --output-format concise || failed+=("ruff")
+  echo "== lint: ruff check src bench, mypy (configuration in pyproject.toml)"
+  ./env.sh ruff check src bench --output-format concise || failed+=("ruff")
   ./env.sh mypy --no-error-summary || failed+=("mypy")
 fi
 
