@@ -185,7 +185,7 @@ class LiquidPlant:
 
     def _fall_time(self, world2mouth: Array) -> float:
         """Seconds for the liquid to fall from the lip to the level in the glass."""
-        glass2world = np.linalg.inv(self.glass.world2glass)
+        glass2world = self.glass.glass2world          # the inverse, once per glass
         lip = glass2world[:3, :3] @ world2mouth[:3, 3] + glass2world[:3, 3]
         level = self.state.in_glass / self.model.liquid.density / (
             math.pi * self.glass.inner_radius ** 2)
