@@ -31,7 +31,7 @@ import numpy as np
 
 from .adaptation import POUR_TYPES, Adaptation, adapt_motion, choose_and_adapt, pour_type
 from .analysis import rank_by_amounts
-from .errors import PlanningError, RequestRefused
+from .errors import Canceled, PlanningError, RequestRefused
 from .evaluation import mouth_path
 from .geometry import Array
 from .liquid import GRAVITY, BottleModel, GlassGeometry, jet_variants, simulate_pour
@@ -130,10 +130,12 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
                  fill: float, q_now: Array, params: PourParameters, model: BottleModel,
                  glass_in_glass: GlassGeometry, tries: int = 4,
                  progress: Callable[[str], None] | None = None,
-                 control: ControlParameters | None = None) -> PreparedPour:
+                 control: ControlParameters | None = None,
+                 abort: Callable[[], bool] | None = None) -> PreparedPour:
     """Choose, adapt and plan (module docstring); raises PlanningError with every reason when
     no candidate plans. With ``control`` (the closed loop's parameters), a plan must also end
-    clean (:func:`ending_spill`)."""
+    clean (:func:`ending_spill`). ``abort`` (a cancel) is checked inside the planner and
+    between the checks of a plan: Canceled at the first check after it is true."""
     params = replace(params, upright_tolerance=transport_tolerance(model, fill))
     motions = list(motions)
     if request.motion_id >= 0:
@@ -154,19 +156,24 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
         tried.append(reason)
         if progress:
             progress(reason)
+    def check_abort(doing: str) -> None:
+        if abort is not None and abort():
+            raise Canceled(f'cancelled while planning ({doing})')
     for k, adaptation in enumerate(candidates):
         if k >= tries:
             break
+        check_abort('choosing a motion')
         motion = adaptation.motion
         if progress:
             progress(f'planning motion {motion.meta.id} (tilt '
                      f'{math.degrees(adaptation.tilt_shift):+.1f} deg, flow '
                      f'x{adaptation.stretch:.2f})')
         try:
-            plan = pourer.plan(motion, q_now, params, progress=progress)
+            plan = pourer.plan(motion, q_now, params, progress=progress, abort=abort)
         except (PlanningError, ValueError) as err:
             passed_over(f'motion {motion.meta.id}: {err}')
             continue
+        check_abort(f'checking motion {motion.meta.id} for spills')
         if not request.open_loop:
             spilled = planned_spill(pourer, plan, model, fill, request.amount)
             if spilled > MAX_PLANNED_SPILL:
@@ -175,7 +182,7 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
                 continue
         if control is not None and not request.open_loop:
             ending, at = ending_spill(pourer, plan, params, control, fill, request.amount,
-                                      request.kind == 'spout')
+                                      request.kind == 'spout', abort=check_abort)
             if ending > MAX_ENDING_SPILL:
                 passed_over(f'motion {motion.meta.id}: ended at {at * 1000:.0f} g it spills '
                             f'{ending * 1000:.2f} g in the model')
@@ -216,21 +223,23 @@ def planned_spill(pourer: Pourer, plan: PourPlan, model: BottleModel, fill: floa
 
 def ending_spill(pourer: Pourer, plan: PourPlan, params: PourParameters,
                  control: ControlParameters, fill: float, amount: float,
-                 spout: bool) -> tuple[float, float]:
+                 spout: bool, abort: Callable[[str], None] | None = None
+                 ) -> tuple[float, float]:
     """The most the controller expects a cut of ``plan`` to spill (kg), among the cuts that
     would end the pour near ``amount`` kg, and where (the glass's kg then): the closed loop
     (:class:`~tams_pour.core.pour_loop.PourLoop`) run dry on the plan from ``fill`` kg with the
     controller's model as the plant (:meth:`~tams_pour.core.pour_loop.PourLoop.ending_spill`).
     The real flow is the model's times the flow factor, known to ``control.flow_spread``: so
     the model's amounts from ``amount / (1 + 2 spread)`` to ``amount / (1 - 2 spread)`` (the
-    spread at most 0.25) are where the loop may cut."""
+    spread at most 0.25) are where the loop may cut. ``abort(doing)`` is called between its
+    steps (it raises to stop)."""
     cell = pourer.cell
     controller = PourController(cell.bottle, GlassGeometry.of(pourer.base2glass, cell.glass),
                                 control, fill, amount, spout)
     loop = PourLoop.for_plan(plan, controller, lambda q: mouths_in_base(pourer, q),
                              params.limits(cell.limits), lambda q: True)
     spread = 2.0 * min(control.flow_spread, 0.25)
-    return loop.ending_spill(amount / (1.0 + spread), amount / (1.0 - spread))
+    return loop.ending_spill(amount / (1.0 + spread), amount / (1.0 - spread), abort=abort)
 
 
 def _as_recorded(motion: Motion) -> Adaptation:

@@ -8,7 +8,7 @@ message names the input and the reason.
 from __future__ import annotations
 
 __all__ = ['PourError', 'ConfigError', 'ExtractionError', 'RequestRefused', 'PlanningError',
-           'ExecutionError']
+           'ExecutionError', 'TrajectoryRefused', 'Canceled']
 
 
 class PourError(Exception):
@@ -37,3 +37,11 @@ class PlanningError(PourError, RuntimeError):
 
 class ExecutionError(PourError, RuntimeError):
     """The arm could not be used: no driver, no joint states, the driver went away."""
+
+
+class TrajectoryRefused(ExecutionError):
+    """A trajectory that was not sent because it breaks a limit (the reason names it)."""
+
+
+class Canceled(PourError):
+    """The caller cancelled the work under way (planning stops at its next check)."""

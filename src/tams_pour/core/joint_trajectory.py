@@ -17,10 +17,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .cell import ArmLimits
+from .errors import TrajectoryRefused
 from .geometry import Array
 
 __all__ = ['JointTrajectory', 'Spline', 'LimitViolation', 'check_limits', 'spline_through',
-           'check_joint_trajectory', 'sample_uniform']
+           'check_joint_trajectory', 'sample_uniform', 'check_goal']
 
 
 @dataclass(frozen=True)
@@ -241,3 +242,13 @@ def check_limits(spline: Spline, limits: ArmLimits, dt: float = 1e-3,
             return LimitViolation(kind, joint, value, abs(limit),
                                   float(times[first] - spline.start))
     return None
+
+
+def check_goal(traj: JointTrajectory, start_state: tuple[Array, Array, Array],
+               limits: ArmLimits, joint_names=None) -> None:
+    """Raise TrajectoryRefused (naming the joint, the limit and the time) if the motion an arm
+    executes from ``start_state`` (q, qd, qdd (6,)) through ``traj`` breaks a position,
+    velocity or acceleration limit: the check before every goal is sent."""
+    violation = check_limits(spline_through(traj, 0.0, start_state), limits)
+    if violation is not None:
+        raise TrajectoryRefused(violation.message(joint_names))

@@ -386,13 +386,14 @@ class Pourer:
 
     def plan(self, motion: Motion, q_current: Array, params: PourParameters = PourParameters(),
              progress: Callable[[str], None] | None = None,
-             clock: Callable[[], float] = time.perf_counter) -> PourPlan:
+             clock: Callable[[], float] = time.perf_counter,
+             abort: Callable[[], bool] | None = None) -> PourPlan:
         """A complete plan: of the rotation the arm times closest to the human
         (``params.rotation_choice`` 'best') or the first complete one in the thesis' order
         ('first'); raises PlanningError (also when the time budget ``params.time_budget`` runs
-        out, checked inside the rotation work)."""
+        out, checked inside the rotation work), Canceled as soon as ``abort()`` is true."""
         started = time.perf_counter()
-        deadline = Deadline(params.time_budget, clock)
+        deadline = Deadline(params.time_budget, clock, abort)
         q_current = self.kin.check_q(q_current, 'current joint state')
         limits = params.limits(self.cell.limits)
         segment = self.prepare(motion, params)

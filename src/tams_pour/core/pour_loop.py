@@ -16,6 +16,16 @@ the target, the cut is returned for the caller to send; it replaces the running
 FollowJointTrajectory goal from the current state, as joint_trajectory_controller replaces a
 goal (continuous in position, velocity and acceleration).
 
+**The goal the arm holds is always a lease** (:meth:`PourLoop.lease`): the plan for the next
+``horizon`` s (0.5 s in :class:`~tams_pour.core.amount_sequence.SequenceConfig`), then the way
+upright a cut from there takes. The sequence renews it while every input is healthy; a server
+that dies, freezes or loses its network leaves the arm a goal that ends with the bottle upright
+within the horizon, never the whole trajectory (which is sized for about three times the
+request). The controller's own cut always starts before the held lease's way upright (the
+horizon is longer than the latency and a renewal period), so a healthy pour ends exactly as
+without leases. :meth:`PourLoop.stop` is the cut of a cancel or a fault: it starts as soon as it
+can reach the arm, not one latency later.
+
 A cut that would collide is not sent, and the loop tries again next cycle; a pour that ends
 before the target is reached is reported as short. Before the arm moves,
 :meth:`PourLoop.ending_spill` runs the same cuts dry on the plan with the model as the plant:
@@ -39,7 +49,7 @@ from .planning import PourPlan
 from .pour_control import PourController, Prediction
 from .timing import TimedPath, concatenate, move_to
 
-__all__ = ['Cut', 'PourLoop', 'upright_cut', 'UNTILT']
+__all__ = ['Cut', 'Lease', 'PourLoop', 'upright_cut', 'UNTILT']
 
 #: the cut goes back to a tilt this far below the onset of the liquid left (rad)
 UNTILT = np.radians(12.0)
@@ -56,6 +66,46 @@ class Cut:
     start: float
     trajectory: TimedPath
     prediction: Prediction | None
+
+
+@dataclass(frozen=True)
+class Lease:
+    """A goal that keeps the arm on the plan from ``start`` to ``end`` s and then brings the
+    bottle upright (``end`` inf: the rest of the plan, which ends upright by itself);
+    ``trajectory`` starts at ``start`` in the plan's state there."""
+
+    start: float
+    end: float
+    trajectory: TimedPath
+
+
+class _Switched:
+    """The commanded motion: ``before`` until ``at`` s, ``after`` from there (the arm's goal
+    replaced at ``at``, as joint_trajectory_controller replaces one)."""
+
+    def __init__(self, before, after: Spline, at: float) -> None:
+        self.before, self.after, self.at = before, after, at
+
+    @property
+    def start(self) -> float:
+        return self.before.start
+
+    @property
+    def end(self) -> float:
+        return self.after.end
+
+    def sample(self, t) -> tuple[Array, Array, Array]:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        late = t >= self.at
+        if late.all():
+            return self.after.sample(t)
+        if not late.any():
+            return self.before.sample(t)
+        out = [np.empty((len(t), 6)) for _ in range(3)]
+        for mask, motion in ((~late, self.before), (late, self.after)):
+            for k, x in enumerate(motion.sample(t[mask])):
+                out[k][mask] = x
+        return out[0], out[1], out[2]
 
 
 def upright_cut(state: tuple[Array, Array, Array], q_back: Array, q_end: Array,
@@ -96,13 +146,17 @@ class PourLoop:
         self.limits = limits
         self.collision_free = collision_free
         self.return_step = return_step
-        self.spline = _spline(trajectory)
+        self._plan = _spline(trajectory)
+        self._trajectory = trajectory
+        self.spline: Spline | _Switched = self._plan       # what the arm is commanded
+        #: s: where the held goal leaves the plan for its way upright (inf: it does not)
+        self.held_until = math.inf
+        self._before: list[tuple[Spline | _Switched, float, Cut | None]] = []
         # the planned states and their tilts, every 40 ms, for the way back
         every = max(1, int(round(0.04 / max(trajectory.t[1] - trajectory.t[0], 1e-9))))
         self._plan_t, self._plan_q = trajectory.t[::every], trajectory.q[::every]
         self._plan_tilt = pose_tilt(world2mouth(self._plan_q))
         self.cut: Cut | None = None
-        self._before_cut = self.spline
         self._fed: float | None = None          # the time the controller was fed up to
         self.refused = 0                     # cuts not sent because they would collide
 
@@ -120,6 +174,10 @@ class PourLoop:
 
     def _mouth_at(self, t: float) -> Array:
         return self.world2mouth(self.spline.sample([t])[0])[0]
+
+    def advance(self, t: float, reading: float | None, reading_time: float | None) -> None:
+        """Feed the controller up to ``t`` s without deciding (a pour that is ending)."""
+        self._advance(t, reading, reading_time)
 
     def _advance(self, t: float, reading: float | None, reading_time: float | None) -> None:
         """Feed the controller the commanded motion since the last cycle in steps of at most
@@ -185,16 +243,20 @@ class PourLoop:
                 return other_cut, other, True
         return cut, prediction, False
 
-    def ending_spill(self, low: float, high: float, every: float = 0.04) -> tuple[float, float]:
+    def ending_spill(self, low: float, high: float, every: float = 0.04,
+                     abort: Callable[[str], None] | None = None) -> tuple[float, float]:
         """A dry run of the plan with the controller's model as the plant (no readings, before
         the pour): the most a cut is expected to spill (kg) among the cuts, ``every`` s apart
         through the pour part, that would end the pour with ``low`` to ``high`` kg in the glass
         by the model (and the first cut beyond, where the range falls between two), and that
-        amount (kg). (0, nan) where the pour never reaches ``low``."""
+        amount (kg). (0, nan) where the pour never reaches ``low``. ``abort(doing)`` is called
+        every step (it raises to stop the run)."""
         start, end = self.pour_window
         latency = self.controller.p.latency
         worst, at = 0.0, math.nan
         for t in np.arange(start, end - latency, every):
+            if abort is not None:
+                abort('the dry run of the pour\'s ending')
             self._advance(float(t), None, None)
             _, prediction, _ = self.best_cut(float(t), float(t) + latency)
             if prediction.final < low:
@@ -227,6 +289,8 @@ class PourLoop:
             if begin >= end:
                 return None
             cut = self.cut_from(begin, forward)
+        if begin >= self.held_until:
+            return None                      # the held lease's way upright comes first
         if not self.collision_free(cut.q):
             self.refused += 1
             return None
@@ -235,37 +299,91 @@ class PourLoop:
     def commit(self, cut: Cut) -> None:
         """The cut was sent: it is the commanded motion from now on (a cut that could not be
         sent in time is not committed, and the next cycle decides again)."""
-        self._before_cut = self.spline
+        self._push()
         self.cut = cut
-        self.spline = _spline(_joined(self.spline, cut.start, cut.trajectory))
+        self.spline = _Switched(self.spline, _spline(cut.trajectory, cut.start), cut.start)
+        self.held_until = math.inf
 
-    def withdraw(self) -> Cut:
-        """The arm refused the committed cut (it came after its start): the motion it was to
-        replace goes on, and the next cycle decides again. Returns the withdrawn cut."""
-        if self.cut is None:
-            raise ValueError('no cut to withdraw')
-        cut, self.cut = self.cut, None
-        self.spline = self._before_cut
-        return cut
+    def withdraw(self) -> Cut | Lease | None:
+        """The arm refused the goal committed last (it came after its start): the motion it
+        was to replace goes on, and the next cycle decides again. Returns the withdrawn cut
+        (None: it was a lease)."""
+        if not self._before:
+            raise ValueError('no goal to withdraw')
+        cut = self.cut
+        self.spline, self.held_until, self.cut = self._before.pop()
+        return cut if cut is not self.cut else None
 
-    def cancel(self, t: float) -> Cut | None:
-        """The cut for a cancel at ``t`` s in the pour part (None outside it: the caller stops
-        the arm or lets the return finish); :meth:`commit` it once it is sent."""
+    def _push(self) -> None:
+        self._before.append((self.spline, self.held_until, self.cut))
+        del self._before[:-4]                 # only the last goals can still be refused
+
+    # -- leases and stops -------------------------------------------------------------------
+
+    def lease(self, start: float, horizon: float) -> Lease:
+        """The goal to send for ``start`` s: the plan for ``horizon`` s from there (not before
+        the pour part's start plus ``horizon``: the approach needs no renewal), then the way
+        upright a cut from there takes; the rest of the plan where that reaches its end."""
+        plan = self._trajectory
+        end = max(start, self.pour_window[0]) + horizon
+        inside = (plan.t > start + 1e-9) & (plan.t < end - 1e-9)
+        q0, qd0, qdd0 = self._plan.sample([start])
+        if end >= self.pour_window[1] - 1e-9:
+            inside = plan.t > start + 1e-9
+            part = TimedPath(np.concatenate([[start], plan.t[inside]]),
+                             np.vstack([q0, plan.q[inside]]), np.vstack([qd0, plan.qd[inside]]),
+                             np.vstack([qdd0, plan.qdd[inside]]), np.zeros(0))
+            return Lease(start, math.inf, part)
+        q1, qd1, qdd1 = self._plan.sample([end])
+        part = TimedPath(np.concatenate([[start], plan.t[inside], [end]]),
+                         np.vstack([q0, plan.q[inside], q1]),
+                         np.vstack([qd0, plan.qd[inside], qd1]),
+                         np.vstack([qdd0, plan.qdd[inside], qdd1]), np.zeros(0))
+        way = upright_cut((q1[0], qd1[0], qdd1[0]), self.via_state(end, forward=False),
+                          self.retreat.q[0], self.retreat, self.limits)
+        return Lease(start, end, concatenate([part, way]))
+
+    def commit_lease(self, lease: Lease) -> None:
+        """The lease was sent: the arm follows the plan until ``lease.end``, then its way
+        upright (unless the next lease or a cut replaces it before)."""
+        self._push()
+        self.spline = (self._plan if math.isinf(lease.end) else
+                       _Switched(self._plan, _spline(lease.trajectory, lease.start),
+                                 lease.end))
+        self.held_until = lease.end
+
+    def stop(self, begin: float) -> Cut | None:
+        """The cut of a cancel or a fault, starting at ``begin`` s (as soon as it can reach
+        the arm); None where the held goal brings the bottle upright first (its way upright
+        has begun, or the plan's own return) or before the pour part (the caller brakes)."""
         start, end = self.pour_window
-        begin = t + self.controller.p.latency
-        if self.cut is not None or not start <= begin < end:
+        if self.cut is not None or begin >= self.held_until or not start <= begin < end:
             return None
         return Cut(begin, self.cut_from(begin), None)
 
+    def cancel(self, t: float) -> Cut | None:
+        """The cut for a cancel at ``t`` s in the pour part, one latency on (None outside it:
+        the caller stops the arm or lets the return finish); :meth:`commit` it once it is
+        sent. (:meth:`stop` starts at once.)"""
+        return self.stop(t + self.controller.p.latency)
 
-def _spline(trajectory: TimedPath) -> Spline:
-    return spline_through(trajectory.joint_trajectory(), float(trajectory.t[0]),
+    def fastest_stop(self, t: float, limits: ArmLimits) -> float:
+        """What the model says still lands (kg, in flight and to come, times the flow factor)
+        when the bottle goes upright from the commanded state at ``t`` s as fast as
+        ``limits`` (the arm's own, not the planning share) allow, with no latency: the
+        physical minimum a stop at ``t`` can pour on."""
+        way = move_to([self.via_state(t, forward=False)], limits, self.commanded(t))
+        step = max(1, int(round(self.return_step / max(way.t[1] - way.t[0], 1e-9))))
+        poses = self.world2mouth(way.q[::step])
+        prediction = self.controller.predict(lambda s: self.world2mouth(
+            self.spline.sample(t + s)[0]), 0.0, poses, float(way.t[step] - way.t[0]),
+            keep=False)
+        return prediction.in_flight + prediction.to_come
+
+
+def _spline(trajectory: TimedPath, start: float | None = None) -> Spline:
+    """The motion an arm executes for ``trajectory`` started at ``start`` s (default: its
+    first time) in its own first state."""
+    t0 = float(trajectory.t[0]) if start is None else start
+    return spline_through(trajectory.joint_trajectory(), t0,
                           (trajectory.q[0], trajectory.qd[0], trajectory.qdd[0]))
-
-
-def _joined(spline: Spline, begin: float, cut: TimedPath) -> TimedPath:
-    """The commanded motion: ``spline`` up to ``begin``, then ``cut``."""
-    t = np.arange(spline.start, begin, 0.008)
-    q, qd, qdd = spline.sample(t)
-    return TimedPath(np.concatenate([t, begin + cut.t - cut.t[0]]), np.vstack([q, cut.q]),
-                     np.vstack([qd, cut.qd]), np.vstack([qdd, cut.qdd]), np.zeros(0))

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cell import Cell
-from .errors import PourError, RequestRefused
+from .errors import Canceled, PourError, RequestRefused
 from .geometry import Array, rotation_z
 from .gripper_simulation import FingerGeometry
 from .robot_model import Tree
@@ -179,15 +179,20 @@ class BudgetExceeded(PourError, RuntimeError):
 class Deadline:
     """A planning time budget, checked inside the planner's loops (not only between rotations).
 
-    ``clock`` is injectable so that tests can count checks instead of timing them.
+    ``clock`` is injectable so that tests can count checks instead of timing them; ``abort``
+    (a cancel) makes the next check raise :class:`~tams_pour.core.errors.Canceled`.
     """
 
-    def __init__(self, seconds: float, clock: Callable[[], float] = time.perf_counter) -> None:
+    def __init__(self, seconds: float, clock: Callable[[], float] = time.perf_counter,
+                 abort: Callable[[], bool] | None = None) -> None:
         self.seconds = seconds
         self.clock = clock
+        self.abort = abort
         self.end = clock() + seconds
 
     def check(self, doing: str) -> None:
+        if self.abort is not None and self.abort():
+            raise Canceled(f'cancelled while planning ({doing})')
         if self.clock() > self.end:
             raise BudgetExceeded(f'planning time budget of {self.seconds:g} s used up '
                                  f'({doing})')

@@ -22,18 +22,12 @@ from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryG
 from sensor_msgs.msg import JointState
 
 from ..core.cell import ArmLimits
-from ..core.errors import ExecutionError
+from ..core.errors import ExecutionError, TrajectoryRefused
 from ..core.geometry import Array
-from ..core.joint_trajectory import JointTrajectory, check_limits, spline_through
+from ..core.joint_trajectory import JointTrajectory, check_goal
 from .conversions import msg_from_joint_trajectory
 
 __all__ = ['ArmClient', 'TrajectoryRefused', 'ExecutionError', 'ExecutionResult']
-
-
-class TrajectoryRefused(Exception):
-    """A trajectory was not sent because it breaks a limit."""
-
-
 
 
 _STATE_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
@@ -129,10 +123,7 @@ class ArmClient:
             if q0 is None:
                 raise TrajectoryRefused('the arm state is unknown (no /joint_states yet)')
             start_state = (q0, np.zeros(6), np.zeros(6))
-        spline = spline_through(traj, 0.0, start_state)
-        violation = check_limits(spline, self.limits)
-        if violation is not None:
-            raise TrajectoryRefused(violation.message(self.joint_names))
+        check_goal(traj, start_state, self.limits, self.joint_names)
 
     def execute(self, traj: JointTrajectory, timeout_margin: float = 10.0) -> ExecutionResult:
         """Check, send and wait for the result; raises ExecutionError when the driver goes
