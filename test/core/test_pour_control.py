@@ -130,5 +130,41 @@ def test_a_refused_cut_is_withdrawn_and_the_motion_it_was_to_replace_goes_on(cel
     for now, then in zip(loop.commanded(1.5), before):
         assert np.allclose(now, then)
     assert loop.cancel(0.6) is not None                    # and it can be cut again
-    with pytest.raises(ValueError, match='no cut'):
+    with pytest.raises(ValueError, match='no goal'):
         loop.withdraw()
+
+
+def test_a_lease_follows_the_plan_for_its_horizon_then_comes_upright(pourer, cell):
+    """The goal the arm holds while healthy: the plan up to ``start + horizon``, then the way
+    upright a cut from there takes; renewed, the plan goes on; a cut after a lease's end is
+    not offered (its way upright comes first)."""
+    from tams_pour.core.evaluation import mouth_path
+    from tams_pour.core.pour_loop import PourLoop
+    from tams_pour.core.timing import move_to
+    q0 = np.asarray(cell.named_states['pour_default'], dtype=float)
+    rest = (q0, np.zeros(6), np.zeros(6))
+    trajectory = move_to([q0 + [0, 0, 0, 0, 0, 2.2], q0], cell.limits, rest)  # to 126 deg
+    retreat = move_to([q0 + [0.1, 0, 0, 0, 0, 0]], cell.limits, rest)
+    glass = GlassGeometry(transform_from(np.eye(3), [0.5, 0.2, 0.0]), 0.035, 0.1)
+    controller = PourController(cell.bottle, glass, ControlParameters(), 0.4, 0.05)
+    controller.set_tare(0.2)
+
+    def world2mouth(q):
+        return mouth_path(pourer.kin, np.atleast_2d(q), np.eye(4), np.eye(4), cell.tool_frame)
+    loop = PourLoop(trajectory, (0.0, trajectory.t[-1]), retreat, controller, world2mouth,
+                    cell.limits, lambda q: True)
+    plan = loop.commanded(0.9)
+    lease = loop.lease(0.2, 0.5)
+    assert lease.end == pytest.approx(0.7)
+    loop.commit_lease(lease)
+    # on the plan before the lease's end, off it after
+    assert np.allclose(loop.commanded(0.65)[0], loop._plan.sample([0.65])[0][0], atol=1e-9)
+    assert np.abs(loop.commanded(0.9)[0] - plan[0]).max() > 1e-3
+    assert np.allclose(loop.commanded(lease.trajectory.t[-1])[1], 0, atol=1e-6)  # at rest
+    assert loop.held_until == pytest.approx(0.7)
+    assert loop.stop(0.75) is None                        # its way upright has begun
+    assert loop.stop(0.5) is not None
+    renewed = loop.lease(0.6, 0.5)
+    loop.commit_lease(renewed)
+    assert np.allclose(loop.commanded(0.9)[0], plan[0], atol=1e-9)    # the plan goes on
+    assert loop.withdraw() is None and loop.held_until == pytest.approx(0.7)

@@ -98,12 +98,13 @@ def test_closed_loop_pours_the_amount_where_open_loop_misses(pourer, motions, ce
 
 def test_a_plant_thirty_percent_off_is_still_poured_without_spilling(pourer, motions, cell):
     """The stated limit: 30 % away, the error may exceed the goal (see the README), but the
-    loop still ends the pour, within the limits and without a spill."""
+    loop still ends the pour, within the limits and without a spill; and says it missed."""
     plant = drawn_parameters(PlantParameters(seed=3), cell.bottle, 0.3,
                              np.random.default_rng(3))
     result = simulate_amount_pour(pourer, motions, AmountRequest(0.07, 'normal'), 0.4,
                                   cell.named_states['pour_default'], plant, ControlParameters())
-    assert result.success, result.reason
+    assert result.success == (abs(result.error) <= result.outcome.tolerance), result.reason
+    assert result.success or result.reason.startswith('missed: '), result.reason
     assert result.spilled < 0.0005 and result.within_limits
     assert not math.isnan(result.cut_time)
     assert abs(result.error) < 0.035

@@ -44,7 +44,9 @@ def test_the_replay_of_the_plants_own_values_reproduces_its_scale(pourer, cell, 
 def test_the_fit_recovers_the_plant_from_three_pours(pourer, recorded_motions, cell, plant,
                                                      pours):
     control, results = pours
-    assert all(r.success for r in results), [r.reason for r in results]
+    # untuned, they miss (success says so) but end cleanly: what a fit needs
+    assert all(r.record is not None and r.outcome.fault == '' and r.within_limits
+               for r in results), [r.reason for r in results]
     glass = GlassGeometry.of(pourer.base2glass, cell.glass)
     result = fit_pours([r.record for r in results], cell.bottle, glass, control)
     lip = plant.liquid.discharge_coefficient * plant.liquid.viscosity_factor

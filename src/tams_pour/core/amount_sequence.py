@@ -50,7 +50,7 @@ from .liquid import BottleModel, GlassGeometry
 from .motion import Motion
 from .planning import Pourer, PourParameters
 from .pour_control import ControlParameters, PourController
-from .pour_loop import UNTILT, Cut, Lease, PourLoop, upright_cut
+from .pour_loop import Cut, Lease, PourLoop, upright_cut
 from .sensors import settled
 from .watchdog import (
     Fault,
@@ -87,7 +87,7 @@ class SequenceConfig:
     settle_timeout: float = 8.0
     tolerance: float = 0.002
     tolerance_share: float = 0.03
-    driver_wait: float = math.inf         # s to wait for a driver that died, for the upright
+    driver_wait: float = 120.0            # s to wait for a driver that died, for the upright
     watch: WatchParameters = field(default_factory=WatchParameters)
 
     def __post_init__(self) -> None:
@@ -197,7 +197,7 @@ class AmountSequence:
     def __init__(self, pourer: Pourer, motions: Sequence[Motion], arm: Arm, scale: Scale,
                  wrist: Wrist, clock: Clock, control: ControlParameters,
                  planner: PourParameters, config: SequenceConfig, world2base: Array,
-                 topics: Topics = Topics(), cancelled: Callable[[], bool] = lambda: False,
+                 topics: Topics | None = None, cancelled: Callable[[], bool] = lambda: False,
                  feedback: Callable[[Feedback], None] | None = None,
                  report: Callable[[AmountOutcome], None] | None = None,
                  progress: Callable[[str], None] | None = None) -> None:
@@ -206,7 +206,7 @@ class AmountSequence:
         self.arm, self.scale, self.wrist, self.clock = arm, scale, wrist, clock
         self.control, self.planner, self.config = control, planner, config
         self.world2base = np.asarray(world2base, dtype=float)
-        self.topics = topics
+        self.topics = topics or Topics()
         self.cancelled = cancelled
         self._feedback_cb, self._report_cb, self._progress_cb = feedback, report, progress
         self.cell = pourer.cell
@@ -411,8 +411,9 @@ class _Run:
         self.upright_at = math.nan
         self.landed_at_stop = math.nan
         self.stop_minimum = math.nan
-        self._sent: tuple[str, object, float] | None = None    # kind, goal, start (clock s)
+        self._sent: tuple[str, Cut | Lease, float] | None = None  # kind, goal, start (clock s)
         self._handled: object = None
+        self._pending_since = math.nan     # clock s: goals sent since then are all pending
         self.failed_inputs: set[str] = set()
         self.refusals = 0
         self.stopped_in = ''               # the phase the stop came in
@@ -466,21 +467,25 @@ class _Run:
             t = now - self.t0
             gap, last_cycle = now - last_cycle, now
             phase = self._phase(t)
-            self._sensors(now, t, feed=not self.request.open_loop and not self.stopping)
+            stalled = gap > 0.5 * min(w.deadline for w in self.watches.values())
+            if stalled and not self.stopping and self.fault is None:
+                self._stalled(now, t, gap)
+            self._sensors(now, t, feed=not self.request.open_loop and not self.stopping,
+                          compare=not stalled)
             if not self.stopping:
-                if self.fault is None:
-                    self._watch(now, t, gap)
+                if self.fault is None and not stalled:
+                    self._watch(now, t)
                 if self.fault is None and seq.cancelled():
                     self.canceled_in = phase
                     self.fault = Fault('cancel', f'canceled in {phase}', now)
                 if self.fault is not None:
                     self._begin_stop(now, t, phase)
-            else:
-                self._watch_quietly(now, t, gap)
+            elif not stalled:
+                self._watch_quietly(now)
             self._goal_report(now, t)
             if self.stopping and self._driver_gone(now):
                 self._name_the_driver(now)
-            if self.stopping and self.fault is not None and self.fault.input != 'cancel':
+            if self.stopping and self.fault is not None:
                 self._early_report(now, t)
             if self.stopping and (self.stopped_in == 'approach' or self._driver_gone(now)):
                 return self._finish(now)
@@ -505,9 +510,10 @@ class _Run:
             return 'pour'
         return 'return'
 
-    def _sensors(self, now: float, t: float, feed: bool) -> None:
+    def _sensors(self, now: float, t: float, feed: bool, compare: bool = True) -> None:
         """Take what arrived: wrist into the cross-check, the scale into the frozen check, the
-        cross-check and (``feed``) the controller, whose cycle runs here."""
+        cross-check (``compare``: not after a stall of this process, whose backlog arrives at
+        once) and (``feed``) the controller, whose cycle runs here."""
         loop, seq = self.loop, self.seq
         for stamp, force in seq.wrist.readings_since(self.newest['wrist'] + 1e-9):
             self.newest['wrist'] = stamp
@@ -518,18 +524,19 @@ class _Run:
         for stamp, value in rows:
             self.newest['scale'] = stamp
             self.frozen.reading(stamp, value)
-            if self.fault is None and not self.stopping:
+            if self.fault is None and not self.stopping and compare:
                 fault = self.cross.scale(stamp, value, self._model_seen)
                 if fault is not None:
                     self._fault(fault)
-        reading = self.arm.latest()
-        if reading is not None:
-            self.newest['joint_states'] = reading.stamp
-        stamp, value = rows[-1] if rows else (self.t0, None)
-        if value is not None:
+        joints = self.arm.latest()
+        if joints is not None:
+            self.newest['joint_states'] = joints.stamp
+        stamp, value = rows[-1] if rows else (self.t0, math.nan)
+        if not math.isnan(value):
             self.fed.append((stamp - self.t0, value - self.tare))
+        weight = None if math.isnan(value) else value
         if feed and self.fault is None:
-            cut = loop.cycle(t, value, stamp - self.t0)
+            cut = loop.cycle(t, weight, stamp - self.t0)
             if cut is not None:
                 try:
                     self._send('cut', cut, (cut.trajectory.q[0], cut.trajectory.qd[0],
@@ -538,7 +545,7 @@ class _Run:
                     self._fault(Fault('goals', f'the cut was refused by the limit check: '
                                       f'{err}', now))
         else:
-            loop.advance(t, value, stamp - self.t0)
+            loop.advance(t, weight, stamp - self.t0)
         self.model_landed.append((now, loop.controller.shadow.landed))
 
     def _model_landed(self, at: float) -> float:
@@ -549,19 +556,20 @@ class _Run:
         k = int(np.searchsorted(times, at, side='right')) - 1
         return rows[max(k, 0)][1] if k >= 0 else 0.0
 
-    def _watch(self, now: float, t: float, gap: float) -> None:
-        """Every deadline, the frozen scale, the arm's tracking and this process's own
-        stall."""
+    def _stalled(self, now: float, t: float, gap: float) -> None:
+        """This process stalled for ``gap`` s: the inputs' backlog arrives at once (their
+        deadlines are judged next cycle), but the held lease may have run out meanwhile, and
+        then the arm brought the bottle upright by itself."""
         loop = self.loop
-        if gap > 0.5 * min(w.deadline for w in self.watches.values()):
-            # this process stalled: the inputs' callbacks catch up within a cycle, judge
-            # their deadlines then; but the lease may have run out meanwhile
-            if (loop.cut is None and t + self.config.send_ahead * 0.5 >= loop.held_until
-                    and t < loop.pour_window[1]):
-                self._fault(Fault('server', f'this server stalled for {gap:.2f} s: the arm\'s '
-                                  f'goal brought the bottle upright by itself (its horizon is '
-                                  f'{self.config.horizon:g} s)', now))
-            return
+        if (loop.cut is None and t + self.config.send_ahead * 0.5 >= loop.held_until
+                and t < loop.pour_window[1]):
+            self._fault(Fault('server', f'this server stalled for {gap:.2f} s: the arm\'s '
+                              f'goal brought the bottle upright by itself (its horizon is '
+                              f'{self.config.horizon:g} s)', now))
+
+    def _watch(self, now: float, t: float) -> None:
+        """Every deadline, the frozen scale and the arm's tracking."""
+        loop = self.loop
         for name in ('scale', 'wrist', 'joint_states'):
             fault = self.watches[name].check(now, self.newest[name])
             if fault is not None:
@@ -579,10 +587,8 @@ class _Run:
             if fault is not None:
                 return self._fault(fault)
 
-    def _watch_quietly(self, now: float, t: float, gap: float) -> None:
+    def _watch_quietly(self, now: float) -> None:
         """While stopping: note further failed inputs (they decide what can be measured)."""
-        if gap > 0.5 * min(w.deadline for w in self.watches.values()):
-            return
         for name in ('scale', 'wrist', 'joint_states'):
             if self.watches[name].check(now, self.newest[name]) is not None:
                 self.failed_inputs.add(name)
@@ -626,9 +632,11 @@ class _Run:
             if not self._send('stop', stop, (stop.trajectory.q[0], stop.trajectory.qd[0],
                                              stop.trajectory.qdd[0])):
                 self.stopping = False               # again next cycle, from then
-        except TrajectoryRefused as err:      # no way upright within the limits: brake
-            self.seq._progress(f'the way upright was refused ({err}); braking')
-            arm.cancel()
+        except TrajectoryRefused as err:
+            # never brake a tilted bottle (it would pour on): the held lease's way upright
+            # stays the arm's goal
+            self.seq._progress(f'the way upright was refused ({err}); the held goal brings '
+                               f'the bottle upright')
 
     def _name_the_driver(self, now: float) -> None:
         """Joint states that stopped, or goals lost, were the driver dying: say so."""
@@ -666,6 +674,19 @@ class _Run:
                     and self.fault.input == 'cancel'):
                 self._fault(Fault('driver', f'{self.seq.topics.driver} reported the {kind} '
                                   f'{report.state}: {report.text or "no reason"}', now))
+            return
+        if report.state != 'pending':
+            self._pending_since = math.nan
+        elif math.isnan(self._pending_since):
+            self._pending_since = report.sent
+        if (not self.stopping and now - self._pending_since > self.config.send_ahead
+                and self._handled is not goal):
+            # goals sent since then all pending: the first of them has passed its start
+            self._handled = goal
+            self._fault(Fault('goals', f'the arm\'s goals arrive late: none sent since '
+                              f'{now - self._pending_since:.2f} s ago was accepted, the first '
+                              f'of them was to start {self.config.send_ahead:.2f} s after it '
+                              f'was sent', now))
             return
         if (not self.stopping and math.isfinite(report.accepted)
                 and report.accepted > start + 0.02 and self._handled is not goal):
@@ -718,7 +739,9 @@ class _Run:
                    'the bottle may still be tilted (the arm driver is gone; it is brought '
                    'upright when the driver returns)')
         assert self.fault is not None
-        reason = (f'fault: {self.fault.text}; the pour was ended, {upright}; about '
+        what = (self.fault.text if self.fault.input == 'cancel' else
+                f'fault: {self.fault.text}; the pour was ended')
+        reason = (f'{what}, {upright}; about '
                   f'{poured * 1000:.1f} g poured by {_sensor_name(by)} so far (the arm is on '
                   f'its way back)')
         self.seq._report(self._outcome(False, reason, poured, by, math.nan, final=False))

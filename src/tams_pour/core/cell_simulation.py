@@ -74,6 +74,9 @@ class Injection:
             raise ValueError(f'fault {self.kind}: give after_flow or at, not both')
         if not self.duration > 0 or not self.delay >= 0:
             raise ValueError(f'fault {self.kind}: duration and delay must be positive')
+        if self.kind == 'server_stopped' and math.isinf(self.duration):
+            raise ValueError('fault server_stopped: give its duration (a process stopped for '
+                             'good is server_killed)')
 
 
 @dataclass
@@ -207,7 +210,8 @@ class SimulatedCell:
         self._pending: list[tuple[float, tuple, float]] = []    # (arrival, message, sent)
         self._driver_dead = False
         self._stopped_once = False
-        self._frozen: dict[str, object] = {}
+        self._frozen_force: Array | None = None
+        self._frozen_scale: float | None = None
         self._tare = float(self.liquid.scale.reading())
         self.cancel_requested = False
         self.wall_cycles: list[tuple[float, float]] = []      # (clock s, wall s computing)
@@ -232,8 +236,9 @@ class SimulatedCell:
     def _begin(self, injection: Injection) -> float:
         if injection.at is not None:
             return injection.at
-        return self.truth.flow_start + injection.after_flow if not math.isnan(
-            self.truth.flow_start) else math.inf
+        if math.isnan(self.truth.flow_start) or injection.after_flow is None:
+            return math.inf
+        return self.truth.flow_start + injection.after_flow
 
     def fault_time(self) -> float:
         """When the first injection began (s; nan before it)."""
@@ -279,6 +284,7 @@ class SimulatedCell:
     def _step(self) -> None:
         state = self.arm.state(self.t)
         mouth = mouths_in_base(self.pourer, state.q)[0]
+        self._log(state, mouth)            # the pose the liquid has over the step
         was = self.liquid.fill
         self.liquid.advance(self.t + ARM_STEP, mouth)
         self.t = round(self.t + ARM_STEP, 9)
@@ -288,17 +294,17 @@ class SimulatedCell:
         self._driver_faults()
         if not self._driver_dead and self._active('joints_stalled') is None:
             self._record_joints()
+        # a reading is stamped when it is taken: in the step its period falls in
         while self.t >= self._next['wrist'] - 1e-9:
-            self._wrist_reading(self._next['wrist'])
+            self._wrist_reading(self.t)
             self._next['wrist'] += WRIST_PERIOD
         while self.t >= self._next['scale'] - 1e-9:
-            self._scale_reading(self._next['scale'])
+            self._scale_reading(self.t)
             self._next['scale'] += self._scale_period
         while self.t >= self._next['status'] - 1e-9:
             if not self._driver_dead:
                 self._publish_status()
             self._next['status'] += STATUS_PERIOD
-        self._log(mouth)
 
     def _reading(self) -> JointReading:
         state = self.arm.state(self.t)
@@ -349,14 +355,14 @@ class SimulatedCell:
         if self._active('wrist_silent') is not None:
             return
         frozen = self._active('wrist_frozen')
-        if frozen is not None and 'wrist' in self._frozen:
-            self._wrist.append((stamp, self._frozen['wrist']))
+        if frozen is not None and self._frozen_force is not None:
+            self._wrist.append((stamp, self._frozen_force))
             return
         q = self.arm.state(self.t).q
         world2tool = self.pourer.kin.fk(q, self.pourer.tool)
         force = self.liquid.wrench(world2tool, self.sensor2centre, True)[0]
         if frozen is not None:
-            self._frozen['wrist'] = force
+            self._frozen_force = force
         self._wrist.append((stamp, force))
         del self._wrist[:-400]
 
@@ -365,17 +371,17 @@ class SimulatedCell:
         if self._active('scale_silent') is not None:
             return
         if self._active('scale_frozen') is not None:
-            value = self._frozen.setdefault('scale', self._scale[-1][1] if self._scale
-                                            else value)
+            if self._frozen_scale is None:
+                self._frozen_scale = self._scale[-1][1] if self._scale else value
+            value = self._frozen_scale
         scaled = self._active('scale_scaled')
         if scaled is not None:
             value = self._tare + (value - self._tare) * scaled.factor
         self._scale.append((stamp, value))
         del self._scale[:-200]
 
-    def _log(self, mouth: Array) -> None:
+    def _log(self, state, mouth: Array) -> None:
         truth, liquid = self.truth, self.liquid
-        state = self.arm.state(self.t)
         truth.t.append(self.t)
         truth.q.append(state.q)
         truth.qd.append(state.qd)

@@ -19,7 +19,7 @@ import numpy as np
 
 from .amount_pour import AmountRequest
 from .amount_sequence import AmountOutcome, AmountSequence, SequenceConfig
-from .cell_simulation import Injection, ServerKilled, SimulatedCell, Truth
+from .cell_simulation import ServerKilled, SimulatedCell, Truth
 from .geometry import Array
 from .liquid_plant import PlantParameters
 from .motion import Motion
@@ -52,6 +52,7 @@ class SimulatedPour:
     record: PourRecord | None = field(default=None, repr=False)   # what the sensors saw
     outcome: AmountOutcome | None = field(default=None, repr=False)
     early: AmountOutcome | None = field(default=None, repr=False)  # the first report
+    reported_at: float = float('nan')   # clock s of the first report
     truth: Truth | None = field(default=None, repr=False)
     killed: bool = False             # the sequence was killed (server_killed)
 
@@ -65,7 +66,7 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
                          control: ControlParameters, params: PourParameters = PourParameters(),
                          transmission: float = 0.005, settle: float = 2.0,
                          cycle_times: list[float] | None = None,
-                         injections=(), config: SequenceConfig = SequenceConfig(),
+                         injections=(), config: SequenceConfig | None = None,
                          progress=None) -> SimulatedPour:
     """Pour ``request`` from a bottle holding ``fill`` kg, the arm at rest at ``q_home`` (6,),
     the glass at ``pourer.base2glass``, the physics of ``plant``, the controller believing
@@ -73,12 +74,14 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     Injection`); the cell runs on ``settle`` s after the sequence ends (or is killed) for the
     truth. ``cycle_times`` collects the seconds each control cycle of the pour part took
     (wall clock, for ``bench/pour_loop.py``)."""
+    config = config or SequenceConfig()
     cell = SimulatedCell(pourer, plant, fill, q_home, request.kind == 'spout', transmission,
                          injections)
-    reports: list[AmountOutcome] = []
+    reports: list[tuple[float, AmountOutcome]] = []
     sequence = AmountSequence(pourer, motions, cell.arm_port, cell.scale_port,
                               cell.wrist_port, cell.clock, control, params, config, np.eye(4),
-                              cancelled=cell.cancelled, report=reports.append,
+                              cancelled=cell.cancelled,
+                              report=lambda o: reports.append((cell.t, o)),
                               progress=progress)
     killed = False
     try:
@@ -91,8 +94,7 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     if outcome is None:
         return SimulatedPour(request, fill, math.nan, False, 'the server was killed',
                              poured=cell.liquid.landed, measured=math.nan,
-                             spilled=cell.liquid.spilled, truth=truth, killed=True,
-                             early=reports[0] if reports else None)
+                             spilled=cell.liquid.spilled, truth=truth, killed=True)
     if cycle_times is not None and math.isfinite(outcome.t0):
         start, end = (outcome.t0 + x for x in outcome.pour_window)
         cycle_times.extend(wall for t, wall in cell.wall_cycles if start <= t < end)
@@ -110,4 +112,5 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
         predicted=outcome.predicted, predicted_spill=outcome.predicted_spill,
         cut_time=outcome.cut_time, duration=outcome.duration,
         within_limits=outcome.within_limits, record=record, outcome=outcome,
-        early=reports[0] if reports else None, truth=truth)
+        early=reports[0][1] if reports else None,
+        reported_at=reports[0][0] if reports else math.nan, truth=truth)

@@ -14,7 +14,8 @@ check here runs on the sequence's own clock, every control cycle
 - **Outflow against inflow** (:class:`FlowCrossCheck`). What the wrist sensor says left the
   bottle, less the model's liquid in flight and through the scale's lag, is compared with
   what the glass scale says arrived. A difference beyond ``disagreement`` plus
-  ``disagreement_share`` of the larger, on two readings running, is a fault (flow leaving the
+  ``disagreement_share`` of the larger, on two readings running (or half as much again on
+  one), is a fault (flow leaving the
   bottle and none arriving: a frozen or miscalibrated scale, a stream missing the glass, a
   wrist sensor that stopped). Its noise: the FT150's 0.08 N over ``wrist_window`` averages to
   about 1.5 g, the lag and fall time modelled to about 10 % of a 40 g/s flow's 0.4 s.
@@ -56,9 +57,9 @@ class WatchParameters:
     driver_timeout: float = 1.0          # s without an action status (5 Hz)
     frozen_change: float = 0.002         # kg the model must expect for a still scale to be
     #                                      frozen (times k_min)
-    disagreement: float = 0.010          # kg
-    disagreement_share: float = 0.25
-    wrist_window: float = 0.3            # s of wrist readings averaged
+    disagreement: float = 0.006          # kg
+    disagreement_share: float = 0.15
+    wrist_window: float = 0.1            # s of wrist readings averaged
     tracking: float = 0.05               # rad between joint states and the commanded motion
 
     def __post_init__(self) -> None:
@@ -194,14 +195,14 @@ class FlowCrossCheck:
             self._strikes = 0
             return None
         self._strikes += 1
-        if self._strikes < 2:
-            return None
+        if self._strikes < 2 and abs(self.difference) <= 1.5 * allowed:
+            return None                   # one reading beyond: again at the next
         odd = 'scale' if abs(seen - model) > abs(self._expected - model) else 'wrist'
         return Fault(odd, f'the wrist sensor and the glass scale disagree: '
                      f'{self._outflow * 1000:.1f} g left the bottle (about '
                      f'{self._expected * 1000:.1f} g should show on the scale), the scale '
-                     f'shows {seen * 1000:.1f} g (at most {allowed * 1000:.1f} g apart; the model says '
-                     f'{model * 1000:.1f} g: the {odd} is taken to be wrong)', stamp)
+                     f'shows {seen * 1000:.1f} g (at most {allowed * 1000:.1f} g apart; the '
+                     f'model says {model * 1000:.1f} g: the {odd} is taken to be wrong)', stamp)
 
 
 class TrackingCheck:
