@@ -12,6 +12,9 @@
   <arg name="topics_glob" default=""/>
   <arg name="services_glob" default=""/>
   <arg name="params_glob" default=""/>
+  <!-- the Origin headers a WebSocket may bring (a browser sends its page's): the page's own;
+       add the robot PC's name when the page is opened from another machine -->
+  <arg name="allowed_origins" default="[http://localhost:$(arg page_port), http://127.0.0.1:$(arg page_port)]"/>
   <node if="$(arg bridge)" pkg="tams_pour" type="bridge" name="bridge" output="screen"
         respawn="true" respawn_delay="1">
     <param name="address" value="$(arg address)"/>
@@ -19,6 +22,7 @@
     <param if="$(eval topics_glob != '')" name="topics_glob" value="$(arg topics_glob)"/>
     <param if="$(eval services_glob != '')" name="services_glob" value="$(arg services_glob)"/>
     <param if="$(eval params_glob != '')" name="params_glob" value="$(arg params_glob)"/>
+    <param name="allowed_origins" value="$(arg allowed_origins)"/>
   </node>
   <node pkg="tams_pour" type="web_page" name="web_page" output="screen" required="true">
     <param name="address" value="$(arg address)"/>

@@ -10,15 +10,21 @@
   <!-- the simulated plant's own physics (YAML mapping, see sim.launch): the controller and
        tune_pouring never read it -->
   <arg name="plant" default=""/>
+  <!-- server:=false starts the cell alone (the server apart, as a real driver outlives it);
+       required:=false lets any node die without ending the others (fault tests, a real lab
+       that restarts one) -->
+  <arg name="server" default="true"/>
+  <arg name="required" default="true"/>
   <include file="$(find tams_pour)/launch/sim.launch">
     <arg name="sim" value="$(arg sim)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="rviz_config" value="$(find tams_pour)/rviz/pour.rviz"/>
     <arg name="controller" value="$(arg controller)"/>
     <arg name="plant" value="$(arg plant)"/>
+    <arg name="required" value="$(arg required)"/>
   </include>
-  <node pkg="tams_pour" type="trajectory_server" name="trajectory_server" output="screen"
-        required="true">
+  <node if="$(arg server)" pkg="tams_pour" type="trajectory_server" name="trajectory_server"
+        output="screen" required="$(arg required)">
     <param name="trajectories" value="$(arg trajectories)"/>
     <param name="action_ns" value="/$(arg controller)/follow_joint_trajectory"/>
     <param name="planner/kernels" value="$(arg kernels)"/>

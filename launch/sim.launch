@@ -10,6 +10,8 @@
   <arg name="initial_fill" default="500"/>
   <arg name="plant" default=""/>
   <arg name="initial_positions" default="pour_default"/>
+  <!-- false: a node that dies does not end the others (a driver restarted on its own) -->
+  <arg name="required" default="true"/>
   <arg name="controller" default="scaled_pos_joint_traj_controller"/>
   <arg name="gripper_service" default="/gripper/control"/>
   <arg name="cell_config" default="$(find tams_pour)/config/cell.yaml"/>
@@ -25,13 +27,13 @@
   </node>
 
   <group if="$(arg sim)">
-    <node pkg="tams_pour" type="sim_arm" name="sim_arm" output="screen" required="true">
+    <node pkg="tams_pour" type="sim_arm" name="sim_arm" output="screen" required="$(arg required)">
       <param name="action_ns" value="/$(arg controller)/follow_joint_trajectory"/>
       <rosparam param="initial_positions" subst_value="true">$(arg initial_positions)</rosparam>
       <param name="cell_config" value="$(arg cell_config)"/>
       <param name="bottles_config" value="$(arg bottles_config)"/>
     </node>
-    <node pkg="tams_pour" type="sim_liquid" name="sim_liquid" output="screen" required="true">
+    <node pkg="tams_pour" type="sim_liquid" name="sim_liquid" output="screen" required="$(arg required)">
       <param name="initial_fill" value="$(arg initial_fill)"/>
       <param name="cell_config" value="$(arg cell_config)"/>
       <param name="bottles_config" value="$(arg bottles_config)"/>
@@ -41,7 +43,7 @@
       <param name="cell_config" value="$(arg cell_config)"/>
       <param name="bottles_config" value="$(arg bottles_config)"/>
     </node>
-    <node pkg="tams_pour" type="sim_gripper" name="sim_gripper" output="screen" required="true">
+    <node pkg="tams_pour" type="sim_gripper" name="sim_gripper" output="screen" required="$(arg required)">
       <param name="service" value="$(arg gripper_service)"/>
       <param name="start_grasped" value="$(arg bottle_in_gripper)"/>
       <param name="cell_config" value="$(arg cell_config)"/>

@@ -11,6 +11,7 @@ import math
 import os
 import signal
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 
@@ -88,6 +89,14 @@ def _writable_parent(path: str) -> None:
         raise argparse.ArgumentTypeError(f'{path}: {probe} is a file, not a folder')
     if not os.access(probe, os.W_OK | os.X_OK):
         raise argparse.ArgumentTypeError(f'{path}: {probe} is not writable')
+    # the permission bits do not tell (root may write anywhere by them, /proc takes no new
+    # file): a file made and removed there does, before any work is done
+    try:
+        with tempfile.NamedTemporaryFile(dir=probe, prefix='.tams_pour_probe_'):
+            pass
+    except OSError as err:
+        raise argparse.ArgumentTypeError(f'{path}: cannot create a file in {probe} '
+                                         f'({err.strerror})') from None
 
 
 def output_file(path: str) -> str:

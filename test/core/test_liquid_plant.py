@@ -69,3 +69,36 @@ def test_a_drawn_plant_is_thirty_percent_away_in_every_drawn_parameter(cell):
     assert drawn.bottle_empty_mass / cell.bottle.empty_mass in (pytest.approx(1.3),
                                                                 pytest.approx(0.7))
     assert drawn.scale.lag / base.scale.lag in (pytest.approx(1.3), pytest.approx(0.7))
+
+
+def test_a_late_step_integrates_the_poses_the_bottle_had_not_the_last(cell):
+    """A stall of the node that steps the plant: 3 s at once along the stamped poses lands
+    what 8 ms steps land; the same 3 s at the last pose (the old advance) does not."""
+    import math as _math
+
+    from tams_pour.core.geometry import transform_from
+    from tams_pour.core.liquid import GlassGeometry
+    from tams_pour.core.liquid_plant import LiquidPlant, PlantParameters
+    glass = GlassGeometry(transform_from(np.eye(3), [0.0, 0.0, 0.0]), cell.glass.inner_radius,
+                          cell.glass.inner_height)
+
+    def mouths(times):            # tilting to 120 deg over 2 s, back by 3 s, over the glass
+        tilt = np.radians(120.0) * np.clip(np.minimum(times / 2.0, (3.0 - times) / 1.0), 0, 1)
+        out = []
+        for a in np.atleast_1d(tilt):
+            r = np.array([[1, 0, 0], [0, _math.cos(a), -_math.sin(a)],
+                          [0, _math.sin(a), _math.cos(a)]])
+            out.append(transform_from(r, [0.0, -0.03, 0.2]))
+        return np.array(out)
+    steady, stalled = (LiquidPlant(cell.bottle, glass, PlantParameters(seed=1), 0.4)
+                       for _ in range(2))
+    for t in np.arange(0.008, 4.0 + 1e-9, 0.008):
+        steady.advance(float(t), mouths(t - 0.004)[0])
+    stalled.advance_along(4.0, mouths)
+    assert steady.landed + steady.spilled > 0.05                 # it poured
+    assert abs(stalled.landed - steady.landed) < 1e-3
+    assert abs(stalled.fill - steady.fill) < 1e-3
+    once = LiquidPlant(cell.bottle, glass, PlantParameters(seed=1), 0.4)
+    once.advance(1.0, mouths(1.0)[0])
+    once.advance(4.0, mouths(2.0)[0])         # 3 s held at one pose: not what happened
+    assert abs(once.fill - steady.fill) > 0.01

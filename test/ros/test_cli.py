@@ -89,6 +89,10 @@ def test_bad_arguments_of_every_tool(tmp_path):
     bad('analyzer', '--timeout', '-1', names='--timeout')
     bad('cell_urdf', '-o', str(folder), names='--output')
     bad('demo', '--rviz', 'maybe', names='--rviz')
+    # a folder that takes no new file, whatever its permission bits say to root
+    line = bad('tune_pouring', '--output', '/proc/x.yaml', names='--output')
+    assert 'cannot create a file in /proc' in line
+    bad('pour_amount_batch', '--count', '3', '--out', '/proc/x.json', names='--out')
 
 
 def test_no_master_is_reported_within_the_timeout():

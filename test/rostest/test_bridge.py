@@ -19,6 +19,7 @@ from roslibpy.ros1.actionlib import ActionClient, Goal
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int32, String
 from std_srvs.srv import SetBool, SetBoolResponse
+from tornado.websocket import websocket_connect
 
 from tams_pour.srv import Smooth
 
@@ -428,3 +429,48 @@ def test_a_client_that_stops_reading_a_fast_topic_costs_bounded_memory(system):
           f'{len(samples)} s, the reading client got {received} messages')
     assert received > 3000                                    # the other client keeps up
     assert growth < 8 * 1024, samples                         # flat: bounded queues
+
+
+def test_a_page_of_another_site_is_refused_with_the_reason(system):
+    """Cross-site WebSocket hijacking: a page of any site open in the robot PC's browser
+    reaches the loopback bridge; its browser sends that site's Origin, which is refused."""
+    from tornado.httpclient import HTTPRequest
+
+    async def opened(origin):
+        headers = {'Origin': origin} if origin else {}
+        connection = await asyncio.wait_for(websocket_connect(HTTPRequest(
+            'ws://127.0.0.1:9090/', headers=headers)), 10)
+        return Client(connection)
+
+    async def check():
+        forged = await opened('http://evil.example.com')
+        assert await forged.receive() is None                  # closed at once
+        assert forged.connection.close_code == 1008
+        assert 'origin http://evil.example.com is not allowed' in forged.connection.close_reason
+        for origin in ('http://127.0.0.1:8000', 'http://localhost:8000', None):
+            client = await opened(origin)                       # the page's own, or no browser
+            answer = await client.call('/rosapi/get_param',
+                                       {'name': '/trajectory_server/trajectories'}, origin)
+            assert answer['result'], (origin, answer)
+            client.close()
+    run(check())
+
+
+def test_the_arms_limits_and_safety_settings_are_read_only_through_the_bridge(system):
+    ros, _, _ = system
+    assert ros.get_param('/trajectory_server/trajectories').endswith('trajectories.bag')
+    before = rospy.get_param('/trajectory_server')
+    for name in ('/trajectory_server/driver_timeout', '/trajectory_server/planner/max_velocity',
+                 '/trajectory_server', '/'):
+        with pytest.raises(Exception, match='read-only through the bridge'):
+            ros.set_param(name, 99.0)
+    with pytest.raises(Exception, match='read-only through the bridge'):
+        ros.delete_param('/trajectory_server/trajectories')
+    assert rospy.get_param('/trajectory_server') == before
+
+    async def reload():
+        client = await Client.connect()
+        answer = await client.call('/trajectory_server/reload', {}, 'reload')
+        assert not answer['result'] and 'services_glob' in str(answer['values'])
+        client.close()
+    run(reload())

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 __all__ = ['Whitelist', 'BridgeConfig', 'DEFAULT_TOPICS', 'DEFAULT_SERVICES', 'DEFAULT_PARAMS',
-           'parse_globs']
+           'READ_ONLY_PARAMS', 'DEFAULT_ORIGINS', 'parse_globs']
 
 # What the page uses: the cell's state, the pourer's and the trajectory server's interfaces
 # and their actions' topics (roslibjs's ActionClient goes through goal/cancel/status/...).
@@ -21,9 +21,15 @@ DEFAULT_TOPICS = ('/joint_states', '/tf', '/tf_static', '/client_count', '/tams_
                   '/showTrajectory/*', '/pourAmount/*', '/glass_scale/weight',
                   '/ft_sensor/wrench')
 # /gripperControl/force_open is left out on purpose: letting go in mid-air stays a ROS-side act.
+# ~reload is left out too: it makes the server take its (possibly changed) limits and safety
+# settings, which the page may read but never set.
 DEFAULT_SERVICES = ('/pour', '/pourHumanly', '/smooth', '/gripperControl', '/tams_pour/*',
-                    '/trajectory_server/reload', '/rosapi/*')
+                    '/rosapi/*')
 DEFAULT_PARAMS = ('/trajectory_server/*', '/tams_pour/*')
+#: readable through the bridge, never written or deleted: the arm's limits and safety settings
+READ_ONLY_PARAMS = ('/trajectory_server/*',)
+#: the page's own origins (web_page on its default port); a browser sends its page's origin
+DEFAULT_ORIGINS = ('http://localhost:8000', 'http://127.0.0.1:8000')
 
 
 def parse_globs(value: Any, name: str) -> tuple[str, ...]:
@@ -62,6 +68,13 @@ class BridgeConfig:
     topics: Whitelist = field(default_factory=lambda: Whitelist(DEFAULT_TOPICS))
     services: Whitelist = field(default_factory=lambda: Whitelist(DEFAULT_SERVICES))
     params: Whitelist = field(default_factory=lambda: Whitelist(DEFAULT_PARAMS))
+    # globs that stay read-only however params_glob is set
+    read_only_params: tuple[str, ...] = READ_ONLY_PARAMS
+    # the Origin headers a WebSocket may come with (globs; a browser page of any other site is
+    # refused: cross-site WebSocket hijacking), and whether a client that sends none (a
+    # script, roslibpy, a ROS tool: not a browser) may connect
+    allowed_origins: tuple[str, ...] = DEFAULT_ORIGINS
+    allow_no_origin: bool = True
     max_message_size: int = 16 * 2 ** 20   # bytes of one incoming frame (a large /smooth fits)
     max_rate: float = 200.0            # incoming operations per second and client (sustained)
     rate_burst: int = 500              # ... and in one burst
@@ -71,6 +84,30 @@ class BridgeConfig:
     service_threads: int = 16          # calls to ROS services run on this many threads
     ping_interval: float = 10.0        # s between WebSocket pings; no pong for 3 of them: closed
     linger: float = 5.0                # s a ROS publisher/subscriber outlives its last client
+
+    def origin_refusal(self, origin: str | None) -> str:
+        """'' when a WebSocket with the Origin header ``origin`` (None: none sent) may open,
+        else the reason it may not."""
+        if not origin:
+            return '' if self.allow_no_origin else (
+                'a connection without an Origin header is not allowed (~allow_no_origin)')
+        if any(fnmatch.fnmatchcase(origin, g) for g in self.allowed_origins):
+            return ''
+        return (f'origin {origin} is not allowed (~allowed_origins: '
+                f'{", ".join(self.allowed_origins) or "none"})')
+
+    def read_only(self, name: str) -> bool:
+        """A parameter the bridge may read but never set or delete: one a read-only glob
+        matches, or a namespace holding one (setting ``/trajectory_server`` would replace
+        every ``/trajectory_server/*``)."""
+        name = '/' + name.strip('/')
+        for glob in self.read_only_params:
+            if fnmatch.fnmatchcase(name, glob):
+                return True
+            namespace = '/' + glob.split('*')[0].split('?')[0].split('[')[0].strip('/')
+            if name == '/' or namespace == name or namespace.startswith(name + '/'):
+                return True
+        return False
 
     def __post_init__(self) -> None:
         if not 0 < self.port < 65536:

@@ -141,8 +141,15 @@ class Rosapi:
         default = args.get('default', '')
         return {'value': default if isinstance(default, str) and default else 'null'}
 
+    def _writable(self, name: str, doing: str) -> str:
+        if self.config.read_only(name):
+            raise RosapiError(f'{doing} {name}: read-only through the bridge (the arm\'s '
+                              f'limits and safety settings; ~read_only_params: '
+                              f'{", ".join(self.config.read_only_params)})')
+        return name
+
     def set_param(self, args: dict) -> dict:
-        name = self._param_name(args)
+        name = self._writable(self._param_name(args), 'set_param')
         try:
             value = json.loads(_text(args, 'value'))
         except ValueError as err:
@@ -156,7 +163,7 @@ class Rosapi:
         return {'exists': bool(self.master.hasParam(self._param_name(args)))}
 
     def delete_param(self, args: dict) -> dict:
-        name = self._param_name(args)
+        name = self._writable(self._param_name(args), 'delete_param')
         if self.master.hasParam(name):
             self.master.deleteParam(name)
         return {}

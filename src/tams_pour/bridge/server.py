@@ -6,7 +6,9 @@ stops its writer, and its backlog stays in the session's bounded queues instead 
 unbounded output buffer. Frames larger than ``max_message_size`` close the connection
 (WebSocket code 1009); pings every ``ping_interval`` s close a connection whose peer is gone.
 The number of clients is published, latched, on ``/client_count`` (std_msgs/Int32), as
-rosbridge_suite does.
+rosbridge_suite does. A WebSocket whose Origin header is not one of ``allowed_origins`` (the
+page's own) is closed at once with code 1008 and the reason: a page of any other site open in
+the robot PC's browser cannot drive the arm through the loopback address.
 """
 from __future__ import annotations
 
@@ -37,11 +39,16 @@ class BridgeSocket(tornado.websocket.WebSocketHandler):
         self._wake = tornado.locks.Event()
 
     def check_origin(self, origin: str) -> bool:
-        # the page is served from another port; the bind address is the boundary, as in
-        # rosbridge_suite (whose default also accepts every origin)
+        # judged in open(), where the refusal can close with its reason (a 403 here would
+        # reach a browser's script as a bare failed handshake)
         return True
 
     def open(self, *args: str, **kwargs: str) -> None:
+        refusal = self.server.config.origin_refusal(self.request.headers.get('Origin'))
+        if refusal:
+            rospy.logwarn('bridge: %s refused: %s', self.request.remote_ip, refusal)
+            self.close(1008, refusal[:120])      # policy violation; a close reason <= 123 bytes
+            return
         name = f'{self.request.remote_ip}#{next(self.server.numbers)}'
         self.session = Session(self.server.context, name, self._wake.set)
         self.server.opened(self.session)

@@ -48,7 +48,7 @@ from .evaluation import executed_limits, mouth_path
 from .geometry import Array, pose_tilt
 from .liquid import BottleModel, GlassGeometry
 from .motion import Motion
-from .planning import Pourer, PourParameters
+from .planning import Pourer, PourParameters, PourPlan
 from .pour_control import ControlParameters, PourController
 from .pour_loop import Cut, Lease, PourLoop, upright_cut
 from .sensors import settled
@@ -147,6 +147,7 @@ class AmountOutcome:
     spilled: float = 0.0
     motion: int = -1
     fill: float = 0.0
+    tare: float = math.nan
     predicted: float = math.nan
     predicted_spill: float = math.nan
     tolerance: float = math.nan
@@ -189,9 +190,9 @@ class AmountSequence:
     topics : Topics
     cancelled : callable () -> bool
         True once the caller cancels.
-    feedback, report, progress : callables or None
+    feedback, report, progress, planned : callables or None
         Feedback as it changes; the outcome as soon as it is known (a fault's before the arm
-        is back); log lines.
+        is back); log lines; the plan before the arm moves (to show it).
     """
 
     def __init__(self, pourer: Pourer, motions: Sequence[Motion], arm: Arm, scale: Scale,
@@ -200,7 +201,8 @@ class AmountSequence:
                  topics: Topics | None = None, cancelled: Callable[[], bool] = lambda: False,
                  feedback: Callable[[Feedback], None] | None = None,
                  report: Callable[[AmountOutcome], None] | None = None,
-                 progress: Callable[[str], None] | None = None) -> None:
+                 progress: Callable[[str], None] | None = None,
+                 planned: Callable[[PourPlan], None] | None = None) -> None:
         config.check_against(control)
         self.pourer, self.motions = pourer, list(motions)
         self.arm, self.scale, self.wrist, self.clock = arm, scale, wrist, clock
@@ -209,6 +211,7 @@ class AmountSequence:
         self.topics = topics or Topics()
         self.cancelled = cancelled
         self._feedback_cb, self._report_cb, self._progress_cb = feedback, report, progress
+        self._planned_cb = planned
         self.cell = pourer.cell
         self.phase = ''
         self.reported: AmountOutcome | None = None
@@ -356,6 +359,8 @@ class AmountSequence:
                        f'{math.degrees(adaptation.tilt_shift):+.1f} deg, flow '
                        f'x{adaptation.stretch:.2f}, expected {adaptation.expected * 1000:.0f} g '
                        f'open loop; planned in {prepared.plan.planning_time:.2f} s')
+        if self._planned_cb is not None:
+            self._planned_cb(prepared.plan)
         base2glass = self.pourer.base2glass
         controller = PourController(cell.bottle, GlassGeometry.of(self.world2base @ base2glass,
                                                                   cell.glass),
@@ -808,7 +813,8 @@ class _Run:
         return AmountOutcome(
             success, reason, canceled=bool(self.canceled_in),
             fault=self.fault.input if self.fault else '', poured=poured, poured_by=by,
-            spilled=spilled, motion=self.motion_id, fill=self.fill, tolerance=self.tolerance,
+            spilled=spilled, motion=self.motion_id, fill=self.fill, tare=self.tare,
+            tolerance=self.tolerance,
             after_stop=after, stop_minimum=self.stop_minimum,
             upright_after=(self.upright_at - self.stop_time if not math.isnan(self.upright_at)
                            else math.nan),

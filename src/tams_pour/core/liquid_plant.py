@@ -14,6 +14,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -182,6 +183,21 @@ class LiquidPlant:
         while self._flight and self._flight[0][0] <= t:
             self.landed += self._flight.popleft()[1]
         self.scale.advance(self.glass_load, dt)
+
+    def advance_along(self, t: float, mouths_at: Callable[[Array], Array | None],
+                      step: float = 0.008) -> None:
+        """Move on to time ``t`` (s) in steps of at most ``step`` s (the arm's 8 ms), each with
+        the mouth pose ``mouths_at(mids)`` gives for the steps' middle times (mids (n,) s ->
+        (n, 4, 4), or None: upright on its place). A caller that comes late integrates the
+        poses the bottle really had, not the last one over the whole gap."""
+        start = self.time
+        if t <= start:
+            return
+        n = max(1, int(math.ceil((t - start) / step - 1e-9)))
+        ends = np.linspace(start, t, n + 1)[1:]
+        mouths = mouths_at(ends - (t - start) / n / 2)
+        for k, end in enumerate(ends):
+            self.advance(float(end), None if mouths is None else mouths[k])
 
     def _fall_time(self, world2mouth: Array) -> float:
         """Seconds for the liquid to fall from the lip to the level in the glass."""

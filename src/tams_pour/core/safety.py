@@ -48,7 +48,7 @@ class SafetyConfig:
     smooth_max_poses: int = 20000
     smooth_max_kernels: int = 200
     check_bottle_held: bool = True
-    driver_timeout: float = 1.5
+    driver_timeout: float = 1.0
 
 
 @dataclass(frozen=True)

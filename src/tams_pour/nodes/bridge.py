@@ -4,7 +4,11 @@ Private parameters (read once, see :class:`tams_pour.bridge.config.BridgeConfig`
 (127.0.0.1), port (9090), topics_glob, services_glob, params_glob (rosbridge_suite's syntax,
 e.g. ``"[/joint_states, /tams_pour/*]"``; default: this package's interfaces), max_message_size
 (bytes), max_rate (operations/s per client), rate_burst, default_queue_length,
-max_queue_length, max_pending_calls, service_threads, ping_interval (s), linger (s).
+max_queue_length, max_pending_calls, service_threads, ping_interval (s), linger (s),
+allowed_origins (globs of the Origin headers a WebSocket may bring: the page's own, default
+``[http://localhost:8000, http://127.0.0.1:8000]``), allow_no_origin (true: clients that send
+none, which browsers always do), read_only_params (``[/trajectory_server/*]``: readable, never
+set).
 """
 from __future__ import annotations
 
@@ -16,6 +20,7 @@ from ..bridge.config import BridgeConfig, Whitelist, parse_globs
 from ..ros.params import param
 
 GLOBS = {'topics': 'topics_glob', 'services': 'services_glob', 'params': 'params_glob'}
+LISTS = ('read_only_params', 'allowed_origins')       # the same syntax, plain tuples
 
 
 def read_bridge_config() -> BridgeConfig:
@@ -27,6 +32,10 @@ def read_bridge_config() -> BridgeConfig:
             given = rospy.get_param('~' + GLOBS[f.name], None)
             values[f.name] = (getattr(defaults, f.name) if given is None
                               else Whitelist(parse_globs(given, '~' + GLOBS[f.name])))
+        elif f.name in LISTS:
+            given = rospy.get_param('~' + f.name, None)
+            values[f.name] = (getattr(defaults, f.name) if given is None
+                              else parse_globs(given, '~' + f.name))
         else:
             values[f.name] = param(f.name, getattr(defaults, f.name))
     return BridgeConfig(**values)

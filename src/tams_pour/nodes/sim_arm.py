@@ -11,14 +11,22 @@ rate : float, Hz, default 125 (joint state publishing)
 feedback_rate : float, Hz, default 25
 initial_positions : str (named state of the cell) or list of 6 rad, default ``pour_default``
 start_tolerance : float, rad, default 0.001
+state_file : str, default ``$ROS_HOME/sim_arm_state.json``; resume_within : float, s, default 60
+    Where the arm stands is kept there (10 Hz, atomically); a driver restarted under the same
+    master within ``resume_within`` s of its last write starts where the arm stood, as a real
+    arm holds where it is while its driver is gone (else: ``initial_positions``).
 cell_config, bottles_config : str, paths of the cell description
 """
 from __future__ import annotations
 
+import json
+import os
 import threading
+import time
 
 import actionlib
 import numpy as np
+import rospkg
 import rospy
 from control_msgs.msg import (
     FollowJointTrajectoryAction,
@@ -29,6 +37,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 from ..core.arm_simulation import ErrorCode, GoalRejected, SimulatedArm
+from ..core.files import atomic_path
 from ..ros.conversions import joint_trajectory_from_msg
 from ..ros.params import load_cell_from_params, param
 
@@ -48,6 +57,16 @@ class SimArmNode:
             q0 = cell.named_states[initial]
         else:
             q0 = np.array(initial, dtype=float)
+        self.state_file = param('state_file', os.path.join(rospkg.get_ros_home(),
+                                                           'sim_arm_state.json'))
+        self.run_id = rospy.get_param('/run_id', '')
+        resumed = _resumed(self.state_file, param('resume_within', 60.0), cell.limits,
+                           self.run_id)
+        if resumed is not None:
+            rospy.logwarn('sim_arm: restarted; the arm stands where it was left %s',
+                          resumed.round(4).tolist())
+            q0 = resumed
+        self._saved = 0.0
         self.arm = SimulatedArm(cell.joint_names, cell.limits, q0,
                                 start_tolerance=param('start_tolerance', 1e-3))
         self.names = list(cell.joint_names)
@@ -79,9 +98,11 @@ class SimArmNode:
                 previous, self._active, self._stopping = self._active, gh, False
         except GoalRejected as err:
             late = now - stamp if stamp > 0 else 0.0
-            self._reject(gh, err.code, err.reason + (f' (the goal arrived {late:.3f} s after its '
-                                                     f'stamp; its earlier points were dropped)'
-                                                     if late > 0 else ''))
+            # a late stamp is the cause of what follows from it (points dropped, a jump that
+            # breaks a limit): say it first
+            self._reject(gh, err.code, (f'late stamp: the goal arrived {late:.3f} s after its '
+                                        f'stamp, its earlier points were dropped, and then: '
+                                        if late > 0.01 else '') + err.reason)
             return
         except ValueError as err:
             self._reject(gh, ErrorCode.INVALID_GOAL, str(err))
@@ -116,6 +137,9 @@ class SimArmNode:
         msg = JointState(name=self.names, position=state.q.tolist(), velocity=state.qd.tolist())
         msg.header.stamp = rospy.Time.from_sec(now)
         self.pub.publish(msg)
+        if now - self._saved >= 0.1:
+            self._saved = now
+            _save(self.state_file, state.q, self.run_id)
         with self._lock:
             gh = self._active
             if gh is None:
@@ -136,6 +160,31 @@ class SimArmNode:
             feedback.actual = _point(state.q, state.qd, state.qdd)
             feedback.error = _point(np.zeros(6), np.zeros(6), np.zeros(6))
             gh.publish_feedback(feedback)
+
+
+def _save(path: str, q, run_id: str) -> None:
+    try:
+        os.makedirs(os.path.dirname(path) or '.', exist_ok=True)
+        with atomic_path(path) as tmp, open(tmp, 'w') as f:
+            json.dump({'time': time.time(), 'run_id': run_id, 'q': [float(x) for x in q]}, f)
+    except OSError as err:
+        rospy.logwarn_throttle(30.0, 'sim_arm: the state file %s: %s', path, err)
+
+
+def _resumed(path: str, within: float, limits, run_id: str):
+    """Where the arm was left (6,) if ``path`` was written within ``within`` s under the same
+    master (``run_id``: a restart, not a new session), else None."""
+    try:
+        with open(path) as f:
+            saved = json.load(f)
+        q = np.array(saved['q'], dtype=float)
+        if (time.time() - float(saved['time']) > within or saved.get('run_id') != run_id
+                or q.shape != (6,)
+                or np.any(q < limits.lower) or np.any(q > limits.upper)):
+            return None
+        return q
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def main() -> None:

@@ -4,7 +4,9 @@ Integrates :class:`tams_pour.core.liquid_plant.LiquidPlant` along the bottle mou
 while the fingers hold the bottle, and publishes what a real lab's drivers would. The pose
 comes from the arm's ``/joint_states`` through the cell's kinematics and the grasp (the held
 bottle moves with the tool; the plant steps on the arm's own states), the glass and the arm's
-base stand where the cell description puts them. (Its ticks take about 15 % of a core;
+base stand where the cell description puts them. Each tick integrates the time since the last
+in the arm's 8 ms steps along the stamped joint states (a late tick is physical, not one step at
+the last pose). (Its ticks take about 15 % of a core;
 the whole core it took before was OpenBLAS spinning, see :mod:`tams_pour.nodes`.)
 
 - ``~scale_topic`` (``/glass_scale/weight``, ``std_msgs/Float64``, kg): the scale under the
@@ -27,6 +29,7 @@ cell's ``bottle/liquid``); its viscosity factor the default of plant/viscosity_f
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import threading
 
@@ -85,6 +88,9 @@ class SimLiquidNode:
         self.tool2sensor = tree.fixed_transform(cell.tool_frame, self.sensor_frame)
         self.arm_joints = list(cell.joint_names)
         self._q: Array | None = None
+        # the arm's stamped states, so that a tick that comes late (a loaded machine, a stall)
+        # integrates the poses the arm really had, not the last one for the whole gap
+        self._history: collections.deque[tuple[float, Array]] = collections.deque(maxlen=4000)
         world2glass = tree.fixed_transform(self.world, cell.frame('glass'))
         self.plant = LiquidPlant(cell.bottle, GlassGeometry.of(world2glass, cell.glass),
                                  parameters, param('initial_fill', 500.0) / 1000,
@@ -112,6 +118,8 @@ class SimLiquidNode:
         index = {n: i for i, n in enumerate(msg.name)}
         if all(n in index for n in self.arm_joints):
             self._q = np.array([msg.position[index[n]] for n in self.arm_joints])
+            with self._lock:
+                self._history.append((msg.header.stamp.to_sec(), self._q))
 
     def held(self) -> bool:
         angles = [self._angles.get(n) for n in self.finger_joints]
@@ -146,7 +154,7 @@ class SimLiquidNode:
         held = self.held()
         with self._lock:
             plant = self.plant
-            plant.advance(now, world2mouth if held else None)
+            self._integrate(now, held)
             stamp = rospy.Time.from_sec(now)
             if now >= self._next_scale:
                 self._next_scale = now + 1.0 / plant.parameters.scale.rate
@@ -171,6 +179,26 @@ class SimLiquidNode:
                                     glugging=plant.glugging, held=held, spout=plant.model.spout)
                 state.header.stamp = stamp
                 self.state_pub.publish(state)
+
+
+    def _integrate(self, now: float, held: bool) -> None:
+        """Advance the plant to ``now`` along the arm's stamped states (interpolated; past the
+        last one, where the arm holds when its driver stops)."""
+        if not held:
+            self.plant.advance_along(now, lambda mids: None)
+            return
+        stamps = np.array([s for s, _ in self._history])
+        history = np.array([q for _, q in self._history])
+
+        def mouths_at(mids: Array) -> Array:
+            if len(stamps) < 2:
+                qs = np.tile(self._q, (len(mids), 1))
+            else:
+                qs = np.column_stack([np.interp(mids, stamps, history[:, j])
+                                      for j in range(6)])
+            return np.array([self.world2base @ self.kin.fk(q, self.cell.tool_frame)
+                             @ self.tool2mouth for q in qs])
+        self.plant.advance_along(now, mouths_at)
 
 
 def main() -> None:

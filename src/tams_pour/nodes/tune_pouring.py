@@ -44,7 +44,7 @@ def main(argv=None) -> None:
     parser.add_argument('--validate', type=cli.count(0), default=4,
                         help='requests poured afterwards with the fitted values')
     parser.add_argument('--seed', type=int, default=7, help='of the validation requests')
-    parser.add_argument('--output', default=None,
+    parser.add_argument('--output', type=cli.output_file, default=None,
                         help="the controller's file (default: the server's ~pouring_config)")
     parser.add_argument('--server', default='/trajectory_server',
                         help='the trajectory server node (its ~pouring_config and ~reload)')
@@ -135,6 +135,10 @@ def run(args: argparse.Namespace) -> None:
     # defaults to it); the fit goes to --output, by default the same file
     current = rospy.get_param(f'{args.server}/pouring_config', config_path('pouring.yaml'))
     output = args.output or current
+    try:                                     # refused before any pour, not after 85 s
+        cli.output_file(output)
+    except argparse.ArgumentTypeError as err:
+        raise SystemExit(f'tune_pouring: --output {err}') from None
     try:
         believed = load_control_parameters(current, cell.liquid)
     except ConfigError as err:

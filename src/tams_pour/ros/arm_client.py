@@ -9,6 +9,7 @@ not after the trajectory's end.
 """
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Sequence
@@ -22,6 +23,7 @@ from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryG
 from sensor_msgs.msg import JointState
 
 from ..core.cell import ArmLimits
+from ..core.devices import JointReading
 from ..core.errors import ExecutionError, TrajectoryRefused
 from ..core.geometry import Array
 from ..core.joint_trajectory import JointTrajectory, check_goal
@@ -59,6 +61,8 @@ class ArmClient:
         self.joint_names = list(joint_names)
         self.driver_timeout = driver_timeout
         self._last_status = 0.0
+        self._status_stamp = -math.inf        # ROS time of the last action status
+        self._latest: JointReading | None = None
         self._status_sub = rospy.Subscriber(action_ns + '/status', GoalStatusArray,
                                             self._on_status, queue_size=5)
         self.limits = limits
@@ -73,26 +77,39 @@ class ArmClient:
 
     def _on_status(self, msg: GoalStatusArray) -> None:
         self._last_status = time.monotonic()
+        self._status_stamp = rospy.get_time()
+
+    def status_time(self) -> float:
+        """ROS time (s) the driver's action status last arrived (-inf: never)."""
+        return self._status_stamp
+
+    def latest(self) -> JointReading | None:
+        """The newest joint state, stamped when it arrived (ROS time)."""
+        with self._lock:
+            return self._latest
 
     def _on_joint_states(self, msg: JointState) -> None:
         index = {n: i for i, n in enumerate(msg.name)}
         if all(n in index for n in self.joint_names):
             q = np.array([msg.position[index[n]] for n in self.joint_names])
+            qd = (np.array([msg.velocity[index[n]] for n in self.joint_names])
+                  if len(msg.velocity) == len(msg.name) else np.zeros(6))
             with self._lock:
                 self._q = q
+                self._latest = JointReading(rospy.get_time(), q, qd)
                 if self._record is not None and len(msg.velocity) == len(msg.name):
-                    self._record.append((msg.header.stamp.to_sec(), q, np.array(
-                        [msg.velocity[index[n]] for n in self.joint_names])))
+                    self._record.append((msg.header.stamp.to_sec(), q, qd))
 
     def start_recording(self) -> None:
         """Keep every joint state from now on (for checking what was executed)."""
         with self._lock:
             self._record = []
 
-    def stop_recording(self) -> tuple[Array, Array, Array]:
-        """Stamps (k,) s, positions and velocities (k, 6) since start_recording()."""
+    def stop_recording(self, go_on: bool = False) -> tuple[Array, Array, Array]:
+        """Stamps (k,) s, positions and velocities (k, 6) since start_recording() (or the
+        last call with ``go_on``, which keeps recording)."""
         with self._lock:
-            rows, self._record = self._record or [], None
+            rows, self._record = self._record or [], ([] if go_on else None)
         if not rows:
             return np.zeros(0), np.zeros((0, 6)), np.zeros((0, 6))
         return (np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
@@ -133,18 +150,20 @@ class ArmClient:
 
     def send(self, traj: JointTrajectory, stamp: float = 0.0,
              start_state: tuple[Array, Array, Array] | None = None,
-             checked: bool = False) -> None:
+             checked: bool = False, active_cb=None) -> None:
         """Check and send without waiting. ``stamp`` (s, ROS time; 0: now) starts the points'
         times; with ``start_state`` (the arm's state at ``stamp``) the goal *replaces* the
         running one, which goes on until ``stamp`` (joint_trajectory_controller's rule).
-        ``checked``: the caller has just run :meth:`check` on it with that state."""
+        ``checked``: the caller has just run :meth:`check` on it with that state;
+        ``active_cb()`` is called when the driver accepts it."""
         if not checked:
             self.check(traj, start_state=start_state)
         message = msg_from_joint_trajectory(self.joint_names, traj)
         if stamp > 0:
             message.header.stamp = rospy.Time.from_sec(stamp)
         self._set_aside = False
-        self.client.send_goal(FollowJointTrajectoryGoal(trajectory=message))
+        self.client.send_goal(FollowJointTrajectoryGoal(trajectory=message),
+                              active_cb=active_cb)
         self._last_status = max(self._last_status, time.monotonic())
 
     def rejected(self) -> bool:

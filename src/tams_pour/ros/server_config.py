@@ -12,12 +12,14 @@ from dataclasses import dataclass, fields, replace
 
 import rospy
 
+from ..core.amount_sequence import SequenceConfig
 from ..core.cell import Liquid
 from ..core.colormaps import COLOR_MAPS
 from ..core.errors import ConfigError
 from ..core.planning import PourParameters
 from ..core.pour_control import ControlParameters, load_control_parameters
 from ..core.safety import SafetyConfig
+from ..core.watchdog import WatchParameters
 from .params import config_path, param
 
 __all__ = ['ServerConfig', 'read_server_config', 'read_planner', 'read_safety',
@@ -47,6 +49,7 @@ class ServerConfig:
     scale_topic: str = '/glass_scale/weight'
     wrench_topic: str = '/ft_sensor/wrench'
     pour_records: str = ''                     # folder for a record of each /pourAmount ('' off)
+    sequence: SequenceConfig = SequenceConfig()  # ~fail_safe/*: leases, watchdogs, tolerance
 
 
 def read_planner() -> PourParameters:
@@ -67,6 +70,31 @@ def read_planner() -> PourParameters:
         return PourParameters(**values)
     except (TypeError, ValueError) as err:
         raise ConfigError(f'~planner: {err}') from err
+
+
+def read_fail_safe(driver_timeout: float) -> SequenceConfig:
+    """``~fail_safe/<name>`` for the scalar fields of SequenceConfig and ``~fail_safe/watch/
+    <name>`` for WatchParameters (seconds, kg; the driver's deadline is ``~driver_timeout``);
+    an unknown name is refused."""
+    given = rospy.get_param('~fail_safe', {}) or {}
+    if not isinstance(given, dict):
+        raise ConfigError(f'~fail_safe: expected a mapping, got {given!r}')
+    values = dict(given)
+    watch = values.pop('watch', {}) or {}
+    if not isinstance(watch, dict):
+        raise ConfigError(f'~fail_safe/watch: expected a mapping, got {watch!r}')
+    for where, known, got in (('~fail_safe', {f.name for f in fields(SequenceConfig)} - {'watch'},
+                               values),
+                              ('~fail_safe/watch', {f.name for f in fields(WatchParameters)}
+                               - {'driver_timeout'}, watch)):
+        unknown = sorted(set(got) - known)
+        if unknown:
+            raise ConfigError(f'{where}: unknown parameters {unknown} (known: {sorted(known)})')
+    try:
+        return SequenceConfig(**values, watch=WatchParameters(**watch,
+                                                              driver_timeout=driver_timeout))
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f'~fail_safe: {err}') from err
 
 
 def read_safety() -> SafetyConfig:
@@ -110,7 +138,9 @@ def read_server_config(liquid: Liquid | None = None) -> ServerConfig:
             wrench_topic=param('wrench_topic', d.wrench_topic),
             pour_records=param('pour_records', d.pour_records))
         config = replace(config, control=load_control_parameters(config.pouring_config,
-                                                                  liquid))
+                                                                  liquid),
+                         sequence=read_fail_safe(config.safety.driver_timeout))
+        config.sequence.check_against(config.control)
     except ValueError as err:
         raise ConfigError(str(err)) from err
     if not config.trajectories:
