@@ -79,9 +79,66 @@ function wire(connection) {
                                    actionName: 'tams_pour/ShowTrajectoryAction'}),
     results: new ROSLIB.Topic({ros: connection, name: '/tams_pour/pour_result',
                                messageType: 'std_msgs/String'}),
+    amount: new ROSLIB.ActionClient({ros: connection, serverName: '/pourAmount',
+                                     actionName: 'tams_pour/PourAmountAction'}),
+    stop: new ROSLIB.Service({ros: connection, name: '/tams_pour/stop',
+                              serviceType: 'std_srvs/Trigger'}),
+    scale: new ROSLIB.Topic({ros: connection, name: '/glass_scale/weight',
+                             messageType: 'std_msgs/Float64', throttle_rate: 100}),
   };
   w.results.subscribe((message) => onPourResult(message.data));
+  w.scale.subscribe((message) => { $('amount-scale').textContent = (message.data * 1000).toFixed(1); });
   return w;
+}
+
+/* ---- /pourAmount and Stop --------------------------------------------------------------- */
+
+let amountGoal = null;             // the running /pourAmount goal
+
+function pourAmount(event) {
+  event.preventDefault();
+  if (!wired) return;
+  const grams = Number($('amount-grams').value);
+  if (!(grams > 0)) {
+    setStatus('pour an amount: the amount must be a positive number of grams', 'failure');
+    return;
+  }
+  const goal = new ROSLIB.Goal({actionClient: wired.amount, goalMessage: {
+    glass_frame: $('amount-glass').value.trim(), amount: grams, type: $('amount-type').value,
+    motion_id: -1, open_loop: false}});
+  const started = Date.now();
+  const chart = plots.charts.amount;
+  chart.data.datasets.forEach((set) => { set.data = []; });
+  chart.update('none');
+  amountGoal = goal;
+  $('amount-btn').disabled = true;
+  $('amount-result').textContent = `pouring ${grams} g ...`;
+  setStatus(`pour ${grams} g: running ...`);
+  goal.on('feedback', (f) => {
+    $('amount-phase').textContent = f.phase;
+    $('amount-predicted').textContent = f.predicted.toFixed(1);
+    const t = (Date.now() - started) / 1000;
+    chart.data.datasets[0].data.push({x: t, y: f.poured});
+    chart.data.datasets[1].data.push({x: t, y: f.predicted});
+    chart.update('none');
+    if (f.fault) $('amount-result').textContent = `stopping: ${f.fault}`;
+  });
+  goal.on('result', (r) => {
+    if (amountGoal === goal) amountGoal = null;
+    $('amount-btn').disabled = !wired;
+    const text = `${r.success ? 'success' : 'failed'}: ${r.reason}`;
+    $('amount-result').textContent = text + (r.final ? '' : ' (the arm is on its way back)');
+    setStatus(`pour ${grams} g: ${text}`, r.success ? 'success' : 'failure');
+  });
+  goal.send();
+}
+
+function stopAll() {
+  if (!wired) return;
+  if (amountGoal) amountGoal.cancel();
+  wired.stop.callService(new ROSLIB.ServiceRequest({}), (r) => {
+    setStatus(`stop: ${r.message}`, r.success ? 'success' : '');
+  }, (err) => setStatus(`stop: ${err}`, 'failure'));
 }
 
 /* ---- the pourer's results ------------------------------------------------------------- */
@@ -283,7 +340,8 @@ function select(motion) {
 function setButtons() {
   $('pour-btn').disabled = !wired || selected === null;
   $('smooth-btn').disabled = !wired || !plots.poses;
-  for (const id of ['show-btn', 'humanly-btn', 'gripper-open', 'gripper-close']) {
+  $('amount-btn').disabled = !wired || amountGoal !== null;
+  for (const id of ['show-btn', 'humanly-btn', 'gripper-open', 'gripper-close', 'stop-btn']) {
     $(id).disabled = !wired;
   }
 }
@@ -313,6 +371,9 @@ const plots = {
     this.charts.top = this.make('top-chart', 'x in the glass frame (m)', 'y (m)',
                                 {aspectRatio: 1});
     this.charts.timeline = this.make('timeline-chart', 'human time (s)', 'robot time (s)');
+    this.charts.amount = this.make('amount-chart', 'time (s)', 'g');
+    this.charts.amount.data.datasets = [this.line('landed', [], [], '#198754'),
+                                        this.line('predicted', [], [], '#0d6efd', true)];
   },
 
   line(label, xs, ys, color, dashed) {
@@ -454,6 +515,8 @@ window.addEventListener('DOMContentLoaded', () => {
   $('smooth-btn').addEventListener('click', smoothSelected);
   $('gripper-open').addEventListener('click', () => gripper(false));
   $('gripper-close').addEventListener('click', () => gripper(true));
+  $('amount-form').addEventListener('submit', pourAmount);
+  $('stop-btn').addEventListener('click', stopAll);
   setButtons();
   connect();
 });

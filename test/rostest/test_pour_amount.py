@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import rospy
 from actionlib_msgs.msg import GoalStatus
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 
 from tams_pour.core.cell import load_cell
 from tams_pour.core.planning import Pourer
@@ -31,7 +31,8 @@ def cell_and_server(tmp_path_factory):
     world = dict(cell=cell, client=client, set_liquid=set_liquid,
                  states=JointStates(cell.joint_names),
                  liquid=Messages('/sim_cell/liquid', LiquidState, 100),
-                 scale=Messages('/glass_scale/weight', Float64, 100), pourer=Pourer(cell))
+                 scale=Messages('/glass_scale/weight', Float64, 100), pourer=Pourer(cell),
+                 results=Messages('/tams_pour/pour_result', String, 100))
     rospy.sleep(1.5)
     yield world
     process.terminate()
@@ -56,8 +57,12 @@ def run(world, goal, cancel_in=None, timeout=150.0):
             if f.phase == cancel_in and not done.is_set():
                 done.set()
                 client.cancel_goal()
+    sent = rospy.get_time()
     client.send_goal(goal, feedback_cb=feedback)
     assert client.wait_for_result(rospy.Duration(timeout))
+    # a cancel's result comes once the bottle is upright; the measured outcome on the result
+    # topic once the arm is back
+    assert world['results'].wait(lambda m: '"/pourAmount"' in m.data, 60, sent)
     return client.get_state(), client.get_result(), phases
 
 

@@ -170,6 +170,24 @@ def test_a_refusal_shows_the_pourers_reason(browser):
     assert 'failed: refused: not opening: the bottle is held' in status, status
 
 
+def test_the_stop_button_ends_an_amount_pour_with_the_bottle_upright(browser):
+    """The amount card pours through /pourAmount with its phase, scale and prediction; Stop
+    (always in the bar) cancels it in the pour, and the page shows why it ended."""
+    browser.execute_script("window.scrollTo({top: 0, behavior: 'instant'})")
+    fill(browser, 'amount-grams', 120)
+    press(browser, 'amount-btn')
+    wait_text(browser, 'amount-phase', '^pour$', 180)
+    assert float(text_of(browser, 'amount-scale')) > 100          # live: the glass on it
+    stop = browser.find_element(By.ID, 'stop-btn')
+    assert stop.is_displayed() and stop.is_enabled()
+    stop.click()
+    result = wait_text(browser, 'amount-result', r'^(success|failed):', 30)
+    assert result.startswith('failed: canceled in pour, the bottle is upright'), result
+    wait_text(browser, 'status', r'stop: /pourAmount cancelled', 10)
+    points = browser.execute_script('return plots.charts.amount.data.datasets[1].data.length')
+    assert points > 5                                   # the prediction was plotted
+
+
 def test_the_page_reconnects_by_itself_when_the_bridge_restarts(browser):
     """bridge.launch respawns the bridge; the page notices the close and connects again."""
     subprocess.run(['rosnode', 'kill', '/bridge'], check=True, capture_output=True)

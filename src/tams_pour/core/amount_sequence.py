@@ -272,7 +272,7 @@ class AmountSequence:
         start = self.clock.now()
         deadline = start + duration + 3.0
         while True:
-            rows = sensor.readings_since(start)
+            rows = sensor.readings_after(start)
             now = self.clock.now()
             if len(rows) >= least and now >= start + duration:
                 return rows
@@ -443,6 +443,13 @@ class _Run:
             self.loop.commit_lease(goal)
         else:
             self.loop.commit(goal)
+            p = goal.prediction
+            self.seq._progress(
+                f'{kind} sent for {goal.start:.3f} s, {ahead:.3f} s ahead of its start' +
+                ('' if p is None else
+                 f' (predicted {p.final * 1000:.1f} g: landed {p.landed * 1000:.1f}, in flight '
+                 f'{p.in_flight * 1000:.1f}, to come {p.to_come * 1000:.1f}, k {p.k:.2f}; '
+                 f'the lease held to {self.loop._before[-1][1]:.3f} s)'))
         return True
 
     def _state_at(self, t: float) -> tuple[Array, Array, Array]:
@@ -461,6 +468,8 @@ class _Run:
                                  fill=self.fill, tolerance=self.tolerance)
         self.t0 = self.clock.now() + self.config.start_delay
         arm.recorded()                                  # the executed motion from here
+        # only readings from now on (the buffers hold older ones: a glass emptied since)
+        self.newest['scale'] = self.newest['wrist'] = self.clock.now()
         arm.send(first.trajectory.joint_trajectory(), self.t0)
         self._sent = ('lease', first, self.t0)
         loop.commit_lease(first)
@@ -520,12 +529,12 @@ class _Run:
         cross-check (``compare``: not after a stall of this process, whose backlog arrives at
         once) and (``feed``) the controller, whose cycle runs here."""
         loop, seq = self.loop, self.seq
-        for stamp, force in seq.wrist.readings_since(self.newest['wrist'] + 1e-9):
+        for stamp, force in seq.wrist.readings_after(self.newest['wrist']):
             self.newest['wrist'] = stamp
             self.cross.wrist(stamp, force)
         self.cross.advance(t, loop.controller.shadow.in_flight)
         self._model_seen = self._model_landed(now - self.seq.control.scale_lag)
-        rows = seq.scale.readings_since(self.newest['scale'] + 1e-9)
+        rows = seq.scale.readings_after(self.newest['scale'])
         for stamp, value in rows:
             self.newest['scale'] = stamp
             self.frozen.reading(stamp, value)

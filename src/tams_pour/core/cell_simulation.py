@@ -149,13 +149,13 @@ class _ArmPort(_Port):
 
 
 class _ScalePort(_Port):
-    def readings_since(self, t: float) -> list[tuple[float, float]]:
-        return [r for r in self.cell._scale if r[0] >= t]
+    def readings_after(self, t: float) -> list[tuple[float, float]]:
+        return [r for r in self.cell._scale if r[0] > t]
 
 
 class _WristPort(_Port):
-    def readings_since(self, t: float) -> list[tuple[float, Array]]:
-        return [r for r in self.cell._wrist if r[0] >= t]
+    def readings_after(self, t: float) -> list[tuple[float, Array]]:
+        return [r for r in self.cell._wrist if r[0] > t]
 
 
 class _ClockPort(_Port):

@@ -96,15 +96,15 @@ class Arm(Protocol):
 class Scale(Protocol):
     """The glass scale (kg)."""
 
-    def readings_since(self, t: float) -> list[tuple[float, float]]:
-        """(stamp s, kg) of the readings received at ``t`` or later, oldest first."""
+    def readings_after(self, t: float) -> list[tuple[float, float]]:
+        """(stamp s, kg) of the readings received after ``t``, oldest first (strictly: a
+        ROS stamp near 1.8e9 s has 0.2 us steps, so ``t`` plus a nanosecond is ``t``)."""
         ...
 
 
 class Wrist(Protocol):
     """The wrist force-torque sensor, the gripper calibrated out (N, in its own frame)."""
 
-    def readings_since(self, t: float) -> list[tuple[float, Array]]:
-        """(stamp s, force (3,) N) of the readings received at ``t`` or later, oldest
-        first."""
+    def readings_after(self, t: float) -> list[tuple[float, Array]]:
+        """(stamp s, force (3,) N) of the readings received after ``t``, oldest first."""
         ...

@@ -51,6 +51,8 @@ from .timing import TimedPath, concatenate, move_to
 
 __all__ = ['Cut', 'Lease', 'PourLoop', 'upright_cut', 'UNTILT']
 
+#: s: the least interval between a lease's own points and the plan's it keeps
+GAP = 0.002
 #: the cut goes back to a tilt this far below the onset of the liquid left (rad)
 UNTILT = np.radians(12.0)
 #: kg: a cut the model expects to spill more than this is weighed against the forward one
@@ -326,10 +328,13 @@ class PourLoop:
         upright a cut from there takes; the rest of the plan where that reaches its end."""
         plan = self._trajectory
         end = max(start, self.pour_window[0]) + horizon
-        inside = (plan.t > start + 1e-9) & (plan.t < end - 1e-9)
+        # no plan point within 2 ms of the lease's own first and last: through ROS the times
+        # are offsets from a stamp near 1.8e9 s (0.2 us steps), and a segment of a few us
+        # interpolated from such times swings the acceleration past the limit
+        inside = (plan.t > start + GAP) & (plan.t < end - GAP)
         q0, qd0, qdd0 = self._plan.sample([start])
-        if end >= self.pour_window[1] - 1e-9:
-            inside = plan.t > start + 1e-9
+        if end >= self.pour_window[1] - GAP:
+            inside = plan.t > start + GAP
             part = TimedPath(np.concatenate([[start], plan.t[inside]]),
                              np.vstack([q0, plan.q[inside]]), np.vstack([qd0, plan.qd[inside]]),
                              np.vstack([qdd0, plan.qdd[inside]]), np.zeros(0))

@@ -71,9 +71,9 @@ class _Readings:
         with self._lock:
             self._rows.append((stamp, value))
 
-    def readings_since(self, t: float) -> list:
+    def readings_after(self, t: float) -> list:
         with self._lock:
-            return [(s, v) for s, v in self._rows if s >= t]
+            return [(s, v) for s, v in self._rows if s > t]
 
 
 class RosClock:
@@ -150,6 +150,7 @@ class AmountService:
                                             self._on_wrench, queue_size=50)
         self._active: actionlib.ServerGoalHandle | None = None
         self._cancel = threading.Event()
+        self._running = False              # a sequence runs (the action's or /pourHumanly's)
         pour.amount = self                  # /pourHumanly pours through this machinery
         self.server = actionlib.ActionServer('/pourAmount', PourAmountAction, self.on_goal,
                                              self.on_cancel, auto_start=False)
@@ -184,6 +185,13 @@ class AmountService:
     def on_cancel(self, gh: actionlib.ServerGoalHandle) -> None:
         if self._active is not None and gh.get_goal_id().id == self._active.get_goal_id().id:
             self._cancel.set()
+
+    def stop(self) -> bool:
+        """Cancel the running pour (the page's Stop); False when none runs."""
+        if not self._running:
+            return False
+        self._cancel.set()
+        return True
 
     def serve(self, goal, table2glass: Array, name: str) -> AmountOutcome:
         """A pour of ``goal`` (a PourAmount goal's fields) into the glass at ``table2glass``
@@ -258,9 +266,11 @@ class AmountService:
         # the collector's most likely, let a cut reach the arm after its start): the heap is
         # frozen at start-up, and the cycles' garbage waits until the arm is back
         gc.disable()
+        self._running = True
         try:
             outcome = sequence.run(request, pour.pourer.base2table @ table2glass)
         finally:
+            self._running = False
             gc.enable()
             arm.close()
         self._record(request, outcome)

@@ -105,7 +105,10 @@ class PourService:
         self.services = [rospy.Service('/pour', Pour, self.on_pour),
                          rospy.Service('/pourHumanly', PourHumanly, self.on_pour_humanly),
                          rospy.Service('/gripperControl', GripperControl, self.on_gripper),
-                         rospy.Service('/gripperControl/force_open', Trigger, self.on_force_open)]
+                         rospy.Service('/gripperControl/force_open', Trigger, self.on_force_open),
+                         rospy.Service('/tams_pour/stop', Trigger, self.on_stop)]
+        self._replaying = False           # a /pour's trajectory runs
+        self._stopped = False             # ... and /tams_pour/stop came for it
 
     @property
     def safety(self) -> SafetyConfig:
@@ -174,6 +177,20 @@ class PourService:
         ok, reason = self._call_gripper(request.close)
         self.publish(name, ok, reason, {'close': bool(request.close)})
         return GripperControlResponse(success=ok)
+
+    def on_stop(self, request) -> TriggerResponse:
+        """The page's Stop: a running /pourAmount is cancelled (the way upright at once); a
+        running /pour brakes within the limits and goes back to where it started."""
+        said = []
+        if self.amount is not None and self.amount.stop():
+            said.append('/pourAmount cancelled: the bottle comes upright at once')
+        if self._replaying:
+            self._stopped = True
+            self.arm.cancel_all()
+            said.append('/pour stopped: the arm brakes within its limits and goes back')
+        message = '; '.join(said) or 'nothing to stop: no pour is running'
+        rospy.logwarn('/tams_pour/stop: %s', message)
+        return TriggerResponse(success=bool(said), message=message)
 
     def on_force_open(self, request) -> TriggerResponse:
         """Open wherever the arm is (the bottle may drop): only when asked for by name."""
@@ -298,12 +315,17 @@ class PourService:
         traj = plan.trajectory.joint_trajectory()
         self.plan_pub.publish(msg_from_joint_trajectory(self.cell.joint_names, traj))
         self.arm.start_recording()
+        self._replaying, self._stopped = True, False
         try:
             result = self.arm.execute(traj)
         except (TrajectoryRefused, ExecutionError) as err:
             self.arm.stop_recording()
             return False, f'not executed: {err}', report
+        finally:
+            self._replaying = False
         t, q, qd = self.arm.stop_recording()
+        if self._stopped:
+            return False, self._back_after_stop(q_now, params), report
         if not result.succeeded:
             return False, (f'the arm reported {result.state_name} ({result.error_code}): '
                            f'{result.error_string}'), report
@@ -315,6 +337,21 @@ class PourService:
         return True, (f'poured {report["robot_poured_g"]:.1f} g (human '
                       f'{report["human_poured_g"]:.1f} g), spilled {report["robot_spilled_g"]:.1f}'
                       f' g; executed within the limits: {report["executed_within_limits"]}'), report
+
+    def _back_after_stop(self, q_start: Array, params: PourParameters) -> str:
+        """After the page's Stop: the arm braked; the checked transport back to the start."""
+        try:
+            q_now = self.arm.wait_at_rest()
+            if np.abs(q_now - q_start).max() < 1e-4:
+                return 'stopped before the arm moved'
+            back = self.pourer.return_path(q_now, q_start, params)
+            result = self.arm.execute(back.joint_trajectory())
+        except (PlanningError, TrajectoryRefused, ExecutionError) as err:
+            return f'stopped (the arm braked); no way back to the start: {err}'
+        if not result.succeeded:
+            return (f'stopped (the arm braked); going back the arm reported '
+                    f'{result.state_name}: {result.error_string}')
+        return 'stopped: the arm braked within its limits and went back to where it started'
 
     def evaluate(self, motion: Motion, plan: PourPlan, t, q, qd) -> dict:
         world2base = self.lookup(self.cell.world_frame, self.cell.base_frame)

@@ -1,0 +1,78 @@
+"""The fault table on the in-process cell: every fault 0.5 s into the flow, 80 g and 150 g.
+
+    ./env.sh python3 bench/fault_table.py [--amounts 80 150] [--fill 450] [--seed 1]
+
+Each row pours on :mod:`tams_pour.core.pour_simulation` (the sequence ``/pourAmount`` runs) with
+one :class:`~tams_pour.core.cell_simulation.Injection`, and prints the grams landed (the
+truth), over the request, the seconds from the fault to the bottle upright (tilt 10 deg below
+the onset of what it holds), to the first result, the input the result names, and its reason.
+A stopped server tells once it runs again (its row counts from then); a killed one never
+does. The rows through ROS are test/fail_safe.test's.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from pour_amount import in_process_cell, parser_with_trajectories  # noqa: E402
+
+from tams_pour.core.amount_pour import AmountRequest  # noqa: E402
+from tams_pour.core.cell_simulation import Injection  # noqa: E402
+from tams_pour.core.liquid_plant import PlantParameters  # noqa: E402
+from tams_pour.core.pour_control import load_control_parameters  # noqa: E402
+from tams_pour.core.pour_simulation import simulate_amount_pour  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROWS = (('scale frozen', Injection('scale_frozen')),
+        ('scale silent', Injection('scale_silent')),
+        ('wrist silent', Injection('wrist_silent')),
+        ('scale x0.5 (disagreeing)', Injection('scale_scaled')),
+        ('joint states stalled', Injection('joints_stalled')),
+        ('server kill -9', Injection('server_killed')),
+        ('server SIGSTOP 5 s', Injection('server_stopped', duration=5.0)),
+        ('goals delayed 0.5 s', Injection('goal_delay', delay=0.5)),
+        ('cancel', Injection('cancel')),
+        ('driver killed, back after 4 s', Injection('driver_killed', duration=4.0)))
+
+
+def main() -> None:
+    parser = parser_with_trajectories(__doc__)
+    parser.add_argument('--amounts', type=float, nargs='+', default=[80.0, 150.0])
+    parser.add_argument('--fill', type=float, default=450.0)
+    parser.add_argument('--seed', type=int, default=1)
+    args = parser.parse_args()
+    cell, pourer, motions = in_process_cell(args.trajectories)
+    control = load_control_parameters(os.path.join(ROOT, 'config', 'pouring.yaml'),
+                                      cell.liquid)
+    print('| fault | request g | landed g | over g | upright after s | told after s | '
+          'names | result |')
+    print('|---|---|---|---|---|---|---|---|')
+    for name, injection in ROWS:
+        for amount in args.amounts:
+            result = simulate_amount_pour(
+                pourer, motions, AmountRequest(amount / 1000, 'normal'), args.fill / 1000,
+                cell.named_states['pour_default'], PlantParameters(seed=args.seed), control,
+                injections=(injection,))
+            truth = result.truth
+            fault = truth.fault_time
+            upright = truth.upright_after(fault) - fault
+            told = result.reported_at - fault
+            if injection.kind == 'server_stopped':
+                told -= injection.duration
+            if injection.kind == 'driver_killed':
+                back = fault + injection.duration
+                upright = truth.upright_after(back) - fault
+            named = result.early.fault if result.early is not None else '-'
+            reason = (result.early.reason if result.early is not None else
+                      'no result: the server is dead')
+            print(f'| {name} | {amount:.0f} | {result.poured * 1000:.1f} | '
+                  f'{(result.poured * 1000 - amount):+.1f} | {upright:.2f} | '
+                  f'{"-" if math.isnan(told) else f"{told:.2f}"} | {named} | '
+                  f'{reason[:110]} |', flush=True)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,260 @@
+"""Fail-safe pouring through ROS on the simulated cell (runs under test/fail_safe.test).
+
+The trajectory server runs apart from the cell (a process of this test, so that it can be
+killed with SIGKILL while the simulated arm goes on), its scale topic and its arm's action
+through a relay in this process that freezes, scales or delays them, as a failing scale or a
+slow network would. Each row: 80 g, the fault 0.5 s into the flow (by the ground truth's
+bottle), then the grams landed over the request, the seconds from the fault to the bottle
+upright (tilt 10 deg below the onset of what it holds, from the joint states) and to the
+result. The table is printed (docs/results.md holds a run of it)."""
+import heapq
+import math
+import os
+import signal
+import subprocess
+import threading
+import time
+
+import actionlib
+import numpy as np
+import pytest
+import rospy
+from actionlib_msgs.msg import GoalID, GoalStatus, GoalStatusArray
+from control_msgs.msg import (
+    FollowJointTrajectoryActionFeedback,
+    FollowJointTrajectoryActionGoal,
+    FollowJointTrajectoryActionResult,
+)
+from std_msgs.msg import Float64
+
+from tams_pour.core.cell import load_cell
+from tams_pour.core.liquid import BottleModel
+from tams_pour.core.planning import Pourer
+from tams_pour.msg import LiquidState, PourAmountAction, PourAmountGoal
+from tams_pour.srv import SetLiquid
+
+from extracted import extracted_lab
+from recorder import JointStates, Messages
+
+ARM = '/scaled_pos_joint_traj_controller/follow_joint_trajectory'
+RELAY = '/relay'
+ROWS = []
+
+
+class Relay:
+    """Between the cell and the server: the scale (``scale`` mode pass | frozen | scaled) and
+    the arm's action (goals and cancels delayed by ``delay`` s; its answers passed on)."""
+
+    def __init__(self):
+        self.scale, self.delay, self.factor = 'pass', 0.0, 0.5
+        self._frozen = self._tare = None
+        self._queue, self._cv = [], threading.Condition()
+        self.scale_pub = rospy.Publisher(RELAY + '/glass_scale/weight', Float64, queue_size=20)
+        rospy.Subscriber('/glass_scale/weight', Float64, self._on_scale, queue_size=20)
+        for name, kind, delayed in (('goal', FollowJointTrajectoryActionGoal, True),
+                                    ('cancel', GoalID, True),
+                                    ('status', GoalStatusArray, False),
+                                    ('feedback', FollowJointTrajectoryActionFeedback, False),
+                                    ('result', FollowJointTrajectoryActionResult, False)):
+            source, target = ((RELAY + ARM, ARM) if delayed else (ARM, RELAY + ARM))
+            pub = rospy.Publisher(f'{target}/{name}', kind, queue_size=50)
+            rospy.Subscriber(f'{source}/{name}', kind, self._forward, (pub, delayed),
+                             queue_size=50)
+        threading.Thread(target=self._sender, daemon=True).start()
+
+    def reset(self):
+        self.scale, self.delay, self._frozen, self._tare = 'pass', 0.0, None, None
+
+    def _on_scale(self, msg):
+        value = msg.data
+        if self.scale == 'pass':
+            self._frozen = self._tare = value
+        elif self.scale == 'frozen':
+            value = self._frozen
+        elif self.scale == 'scaled':
+            value = self._tare + (value - self._tare) * self.factor
+        self.scale_pub.publish(Float64(data=value))
+
+    def _forward(self, msg, args):
+        pub, delayed = args
+        if not delayed or self.delay <= 0:
+            pub.publish(msg)
+            return
+        with self._cv:
+            heapq.heappush(self._queue, (time.monotonic() + self.delay, id(msg), msg, pub))
+            self._cv.notify()
+
+    def _sender(self):
+        while not rospy.is_shutdown():
+            with self._cv:
+                while not self._queue or self._queue[0][0] > time.monotonic():
+                    wait = self._queue[0][0] - time.monotonic() if self._queue else 0.5
+                    self._cv.wait(max(wait, 0.001))
+                _, _, msg, pub = heapq.heappop(self._queue)
+            pub.publish(msg)
+
+
+def start_server(bag):
+    return subprocess.Popen(['rosrun', 'tams_pour', 'trajectory_server',
+                             f'_trajectories:={bag}', '__name:=trajectory_server',
+                             f'_scale_topic:={RELAY}/glass_scale/weight',
+                             f'_action_ns:={RELAY}{ARM}'])
+
+
+@pytest.fixture(scope='module')
+def world(tmp_path_factory):
+    bag, _ = extracted_lab(tmp_path_factory, 6, 2, '2,8')
+    rospy.init_node('test_fail_safe', anonymous=True, disable_signals=True)
+    relay = Relay()
+    cell = load_cell()
+    w = dict(cell=cell, bag=bag, relay=relay, pourer=Pourer(cell),
+             states=JointStates(cell.joint_names),
+             liquid=Messages('/sim_cell/liquid', LiquidState, 2000),
+             set_liquid=rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid),
+             model=BottleModel(cell.bottle))
+    w['set_liquid'].wait_for_service(30)
+    w['server'] = start_server(bag)
+    w['client'] = connect()
+    yield w
+    w['server'].terminate()
+    w['server'].wait(10)
+    print('\n| fault | request g | landed over g | upright after s | told after s | result |')
+    print('|---|---|---|---|---|---|')
+    for row in ROWS:
+        print('| ' + ' | '.join(row) + ' |')
+
+
+def connect():
+    client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
+    assert client.wait_for_server(rospy.Duration(90))
+    return client
+
+
+def fresh(w, fill=450.0):
+    w['relay'].reset()
+    answer = w['set_liquid'](fill, True, 0)
+    assert answer.success, answer.message
+    rospy.sleep(0.6)
+
+
+def flow_start(w, since, timeout=90.0):
+    """ROS time the bottle first lost liquid after ``since`` (the ground truth)."""
+    first = w['liquid'].wait(lambda m: True, 10, since)[0].bottle
+    found = w['liquid'].wait(lambda m: m.bottle < first - 0.3, timeout, since)
+    assert found, 'no flow'
+    return found[0].header.stamp.to_sec()
+
+
+def upright_after(w, t):
+    """The first stamp after ``t`` from which the bottle stays upright (joint states)."""
+    pourer, cell = w['pourer'], w['cell']
+    stamps, q, _ = w['states'].between(t)
+    fill = w['liquid'].last().bottle / 1000
+    onset = w['model'].onset_tilt(fill / w['model'].liquid.density)
+    tilts = np.array([math.acos(np.clip((pourer.table2base @ pourer.kin.fk(x, cell.tool_frame)
+                                         @ pourer.tool2mouth)[2, 2], -1, 1)) for x in q])
+    tilted = np.flatnonzero(tilts > onset - math.radians(10.0))
+    if len(tilted) == 0:
+        return stamps[0]
+    k = tilted[-1] + 1
+    return stamps[k] if k < len(stamps) else math.nan
+
+
+def wait_still(w, timeout=30.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        _, q, _ = w['states'].between(rospy.get_time() - 0.5)
+        if len(q) > 10 and np.abs(q - q[-1]).max() < 1e-6:
+            return
+        time.sleep(0.1)
+
+
+def pour_with_fault(w, fault, amount=80.0):
+    """Pour ``amount`` g, inject ``fault`` (a callable) 0.5 s into the flow; (landed over g,
+    upright s, told s, result or None, state)."""
+    fresh(w)
+    t0 = rospy.get_time()
+    client = w['client']
+    client.send_goal(PourAmountGoal(amount=amount, type='normal', motion_id=-1))
+    start = flow_start(w, t0)
+    while rospy.get_time() < start + 0.5:
+        time.sleep(0.005)
+    fault_time = rospy.get_time()
+    fault()
+    told = math.nan
+    result = None
+    if client.wait_for_result(rospy.Duration(3.0)):
+        told = rospy.get_time() - fault_time
+        result = client.get_result()
+    wait_still(w)
+    rospy.sleep(1.5)                           # what was in flight lands
+    landed = w['liquid'].last().glass
+    upright = upright_after(w, fault_time) - fault_time
+    if result is None and client.wait_for_result(rospy.Duration(60.0)):
+        result = client.get_result()
+    return landed - amount, upright, told, result, client.get_state()
+
+
+def row(name, amount, over, upright, told, result):
+    ROWS.append((name, f'{amount:.0f}', f'{over:+.1f}', f'{upright:.2f}',
+                 'no server' if math.isnan(told) else f'{told:.2f}',
+                 (result.reason[:90] if result is not None else '(none)')))
+
+
+@pytest.mark.parametrize('name, fault_input, set_up', [
+    ('scale frozen', 'scale', lambda r: setattr(r, 'scale', 'frozen')),
+    ('scale x0.5', 'scale', lambda r: setattr(r, 'scale', 'scaled')),
+    ('goals delayed 0.5 s', 'goals', lambda r: setattr(r, 'delay', 0.5)),
+])
+def test_a_fault_through_ros_ends_the_pour_upright_and_is_named(world, name, fault_input,
+                                                               set_up):
+    over, upright, told, result, _ = pour_with_fault(world, lambda: set_up(world['relay']))
+    row(name, 80, over, upright, told, result)
+    assert upright <= 1.5, (name, upright, result.reason if result else None)
+    assert over <= 10.0, (name, over)
+    assert told <= 2.0 and result.fault == fault_input and not result.success, result.reason
+    assert not result.final                    # told while the arm was still on its way
+    world['relay'].reset()
+
+
+def test_a_cancel_in_the_flow_starts_the_way_upright_at_once(world):
+    client = world['client']
+    over, upright, told, result, state = pour_with_fault(world, client.cancel_goal, 150.0)
+    row('cancel', 150, over, upright, told, result)
+    assert state == GoalStatus.PREEMPTED and result.fault == 'cancel'
+    assert upright <= 1.5 and told <= 2.0, (upright, told)
+    assert result.stop_minimum > 0 and math.isfinite(result.after_stop)
+    # what landed after the cancel, against the fastest stop the arm's limits allow
+    ROWS[-1] = ROWS[-1][:5] + (f'after the cancel {result.after_stop:.1f} g, the fastest '
+                               f'stop {result.stop_minimum:.1f} g',)
+
+
+def test_a_cancel_while_planning_is_answered_within_0_2_s(world):
+    fresh(world)
+    client = world['client']
+    phases = []
+    client.send_goal(PourAmountGoal(amount=80.0, type='normal', motion_id=-1),
+                     feedback_cb=lambda f: phases.append(f.phase))
+    deadline = time.monotonic() + 30
+    while 'plan' not in phases and time.monotonic() < deadline:
+        time.sleep(0.005)
+    rospy.sleep(0.5)                           # inside the planner
+    cancelled = rospy.get_time()
+    client.cancel_goal()
+    assert client.wait_for_result(rospy.Duration(5.0))
+    answered = rospy.get_time() - cancelled
+    ROWS.append(('cancel in planning', '80', '+0.0', '-', f'{answered:.3f}',
+                 client.get_result().reason[:90]))
+    assert client.get_state() == GoalStatus.PREEMPTED
+    assert 'canceled in plan' in client.get_result().reason
+    assert answered <= 0.2, answered
+
+
+def test_a_killed_server_leaves_the_arm_a_goal_that_ends_upright(world):
+    """kill -9 of the server: the arm holds a lease of 0.5 s, then the way upright."""
+    server = world['server']
+    over, upright, told, result, _ = pour_with_fault(
+        world, lambda: os.kill(server.pid, signal.SIGKILL) if server.poll() is None else None)
+    row('server kill -9', 80, over, upright, told, result)
+    assert result is None and math.isnan(told)
+    assert upright <= 1.5 and over <= 10.0, (upright, over)
