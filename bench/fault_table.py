@@ -7,7 +7,8 @@ one :class:`~tams_pour.core.cell_simulation.Injection`, and prints the grams lan
 truth), over the request, the seconds from the fault to the bottle upright (tilt 10 deg below
 the onset of what it holds), to the first result, the input the result names, and its reason.
 A stopped server tells once it runs again (its row counts from then); a killed one never
-does. The rows through ROS are test/fail_safe.test's.
+does. The rows through ROS are test/fail_safe.test's. Then ``--lease-cost`` healthy pours,
+each with the lease and with the whole plan as the goal: the lease's cost in accuracy.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from pour_amount import in_process_cell, parser_with_trajectories  # noqa: E402
 
 from tams_pour.core.amount_pour import AmountRequest  # noqa: E402
+from tams_pour.core.amount_sequence import SequenceConfig  # noqa: E402
 from tams_pour.core.cell_simulation import Injection  # noqa: E402
 from tams_pour.core.liquid_plant import PlantParameters  # noqa: E402
 from tams_pour.core.pour_control import load_control_parameters  # noqa: E402
@@ -43,6 +45,8 @@ def main() -> None:
     parser.add_argument('--amounts', type=float, nargs='+', default=[80.0, 150.0])
     parser.add_argument('--fill', type=float, default=450.0)
     parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--lease-cost', type=int, default=6, metavar='N',
+                        help='healthy pours with and without the lease')
     args = parser.parse_args()
     cell, pourer, motions = in_process_cell(args.trajectories)
     control = load_control_parameters(os.path.join(ROOT, 'config', 'pouring.yaml'),
@@ -72,6 +76,26 @@ def main() -> None:
                   f'{(result.poured * 1000 - amount):+.1f} | {upright:.2f} | '
                   f'{"-" if math.isnan(told) else f"{told:.2f}"} | {named} | '
                   f'{reason[:110]} |', flush=True)
+    lease_cost(cell, pourer, motions, control, args.lease_cost)
+
+
+def lease_cost(cell, pourer, motions, control, count: int) -> None:
+    """The same healthy pours with the lease (0.5 s) and with the whole plan as the goal
+    (a horizon longer than any plan): what the fail-safe costs in accuracy."""
+    import numpy as np
+    rng = np.random.default_rng(4)
+    print('\n| request g | fill g | error, lease 0.5 s | error, whole plan | cut, lease | '
+          'cut, whole plan |')
+    print('|---|---|---|---|---|---|')
+    for k in range(count):
+        amount, fill = float(rng.uniform(30, 150)), float(rng.uniform(300, 650))
+        rows = [simulate_amount_pour(pourer, motions, AmountRequest(amount / 1000, 'normal'),
+                                     fill / 1000, cell.named_states['pour_default'],
+                                     PlantParameters(seed=k), control, config=config)
+                for config in (SequenceConfig(), SequenceConfig(horizon=600.0))]
+        print(f'| {amount:.1f} | {fill:.0f} | {rows[0].error * 1000:+.2f} g | '
+              f'{rows[1].error * 1000:+.2f} g | {rows[0].cut_time:.3f} s | '
+              f'{rows[1].cut_time:.3f} s |', flush=True)
 
 
 if __name__ == '__main__':

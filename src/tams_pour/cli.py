@@ -135,6 +135,29 @@ def interruptible(prog: str, main: Callable[[], None]) -> None:
         sys.exit(130)
 
 
+def pour_goal(prog: str, client, goal, timeout: float = 300.0):
+    """Send a ``/pourAmount`` goal and wait for its result (None: none in ``timeout`` s, the
+    goal cancelled). Ctrl-C cancels the goal and waits until the server says the bottle is
+    upright (its result) before it ends the tool: a tool that dies leaves no pour running."""
+    import rospy
+    client.send_goal(goal)
+    try:
+        if not client.wait_for_result(rospy.Duration(timeout)):
+            client.cancel_goal()
+            return None
+    except KeyboardInterrupt:
+        client.cancel_goal()
+        print(f'{prog}: interrupted: the pour was cancelled; waiting for the bottle to be '
+              f'upright', file=sys.stderr)
+        if client.wait_for_result(rospy.Duration(30.0)):
+            result = client.get_result()
+            print(f'{prog}: {result.reason if result else "no result"}', file=sys.stderr)
+        else:
+            print(f'{prog}: no answer from /pourAmount in 30 s: check the arm', file=sys.stderr)
+        raise
+    return client.get_result()
+
+
 def wait_for_master(prog: str, timeout: float) -> None:
     """Exit 1 with a clear message when no ROS master answers within ``timeout`` s (rospy
     itself would keep trying for ever)."""

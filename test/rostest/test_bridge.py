@@ -460,9 +460,11 @@ def test_the_arms_limits_and_safety_settings_are_read_only_through_the_bridge(sy
     ros, _, _ = system
     assert ros.get_param('/trajectory_server/trajectories').endswith('trajectories.bag')
     before = rospy.get_param('/trajectory_server')
-    for name in ('/trajectory_server/driver_timeout', '/trajectory_server/planner/max_velocity',
-                 '/trajectory_server', '/'):
+    for name in ('/trajectory_server/driver_timeout', '/trajectory_server/planner/max_velocity'):
         with pytest.raises(Exception, match='read-only through the bridge'):
+            ros.set_param(name, 99.0)
+    for name in ('/trajectory_server', '/'):           # outside params_glob: refused first
+        with pytest.raises(Exception, match='read-only|params_glob'):
             ros.set_param(name, 99.0)
     with pytest.raises(Exception, match='read-only through the bridge'):
         ros.delete_param('/trajectory_server/trajectories')

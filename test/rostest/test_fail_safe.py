@@ -25,7 +25,7 @@ from control_msgs.msg import (
     FollowJointTrajectoryActionGoal,
     FollowJointTrajectoryActionResult,
 )
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 
 from tams_pour.core.cell import load_cell
 from tams_pour.core.liquid import BottleModel
@@ -111,6 +111,7 @@ def world(tmp_path_factory):
              states=JointStates(cell.joint_names),
              liquid=Messages('/sim_cell/liquid', LiquidState, 2000),
              set_liquid=rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid),
+             results=Messages('/tams_pour/pour_result', String, 100),
              model=BottleModel(cell.bottle))
     w['set_liquid'].wait_for_service(30)
     w['server'] = start_server(bag)
@@ -118,6 +119,8 @@ def world(tmp_path_factory):
     yield w
     w['server'].terminate()
     w['server'].wait(10)
+    if 'driver' in w:
+        w['driver'].terminate()
     print('\n| fault | request g | landed over g | upright after s | told after s | result |')
     print('|---|---|---|---|---|---|')
     for row in ROWS:
@@ -192,6 +195,8 @@ def pour_with_fault(w, fault, amount=80.0):
     upright = upright_after(w, fault_time) - fault_time
     if result is None and client.wait_for_result(rospy.Duration(60.0)):
         result = client.get_result()
+    if result is not None:            # the server holds the cell until it has measured
+        assert w['results'].wait(lambda m: '"/pourAmount"' in m.data, 60, t0), 'no outcome'
     return landed - amount, upright, told, result, client.get_state()
 
 
@@ -243,11 +248,66 @@ def test_a_cancel_while_planning_is_answered_within_0_2_s(world):
     client.cancel_goal()
     assert client.wait_for_result(rospy.Duration(5.0))
     answered = rospy.get_time() - cancelled
+    assert world['results'].wait(lambda m: '"/pourAmount"' in m.data, 30, cancelled)
     ROWS.append(('cancel in planning', '80', '+0.0', '-', f'{answered:.3f}',
                  client.get_result().reason[:90]))
     assert client.get_state() == GoalStatus.PREEMPTED
     assert 'canceled in plan' in client.get_result().reason
     assert answered <= 0.2, answered
+
+
+def test_a_dead_driver_is_named_sent_nothing_and_brings_the_bottle_upright_on_return(world):
+    """kill -9 of the arm driver mid-pour: the arm holds where it is (as a UR does when its
+    external control stops); the result names the driver within 2 s; nothing is sent to it;
+    restarted, its first goal is the way upright from where the arm stands, before the server
+    takes a new request. (Its joint states stop first: until its status is 1 s old too, that
+    may be a stalled publisher of a live driver, and the stop is sent.)"""
+    from ws_client import bridge_pid
+    pid = bridge_pid('/sim_arm')
+    goals = Messages(ARM + '/goal', FollowJointTrajectoryActionGoal, 500)
+    box = {}
+
+    def kill():
+        box['killed'] = rospy.get_time()
+        os.kill(pid, signal.SIGKILL)
+    fresh(world)
+    client = world['client']
+    client.send_goal(PourAmountGoal(amount=80.0, type='normal', motion_id=-1))
+    start = flow_start(world, rospy.get_time() - 1.0)
+    while rospy.get_time() < start + 0.5:
+        time.sleep(0.005)
+    kill()
+    assert client.wait_for_result(rospy.Duration(5.0))
+    told = rospy.get_time() - box['killed']
+    result = client.get_result()
+    assert result.fault == 'driver' and told <= 2.0, (told, result.reason)
+    named = rospy.get_time()
+    rospy.sleep(2.0)
+    # joint states that stop may be a stalled publisher (then the stop goes out); once the
+    # driver's status is gone too it is dead, and nothing more is sent
+    sent_to_dead = goals.since(named + 0.05)
+    assert not sent_to_dead, f'{len(sent_to_dead)} goals sent to the dead driver'
+    # a new request while the bottle may still be tilted is refused
+    second = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
+    assert second.wait_for_server(rospy.Duration(10))
+    second.send_goal(PourAmountGoal(amount=40.0, type='normal', motion_id=-1))
+    assert second.wait_for_result(rospy.Duration(10))
+    assert second.get_state() == GoalStatus.REJECTED
+    back = rospy.get_time()
+    driver = subprocess.Popen(['rosrun', 'tams_pour', 'sim_arm', '__name:=sim_arm',
+                               f'_action_ns:={ARM}'])
+    try:
+        first = goals.wait(lambda m: True, 60, back)
+        assert first, 'nothing sent to the driver once it was back'
+        upright = upright_after(world, back) - back
+        wait_still(world)
+        _, q, _ = world['states'].between(rospy.get_time() - 0.5)
+        ROWS.append(('driver kill -9 (back after ~2 s)', '80',
+                     f'{world["liquid"].last().glass - 80.0:+.1f}', f'{upright:.2f} after its '
+                     f'return', f'{told:.2f}', result.reason[:90]))
+        assert upright <= 3.0, upright
+    finally:
+        world['driver'] = driver
 
 
 def test_a_killed_server_leaves_the_arm_a_goal_that_ends_upright(world):

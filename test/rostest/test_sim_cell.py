@@ -240,3 +240,18 @@ def test_a_driver_that_dies_mid_motion_is_noticed_within_the_driver_timeout(ros)
     finally:
         driver.kill()
         driver.wait(10)
+
+
+def test_a_late_goal_is_refused_naming_the_late_stamp_first(ros):
+    """A goal that arrives after its stamp loses its earlier points and then jumps; the cause
+    to name is the late stamp, not the acceleration it leads to."""
+    cell, client, recorder, _ = ros
+    q0 = recorder.latest()
+    goal = make_goal(cell.joint_names, [(0.3, q0 + [0.3, 0, 0, 0, 0, 0]), (0.6, q0)])
+    goal.trajectory.header.stamp = rospy.Time.from_sec(rospy.get_time() - 0.25)
+    client.send_goal(goal)
+    assert client.wait_for_result(rospy.Duration(5))
+    assert client.get_state() == GoalStatus.REJECTED
+    text = client.get_result().error_string
+    assert text.startswith('late stamp: the goal arrived 0.2'), text
+    assert 'its earlier points were dropped, and then: ' in text

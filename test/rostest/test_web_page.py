@@ -179,7 +179,9 @@ def test_the_stop_button_ends_an_amount_pour_with_the_bottle_upright(browser):
     wait_text(browser, 'amount-phase', '^pour$', 180)
     assert float(text_of(browser, 'amount-scale')) > 100          # live: the glass on it
     stop = browser.find_element(By.ID, 'stop-btn')
-    assert stop.is_displayed() and stop.is_enabled()
+    # always visible: in the sticky bar, in the window however far the page is scrolled
+    top = browser.execute_script('return arguments[0].getBoundingClientRect().top', stop)
+    assert stop.is_displayed() and stop.is_enabled() and 0 <= top < 100, top
     stop.click()
     result = wait_text(browser, 'amount-result', r'^(success|failed):', 30)
     assert result.startswith('failed: canceled in pour, the bottle is upright'), result

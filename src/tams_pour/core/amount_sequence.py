@@ -76,7 +76,9 @@ class SequenceConfig:
     s (the horizon must exceed the controller's latency plus a renewal and a cycle, so that the
     controller's own cut always comes before a lease's way upright); ``send_ahead`` s from
     sending a goal to its start (a goal that reaches the driver after its start would jump);
-    ``tolerance`` kg and ``tolerance_share`` of the request: success within the larger.
+    ``tolerance`` kg and ``tolerance_share`` of the request: success within the larger;
+    ``accept_slack`` s a goal may reach the driver after its start before the goals count as
+    late (a lease that lands a little late drops only points the arm has passed).
     """
 
     horizon: float = 0.5
@@ -87,6 +89,7 @@ class SequenceConfig:
     settle_timeout: float = 8.0
     tolerance: float = 0.002
     tolerance_share: float = 0.03
+    accept_slack: float = 0.05            # s a goal may be accepted after its start
     driver_wait: float = 120.0            # s to wait for a driver that died, for the upright
     watch: WatchParameters = field(default_factory=WatchParameters)
 
@@ -94,7 +97,8 @@ class SequenceConfig:
         if not (self.renewal > 0 and self.horizon > self.renewal and self.send_ahead > 0
                 and self.start_delay > self.send_ahead and self.settle >= 0
                 and self.settle_timeout > 0 and self.tolerance > 0
-                and 0 <= self.tolerance_share < 1 and self.driver_wait > 0):
+                and 0 <= self.tolerance_share < 1 and self.driver_wait > 0
+                and self.accept_slack >= 0):
             raise ValueError(f'sequence parameters out of range: {self}')
 
     def tolerance_of(self, amount: float) -> float:
@@ -694,7 +698,7 @@ class _Run:
         elif math.isnan(self._pending_since):
             self._pending_since = report.sent
         if (not self.stopping and now - self._pending_since > self.config.send_ahead
-                and self._handled is not goal):
+                + self.config.accept_slack and self._handled is not goal):
             # goals sent since then all pending: the first of them has passed its start
             self._handled = goal
             self._fault(Fault('goals', f'the arm\'s goals arrive late: none sent since '
@@ -703,7 +707,8 @@ class _Run:
                               f'was sent', now))
             return
         if (not self.stopping and math.isfinite(report.accepted)
-                and report.accepted > start + 0.02 and self._handled is not goal):
+                and report.accepted > start + self.config.accept_slack
+                and self._handled is not goal):
             self._handled = goal
             self._fault(Fault('goals', f'the arm\'s goals arrive late: the {kind} for '
                               f'{goal.start:.2f} s was accepted {report.accepted - start:.2f} '
@@ -776,7 +781,7 @@ class _Run:
         if self._driver_gone(self.clock.now()):
             self._recover_driver()
         else:
-            self._wait_until_at_rest()
+            self._return_if_left(self._wait_until_at_rest())
         t, q, qd = self._collect()
         within = len(t) >= 3 and executed_limits(t, q, qd, seq.cell.limits).within
         self.clock.sleep(self.config.settle)
@@ -851,6 +856,23 @@ class _Run:
             return q
         except ExecutionError:
             return None
+
+    def _return_if_left(self, q_now: Array | None) -> None:
+        """A lease that ran out left the arm upright at rest at the pour path's end (its way
+        upright has no return in it): the planned return from there."""
+        retreat = self.loop.retreat
+        if q_now is None or np.abs(q_now - retreat.q[0]).max() > 1e-3 or \
+                np.abs(retreat.q[-1] - retreat.q[0]).max() < 1e-4:
+            return
+        rest = np.zeros(6)
+        try:
+            self.arm.check(retreat.joint_trajectory(), (q_now, rest, rest))
+            self.arm.send(retreat.joint_trajectory(), 0.0)
+        except TrajectoryRefused as err:
+            self.seq._progress(f'the return from the pour path\'s end was refused: {err}')
+            return
+        self.clock.sleep(0.2)
+        self._wait_until_at_rest()
 
     def _back_home(self) -> None:
         """A stopped approach: the arm braked; the transport back to where it started."""

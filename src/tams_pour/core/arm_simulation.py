@@ -195,7 +195,10 @@ class SimulatedArm:
         traj = JointTrajectory(traj.time, traj.q[:, order],
                                None if traj.qd is None else traj.qd[:, order],
                                None if traj.qdd is None else traj.qdd[:, order])
-        keep = start + traj.time >= now - 1e-9
+        # a late goal keeps the points still ahead (strictly: one a rounding before now would
+        # get a negative time)
+        keep = (start + traj.time >= now - 1e-9 if start >= now else
+                start + traj.time > now + 1e-9)
         if not np.any(keep):
             raise GoalRejected(ErrorCode.OLD_HEADER_TIMESTAMP,
                                f'every point lies in the past (trajectory ends '

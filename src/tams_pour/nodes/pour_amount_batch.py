@@ -96,10 +96,8 @@ def run(args: argparse.Namespace) -> None:
                 raise SystemExit(f'pour_amount_batch: /sim_cell/set_liquid: {answer.message}')
             rospy.sleep(1.0)
             spilled_before = truth[-1].spilled if truth else 0.0
-            client.send_goal(PourAmountGoal(amount=amount, type=kind, motion_id=-1,
-                                            open_loop=open_loop))
-            client.wait_for_result(rospy.Duration(300))
-            result = client.get_result()
+            result = cli.pour_goal('pour_amount_batch', client, PourAmountGoal(
+                amount=amount, type=kind, motion_id=-1, open_loop=open_loop))
             rospy.sleep(0.5)
             spilled = (truth[-1].spilled - spilled_before) if truth else float('nan')
             row = {'request_g': round(amount, 1), 'type': kind, 'initial_g': round(fill, 1),

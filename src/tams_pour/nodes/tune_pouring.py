@@ -187,15 +187,15 @@ def run(args: argparse.Namespace) -> None:
                                  f'settle ({len(before)} readings in 10 s)')
         tare = float(np.mean(last))
         start = rospy.get_time()
-        client.send_goal(PourAmountGoal(amount=amount, type=kind, motion_id=-1))
-        if not client.wait_for_result(rospy.Duration(300)):
-            client.cancel_goal()
+        result = cli.pour_goal('tune_pouring', client,
+                               PourAmountGoal(amount=amount, type=kind, motion_id=-1))
+        if result is None:
             raise SystemExit('tune_pouring: no result in 300 s')
-        result = client.get_result()
         states, readings = recorder.taken()
         states = [(t, q) for t, q in states if t >= start]
         readings = [(t, v) for t, v in readings if t >= start]
-        if not (result and result.success) or len(states) < 2 or len(readings) < 3:
+        # a pour that missed is what the fit learns from; one a fault ended is not
+        if result.fault or not result.final or len(states) < 2 or len(readings) < 3:
             return result, None
         times = np.array([t for t, _ in states])
         keep = np.concatenate([[True], np.diff(times) > 0])
