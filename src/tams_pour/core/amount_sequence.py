@@ -89,7 +89,7 @@ class SequenceConfig:
     settle_timeout: float = 8.0
     tolerance: float = 0.002
     tolerance_share: float = 0.03
-    accept_slack: float = 0.05            # s a goal may be accepted after its start
+    accept_slack: float = 0.1             # s a goal may be accepted after its start
     driver_wait: float = 120.0            # s to wait for a driver that died, for the upright
     watch: WatchParameters = field(default_factory=WatchParameters)
 
@@ -749,7 +749,10 @@ class _Run:
             if self._joints_fresh() and reading is not None:
                 if self._upright(reading.q):
                     self.upright_at = reading.stamp
-            elif not self._driver_gone(now) and self._upright(self.loop.commanded(t)[0]):
+            elif (self.arm.heartbeat() > self.newest['joint_states'] + 0.05
+                  and self._upright(self.loop.commanded(t)[0])):
+                # the driver spoke after its joint states stopped: it lives and executes the
+                # commanded motion (a driver that just died still has a fresh status)
                 self.upright_at, how = now, ' (by its commanded motion: no joint states)'
         if math.isnan(self.upright_at) and not self._driver_gone(now):
             return
@@ -781,7 +784,7 @@ class _Run:
         if self._driver_gone(self.clock.now()):
             self._recover_driver()
         else:
-            self._return_if_left(self._wait_until_at_rest())
+            self._wait_until_at_rest()
         t, q, qd = self._collect()
         within = len(t) >= 3 and executed_limits(t, q, qd, seq.cell.limits).within
         self.clock.sleep(self.config.settle)
@@ -856,23 +859,6 @@ class _Run:
             return q
         except ExecutionError:
             return None
-
-    def _return_if_left(self, q_now: Array | None) -> None:
-        """A lease that ran out left the arm upright at rest at the pour path's end (its way
-        upright has no return in it): the planned return from there."""
-        retreat = self.loop.retreat
-        if q_now is None or np.abs(q_now - retreat.q[0]).max() > 1e-3 or \
-                np.abs(retreat.q[-1] - retreat.q[0]).max() < 1e-4:
-            return
-        rest = np.zeros(6)
-        try:
-            self.arm.check(retreat.joint_trajectory(), (q_now, rest, rest))
-            self.arm.send(retreat.joint_trajectory(), 0.0)
-        except TrajectoryRefused as err:
-            self.seq._progress(f'the return from the pour path\'s end was refused: {err}')
-            return
-        self.clock.sleep(0.2)
-        self._wait_until_at_rest()
 
     def _back_home(self) -> None:
         """A stopped approach: the arm braked; the transport back to where it started."""

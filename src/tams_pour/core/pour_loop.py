@@ -325,8 +325,8 @@ class PourLoop:
     def lease(self, start: float, horizon: float) -> Lease:
         """The goal to send for ``start`` s: the plan for ``horizon`` s from there (not before
         the pour part's start plus ``horizon``: the approach needs no renewal), then the way
-        upright a cut from there takes, to rest at the pour path's end (the return is not in
-        it); the rest of the plan where that reaches its end."""
+        upright a cut from there takes (and the return); the rest of the plan where that
+        reaches its end."""
         plan = self._trajectory
         end = max(start, self.pour_window[0]) + horizon
         # no plan point within 2 ms of the lease's own first and last: through ROS the times
@@ -345,11 +345,8 @@ class PourLoop:
                          np.vstack([q0, plan.q[inside], q1]),
                          np.vstack([qd0, plan.qd[inside], qd1]),
                          np.vstack([qdd0, plan.qdd[inside], qdd1]), np.zeros(0))
-        # the way upright ends at rest at the pour path's end, without the return home: a
-        # goal of a few hundred points, quick to check and to send; the sequence sends the
-        # return once the bottle is upright (a dead server leaves the arm there, upright)
-        way = move_to([self.via_state(end, forward=False), self.retreat.q[0]], self.limits,
-                      (q1[0], qd1[0], qdd1[0]))
+        way = upright_cut((q1[0], qd1[0], qdd1[0]), self.via_state(end, forward=False),
+                          self.retreat.q[0], self.retreat, self.limits)
         return Lease(start, end, concatenate([part, way]))
 
     def commit_lease(self, lease: Lease) -> None:
