@@ -114,16 +114,18 @@ function pourAmount(event) {
   $('amount-btn').disabled = true;
   $('amount-result').textContent = `pouring ${grams} g ...`;
   setStatus(`pour ${grams} g: running ...`);
+  let finished = false;             // the result came: later feedback is the arm's way back
   goal.on('feedback', (f) => {
     $('amount-phase').textContent = f.phase;
-    $('amount-predicted').textContent = f.predicted.toFixed(1);
+    $('amount-predicted').textContent = f.predicted === null ? '-' : f.predicted.toFixed(1);
     const t = (Date.now() - started) / 1000;
     chart.data.datasets[0].data.push({x: t, y: f.poured});
     chart.data.datasets[1].data.push({x: t, y: f.predicted});
     chart.update('none');
-    if (f.fault) $('amount-result').textContent = `stopping: ${f.fault}`;
+    if (f.fault && !finished) $('amount-result').textContent = `stopping: ${f.fault}`;
   });
   goal.on('result', (r) => {
+    finished = true;
     if (amountGoal === goal) amountGoal = null;
     $('amount-btn').disabled = !wired;
     const text = `${r.success ? 'success' : 'failed'}: ${r.reason}`;

@@ -136,3 +136,40 @@ def test_a_horizon_the_cut_could_come_after_is_refused(pourer, recorded_motions,
     with pytest.raises(ValueError, match='horizon 0.35 s'):
         AmountSequence(pourer, recorded_motions, None, None, None, None, control, None,
                        SequenceConfig(horizon=0.35), np.eye(4))
+
+
+def test_a_cancel_while_planning_stops_at_the_next_check(pourer, recorded_motions, cell,
+                                                           control):
+    """The planner, the adaptation and the dry run ask ``abort`` as they go: once it is
+    true the next check raises Canceled (the gaps between checks are printed: through ROS,
+    test/fail_safe.test times the answer)."""
+    import time
+
+    from tams_pour.core.amount_pour import prepare_pour
+    from tams_pour.core.errors import Canceled
+    from tams_pour.core.liquid import BottleModel, GlassGeometry
+    from tams_pour.core.planning import PourParameters
+    model = BottleModel(cell.bottle, liquid=control.liquid)
+    glass = GlassGeometry(np.eye(4), cell.glass.inner_radius, cell.glass.inner_height)
+    request, home = AmountRequest(0.08, 'normal'), cell.named_states['pour_default']
+    calls = []
+
+    def never():
+        calls.append(time.perf_counter())
+        return False
+    prepare_pour(pourer, recorded_motions, request, 0.45, home, PourParameters(), model, glass,
+                 control=control, abort=never)
+    gaps = np.diff(calls)
+    print(f'{len(calls)} checks, largest gap {gaps.max() * 1000:.0f} ms, 99th percentile '
+          f'{np.percentile(gaps, 99) * 1000:.0f} ms')
+    assert len(calls) > 50
+    for after in (1, len(calls) // 3, 2 * len(calls) // 3):
+        count = [0]
+
+        def later(after=after):
+            count[0] += 1
+            return count[0] > after
+        with pytest.raises(Canceled, match='cancelled while planning'):
+            prepare_pour(pourer, recorded_motions, request, 0.45, home, PourParameters(),
+                         model, glass, control=control, abort=later)
+        assert count[0] == after + 1               # at the very next check

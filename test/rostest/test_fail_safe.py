@@ -299,13 +299,18 @@ def test_a_dead_driver_is_named_sent_nothing_and_brings_the_bottle_upright_on_re
     try:
         first = goals.wait(lambda m: True, 60, back)
         assert first, 'nothing sent to the driver once it was back'
-        upright = upright_after(world, back) - back
+        # from where the arm stands (the restarted driver's first joint states)
+        held = world['states'].between(back)[1][0]
+        start = np.array(first[0].goal.trajectory.points[0].positions)
+        assert np.abs(start - held).max() < 1e-3, (start, held)
         wait_still(world)
+        upright = upright_after(world, back) - back
         _, q, _ = world['states'].between(rospy.get_time() - 0.5)
         ROWS.append(('driver kill -9 (back after ~2 s)', '80',
                      f'{world["liquid"].last().glass - 80.0:+.1f}', f'{upright:.2f} after its '
                      f'return', f'{told:.2f}', result.reason[:90]))
         assert upright <= 3.0, upright
+        assert world['results'].wait(lambda m: '"/pourAmount"' in m.data, 60, back)
     finally:
         world['driver'] = driver
 

@@ -185,7 +185,7 @@ def test_the_stop_button_ends_an_amount_pour_with_the_bottle_upright(browser):
     stop.click()
     result = wait_text(browser, 'amount-result', r'^(success|failed):', 30)
     assert result.startswith('failed: canceled in pour, the bottle is upright'), result
-    wait_text(browser, 'status', r'stop: /pourAmount cancelled', 10)
+    wait_text(browser, 'log', r'stop: /pourAmount cancelled', 10)     # Stop's own answer
     points = browser.execute_script('return plots.charts.amount.data.datasets[1].data.length')
     assert points > 5                                   # the prediction was plotted
 

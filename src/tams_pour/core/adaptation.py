@@ -32,7 +32,7 @@ Angles in rad, masses in kg, times in seconds.
 """
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -170,7 +170,7 @@ def _poured(models: Sequence[BottleModel], motion: Motion, fill: float,
 
 def adapt_motion(motion: Motion, model: BottleModel, fill: float, amount: float,
                  glass: GlassGeometry, margin: float = 1.5, max_spill: float = 1e-4,
-                 jets: bool = True) -> Adaptation:
+                 jets: bool = True, abort: Callable[[str], None] | None = None) -> Adaptation:
     """Shift the tilt for ``fill`` kg, and stretch the flow and tilt further for ``amount``
     kg (module docstring).
 
@@ -190,6 +190,8 @@ def adapt_motion(motion: Motion, model: BottleModel, fill: float, amount: float,
         A variant the model sees spilling more is not taken.
     jets : bool
         Check the spill with :func:`jet_variants` of the model too.
+    abort : callable (doing: str) -> None, optional
+        Called before each trial (a cancel raises there).
     """
     models = [model, *jet_variants(model)] if jets else [model]
     rho = model.liquid.density
@@ -206,6 +208,8 @@ def adapt_motion(motion: Motion, model: BottleModel, fill: float, amount: float,
         flowing = tilt >= onset - APPROACH
         slowest = _slowing(shifted.time, tilt, flowing)
         for factor in sorted({max(f, slowest) for f in _STRETCHES}):
+            if abort is not None:
+                abort(f'adapting motion {motion.meta.id}')
             candidate = stretch_flow(shifted, flowing, factor)
             poured, spilled = _poured(models, candidate, fill, glass, amount)
             if spilled > max_spill:
@@ -223,7 +227,8 @@ def adapt_motion(motion: Motion, model: BottleModel, fill: float, amount: float,
 
 def choose_and_adapt(motions: Iterable[Motion], kind: str, amount: float, fill: float,
                      model: BottleModel, glass: GlassGeometry, tries: int = 6,
-                     margin: float = 1.5) -> Iterator[Adaptation]:
+                     margin: float = 1.5,
+                     abort: Callable[[str], None] | None = None) -> Iterator[Adaptation]:
     """Adaptations of the best ranked motions (:func:`rank_motions`, at most ``tries``) that
     do not spill in the model, lazily: those that pour ``margin`` times the amount in rank
     order, then the others, most expected first. Raises RequestRefused when there is none
@@ -233,7 +238,7 @@ def choose_and_adapt(motions: Iterable[Motion], kind: str, amount: float, fill: 
     given = 0
     for motion in rank_motions(motions, kind, amount, fill)[:tries]:
         try:
-            adapted = adapt_motion(motion, model, fill, amount, glass, margin)
+            adapted = adapt_motion(motion, model, fill, amount, glass, margin, abort=abort)
         except RequestRefused as err:
             reasons.append(str(err))
             continue

@@ -138,17 +138,22 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
     between the checks of a plan: Canceled at the first check after it is true."""
     params = replace(params, upright_tolerance=transport_tolerance(model, fill))
     motions = list(motions)
+
+    def check_abort(doing: str) -> None:
+        if abort is not None and abort():
+            raise Canceled(f'cancelled while planning ({doing})')
     if request.motion_id >= 0:
         chosen = next(m for m in motions if m.meta.id == request.motion_id)
         candidates: Iterable[Adaptation] = iter([_as_recorded(chosen) if request.open_loop
                                                  else adapt_motion(chosen, model, fill,
                                                                    request.amount,
-                                                                   glass_in_glass)])
+                                                                   glass_in_glass,
+                                                                   abort=check_abort)])
     elif request.open_loop:
         candidates = (_as_recorded(m) for m in _open_loop_choice(motions, request, fill))
     else:
         candidates = choose_and_adapt(motions, request.kind, request.amount, fill, model,
-                                      glass_in_glass)
+                                      glass_in_glass, abort=check_abort)
     tried: list[str] = []
     spilling: list[tuple[float, PreparedPour]] = []       # plans that do not end clean
 
@@ -156,9 +161,6 @@ def prepare_pour(pourer: Pourer, motions: Iterable[Motion], request: AmountReque
         tried.append(reason)
         if progress:
             progress(reason)
-    def check_abort(doing: str) -> None:
-        if abort is not None and abort():
-            raise Canceled(f'cancelled while planning ({doing})')
     for k, adaptation in enumerate(candidates):
         if k >= tries:
             break

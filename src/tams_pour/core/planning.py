@@ -66,6 +66,9 @@ __all__ = ['PourParameters', 'ROTATION_CHOICES', 'PourPlan', 'PlanningError', 'P
 ROTATION_CHOICES = ('best', 'first')
 TIMED_CANDIDATES = 3        # complete paths timed in full when choosing the best rotation
 
+#: paths ranked and checked for straight transports in one batch (between deadline checks)
+BATCH = 24
+
 
 def rank_estimates(paths: list[CartesianPath], limits: ArmLimits,
                    step: float = 0.01) -> Array:
@@ -474,12 +477,22 @@ class Pourer:
             progress(f'{len(angles)} rotations judged: {len(candidates)} paths reach the end')
         if not candidates:
             raise self._no_plan(motion, attempts)
-        estimates = rank_estimates([path for _, _, path in candidates], limits)
+        # in batches, the deadline (and a cancel) checked between them (each path's numbers
+        # are its own: a batch gives the same as all at once)
+        paths = [p for _, _, p in candidates]
+        estimated, straights = [], []
+        for first in range(0, len(paths), BATCH):
+            deadline.check('ranking the paths')
+            estimated.append(rank_estimates(paths[first:first + BATCH], limits))
+        for first in range(0, len(paths), BATCH):
+            deadline.check('checking straight transports')
+            straights.append(self.straight_transports(q_current, paths[first:first + BATCH],
+                                                      params))
+        estimates, straight = np.concatenate(estimated), np.concatenate(straights)
         order = np.lexsort((np.array([_travel(path) for _, _, path in candidates]),
                             np.round(estimates, 2)))
         planned: list[PourPlan] = []
         checked: dict[int, CartesianPath] = {}
-        straight = self.straight_transports(q_current, [p for _, _, p in candidates], params)
         # straight approach and return lines first: a rotation that needs a sampled transport
         # is taken only when no other can be planned
         for sampling in (False, True):
@@ -550,6 +563,7 @@ class Pourer:
                                    sampling)
         if approach is None:
             raise PlanningError('no approach path under the transport constraints')
+        deadline.check('planning the return')
         retreat = self._transport(q_current, q_src[-1], limits, params, False, deadline, rng,
                                   sampling)
         if retreat is None:
@@ -564,6 +578,7 @@ class Pourer:
             # against the planning limits (a share of the arm's): the margin absorbs what the
             # controller's interpolation does between the samples
             violation = check_limits(spline, limits)
+            deadline.check('checking the timed pour against the limits')
             if violation is None:
                 break
         else:

@@ -283,7 +283,9 @@ class AmountService:
             self.cell.joint_names, plan.trajectory.joint_trajectory()))
 
     def _feedback(self, gh, feedback: Feedback) -> None:
-        if gh is not None:
+        # after an early result the goal is done: its way back is not its feedback
+        if gh is not None and gh.get_goal_status().status in (GoalStatus.ACTIVE,
+                                                               GoalStatus.PREEMPTING):
             gh.publish_feedback(PourAmountFeedback(
                 phase=feedback.phase, poured=feedback.poured * 1000,
                 predicted=feedback.predicted * 1000, fault=feedback.fault))
