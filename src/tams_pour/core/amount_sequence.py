@@ -723,6 +723,10 @@ class _Run:
         start = t + config.send_ahead
         if loop.held_until - start >= config.horizon - config.renewal:
             return
+        if self.arm.goal().state == 'pending':
+            # the lease before is not yet taken: one more in flight could only arrive later
+            # and pour longer (the watch names goals that stay pending)
+            return
         if start >= loop.held_until:
             return                              # too late: its way upright has begun
         lease = loop.lease(start, config.horizon)
@@ -900,12 +904,21 @@ class _Run:
             seq._progress('the way upright from where the arm stands would collide: it is '
                           'left to the operator')
             return
-        try:
-            self.arm.check(way.joint_trajectory(), (q_now, still, still))
-            self.arm.send(way.joint_trajectory(), 0.0)
-        except TrajectoryRefused as err:
-            seq._progress(f'the way upright was refused: {err}')
-            return
+        # a driver just back may not hear its first goal (its connections are still being
+        # made): sent again until it says it runs it
+        for _ in range(10):
+            try:
+                self.arm.check(way.joint_trajectory(), (q_now, still, still))
+                self.arm.send(way.joint_trajectory(), 0.0)
+            except TrajectoryRefused as err:
+                seq._progress(f'the way upright was refused: {err}')
+                return
+            waited = self.clock.now()
+            while self.arm.goal().state == 'pending' and self.clock.now() - waited < 1.0:
+                self.clock.sleep(0.05)
+            if self.arm.goal().state != 'pending':
+                break
+            seq._progress('the returned driver did not take the way upright yet; again')
         seq._progress('the driver is back: bringing the bottle upright from where the arm '
                       'stood')
         self.clock.sleep(0.2)
