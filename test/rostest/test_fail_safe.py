@@ -303,14 +303,15 @@ def test_a_dead_driver_is_named_sent_nothing_and_brings_the_bottle_upright_on_re
         held = world['states'].between(back)[1][0]
         start = np.array(first[0].goal.trajectory.points[0].positions)
         assert np.abs(start - held).max() < 1e-3, (start, held)
-        wait_still(world)
-        upright = upright_after(world, back) - back
-        _, q, _ = world['states'].between(rospy.get_time() - 0.5)
-        ROWS.append(('driver kill -9 (back after ~2 s)', '80',
-                     f'{world["liquid"].last().glass - 80.0:+.1f}', f'{upright:.2f} after its '
-                     f'return', f'{told:.2f}', result.reason[:90]))
-        assert upright <= 3.0, upright
+        # the server's outcome comes once the arm is back at rest
         assert world['results'].wait(lambda m: '"/pourAmount"' in m.data, 60, back)
+        sent = next(t for t, m in goals.rows if t >= back)     # the way upright went out
+        upright = upright_after(world, sent) - sent
+        _, q, _ = world['states'].between(rospy.get_time() - 0.5)
+        ROWS.append(('driver kill -9 (back after ~3 s)', '80',
+                     f'{world["liquid"].last().glass - 80.0:+.1f}', f'{upright:.2f} after its '
+                     f'first goal', f'{told:.2f}', result.reason[:90]))
+        assert upright <= 1.5, upright
     finally:
         world['driver'] = driver
 

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -46,7 +46,7 @@ from .devices import Arm, Clock, GoalReport, Scale, Wrist
 from .errors import Canceled, ExecutionError, PlanningError, RequestRefused, TrajectoryRefused
 from .evaluation import executed_limits, mouth_path
 from .geometry import Array, pose_tilt
-from .liquid import BottleModel, GlassGeometry
+from .liquid import GRAVITY, BottleModel, GlassGeometry
 from .motion import Motion
 from .planning import Pourer, PourParameters, PourPlan
 from .pour_control import ControlParameters, PourController
@@ -301,7 +301,7 @@ class AmountSequence:
         forces = np.array([f for _, f in rows])
         fill = fill_from_wrench(forces, self.control.empty_mass(self.cell.bottle))
         norms = np.linalg.norm(forces, axis=1)
-        return fill, float(np.std(norms) / math.sqrt(len(norms)) / 9.81)
+        return fill, float(np.std(norms) / math.sqrt(len(norms)) / GRAVITY)
 
     def read_scale(self) -> tuple[float, float]:
         """The glass scale at rest (kg, the mean over 0.5 s once settled) and its period."""
@@ -455,9 +455,6 @@ class _Run:
                  f'{p.in_flight * 1000:.1f}, to come {p.to_come * 1000:.1f}, k {p.k:.2f}; '
                  f'the lease held to {self.loop._before[-1][1]:.3f} s)'))
         return True
-
-    def _state_at(self, t: float) -> tuple[Array, Array, Array]:
-        return self.loop.commanded(t)
 
     # -- the loop ---------------------------------------------------------------------------
 
@@ -968,7 +965,3 @@ def _sensor_name(by: str) -> str:
     return {'scale': 'the glass scale', 'wrist': 'the wrist sensor (what left the bottle)'}.get(
         by, 'no sensor')
 
-
-def with_fault(outcome: AmountOutcome, **changes) -> AmountOutcome:
-    """``outcome`` with fields changed (for adapters)."""
-    return replace(outcome, **changes)
