@@ -299,7 +299,11 @@ def test_a_dead_driver_is_named_sent_nothing_and_brings_the_bottle_upright_on_re
     try:
         first = goals.wait(lambda m: True, 60, back)
         assert first, 'nothing sent to the driver once it was back'
-        # from where the arm stands (the restarted driver's first joint states)
+        # from where the arm stands (the restarted driver's first joint states; this test's
+        # subscription may connect after the server's)
+        deadline = time.monotonic() + 10
+        while not len(world['states'].between(back)[0]) and time.monotonic() < deadline:
+            time.sleep(0.05)
         held = world['states'].between(back)[1][0]
         start = np.array(first[0].goal.trajectory.points[0].positions)
         assert np.abs(start - held).max() < 1e-3, (start, held)
@@ -314,6 +318,7 @@ def test_a_dead_driver_is_named_sent_nothing_and_brings_the_bottle_upright_on_re
         assert upright <= 1.5, upright
     finally:
         world['driver'] = driver
+        world['results'].wait(lambda m: '"/pourAmount"' in m.data, 60, back)
 
 
 def test_a_killed_server_leaves_the_arm_a_goal_that_ends_upright(world):
