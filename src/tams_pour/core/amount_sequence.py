@@ -285,21 +285,22 @@ class AmountSequence:
                                      f'{now - start:.1f} s')
             self._wait(0.02)
 
-    def weigh(self) -> tuple[float, float, float]:
-        """The fill (kg), the norm of the wrist's mean force at rest (N) and its period (s)."""
-        rows = self._readings(self.wrist, WEIGH_TIME, 10,
+    def _weighed(self, seconds: float) -> tuple[float, Array, list]:
+        """The fill (kg) by the wrist at rest over ``seconds``, its forces (k, 3) N and rows."""
+        rows = self._readings(self.wrist, seconds, 10,
                               f'wrist sensor readings on {self.topics.wrist}')
         forces = np.array([f for _, f in rows])
-        fill = fill_from_wrench(forces, self.control.empty_mass(self.cell.bottle))
+        return fill_from_wrench(forces, self.control.empty_mass(self.cell.bottle)), forces, rows
+
+    def weigh(self) -> tuple[float, float, float]:
+        """The fill (kg), the norm of the wrist's mean force at rest (N) and its period (s)."""
+        fill, forces, rows = self._weighed(WEIGH_TIME)
         return (fill, float(np.linalg.norm(forces.mean(axis=0))),
                 period_of([s for s, _ in rows], self.topics.wrist))
 
     def weigh_noise(self, seconds: float = WEIGH_TIME) -> tuple[float, float]:
         """The fill (kg) weighed again and the standard error of one such weighing (kg)."""
-        rows = self._readings(self.wrist, seconds, 10,
-                              f'wrist sensor readings on {self.topics.wrist}')
-        forces = np.array([f for _, f in rows])
-        fill = fill_from_wrench(forces, self.control.empty_mass(self.cell.bottle))
+        fill, forces, _ = self._weighed(seconds)
         norms = np.linalg.norm(forces, axis=1)
         return fill, float(np.std(norms) / math.sqrt(len(norms)) / GRAVITY)
 
@@ -404,6 +405,9 @@ class _Run:
                                                joint_period, w.periods, w.joints_floor),
             'driver': InputWatch('driver', f'{topics.driver} (its action status)',
                                  w.driver_timeout)}
+        # a cycle this much later than the last is a stall of this process (the inputs'
+        # backlog arrives at once)
+        self.stall_gap = 0.5 * min(w.deadline for w in self.watches.values())
         self.frozen = FrozenScale(topics.scale, w.frozen_change, seq.control.k_min)
         self.cross = FlowCrossCheck(rest_force, tare, seq.control.scale_lag, w)
         self.tracking = TrackingCheck(w.tracking, seq.cell.joint_names)
@@ -482,7 +486,7 @@ class _Run:
             t = now - self.t0
             gap, last_cycle = now - last_cycle, now
             phase = self._phase(t)
-            stalled = gap > 0.5 * min(w.deadline for w in self.watches.values())
+            stalled = gap > self.stall_gap
             if stalled and not self.stopping and self.fault is None:
                 self._stalled(now, t, gap)
             self._sensors(now, t, feed=not self.request.open_loop and not self.stopping,

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .amount_pour import mouths_in_base
+from .amount_sequence import UPRIGHT_MARGIN
 from .arm_simulation import GoalRejected, SimulatedArm
 from .devices import GoalReport, JointReading
 from .geometry import Array, pose_tilt, transform_from
@@ -97,9 +98,10 @@ class Truth:
     goals_received: int = 0              # goals that reached a live driver
     goals_sent_to_dead: int = 0
 
-    def upright_after(self, t: float, margin: float = math.radians(10.0)) -> float:
+    def upright_after(self, t: float, margin: float = UPRIGHT_MARGIN) -> float:
         """The first time (s) at ``t`` or later from which the bottle stays upright (its tilt
-        ``margin`` below the onset of what it holds); nan if it never does."""
+        ``margin`` below the onset of what it holds, the sequence's own measure); nan if it
+        never does."""
         times, tilt, onset = (np.asarray(x) for x in (self.t, self.tilt, self.onset))
         upright = tilt <= onset - margin
         tilted = np.flatnonzero(~upright & (times >= t))
