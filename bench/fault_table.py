@@ -45,6 +45,10 @@ def main() -> None:
     parser.add_argument('--amounts', type=float, nargs='+', default=[80.0, 150.0])
     parser.add_argument('--fill', type=float, default=450.0)
     parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--horizon', type=float, default=SequenceConfig().horizon,
+                        help='s of pouring each lease holds (the server\'s ~fail_safe/horizon)')
+    parser.add_argument('--rows', nargs='+', metavar='WORD',
+                        help='only the faults whose name holds one of these words')
     parser.add_argument('--lease-cost', type=int, default=6, metavar='N',
                         help='healthy pours with and without the lease')
     args = parser.parse_args()
@@ -55,11 +59,13 @@ def main() -> None:
           'names | result |')
     print('|---|---|---|---|---|---|---|---|')
     for name, injection in ROWS:
+        if args.rows and not any(word in name for word in args.rows):
+            continue
         for amount in args.amounts:
             result = simulate_amount_pour(
                 pourer, motions, AmountRequest(amount / 1000, 'normal'), args.fill / 1000,
                 cell.named_states['pour_default'], PlantParameters(seed=args.seed), control,
-                injections=(injection,))
+                injections=(injection,), config=SequenceConfig(horizon=args.horizon))
             truth = result.truth
             fault = truth.fault_time
             upright = truth.upright_after(fault) - fault
@@ -76,23 +82,23 @@ def main() -> None:
                   f'{(result.poured * 1000 - amount):+.1f} | {upright:.2f} | '
                   f'{"-" if math.isnan(told) else f"{told:.2f}"} | {named} | '
                   f'{reason[:110]} |', flush=True)
-    lease_cost(cell, pourer, motions, control, args.lease_cost)
+    lease_cost(cell, pourer, motions, control, args.lease_cost, args.horizon)
 
 
-def lease_cost(cell, pourer, motions, control, count: int) -> None:
-    """The same healthy pours with the lease (0.5 s) and with the whole plan as the goal
-    (a horizon longer than any plan): what the fail-safe costs in accuracy."""
+def lease_cost(cell, pourer, motions, control, count: int, horizon: float) -> None:
+    """The same healthy pours with the lease (``horizon`` s) and with the whole plan as the
+    goal (a horizon longer than any plan): what the fail-safe costs in accuracy."""
     import numpy as np
     rng = np.random.default_rng(4)
-    print('\n| request g | fill g | error, lease 0.5 s | error, whole plan | cut, lease | '
-          'cut, whole plan |')
+    print(f'\n| request g | fill g | error, lease {horizon:g} s | error, whole plan | '
+          'cut, lease | cut, whole plan |')
     print('|---|---|---|---|---|---|')
     for k in range(count):
         amount, fill = float(rng.uniform(30, 150)), float(rng.uniform(300, 650))
         rows = [simulate_amount_pour(pourer, motions, AmountRequest(amount / 1000, 'normal'),
                                      fill / 1000, cell.named_states['pour_default'],
                                      PlantParameters(seed=k), control, config=config)
-                for config in (SequenceConfig(), SequenceConfig(horizon=600.0))]
+                for config in (SequenceConfig(horizon=horizon), SequenceConfig(horizon=600.0))]
         print(f'| {amount:.1f} | {fill:.0f} | {rows[0].error * 1000:+.2f} g | '
               f'{rows[1].error * 1000:+.2f} g | {rows[0].cut_time:.3f} s | '
               f'{rows[1].cut_time:.3f} s |', flush=True)

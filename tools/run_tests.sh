@@ -18,8 +18,8 @@ if [ "$what" = all ] || [ "$what" = lint ]; then
 fi
 
 if [ "$what" = all ] || [ "$what" = core ]; then
-  echo "== pytest: test/core test/ros (no master)"
-  ./env.sh python3 -m pytest test/core test/ros -q -p no:cacheprovider \
+  echo "== pytest: test/core test/ros (no master; one worker per core, pytest-xdist)"
+  ./env.sh python3 -m pytest test/core test/ros -q -p no:cacheprovider -n "$(nproc)" \
       --junitxml="$results/pytest.xml" || failed+=("pytest")
 fi
 

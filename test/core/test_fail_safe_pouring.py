@@ -72,11 +72,24 @@ def test_a_frozen_scale_on_a_large_request_still_stops(pourer, recorded_motions,
     assert 'frozen' in result.early.reason
 
 
+@pytest.mark.parametrize('amount', [0.08, 0.15])
+def test_a_scale_reading_half_is_seen_before_the_pour_runs_on(pourer, recorded_motions, cell,
+                                                             control, amount):
+    """A scale reading half of what lands (a miscalibrated scale, a stream partly beside the
+    glass) is named while both are still small, by the share it lags the wrist's outflow:
+    at most 5 g over (by the difference alone, 9.7 g over 80 g)."""
+    result = pour(pourer, recorded_motions, cell, control, amount, Injection('scale_scaled'))
+    over, upright, told = fault_row(result, amount)
+    assert upright <= 1.5 and over <= 5.0 and told <= 2.0, (over, upright, result.reason)
+    assert result.early.fault == 'scale' and 'disagree' in result.early.reason, (
+        result.early.reason)
+
+
 def test_a_killed_server_leaves_a_goal_that_brings_the_bottle_upright(pourer,
                                                                        recorded_motions,
                                                                        cell, control):
     """kill -9 of the server: no result ever comes, but the goal the arm holds is a lease of
-    0.5 s, then the way upright (not the trajectory sized for three times the request)."""
+    0.4 s, then the way upright (not the trajectory sized for three times the request)."""
     for amount in (0.08, 0.15):
         result = pour(pourer, recorded_motions, cell, control, amount,
                       Injection('server_killed'))

@@ -1,12 +1,14 @@
 """Fail-safe pouring through ROS on the simulated cell (runs under test/fail_safe.test).
 
 The trajectory server runs apart from the cell (a process of this test, so that it can be
-killed with SIGKILL while the simulated arm goes on), its scale topic and its arm's action
-through a relay in this process that freezes, scales or delays them, as a failing scale or a
-slow network would. Each row: 80 g, the fault 0.5 s into the flow (by the ground truth's
-bottle), then the grams landed over the request, the seconds from the fault to the bottle
-upright (tilt 10 deg below the onset of what it holds, from the joint states) and to the
-result. The table is printed (docs/results.md holds a run of it)."""
+killed with SIGKILL or stopped with SIGSTOP while the simulated arm goes on), its scale, wrist
+and joint-state topics and its arm's action through a relay in this process that freezes,
+silences, scales or delays them, as a failing sensor or a slow network would. Each row: the
+fault 0.5 s into the flow (by the ground truth's bottle), then the grams landed over the
+request, the seconds from the fault to the bottle upright (tilt 10 deg below the onset of what
+it holds, from the joint states) and to the result. The table is printed. make test runs the
+short table (80 g; cancel at 150 g); ``FAIL_SAFE_FULL=1 rostest tams_pour fail_safe.test``
+every row at 80 and 150 g (docs/results.md holds a run of it)."""
 import heapq
 import math
 import os
@@ -25,6 +27,10 @@ from control_msgs.msg import (
     FollowJointTrajectoryActionGoal,
     FollowJointTrajectoryActionResult,
 )
+from extracted import extracted_lab
+from geometry_msgs.msg import WrenchStamped
+from recorder import JointStates, Messages
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
 from tams_pour.core.cell import load_cell
@@ -33,24 +39,32 @@ from tams_pour.core.planning import Pourer
 from tams_pour.msg import LiquidState, PourAmountAction, PourAmountGoal
 from tams_pour.srv import SetLiquid
 
-from extracted import extracted_lab
-from recorder import JointStates, Messages
-
 ARM = '/scaled_pos_joint_traj_controller/follow_joint_trajectory'
+WRIST = '/ft_sensor/wrench'
 RELAY = '/relay'
 ROWS = []
+#: FAIL_SAFE_FULL=1: every row at 80 and 150 g (the table of docs/results.md); else the short
+#: table of make test
+FULL = os.environ.get('FAIL_SAFE_FULL') == '1'
 
 
 class Relay:
-    """Between the cell and the server: the scale (``scale`` mode pass | frozen | scaled) and
+    """Between the cell and the server: the scale (``scale`` mode pass | frozen | scaled |
+    silent), the wrist sensor and the joint states (``wrist``, ``joints``: pass | silent) and
     the arm's action (goals and cancels delayed by ``delay`` s; its answers passed on)."""
 
     def __init__(self):
-        self.scale, self.delay, self.factor = 'pass', 0.0, 0.5
-        self._frozen = self._tare = None
+        self.reset()
+        self.factor = 0.5
         self._queue, self._cv = [], threading.Condition()
         self.scale_pub = rospy.Publisher(RELAY + '/glass_scale/weight', Float64, queue_size=20)
         rospy.Subscriber('/glass_scale/weight', Float64, self._on_scale, queue_size=20)
+        # the wrist and the joint states only for the full table: a relay in this busy
+        # process is a hop the server's 0.15 s deadlines on them would see as a fault
+        for topic, kind, mode in ((WRIST, WrenchStamped, 'wrist'),
+                                  ('/joint_states', JointState, 'joints'))[:2 if FULL else 0]:
+            pub = rospy.Publisher(RELAY + topic, kind, queue_size=50)
+            rospy.Subscriber(topic, kind, self._pass, (pub, mode), queue_size=50)
         for name, kind, delayed in (('goal', FollowJointTrajectoryActionGoal, True),
                                     ('cancel', GoalID, True),
                                     ('status', GoalStatusArray, False),
@@ -63,10 +77,18 @@ class Relay:
         threading.Thread(target=self._sender, daemon=True).start()
 
     def reset(self):
-        self.scale, self.delay, self._frozen, self._tare = 'pass', 0.0, None, None
+        self.scale, self.wrist, self.joints, self.delay = 'pass', 'pass', 'pass', 0.0
+        self._frozen = self._tare = None
+
+    def _pass(self, msg, args):
+        pub, mode = args
+        if getattr(self, mode) == 'pass':
+            pub.publish(msg)
 
     def _on_scale(self, msg):
         value = msg.data
+        if self.scale == 'silent':
+            return
         if self.scale == 'pass':
             self._frozen = self._tare = value
         elif self.scale == 'frozen':
@@ -95,10 +117,11 @@ class Relay:
 
 
 def start_server(bag):
+    relayed = [f'_wrench_topic:={RELAY}{WRIST}', f'/joint_states:={RELAY}/joint_states']
     return subprocess.Popen(['rosrun', 'tams_pour', 'trajectory_server',
                              f'_trajectories:={bag}', '__name:=trajectory_server',
                              f'_scale_topic:={RELAY}/glass_scale/weight',
-                             f'_action_ns:={RELAY}{ARM}'])
+                             f'_action_ns:={RELAY}{ARM}'] + (relayed if FULL else []))
 
 
 @pytest.fixture(scope='module')
@@ -130,6 +153,20 @@ def world(tmp_path_factory):
 def connect():
     client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
     assert client.wait_for_server(rospy.Duration(90))
+    return client
+
+
+def send(w, goal, **kwargs):
+    """Send ``goal`` on the test's client and wait until the server has taken it (a refusal
+    fails with its reason)."""
+    client = w['client']
+    client.send_goal(goal, **kwargs)
+    deadline = time.monotonic() + 30
+    while client.get_state() == GoalStatus.PENDING and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert client.get_state() in (GoalStatus.ACTIVE, GoalStatus.PREEMPTED,
+                                  GoalStatus.SUCCEEDED, GoalStatus.ABORTED), (
+        client.get_state(), client.get_goal_status_text())
     return client
 
 
@@ -172,13 +209,12 @@ def wait_still(w, timeout=30.0):
         time.sleep(0.1)
 
 
-def pour_with_fault(w, fault, amount=80.0):
+def pour_with_fault(w, fault, amount=80.0, result_wait=3.0, dead=False):
     """Pour ``amount`` g, inject ``fault`` (a callable) 0.5 s into the flow; (landed over g,
-    upright s, told s, result or None, state)."""
+    upright s, told s, result or None, state). ``dead``: the server will not answer."""
     fresh(w)
     t0 = rospy.get_time()
-    client = w['client']
-    client.send_goal(PourAmountGoal(amount=amount, type='normal', motion_id=-1))
+    client = send(w, PourAmountGoal(amount=amount, type='normal', motion_id=-1))
     start = flow_start(w, t0)
     while rospy.get_time() < start + 0.5:
         time.sleep(0.005)
@@ -186,14 +222,14 @@ def pour_with_fault(w, fault, amount=80.0):
     fault()
     told = math.nan
     result = None
-    if client.wait_for_result(rospy.Duration(3.0)):
+    if client.wait_for_result(rospy.Duration(result_wait)):
         told = rospy.get_time() - fault_time
         result = client.get_result()
     wait_still(w)
     rospy.sleep(1.5)                           # what was in flight lands
     landed = w['liquid'].last().glass
     upright = upright_after(w, fault_time) - fault_time
-    if result is None and client.wait_for_result(rospy.Duration(60.0)):
+    if result is None and not dead and client.wait_for_result(rospy.Duration(60.0)):
         result = client.get_result()
     if result is not None:            # the server holds the cell until it has measured
         assert w['results'].wait(lambda m: '"/pourAmount"' in m.data, 60, t0), 'no outcome'
@@ -206,26 +242,59 @@ def row(name, amount, over, upright, told, result):
                  (result.reason[:90] if result is not None else '(none)')))
 
 
-@pytest.mark.parametrize('name, fault_input, set_up', [
-    ('scale frozen', 'scale', lambda r: setattr(r, 'scale', 'frozen')),
-    ('scale x0.5', 'scale', lambda r: setattr(r, 'scale', 'scaled')),
-    ('goals delayed 0.5 s', 'goals', lambda r: setattr(r, 'delay', 0.5)),
-])
+def _set(attribute, value):
+    return lambda r: setattr(r, attribute, value)
+
+
+#: (name, the input the result must name, the relay's fault, in the short table)
+FAULTS = (('scale frozen', 'scale', _set('scale', 'frozen'), True),
+          ('scale silent', 'scale', _set('scale', 'silent'), False),
+          ('wrist silent', 'wrist', _set('wrist', 'silent'), False),
+          ('scale x0.5', 'scale', _set('scale', 'scaled'), True),
+          ('joint states stalled', 'joint_states', _set('joints', 'silent'), False),
+          ('goals delayed 0.5 s', 'goals', _set('delay', 0.5), True))
+AMOUNTS = (80.0, 150.0) if FULL else (80.0,)
+
+
+@pytest.mark.parametrize('amount', AMOUNTS)
+@pytest.mark.parametrize('name, fault_input, set_up',
+                         [f[:3] for f in FAULTS if FULL or f[3]])
 def test_a_fault_through_ros_ends_the_pour_upright_and_is_named(world, name, fault_input,
-                                                               set_up):
-    over, upright, told, result, _ = pour_with_fault(world, lambda: set_up(world['relay']))
-    row(name, 80, over, upright, told, result)
+                                                               set_up, amount):
+    try:
+        over, upright, told, result, _ = pour_with_fault(
+            world, lambda: set_up(world['relay']), amount)
+    finally:
+        world['relay'].reset()
+    row(name, amount, over, upright, told, result)
     assert upright <= 1.5, (name, upright, result.reason if result else None)
     assert over <= 10.0, (name, over)
     assert told <= 2.0 and result.fault == fault_input and not result.success, result.reason
     assert not result.final                    # told while the arm was still on its way
-    world['relay'].reset()
 
 
-def test_a_cancel_in_the_flow_starts_the_way_upright_at_once(world):
-    client = world['client']
-    over, upright, told, result, state = pour_with_fault(world, client.cancel_goal, 150.0)
-    row('cancel', 150, over, upright, told, result)
+@pytest.mark.skipif(not FULL, reason='the full table only (FAIL_SAFE_FULL=1)')
+@pytest.mark.parametrize('amount', AMOUNTS)
+def test_a_stopped_server_leaves_the_arm_a_goal_that_ends_upright(world, amount):
+    """SIGSTOP of the server for 5 s: its lease brings the bottle upright; once it runs
+    again it names itself."""
+    pid = world['server'].pid
+
+    def stop():
+        os.kill(pid, signal.SIGSTOP)
+        threading.Timer(5.0, os.kill, (pid, signal.SIGCONT)).start()
+    over, upright, told, result, _ = pour_with_fault(world, stop, amount, result_wait=9.0)
+    told -= 5.0                                 # from when it runs again
+    row('server SIGSTOP 5 s', amount, over, upright, told, result)
+    assert upright <= 1.5 and over <= 10.0, (upright, over)
+    assert told <= 2.0 and result.fault == 'server' and not result.success, result.reason
+
+
+@pytest.mark.parametrize('amount', (80.0, 150.0) if FULL else (150.0,))
+def test_a_cancel_in_the_flow_starts_the_way_upright_at_once(world, amount):
+    over, upright, told, result, state = pour_with_fault(
+        world, lambda: world['client'].cancel_goal(), amount)
+    row('cancel', amount, over, upright, told, result)
     assert state == GoalStatus.PREEMPTED and result.fault == 'cancel'
     assert upright <= 1.5 and told <= 2.0, (upright, told)
     assert result.stop_minimum > 0 and math.isfinite(result.after_stop)
@@ -236,10 +305,9 @@ def test_a_cancel_in_the_flow_starts_the_way_upright_at_once(world):
 
 def test_a_cancel_while_planning_is_answered_within_0_2_s(world):
     fresh(world)
-    client = world['client']
     phases = []
-    client.send_goal(PourAmountGoal(amount=80.0, type='normal', motion_id=-1),
-                     feedback_cb=lambda f: phases.append(f.phase))
+    client = send(world, PourAmountGoal(amount=80.0, type='normal', motion_id=-1),
+                  feedback_cb=lambda f: phases.append(f.phase))
     deadline = time.monotonic() + 30
     while 'plan' not in phases and time.monotonic() < deadline:
         time.sleep(0.005)
@@ -254,6 +322,20 @@ def test_a_cancel_while_planning_is_answered_within_0_2_s(world):
     assert client.get_state() == GoalStatus.PREEMPTED
     assert 'canceled in plan' in client.get_result().reason
     assert answered <= 0.2, answered
+
+
+def test_a_killed_server_leaves_the_arm_a_goal_that_ends_upright(world):
+    """kill -9 of the server: the arm holds a lease of 0.4 s, then the way upright."""
+    server = world['server']
+    over, upright, told, result, _ = pour_with_fault(
+        world, lambda: os.kill(server.pid, signal.SIGKILL) if server.poll() is None else None,
+        dead=True)
+    row('server kill -9', 80, over, upright, told, result)
+    # a server again for the rows after this one
+    world['server'] = start_server(world['bag'])
+    world['client'] = connect()
+    assert result is None and math.isnan(told)
+    assert upright <= 1.5 and over <= 10.0, (upright, over)
 
 
 def test_a_dead_driver_is_named_sent_nothing_and_brings_the_bottle_upright_on_return(world):
@@ -271,9 +353,9 @@ def test_a_dead_driver_is_named_sent_nothing_and_brings_the_bottle_upright_on_re
         box['killed'] = rospy.get_time()
         os.kill(pid, signal.SIGKILL)
     fresh(world)
-    client = world['client']
-    client.send_goal(PourAmountGoal(amount=80.0, type='normal', motion_id=-1))
-    start = flow_start(world, rospy.get_time() - 1.0)
+    since = rospy.get_time()
+    client = send(world, PourAmountGoal(amount=80.0, type='normal', motion_id=-1))
+    start = flow_start(world, since)
     while rospy.get_time() < start + 0.5:
         time.sleep(0.005)
     kill()
@@ -319,13 +401,3 @@ def test_a_dead_driver_is_named_sent_nothing_and_brings_the_bottle_upright_on_re
     finally:
         world['driver'] = driver
         world['results'].wait(lambda m: '"/pourAmount"' in m.data, 60, back)
-
-
-def test_a_killed_server_leaves_the_arm_a_goal_that_ends_upright(world):
-    """kill -9 of the server: the arm holds a lease of 0.5 s, then the way upright."""
-    server = world['server']
-    over, upright, told, result, _ = pour_with_fault(
-        world, lambda: os.kill(server.pid, signal.SIGKILL) if server.poll() is None else None)
-    row('server kill -9', 80, over, upright, told, result)
-    assert result is None and math.isnan(told)
-    assert upright <= 1.5 and over <= 10.0, (upright, over)

@@ -81,7 +81,7 @@ class SequenceConfig:
     late (a lease that lands a little late drops only points the arm has passed).
     """
 
-    horizon: float = 0.5
+    horizon: float = 0.4
     renewal: float = 0.1
     send_ahead: float = 0.12
     start_delay: float = 0.6

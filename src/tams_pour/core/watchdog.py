@@ -14,11 +14,14 @@ check here runs on the sequence's own clock, every control cycle
 - **Outflow against inflow** (:class:`FlowCrossCheck`). What the wrist sensor says left the
   bottle, less the model's liquid in flight and through the scale's lag, is compared with
   what the glass scale says arrived. A difference beyond ``disagreement`` plus
-  ``disagreement_share`` of the larger, on two readings running (or half as much again on
-  one), is a fault (flow leaving the
-  bottle and none arriving: a frozen or miscalibrated scale, a stream missing the glass, a
-  wrist sensor that stopped). Its noise: the FT150's 0.08 N over ``wrist_window`` averages to
-  about 1.5 g, the lag and fall time modelled to about 10 % of a 40 g/s flow's 0.4 s.
+  ``disagreement_share`` of the larger, or a scale showing ``low_share`` less than it should
+  and ``disagreement`` less (a scale reading a fraction of the flow shows so early, while
+  the share of the larger is still small), on two readings running (or half as much again
+  on one), is a fault (flow leaving the bottle and none arriving: a frozen or miscalibrated
+  scale, a stream missing the glass, a wrist sensor that stopped). Its noise: the FT150's
+  0.08 N over ``wrist_window`` (10 readings) averages to about 2.6 g, the lag and fall time
+  modelled to about 10 % of a 40 g/s flow's 0.4 s; healthy pours on the in-process cell
+  stay within 5 g and 10 % low once 8 g should show (docs/results.md).
 - **Tracking** (:class:`TrackingCheck`). The arm's joint states against the motion the
   sequence believes it commanded at their stamps: a goal that arrived late or not at all, or
   a driver that does something else, shows as a difference beyond ``tracking`` rad.
@@ -59,6 +62,8 @@ class WatchParameters:
     #                                      frozen (times k_min)
     disagreement: float = 0.006          # kg
     disagreement_share: float = 0.15
+    low_share: float = 0.35              # a scale showing this share less than the wrist
+    #                                      says (and ``disagreement`` less) reads low
     wrist_window: float = 0.1            # s of wrist readings averaged
     tracking: float = 0.05               # rad between joint states and the commanded motion
 
@@ -66,7 +71,8 @@ class WatchParameters:
         if not (self.periods >= 2 and self.scale_floor > 0 and self.wrist_floor > 0
                 and self.joints_floor > 0 and self.driver_timeout > 0
                 and self.frozen_change > 0 and self.disagreement > 0
-                and 0 <= self.disagreement_share < 1 and self.wrist_window > 0
+                and 0 <= self.disagreement_share < 1 and 0 < self.low_share < 1
+                and self.wrist_window > 0
                 and self.tracking > 0):
             raise ValueError(f'watch parameters out of range: {self}')
 
@@ -187,22 +193,35 @@ class FlowCrossCheck:
     def scale(self, stamp: float, reading: float, model: float) -> Fault | None:
         """Compare at a scale reading (kg as published); ``model`` kg is what the liquid model
         says the scale shows (flow factor 1): of two sensors that disagree, the one further
-        from it is named."""
+        from it is named (by ratio: a sensor's error is mostly a gain, and the plant's flow
+        factor scales both)."""
         seen = reading - self.tare
         self.difference = self._expected - seen
         allowed = self.p.disagreement + self.p.disagreement_share * max(self._expected, seen)
-        if abs(self.difference) <= allowed:
+        low = (seen < (1.0 - self.p.low_share) * self._expected
+               and self.difference > self.p.disagreement)
+        if abs(self.difference) <= allowed and not low:
             self._strikes = 0
             return None
         self._strikes += 1
         if self._strikes < 2 and abs(self.difference) <= 1.5 * allowed:
             return None                   # one reading beyond: again at the next
-        odd = 'scale' if abs(seen - model) > abs(self._expected - model) else 'wrist'
+        odd = 'scale' if _further(seen, self._expected, model) else 'wrist'
+        bound = (f'at most {allowed * 1000:.1f} g apart' if abs(self.difference) > allowed
+                 else f'it may show at most {self.p.low_share:.0%} less')
         return Fault(odd, f'the wrist sensor and the glass scale disagree: '
                      f'{self._outflow * 1000:.1f} g left the bottle (about '
                      f'{self._expected * 1000:.1f} g should show on the scale), the scale '
-                     f'shows {seen * 1000:.1f} g (at most {allowed * 1000:.1f} g apart; the '
-                     f'model says {model * 1000:.1f} g: the {odd} is taken to be wrong)', stamp)
+                     f'shows {seen * 1000:.1f} g ({bound}; the model says '
+                     f'{model * 1000:.1f} g: the {odd} is taken to be wrong)', stamp)
+
+
+def _further(seen: float, expected: float, model: float) -> bool:
+    """Whether the scale's ``seen`` kg is further from the ``model``'s kg than the wrist's
+    ``expected`` kg: by their ratios once all three are above 1 g, else by kg."""
+    if min(seen, expected, model) > 0.001:
+        return abs(math.log(seen / model)) > abs(math.log(expected / model))
+    return abs(seen - model) > abs(expected - model)
 
 
 class TrackingCheck:
