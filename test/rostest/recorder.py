@@ -1,5 +1,11 @@
 """What the rostest suites record: every /joint_states message of the arm (stamps, positions,
-velocities), and every message of a topic with its arrival."""
+velocities), and every message of a topic with its arrival.
+
+Both are kept in time order and searched by bisection: a suite polls them every few
+milliseconds for minutes, and a scan of every row so far would take the test process's
+interpreter from the relays and callbacks it also runs (late goals, joint states recorded
+late)."""
+import bisect
 import threading
 import time
 
@@ -12,15 +18,21 @@ class JointStates:
     def __init__(self, names):
         self.names = list(names)
         self.rows = []
+        self._stamps = []
         self.lock = threading.Lock()
         rospy.Subscriber('/joint_states', JointState, self.on_msg, queue_size=2000)
 
     def on_msg(self, msg):
         if msg.name[:1] != self.names[:1]:
             return
+        stamp = msg.header.stamp.to_sec()
+        row = (stamp, np.array(msg.position), np.array(msg.velocity))
         with self.lock:
-            self.rows.append((msg.header.stamp.to_sec(), np.array(msg.position),
-                              np.array(msg.velocity)))
+            k = len(self._stamps)
+            if k and stamp < self._stamps[-1]:          # out of order (a restarted driver)
+                k = bisect.bisect_right(self._stamps, stamp)
+            self._stamps.insert(k, stamp)
+            self.rows.insert(k, row)
 
     def latest(self):
         with self.lock:
@@ -29,7 +41,8 @@ class JointStates:
     def between(self, t0, t1=float('inf')):
         """(stamps (k,), positions, velocities (k, 6)) with t0 <= stamp <= t1."""
         with self.lock:
-            rows = [r for r in self.rows if t0 <= r[0] <= t1]
+            rows = self.rows[bisect.bisect_left(self._stamps, t0):
+                             bisect.bisect_right(self._stamps, t1)]
         return (np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
                 np.array([r[2] for r in rows]))
 
@@ -38,12 +51,14 @@ class Messages:
     """Every message of a topic with its arrival (ROS time, s), for the rostest suites."""
 
     def __init__(self, topic, kind, queue_size=500):
-        self.rows, self.lock = [], threading.Lock()
+        self.rows, self._times, self.lock = [], [], threading.Lock()
         rospy.Subscriber(topic, kind, self.add, queue_size=queue_size)
 
     def add(self, msg):
         with self.lock:
-            self.rows.append((rospy.get_time(), msg))
+            now = rospy.get_time()
+            self._times.append(max(now, self._times[-1]) if self._times else now)
+            self.rows.append((self._times[-1], msg))
 
     def last(self):
         with self.lock:
@@ -51,15 +66,18 @@ class Messages:
 
     def since(self, t):
         with self.lock:
-            return [m for s, m in self.rows if s >= t]
+            return [m for _, m in self.rows[bisect.bisect_left(self._times, t):]]
 
     def wait(self, test, timeout, since=0.0):
         """The messages since ``since`` that pass ``test``, waiting up to ``timeout`` s for
         one ([] if none came)."""
         deadline = time.monotonic() + timeout
+        seen = 0                                 # messages already tested
         while time.monotonic() < deadline:
-            found = [m for m in self.since(since) if test(m)]
+            rows = self.since(since)
+            found = [m for m in rows[seen:] if test(m)]
             if found:
                 return found
+            seen = len(rows)
             time.sleep(0.02)
         return []

@@ -17,7 +17,7 @@ check here runs on the sequence's own clock, every control cycle
   ``disagreement_share`` of the larger, or a scale showing ``low_share`` less than it should
   and ``disagreement`` less (a scale reading a fraction of the flow shows so early, while
   the share of the larger is still small), on two readings running (or half as much again
-  on one), is a fault (flow leaving the bottle and none arriving: a frozen or miscalibrated
+  on one: beyond the allowance, or that low and 1.5 ``disagreement``), is a fault (flow leaving the bottle and none arriving: a frozen or miscalibrated
   scale, a stream missing the glass, a wrist sensor that stopped). Its noise: the FT150's
   0.08 N over ``wrist_window`` (10 readings) averages to about 2.6 g, the lag and fall time
   modelled to about 10 % of a 40 g/s flow's 0.4 s; healthy pours on the in-process cell
@@ -204,7 +204,8 @@ class FlowCrossCheck:
             self._strikes = 0
             return None
         self._strikes += 1
-        if self._strikes < 2 and abs(self.difference) <= 1.5 * allowed:
+        if (self._strikes < 2 and abs(self.difference) <= 1.5 * allowed
+                and not (low and self.difference > 1.5 * self.p.disagreement)):
             return None                   # one reading beyond: again at the next
         odd = 'scale' if _further(seen, self._expected, model) else 'wrist'
         bound = (f'at most {allowed * 1000:.1f} g apart' if abs(self.difference) > allowed
