@@ -138,13 +138,40 @@ def interruptible(prog: str, main: Callable[[], None]) -> None:
 def pour_goal(prog: str, client, goal, timeout: float = 300.0):
     """Send a ``/pourAmount`` goal and wait for its result (None: none in ``timeout`` s, the
     goal cancelled). Ctrl-C cancels the goal and waits until the server says the bottle is
-    upright (its result) before it ends the tool: a tool that dies leaves no pour running."""
+    upright (its result) before it ends the tool: a tool that dies leaves no pour running.
+    An early result (``final`` false: a fault or cancel, told while the arm is on its way
+    back) is returned once the server has published its measured outcome on
+    ``/tams_pour/pour_result`` (it holds the cell until then: a next goal would be refused)."""
+    import json
+    import threading
+
+    import rospy
+    from std_msgs.msg import String
+    measured = threading.Event()
+    sent = rospy.get_time()
+
+    def on_outcome(msg) -> None:
+        data = json.loads(msg.data)
+        if data.get('service') == '/pourAmount' and data.get('stamp', 0.0) >= sent:
+            measured.set()
+    outcomes = rospy.Subscriber('/tams_pour/pour_result', String, on_outcome, queue_size=10)
+    try:
+        return _wait_for_pour(prog, client, goal, timeout, measured)
+    finally:
+        outcomes.unregister()
+
+
+def _wait_for_pour(prog: str, client, goal, timeout: float, measured):
     import rospy
     client.send_goal(goal)
     try:
         if not client.wait_for_result(rospy.Duration(timeout)):
             client.cancel_goal()
             return None
+        result = client.get_result()
+        if result is not None and not result.final and not measured.wait(120.0):
+            print(f'{prog}: no measured outcome from /pourAmount in 120 s', file=sys.stderr)
+        return result
     except KeyboardInterrupt:
         client.cancel_goal()
         print(f'{prog}: interrupted: the pour was cancelled; waiting for the bottle to be '
@@ -155,7 +182,6 @@ def pour_goal(prog: str, client, goal, timeout: float = 300.0):
         else:
             print(f'{prog}: no answer from /pourAmount in 30 s: check the arm', file=sys.stderr)
         raise
-    return client.get_result()
 
 
 def wait_for_master(prog: str, timeout: float) -> None:

@@ -1,6 +1,9 @@
 """/pourAmount and the simulated liquid on the simulated cell (runs under test/pour_amount.test)."""
 import math
+import signal
+import subprocess
 import threading
+import time
 
 import actionlib
 import numpy as np
@@ -167,3 +170,31 @@ def test_a_second_goal_while_one_runs_is_rejected_with_the_reason(cell_and_serve
     assert 'another pour is running' in second.get_result().reason
     assert first.wait_for_result(rospy.Duration(150))
     assert first.get_state() == GoalStatus.SUCCEEDED, first.get_result().reason
+
+
+def test_ctrl_c_on_a_tool_cancels_its_pour_and_waits_for_the_bottle_upright(cell_and_server):
+    """SIGINT to pour_amount_batch while it pours: it cancels its goal and ends only once the
+    server says the bottle is upright (no liquid leaves the bottle after it ended)."""
+    world = cell_and_server
+    fresh(world)
+    since = rospy.get_time()
+    tool = subprocess.Popen(['rosrun', 'tams_pour', 'pour_amount_batch', '--count', '1',
+                             '--no-open-loop'], stderr=subprocess.PIPE, text=True)
+    try:
+        first = world['liquid'].wait(lambda m: True, 10, since)[0].bottle
+        assert world['liquid'].wait(lambda m: m.bottle < first - 2.0, 120, since), 'no flow'
+        tool.send_signal(signal.SIGINT)
+        _, err = tool.communicate(timeout=60)
+    finally:
+        if tool.poll() is None:
+            tool.kill()
+    ended = rospy.get_time()
+    assert tool.returncode == 130, err
+    assert 'interrupted: the pour was cancelled' in err and 'canceled in pour' in err, err
+    deadline = time.monotonic() + 10
+    while world['liquid'].last().header.stamp.to_sec() < ended + 2.0:
+        assert time.monotonic() < deadline, 'no liquid state 2 s after the tool ended'
+        time.sleep(0.05)
+    at_end = [m.bottle for m in world['liquid'].since(ended)]
+    assert at_end[0] - at_end[-1] < 0.5, f'{at_end[0] - at_end[-1]:.2f} g left the bottle after'
+    assert world['results'].wait(lambda m: '"/pourAmount"' in m.data, 60, since)

@@ -15,13 +15,15 @@ check here runs on the sequence's own clock, every control cycle
   bottle, less the model's liquid in flight and through the scale's lag, is compared with
   what the glass scale says arrived. A difference beyond ``disagreement`` plus
   ``disagreement_share`` of the larger, or a scale showing ``low_share`` less than it should
-  and ``disagreement`` less (a scale reading a fraction of the flow shows so early, while
-  the share of the larger is still small), on two readings running (or half as much again
-  on one: beyond the allowance, or that low and 1.5 ``disagreement``), is a fault (flow leaving the bottle and none arriving: a frozen or miscalibrated
-  scale, a stream missing the glass, a wrist sensor that stopped). Its noise: the FT150's
-  0.08 N over ``wrist_window`` (10 readings) averages to about 2.6 g, the lag and fall time
-  modelled to about 10 % of a 40 g/s flow's 0.4 s; healthy pours on the in-process cell
-  stay within 5 g and 10 % low once 8 g should show (docs/results.md).
+  once ``low_from`` should show (a scale reading a fraction of the flow shows so
+  early, while the share of the larger is still small), on two readings running (or on one:
+  half as much again beyond the allowance, or that low by 1.5 ``disagreement``), is a fault
+  (flow leaving the bottle and none arriving: a frozen or miscalibrated scale, a stream
+  missing the glass, a wrist sensor that stopped). Its noise: the FT150's 0.08 N over
+  ``wrist_window`` (10 readings) averages to about 2.6 g, the lag and fall time modelled to
+  about 10 % of a 40 g/s flow's 0.4 s; 22 healthy pours on the in-process cell stayed within
+  5.9 g, and 19 % low once 8 g should show; through ROS the wrist's view reached 6.2 g at
+  the onset before the scale showed anything (docs/results.md).
 - **Tracking** (:class:`TrackingCheck`). The arm's joint states against the motion the
   sequence believes it commanded at their stamps: a goal that arrived late or not at all, or
   a driver that does something else, shows as a difference beyond ``tracking`` rad.
@@ -63,7 +65,7 @@ class WatchParameters:
     disagreement: float = 0.006          # kg
     disagreement_share: float = 0.15
     low_share: float = 0.35              # a scale showing this share less than the wrist
-    #                                      says (and ``disagreement`` less) reads low
+    low_from: float = 0.015              # kg says, once this much should show, reads low
     wrist_window: float = 0.1            # s of wrist readings averaged
     tracking: float = 0.05               # rad between joint states and the commanded motion
 
@@ -72,7 +74,7 @@ class WatchParameters:
                 and self.joints_floor > 0 and self.driver_timeout > 0
                 and self.frozen_change > 0 and self.disagreement > 0
                 and 0 <= self.disagreement_share < 1 and 0 < self.low_share < 1
-                and self.wrist_window > 0
+                and self.low_from > 0 and self.wrist_window > 0
                 and self.tracking > 0):
             raise ValueError(f'watch parameters out of range: {self}')
 
@@ -198,8 +200,10 @@ class FlowCrossCheck:
         seen = reading - self.tare
         self.difference = self._expected - seen
         allowed = self.p.disagreement + self.p.disagreement_share * max(self._expected, seen)
-        low = (seen < (1.0 - self.p.low_share) * self._expected
-               and self.difference > self.p.disagreement)
+        # low: only once the wrist's view is well above its noise (through ROS it read
+        # 6.2 g at the onset of a healthy pour before the scale showed anything)
+        low = (self._expected >= self.p.low_from
+               and seen < (1.0 - self.p.low_share) * self._expected)
         if abs(self.difference) <= allowed and not low:
             self._strikes = 0
             return None
