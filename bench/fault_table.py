@@ -45,8 +45,9 @@ def main() -> None:
     parser.add_argument('--amounts', type=float, nargs='+', default=[80.0, 150.0])
     parser.add_argument('--fill', type=float, default=450.0)
     parser.add_argument('--seed', type=int, default=1)
-    parser.add_argument('--horizon', type=float, default=SequenceConfig().horizon,
-                        help='s of pouring each lease holds (the server\'s ~fail_safe/horizon)')
+    parser.add_argument('--horizon', type=float, default=None,
+                        help='s of pouring each lease holds (the server\'s ~fail_safe/horizon; '
+                             'default: the least the latency allows, plus a margin)')
     parser.add_argument('--rows', nargs='+', metavar='WORD',
                         help='only the faults whose name holds one of these words')
     parser.add_argument('--lease-cost', type=int, default=6, metavar='N',
@@ -85,12 +86,13 @@ def main() -> None:
     lease_cost(cell, pourer, motions, control, args.lease_cost, args.horizon)
 
 
-def lease_cost(cell, pourer, motions, control, count: int, horizon: float) -> None:
+def lease_cost(cell, pourer, motions, control, count: int, horizon: float | None) -> None:
     """The same healthy pours with the lease (``horizon`` s) and with the whole plan as the
     goal (a horizon longer than any plan): what the fail-safe costs in accuracy."""
     import numpy as np
     rng = np.random.default_rng(4)
-    print(f'\n| request g | fill g | error, lease {horizon:g} s | error, whole plan | '
+    held = SequenceConfig(horizon=horizon).horizon_for(control)
+    print(f'\n| request g | fill g | error, lease {held:g} s | error, whole plan | '
           'cut, lease | cut, whole plan |')
     print('|---|---|---|---|---|---|')
     for k in range(count):

@@ -171,6 +171,39 @@ def test_pour_humanly_pours_the_amount_through_the_adaptive_pour(server):
     assert summary[report['motion']]['valid']
 
 
+def test_the_pages_stop_brakes_a_pour_and_brings_the_arm_back(server):
+    """/tams_pour/stop (the page's Stop) during a /pour replay: the arm brakes within its
+    limits and goes back to where it started; /pour says it was stopped. (Before the
+    gripper's test, which leaves no bottle in the gripper.)"""
+    cell, states, results, summary = server
+    pour = rospy.ServiceProxy('/pour', Pour)
+    stop = rospy.ServiceProxy('/tams_pour/stop', Trigger)
+    motion = next(i for i, m in enumerate(summary) if m['valid'])
+    start = states.latest()
+    t0 = rospy.get_time()
+    answer = {}
+    caller = threading.Thread(target=lambda: answer.update(reply=pour(motion, [])))
+    caller.start()
+    deadline = time.monotonic() + 120
+    while np.abs(states.latest() - start).max() < 0.2:
+        assert time.monotonic() < deadline and caller.is_alive(), (
+            'the arm never moved', answer.get('reply'), results[-1:])
+        time.sleep(0.01)
+    said = stop()
+    assert said.success and '/pour stopped' in said.message, said.message
+    caller.join(120)
+    assert not caller.is_alive() and not answer['reply'].success
+    assert results[-1]['reason'].startswith('stopped'), results[-1]['reason']
+    assert 'went back to where it started' in results[-1]['reason'], results[-1]['reason']
+    rospy.sleep(0.5)
+    t, q, qd = states.between(t0)
+    acc = np.diff(qd, axis=0) / np.diff(t)[:, None]
+    assert np.all(np.abs(acc) <= cell.limits.acceleration * (1 + 1e-6))
+    assert np.all(np.abs(qd) <= cell.limits.velocity * (1 + 1e-9))
+    assert np.abs(q[-1] - start).max() < 1e-3
+    assert not stop().success                   # nothing runs any more
+
+
 def test_the_gripper_does_not_let_go_in_mid_air_and_no_bottle_means_no_pour(server):
     # runs last: it leaves the bottle on the table
     cell, states, results, summary = server
@@ -187,33 +220,3 @@ def test_the_gripper_does_not_let_go_in_mid_air_and_no_bottle_means_no_pour(serv
     refused(server, lambda: pour(motion, []), 'no bottle in the gripper')
     refused(server, lambda: humanly(pose(), 50.0, 600.0), 'no bottle in the gripper')
 
-
-def test_the_pages_stop_brakes_a_pour_and_brings_the_arm_back(server):
-    """/tams_pour/stop (the page's Stop) during a /pour replay: the arm brakes within its
-    limits and goes back to where it started; /pour says it was stopped."""
-    cell, states, results, summary = server
-    pour = rospy.ServiceProxy('/pour', Pour)
-    stop = rospy.ServiceProxy('/tams_pour/stop', Trigger)
-    motion = next(i for i, m in enumerate(summary) if m['valid'])
-    start = states.latest()
-    t0 = rospy.get_time()
-    answer = {}
-    caller = threading.Thread(target=lambda: answer.update(reply=pour(motion, [])))
-    caller.start()
-    deadline = time.monotonic() + 120
-    while np.abs(states.latest() - start).max() < 0.2:
-        assert time.monotonic() < deadline and caller.is_alive(), 'the arm never moved'
-        time.sleep(0.01)
-    said = stop()
-    assert said.success and '/pour stopped' in said.message, said.message
-    caller.join(120)
-    assert not caller.is_alive() and not answer['reply'].success
-    assert results[-1]['reason'].startswith('stopped'), results[-1]['reason']
-    assert 'went back to where it started' in results[-1]['reason'], results[-1]['reason']
-    rospy.sleep(0.5)
-    t, q, qd = states.between(t0)
-    acc = np.diff(qd, axis=0) / np.diff(t)[:, None]
-    assert np.all(np.abs(acc) <= cell.limits.acceleration * (1 + 1e-6))
-    assert np.all(np.abs(qd) <= cell.limits.velocity * (1 + 1e-9))
-    assert np.abs(q[-1] - start).max() < 1e-3
-    assert not stop().success                   # nothing runs any more

@@ -181,8 +181,12 @@ def test_ctrl_c_on_a_tool_cancels_its_pour_and_waits_for_the_bottle_upright(cell
     tool = subprocess.Popen(['rosrun', 'tams_pour', 'pour_amount_batch', '--count', '1',
                              '--no-open-loop'], stderr=subprocess.PIPE, text=True)
     try:
-        first = world['liquid'].wait(lambda m: True, 10, since)[0].bottle
-        assert world['liquid'].wait(lambda m: m.bottle < first - 2.0, 120, since), 'no flow'
+        peak = [0.0]                      # the tool sets its own fill first
+
+        def flowing(m):
+            peak[0] = max(peak[0], m.bottle)
+            return m.bottle < peak[0] - 2.0
+        assert world['liquid'].wait(flowing, 120, since), 'no flow'
         tool.send_signal(signal.SIGINT)
         _, err = tool.communicate(timeout=60)
     finally:

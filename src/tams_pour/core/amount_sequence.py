@@ -66,6 +66,9 @@ __all__ = ['SequenceConfig', 'AmountOutcome', 'Feedback', 'AmountSequence', 'Top
 
 #: the bottle counts as upright once its mouth is this far below the onset of what it holds
 UPRIGHT_MARGIN = math.radians(10.0)
+#: s of a default horizon beyond the least (with the send-ahead, the cut then has 0.15 s to
+#: spare over a held lease's way upright while the renewals keep their rate)
+HORIZON_MARGIN = 0.03
 
 
 @dataclass(frozen=True)
@@ -74,14 +77,16 @@ class SequenceConfig:
 
     ``horizon`` s of pouring each goal holds before its way upright, renewed every ``renewal``
     s (the horizon must exceed the controller's latency plus a renewal and a cycle, so that the
-    controller's own cut always comes before a lease's way upright); ``send_ahead`` s from
+    controller's own cut always comes before a lease's way upright; None: that least plus
+    :data:`HORIZON_MARGIN`, 0.4 s with the shipped 0.25 s latency: the shorter the horizon,
+    the less a dead server or a slow network pours on); ``send_ahead`` s from
     sending a goal to its start (a goal that reaches the driver after its start would jump);
     ``tolerance`` kg and ``tolerance_share`` of the request: success within the larger;
     ``accept_slack`` s a goal may reach the driver after its start before the goals count as
     late (a lease that lands a little late drops only points the arm has passed).
     """
 
-    horizon: float = 0.4
+    horizon: float | None = None
     renewal: float = 0.1
     send_ahead: float = 0.12
     start_delay: float = 0.6
@@ -89,12 +94,13 @@ class SequenceConfig:
     settle_timeout: float = 8.0
     tolerance: float = 0.002
     tolerance_share: float = 0.03
-    accept_slack: float = 0.1             # s a goal may be accepted after its start
+    accept_slack: float = 0.2             # s a goal may be accepted after its start
     driver_wait: float = 120.0            # s to wait for a driver that died, for the upright
     watch: WatchParameters = field(default_factory=WatchParameters)
 
     def __post_init__(self) -> None:
-        if not (self.renewal > 0 and self.horizon > self.renewal and self.send_ahead > 0
+        if not (self.renewal > 0 and (self.horizon is None or self.horizon > self.renewal)
+                and self.send_ahead > 0
                 and self.start_delay > self.send_ahead and self.settle >= 0
                 and self.settle_timeout > 0 and self.tolerance > 0
                 and 0 <= self.tolerance_share < 1 and self.driver_wait > 0
@@ -105,10 +111,15 @@ class SequenceConfig:
         """kg a pour of ``amount`` kg may miss and still succeed."""
         return max(self.tolerance, self.tolerance_share * amount)
 
+    def horizon_for(self, control: ControlParameters) -> float:
+        """The horizon (s) with ``control``'s latency and cycle (class docstring)."""
+        least = control.latency + self.renewal + control.cycle
+        return least + HORIZON_MARGIN if self.horizon is None else self.horizon
+
     def check_against(self, control: ControlParameters) -> None:
         """Refuse a horizon the controller's cut could come after (ValueError)."""
         least = control.latency + self.renewal + control.cycle
-        if self.horizon <= least:
+        if self.horizon is not None and self.horizon <= least:
             raise ValueError(f'horizon {self.horizon:g} s: must exceed the latency, a renewal '
                              f'and a cycle ({least:g} s), or the controller\'s cut can come '
                              f'after a lease\'s way upright')
@@ -394,6 +405,7 @@ class _Run:
         self.q_home, self.prepared = q_home, prepared
         self.fill, self.tare, self.tolerance = fill, tare, tolerance
         self.arm, self.clock, self.config = seq.arm, seq.clock, seq.config
+        self.horizon = seq.config.horizon_for(seq.control)
         self.motion_id = prepared.adaptation.motion.meta.id
         w, topics = seq.config.watch, seq.topics
         self.watches = {
@@ -465,7 +477,7 @@ class _Run:
     def execute(self) -> AmountOutcome:
         seq, loop, arm = self.seq, self.loop, self.arm
         rest = np.zeros(6)
-        first = loop.lease(0.0, self.config.horizon)
+        first = loop.lease(0.0, self.horizon)
         try:
             arm.check(first.trajectory.joint_trajectory(), (self.q_home, rest, rest))
         except TrajectoryRefused as err:
@@ -584,7 +596,7 @@ class _Run:
                 and t < loop.pour_window[1]):
             self._fault(Fault('server', f'this server stalled for {gap:.2f} s: the arm\'s '
                               f'goal brought the bottle upright by itself (its horizon is '
-                              f'{self.config.horizon:g} s)', now))
+                              f'{self.horizon:g} s)', now))
 
     def _watch(self, now: float, t: float) -> None:
         """Every deadline, the frozen scale and the arm's tracking."""
@@ -722,7 +734,7 @@ class _Run:
         if loop.cut is not None or math.isinf(loop.held_until):
             return
         start = t + config.send_ahead
-        if loop.held_until - start >= config.horizon - config.renewal:
+        if loop.held_until - start >= self.horizon - config.renewal:
             return
         if self.arm.goal().state == 'pending':
             # the lease before is not yet taken: one more in flight could only arrive later
@@ -730,7 +742,7 @@ class _Run:
             return
         if start >= loop.held_until:
             return                              # too late: its way upright has begun
-        lease = loop.lease(start, config.horizon)
+        lease = loop.lease(start, self.horizon)
         try:
             self._send('lease', lease, loop.commanded(start))
         except TrajectoryRefused as err:

@@ -17,14 +17,14 @@ FollowJointTrajectory goal from the current state, as joint_trajectory_controlle
 goal (continuous in position, velocity and acceleration).
 
 **The goal the arm holds is always a lease** (:meth:`PourLoop.lease`): the plan for the next
-``horizon`` s (0.5 s in :class:`~tams_pour.core.amount_sequence.SequenceConfig`), then the way
-upright a cut from there takes. The sequence renews it while every input is healthy; a server
-that dies, freezes or loses its network leaves the arm a goal that ends with the bottle upright
-within the horizon, never the whole trajectory (which is sized for about three times the
-request). The controller's own cut always starts before the held lease's way upright (the
+``horizon`` s (by default 0.4 s: :class:`~tams_pour.core.amount_sequence.SequenceConfig`), then
+the way upright a cut from there takes. The sequence renews it while every input is healthy; a
+server that dies, freezes or loses its network leaves the arm a goal that ends with the bottle
+upright within the horizon, never the whole trajectory (which is sized for about three times
+the request). The controller's own cut always starts before the held lease's way upright (the
 horizon is longer than the latency and a renewal period), so a healthy pour ends exactly as
-without leases. :meth:`PourLoop.stop` is the cut of a cancel or a fault: it starts as soon as it
-can reach the arm, not one latency later.
+without leases. :meth:`PourLoop.stop` is the cut of a cancel or a fault: it starts as soon as
+it can reach the arm, not one latency later.
 
 A cut that would collide is not sent, and the loop tries again next cycle; a pour that ends
 before the target is reached is reported as short. Before the arm moves,
