@@ -81,10 +81,6 @@ class Relay:
         self.scale, self.wrist, self.joints, self.delay = 'pass', 'pass', 'pass', 0.0
         self._frozen = self._tare = None
 
-    def mark_tare(self):
-        """The reading a scaled scale is scaled about from now (the glass before the pour, as
-        the in-process cell's ``scale_scaled``: a scale whose gain halves at the fault)."""
-        self._tare = self._frozen
 
     def _pass(self, msg, args):
         pub, mode = args
@@ -96,7 +92,11 @@ class Relay:
         if self.scale == 'silent':
             return
         if self.scale == 'pass':
+            # a scaled scale is scaled about the emptied glass before the pour (its least
+            # reading since the reset), as the in-process cell's scale_scaled: a scale whose
+            # gain halves at the fault
             self._frozen = value
+            self._tare = value if self._tare is None else min(self._tare, value)
         elif self.scale == 'frozen':
             value = self._frozen
         elif self.scale == 'scaled':
@@ -223,7 +223,6 @@ def pour_with_fault(w, fault, amount=80.0, result_wait=3.0, dead=False):
     upright s, told s, result or None, state). ``dead``: the server will not answer."""
     fresh(w)
     t0 = rospy.get_time()
-    w['relay'].mark_tare()
     client = send(w, PourAmountGoal(amount=amount, type='normal', motion_id=-1))
     start = flow_start(w, t0)
     while rospy.get_time() < start + 0.5:
