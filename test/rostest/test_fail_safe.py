@@ -6,7 +6,8 @@ and joint-state topics and its arm's action through a relay in this process that
 silences, scales or delays them, as a failing sensor or a slow network would. Each row: the
 fault 0.5 s into the flow (by the ground truth's bottle), then the grams landed over the
 request, the seconds from the fault to the bottle upright (tilt 10 deg below the onset of what
-it holds, from the joint states) and to the result. The table is printed. make test runs the
+it holds, from the joint states) and to the result. The table is written to
+``$ROS_HOME/fail_safe_table.md``. make test runs the
 short table (80 g; cancel at 150 g); ``FAIL_SAFE_FULL=1 rostest tams_pour fail_safe.test``
 every row at 80 and 150 g (docs/results.md holds a run of it)."""
 import heapq
@@ -14,7 +15,6 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 
@@ -150,13 +150,14 @@ def world(tmp_path_factory):
     w['server'].wait(10)
     if 'driver' in w:
         w['driver'].terminate()
-    # past pytest's capture: into the test node's log (and the terminal of a rostest)
-    out = sys.__stdout__
-    out.write('\n| fault | request g | landed over g | upright after s | told after s | '
-              'result |\n|---|---|---|---|---|---|\n')
-    for row in ROWS:
-        out.write('| ' + ' | '.join(row) + ' |\n')
-    out.flush()
+    # pytest captures the fixture's output (fd 1 too): the table goes to a file
+    table = os.path.join(os.environ.get('ROS_HOME', os.path.expanduser('~/.ros')),
+                         'fail_safe_table.md')
+    with open(table, 'w') as out:
+        out.write('| fault | request g | landed over g | upright after s | told after s | '
+                  'result |\n|---|---|---|---|---|---|\n')
+        for row in ROWS:
+            out.write('| ' + ' | '.join(row) + ' |\n')
 
 
 def connect():
