@@ -7,9 +7,9 @@ silences, scales or delays them, as a failing sensor or a slow network would. Ea
 fault 0.5 s into the flow (by the ground truth's bottle), then the grams landed over the
 request, the seconds from the fault to the bottle upright (tilt 10 deg below the onset of what
 it holds, from the joint states) and to the result. The table is written to
-``$ROS_HOME/fail_safe_table.md``. make test runs the
-short table (80 g; cancel at 150 g); ``FAIL_SAFE_FULL=1 rostest tams_pour fail_safe.test``
-every row at 80 and 150 g (docs/results.md holds a run of it)."""
+``$ROS_HOME/fail_safe_table.md``. make test runs the short table (80 g; cancel at 150 g);
+``FAIL_SAFE_FULL=1 rostest tams_pour fail_safe.test`` every row at 80 and 150 g
+(docs/results.md holds a run of it)."""
 import heapq
 import math
 import os
