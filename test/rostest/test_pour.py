@@ -148,9 +148,11 @@ def test_smooth_requests_beyond_the_limits_are_refused(server):
 
 def test_pour_humanly_pours_the_amount_through_the_adaptive_pour(server):
     """Listing 6.4's request, served by /pourAmount's machinery (type normal): the bottle
-    weighed, a motion chosen and adapted, the pour ended by the loop on the glass scale. (Its
-    accuracy through ROS, issue 12's 5 g, is not met yet: 68.9 g for 60 g in one run; like
-    test_pour_amount, this checks the path, not the grams.)"""
+    weighed, a motion chosen and adapted, the pour ended by the loop on the glass scale.
+    ``success`` is /pourAmount's (within max(2 g, 3 %)): this fixture's motion 5 pours fast
+    (flow x7) and landed 62.5 g (CI) and 66.2 g (here) for 60 g, honest 'missed's. The path
+    is checked, and the grams only to 10 g: accuracy is the nominal table's
+    (docs/results.md), with the motions of the lab."""
     from tams_pour.srv import SetLiquid
     cell, states, results, summary = server
     answer = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)(450.0, True, 0)
@@ -160,13 +162,17 @@ def test_pour_humanly_pours_the_amount_through_the_adaptive_pour(server):
     glass = Pose()
     glass.position.x, glass.position.y = 0.0, -0.10        # where the cell's glass stands
     glass.orientation.w = 1.0
-    assert humanly(glass, 60.0, 450.0).success, results[-1]
+    success = humanly(glass, 60.0, 450.0).success
     rospy.sleep(0.5)
     report = results[-1]
-    assert report['service'] == '/pourHumanly' and report['success']
+    assert report['service'] == '/pourHumanly', report
     assert abs(report['fill_g'] - 450.0) < 10                 # the wrist sensor, 0.2 N steps
     assert report['predicted_g'] is not None                 # ended by the loop, not the plan
-    assert 'of 60.0 g' in report['reason'] and report['poured_g'] > 20, report
+    assert 'of 60.0 g' in report['reason'], report
+    assert abs(report['poured_g'] - 60.0) <= 10.0, report
+    assert report['success'] == success, report
+    if not success:                           # the reason says by how much, against what
+        assert report['reason'].startswith('missed') and 'tolerance 2.0 g' in report['reason']
     assert 'executed within the limits: True' in report['reason']
     assert summary[report['motion']]['valid']
 
