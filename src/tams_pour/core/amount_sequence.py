@@ -804,6 +804,7 @@ class _Run:
             self._wait_until_at_rest()
         t, q, qd = self._collect()
         within = len(t) >= 3 and executed_limits(t, q, qd, seq.cell.limits).within
+        seq._progress(f'cross-check: {self.cross.margins()}')
         self.clock.sleep(self.config.settle)
         poured, by, spilled, weigh_notes = self._measure()
         cut = self.loop.cut

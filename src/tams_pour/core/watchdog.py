@@ -17,7 +17,7 @@ check here runs on the sequence's own clock, every control cycle
   ``disagreement_share`` of the larger, or a scale showing ``low_share`` less than it should
   once ``low_from`` should show (a scale reading a fraction of the flow shows so
   early, while the share of the larger is still small), on two readings running (or on one:
-  half as much again beyond the allowance, or that low by 1.5 ``disagreement``), is a fault
+  half as much again beyond the allowance, or that low by ``disagreement``), is a fault
   (flow leaving the bottle and none arriving: a frozen or miscalibrated scale, a stream
   missing the glass, a wrist sensor that stopped). Its noise: the FT150's 0.08 N over
   ``wrist_window`` (10 readings) averages to about 2.6 g, the lag and fall time modelled to
@@ -65,7 +65,7 @@ class WatchParameters:
     disagreement: float = 0.006          # kg
     disagreement_share: float = 0.15
     low_share: float = 0.35              # a scale showing this share less than the wrist
-    low_from: float = 0.015              # kg says, once this much should show, reads low
+    low_from: float = 0.012              # kg says, once this much should show, reads low
     wrist_window: float = 0.1            # s of wrist readings averaged
     tracking: float = 0.05               # rad between joint states and the commanded motion
 
@@ -170,6 +170,10 @@ class FlowCrossCheck:
         self._outflow = 0.0
         self._strikes = 0
         self.difference = 0.0           # kg, the last comparison (expected - scale)
+        # how close the pour came to the rules: the largest |difference| (kg) and the least
+        # share the scale showed of what should show once ``low_from`` should
+        self.widest = 0.0
+        self.lowest_share = math.inf
 
     @property
     def outflow(self) -> float:
@@ -199,6 +203,9 @@ class FlowCrossCheck:
         factor scales both)."""
         seen = reading - self.tare
         self.difference = self._expected - seen
+        self.widest = max(self.widest, abs(self.difference))
+        if self._expected >= self.p.low_from:
+            self.lowest_share = min(self.lowest_share, seen / self._expected)
         allowed = self.p.disagreement + self.p.disagreement_share * max(self._expected, seen)
         # low: only once the wrist's view is well above its noise (through ROS it read
         # 6.2 g at the onset of a healthy pour before the scale showed anything)
@@ -209,7 +216,7 @@ class FlowCrossCheck:
             return None
         self._strikes += 1
         if (self._strikes < 2 and abs(self.difference) <= 1.5 * allowed
-                and not (low and self.difference > 1.5 * self.p.disagreement)):
+                and not (low and self.difference > self.p.disagreement)):
             return None                   # one reading beyond: again at the next
         odd = 'scale' if _further(seen, self._expected, model) else 'wrist'
         bound = (f'at most {allowed * 1000:.1f} g apart' if abs(self.difference) > allowed
@@ -219,6 +226,18 @@ class FlowCrossCheck:
                      f'{self._expected * 1000:.1f} g should show on the scale), the scale '
                      f'shows {seen * 1000:.1f} g ({bound}; the model says '
                      f'{model * 1000:.1f} g: the {odd} is taken to be wrong)', stamp)
+
+
+    def margins(self) -> str:
+        """How close the readings came to the rules (a sentence, for the log: what a lab
+        tunes ``disagreement`` and ``low_share`` by)."""
+        share = ('never' if math.isinf(self.lowest_share) else
+                 f'at least {self.lowest_share:.0%} of it')
+        return (f'the wrist and the scale were at most {self.widest * 1000:.1f} g apart '
+                f'(the rule {self.p.disagreement * 1000:.0f} g plus '
+                f'{self.p.disagreement_share:.0%}); once {self.p.low_from * 1000:.0f} g '
+                f'should show, the scale showed {share} (the rule: '
+                f'{1 - self.p.low_share:.0%})')
 
 
 def _further(seen: float, expected: float, model: float) -> bool:
