@@ -81,10 +81,14 @@ def main() -> None:
                                           AmountRequest(amount, kind, open_loop=open_loop),
                                           fill, cell.named_states['pour_default'], plant,
                                           control)
-            if result.success:
+            # every pour that ran counts, within its tolerance or not (an open loop misses by
+            # design); one a fault ended says which input
+            if result.duration > 0:
                 rows[open_loop].append((result.error, result.spilled))
+                fault = result.outcome.fault if result.outcome is not None else ''
                 cells.append(f'{result.measured * 1000:.1f} g | {result.spilled * 1000:.1f} g '
-                             f'| {result.error * 1000:+.1f} g')
+                             f'| {result.error * 1000:+.1f} g' + (f' ({fault} fault)' if fault
+                                                                  else ''))
             else:
                 cells.append(f'refused: {result.reason[:60]} | | ')
         print(f'| {amount * 1000:.1f} g | {kind} | {fill * 1000:.0f} g | ' + ' | '.join(cells)

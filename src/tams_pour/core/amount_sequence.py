@@ -590,10 +590,14 @@ class _Run:
     def _stalled(self, now: float, t: float, gap: float) -> None:
         """This process stalled for ``gap`` s: the inputs' backlog arrives at once (their
         deadlines are judged next cycle), but the held lease may have run out meanwhile, and
-        then the arm brought the bottle upright by itself."""
+        then the arm brought the bottle upright by itself: the held lease ended within the
+        stall, or the stall outlasted any lease (one sent just before it, still in this
+        process's send buffer, reached the arm only after it: through ROS that read as goals
+        arriving late)."""
         loop = self.loop
-        if (loop.cut is None and t + self.config.send_ahead * 0.5 >= loop.held_until
-                and t < loop.pour_window[1]):
+        ran_out = (t + self.config.send_ahead * 0.5 >= loop.held_until
+                   or gap > self.horizon + self.config.send_ahead)
+        if loop.cut is None and ran_out and t < loop.pour_window[1]:
             self._fault(Fault('server', f'this server stalled for {gap:.2f} s: the arm\'s '
                               f'goal brought the bottle upright by itself (its horizon is '
                               f'{self.horizon:g} s)', now))
