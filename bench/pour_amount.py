@@ -2,7 +2,7 @@
 
     ./env.sh python3 bench/pour_amount.py [--count 12] [--seed 1] [--spread 0.3]
     ./env.sh python3 bench/pour_amount.py --count 30 --draw-plant 0.3 --plant-seed 3 \
-        --control TUNED.yaml --no-open-loop         # the +-30 % table of the README, in-process
+        --control TUNED.yaml --no-open-loop  # docs/results.md: the +-30 % table
 
 Draws ``--count`` requests (20-150 g, fills 200-700 g, the four types in turn) and pours each
 on the in-process cell (:mod:`tams_pour.core.pour_simulation`), closed loop and replayed open

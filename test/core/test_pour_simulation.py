@@ -97,7 +97,7 @@ def test_closed_loop_pours_the_amount_where_open_loop_misses(pourer, motions, ce
 
 
 def test_a_plant_thirty_percent_off_is_still_poured_without_spilling(pourer, motions, cell):
-    """The stated limit: 30 % away, the error may exceed the goal (see the README), but the
+    """The stated limit: 30 % away, the error may exceed the goal (see docs/results.md), but the
     loop still ends the pour, within the limits and without a spill; and says it missed."""
     plant = drawn_parameters(PlantParameters(seed=3), cell.bottle, 0.3,
                              np.random.default_rng(3))

@@ -82,7 +82,7 @@ def lab(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def calibrated(lab):
-    """The procedure of README "Recording in your lab", steps 1-3."""
+    """The procedure of docs/recording.md "Recording in your lab", steps 1-3."""
     truth, tmp = lab
     mouth_yaml, glass_yaml = str(tmp / 'mouth.yaml'), str(tmp / 'glass.yaml')
     bottles = str(tmp / 'bottles.yaml')

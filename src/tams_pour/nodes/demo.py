@@ -222,6 +222,10 @@ def pour_one() -> bool:
     return bool(r['executed_within_limits'])
 
 
+#: g: the demo's amount pour fails beyond this (the nominal table's bound for its largest error)
+DEMO_GRAMS = 5.0
+
+
 def pour_amount(grams: float = 60.0, fill: float = 450.0) -> bool:
     """/pourAmount ``grams`` (type normal) from a bottle the simulated cell fills with
     ``fill`` g, and print the request against the glass scale."""
@@ -250,7 +254,7 @@ def pour_amount(grams: float = 60.0, fill: float = 450.0) -> bool:
     client.send_goal(PourAmountGoal(amount=grams, type='normal', motion_id=-1))
     client.wait_for_result(rospy.Duration(300))
     result = client.get_result()
-    if result is None or not result.success:
+    if result is None or result.fault or not result.poured_by:
         print(f'[demo] the pour failed: {result.reason if result else "no result"}')
         return False
     rospy.sleep(1.0)
@@ -259,7 +263,10 @@ def pour_amount(grams: float = 60.0, fill: float = 450.0) -> bool:
           f'({scale - grams:+.1f} g) in {time.time() - started:.1f} s; the controller predicted '
           f'{result.predicted:.1f} g when it ended the pour (motion {result.motion_id}, bottle '
           f'weighed {result.fill:.0f} g on the wrist sensor)')
-    return True
+    print(f'[demo]   {"success" if result.success else "missed"}: {result.reason}')
+    # the demo fails on a fault, or beyond the nominal table's largest error (docs/results.md);
+    # a miss of the 2 g tolerance is shown as what it is
+    return abs(result.poured - grams) <= DEMO_GRAMS
 
 
 def main(argv=None) -> None:
