@@ -16,8 +16,8 @@ import time
 
 import rosbag
 
-from tams_pour.core.extraction import ExtractionParams, extract_recording
-from tams_pour.core.recording import configuration_from_path
+from tams_pour.motion.extraction import ExtractionParams, extract_recording
+from tams_pour.motion.recording import configuration_from_path
 from tams_pour.ros.bag_io import read_recording
 from tams_pour.ros.extraction_run import find_bags
 

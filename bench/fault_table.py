@@ -2,8 +2,8 @@
 
     ./env.sh python3 bench/fault_table.py [--amounts 80 150] [--fill 450] [--seed 1]
 
-Each row pours on :mod:`tams_pour.core.pour_simulation` (the sequence ``/pourAmount`` runs) with
-one :class:`~tams_pour.core.cell_simulation.Injection`, and prints the grams landed (the
+Each row pours on :mod:`tams_pour.sim.pour` (the sequence ``/pourAmount`` runs) with
+one :class:`~tams_pour.sim.cell.Injection`, and prints the grams landed (the
 truth), over the request, the seconds from the fault to the bottle upright (tilt 10 deg below
 the onset of what it holds), to the first result, the input the result names, and its reason.
 A stopped server tells once it runs again (its row counts from then); a killed one never
@@ -20,12 +20,12 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from pour_amount import in_process_cell, parser_with_trajectories  # noqa: E402
 
-from tams_pour.core.amount_pour import AmountRequest  # noqa: E402
-from tams_pour.core.amount_sequence import SequenceConfig  # noqa: E402
-from tams_pour.core.cell_simulation import Injection  # noqa: E402
-from tams_pour.core.liquid_plant import PlantParameters  # noqa: E402
-from tams_pour.core.pour_control import load_control_parameters  # noqa: E402
-from tams_pour.core.pour_simulation import simulate_amount_pour  # noqa: E402
+from tams_pour.control.controller import load_control_parameters  # noqa: E402
+from tams_pour.control.preparation import AmountRequest  # noqa: E402
+from tams_pour.control.sequence import SequenceConfig  # noqa: E402
+from tams_pour.sim.cell import Injection  # noqa: E402
+from tams_pour.sim.plant import PlantParameters  # noqa: E402
+from tams_pour.sim.pour import simulate_amount_pour  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ROWS = (('scale frozen', Injection('scale_frozen')),

@@ -13,8 +13,8 @@ import time
 import numpy as np
 from ur_analytic_ik import ur5 as reference
 
-from tams_pour.core.cell import load_cell
-from tams_pour.core.kinematics import UR5Kinematics
+from tams_pour.arm.kinematics import UR5Kinematics
+from tams_pour.cell.config import load_cell
 
 
 def same_solution_sets(ours: np.ndarray, count: np.ndarray, theirs: list) -> int:

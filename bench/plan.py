@@ -24,10 +24,11 @@ import time
 import numpy as np
 from ur_analytic_ik import ur5 as reference
 
-from tams_pour.core.cell import load_cell
-from tams_pour.core.kinematics import UR5Kinematics, arrange_branches
-from tams_pour.core.planning import PlanningError, Pourer, PourParameters
-from tams_pour.core.reachability import scan_rotations
+from tams_pour.arm.kinematics import UR5Kinematics, arrange_branches
+from tams_pour.cell.config import load_cell
+from tams_pour.planning.parameters import PourParameters
+from tams_pour.planning.pourer import PlanningError, Pourer
+from tams_pour.planning.reachability import scan_rotations
 from tams_pour.ros.motion_msgs import load_motions
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -5,7 +5,7 @@
         --control TUNED.yaml --no-open-loop  # docs/results.md: the +-30 % table
 
 Draws ``--count`` requests (20-150 g, fills 200-700 g, the four types in turn) and pours each
-on the in-process cell (:mod:`tams_pour.core.pour_simulation`), closed loop and replayed open
+on the in-process cell (:mod:`tams_pour.sim.pour`), closed loop and replayed open
 loop (the thesis' behaviour), measured on the settled glass scale. With ``--spread S`` the
 plant's discharge and glugging coefficients, viscosity factor, bottle empty mass and scale lag
 are each drawn S away from the controller's values (seeded), for each request; with
@@ -21,14 +21,14 @@ import os
 
 import numpy as np
 
-from tams_pour.core.amount_pour import AmountRequest
-from tams_pour.core.cell import Cell, load_cell
-from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
-from tams_pour.core.motion import Motion
-from tams_pour.core.planning import Pourer
-from tams_pour.core.pour_control import load_control_parameters
-from tams_pour.core.pour_simulation import simulate_amount_pour
+from tams_pour.cell.config import Cell, load_cell
+from tams_pour.control.controller import load_control_parameters
+from tams_pour.control.preparation import AmountRequest
+from tams_pour.motion.motion import Motion
+from tams_pour.planning.pourer import Pourer
 from tams_pour.ros.motion_msgs import load_motions
+from tams_pour.sim.plant import PlantParameters, drawn_parameters
+from tams_pour.sim.pour import simulate_amount_pour
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TYPES = ('normal', 'high', 'slow', 'spout')

@@ -3,7 +3,7 @@
     ./env.sh python3 bench/pour_loop.py [--pours 4]
 
 Pours ``--pours`` requests (types in turn, 40-120 g from 300-600 g) on the in-process cell
-(:mod:`tams_pour.core.pour_simulation`) and times every control cycle of their pour parts:
+(:mod:`tams_pour.sim.pour`) and times every control cycle of their pour parts:
 the weight estimate (the observer's step and correction), the prediction (the cut built with
 Ruckig, its mouth poses, the liquid model along it), the decision and, on the cycle that ends
 the pour, the re-timed replacement. Prints the median and the 99th percentile and their ratio
@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 from pour_amount import in_process_cell, parser_with_trajectories  # bench/, beside this
 
-from tams_pour.core.amount_pour import AmountRequest
-from tams_pour.core.liquid_plant import PlantParameters
-from tams_pour.core.pour_control import ControlParameters
-from tams_pour.core.pour_simulation import simulate_amount_pour
+from tams_pour.control.controller import ControlParameters
+from tams_pour.control.preparation import AmountRequest
+from tams_pour.sim.plant import PlantParameters
+from tams_pour.sim.pour import simulate_amount_pour
 
 UR_CYCLE = 0.008
 

@@ -3,7 +3,7 @@
     ./env.sh python3 bench/pour_sensitivity.py [--spread 0.3] [--count 6] [--values scale_lag]
         [--flow-spread 0.3]
 
-For each drawn value (:data:`tams_pour.core.liquid_plant.DRAWN`: the discharge and glugging
+For each drawn value (:data:`tams_pour.sim.plant.DRAWN`: the discharge and glugging
 coefficients, the viscosity factor, the bottle's empty mass, the scale's lag) and each sign, a
 plant that differs from the nominal one in that value alone, by ``--spread``, pours the same
 ``--count`` requests (20-150 g, fills 200-700 g, the four types in turn) with the shipped
@@ -22,10 +22,10 @@ import os
 import numpy as np
 from pour_amount import ROOT, TYPES, in_process_cell, parser_with_trajectories  # bench/
 
-from tams_pour.core.amount_pour import AmountRequest
-from tams_pour.core.liquid_plant import DRAWN, PlantParameters, scaled_parameters
-from tams_pour.core.pour_control import load_control_parameters
-from tams_pour.core.pour_simulation import simulate_amount_pour
+from tams_pour.control.controller import load_control_parameters
+from tams_pour.control.preparation import AmountRequest
+from tams_pour.sim.plant import DRAWN, PlantParameters, scaled_parameters
+from tams_pour.sim.pour import simulate_amount_pour
 
 
 def main() -> None:

@@ -6,7 +6,7 @@ For each ``--spread`` S, draws one plant S away from the controller's values in 
 value (discharge and glugging coefficients, viscosity factor, bottle empty mass, scale lag;
 ``drawn_parameters`` with ``--seed``), pours the four fitting pours of ``tune_pouring`` on it
 (:data:`tams_pour.nodes.tune_pouring.FIT_POURS`), fits
-(:func:`tams_pour.core.pour_tuning.fit_pours`), and pours ``--count`` requests (20-150 g,
+(:func:`tams_pour.control.tuning.fit_pours`), and pours ``--count`` requests (20-150 g,
 fills 200-700 g, the four types in turn) with the shipped controller (untuned) and the tuned
 one. Prints the fitted values against the plant's and the median and largest |error| and
 spill of each. The same as ``tune_pouring`` and ``pour_amount_batch`` through ROS, on one
@@ -19,13 +19,13 @@ import os
 import numpy as np
 from pour_amount import ROOT, TYPES, in_process_cell, parser_with_trajectories  # bench/
 
-from tams_pour.core.amount_pour import AmountRequest
-from tams_pour.core.liquid import GlassGeometry
-from tams_pour.core.liquid_plant import PlantParameters, drawn_parameters
-from tams_pour.core.pour_control import load_control_parameters
-from tams_pour.core.pour_simulation import simulate_amount_pour
-from tams_pour.core.pour_tuning import fit_pours, tuned_parameters
+from tams_pour.control.controller import load_control_parameters
+from tams_pour.control.preparation import AmountRequest
+from tams_pour.control.tuning import fit_pours, tuned_parameters
+from tams_pour.liquid.model import GlassGeometry
 from tams_pour.nodes.tune_pouring import FIT_POURS
+from tams_pour.sim.plant import PlantParameters, drawn_parameters
+from tams_pour.sim.pour import simulate_amount_pour
 
 
 def main() -> None:

@@ -6,7 +6,7 @@ For the first valid motions of the demo data set this plans each pour, takes the
 path q(s) of its pour segment (s: the human's clock) and compares, as ratios to the human's
 duration:
 
-- ``bound``: :func:`tams_pour.core.timing.duration_bound`, the yardstick plan_report prints
+- ``bound``: :func:`tams_pour.planning.timing.duration_bound`, the yardstick plan_report prints
   (rest to rest within the velocity and acceleration limits, the clock never ahead of the
   human's at any pose; jerk and reserves left out);
 - ``toppra free``: TOPP-RA's time-optimal parameterisation of the same path with the same
@@ -32,9 +32,9 @@ import toppra
 import toppra.algorithm
 import toppra.constraint
 
-from tams_pour.core.cell import ArmLimits, load_cell
-from tams_pour.core.planning import PlanningError, Pourer
-from tams_pour.core.timing import duration_bound
+from tams_pour.cell.config import ArmLimits, load_cell
+from tams_pour.planning.pourer import PlanningError, Pourer
+from tams_pour.planning.timing import duration_bound
 from tams_pour.ros.motion_msgs import load_motions
 
 GRID_STEP = 0.002           # s of human time between TOPP-RA's grid points (--grid)

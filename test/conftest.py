@@ -16,19 +16,19 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 
 @pytest.fixture(scope='session')
 def cell():
-    from tams_pour.core.cell import load_cell
+    from tams_pour.cell.config import load_cell
     return load_cell()
 
 
 @pytest.fixture(scope='session')
 def tree(cell):
-    from tams_pour.core.cell import cell_tree
+    from tams_pour.cell.config import cell_tree
     return cell_tree(cell)
 
 
 @pytest.fixture(scope='session')
 def kin(cell, tree):
-    from tams_pour.core.kinematics import UR5Kinematics
+    from tams_pour.arm.kinematics import UR5Kinematics
     return UR5Kinematics.from_cell(cell, tree)
 
 
@@ -36,8 +36,8 @@ def kin(cell, tree):
 def recorded_motions():
     """Valid motions extracted from a small simulated lab (configurations 2 and 8: all four
     pour types), for the pours of a requested amount."""
-    from tams_pour.core.extraction import extract_recording
-    from tams_pour.core.lab import load_lab, plan_recordings, simulate_recording
+    from tams_pour.motion.extraction import extract_recording
+    from tams_pour.sim.lab import load_lab, plan_recordings, simulate_recording
     lab = load_lab()
     out = []
     for plan in plan_recordings(lab, 5, 2, [2, 8]):
@@ -50,5 +50,5 @@ def recorded_motions():
 
 @pytest.fixture(scope='session')
 def pourer(cell):
-    from tams_pour.core.planning import Pourer
+    from tams_pour.planning.pourer import Pourer
     return Pourer(cell)

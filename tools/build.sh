@@ -41,4 +41,4 @@ if ! catkin_make -DPYTHON_EXECUTABLE="$root/.venv/bin/python3" -DCATKIN_ENABLE_T
 fi
 echo "build: ok (control_msgs from $( [ $have_control_msgs = yes ] && echo the system || echo compat/control_msgs ))"
 # the planner's numba kernels: compiled once here (about half a minute), not in the first plan
-"$root/env.sh" python3 -m tams_pour.core.warm_up
+"$root/env.sh" python3 -m tams_pour.warm_up

@@ -1,25 +1,29 @@
 #!/usr/bin/env bash
 # Every test: the lint and type gate (ruff, mypy), the pytest suites without a master
-# (test/core, test/ros), then each rostest
+# (every folder of test/ but rostest/: they mirror src/), then each rostest
 # suite (test/*.test) with its own master. Prints each runner's summary; non-zero on failure.
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
-what=${1:-all}                     # all | lint | core | ros
+what=${1:-all}                     # all | lint | core | fast | ros
 results=$root/.ws/test_results
 rm -rf "$results"; mkdir -p "$results"
 export ROS_HOME=$root/.ws/ros_home
 failed=()
 
 if [ "$what" = all ] || [ "$what" = lint ]; then
-  echo "== lint: ruff check src bench, mypy (configuration in pyproject.toml)"
-  ./env.sh ruff check src bench --output-format concise || failed+=("ruff")
+  echo "== lint: ruff check src bench test tools, mypy (configuration in pyproject.toml)"
+  ./env.sh ruff check src bench test tools --output-format concise || failed+=("ruff")
   ./env.sh mypy --no-error-summary || failed+=("mypy")
 fi
 
-if [ "$what" = all ] || [ "$what" = core ]; then
-  echo "== pytest: test/core test/ros (no master; one worker per core, pytest-xdist)"
-  ./env.sh python3 -m pytest test/core test/ros -q -p no:cacheprovider -n "$(nproc)" \
+if [ "$what" = all ] || [ "$what" = core ] || [ "$what" = fast ]; then
+  marker=()
+  [ "$what" = fast ] && marker=(-m "not slow")     # the edit-run loop: no test over ~5 s
+  suites=$(for d in test/*/; do [ "$d" = test/rostest/ ] || printf '%s ' "${d%/}"; done)
+  echo "== pytest: $suites(no master; one worker per core, pytest-xdist)"
+  # shellcheck disable=SC2086
+  ./env.sh python3 -m pytest $suites "${marker[@]}" -q -p no:cacheprovider -n "$(nproc)" \
       --junitxml="$results/pytest.xml" || failed+=("pytest")
 fi
 

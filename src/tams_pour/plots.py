@@ -18,10 +18,10 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
-from .core import colormaps  # noqa: E402
-from .core.files import atomic_path  # noqa: E402
-from .core.motion import Motion  # noqa: E402
-from .core.smoothing import SmoothingResult  # noqa: E402
+from .files import atomic_path  # noqa: E402
+from .motion import colours as colormaps  # noqa: E402
+from .motion.motion import Motion  # noqa: E402
+from .motion.smoothing import SmoothingResult  # noqa: E402
 
 __all__ = ['GlassDrawing', 'motions_figure', 'smoothing_figures', 'table_figure', 'save']
 

@@ -7,8 +7,10 @@ import rosbag
 import yaml
 from std_msgs.msg import Float32
 
-from tams_pour.core.geometry import pq_from_transform
+from tams_pour.geometry.transforms import pq_from_transform
 from tams_pour.ros.bag_io import BagError, read_recording, write_recording
+
+pytestmark = pytest.mark.slow          # make test-fast leaves it out
 
 
 @pytest.fixture(scope='module')
@@ -105,8 +107,9 @@ def test_nan_poses_are_refused_or_dropped(tmp_path, one_bag):
 
 
 def test_rosbags_reads_what_we_write(tmp_path, one_bag):
-    from rosbags.highlevel import AnyReader
     from pathlib import Path
+
+    from rosbags.highlevel import AnyReader
     with AnyReader([Path(one_bag)]) as reader:
         connections = [c for c in reader.connections if c.topic == '/scale/weight']
         values = [reader.deserialize(raw, c.msgtype).data
@@ -130,6 +133,7 @@ def test_a_bag_of_motions_in_the_thesis_format_is_read(tmp_path):
     import genpy.dynamic
     import rospy
     from geometry_msgs.msg import PoseStamped
+
     from tams_pour.msg import PoseStampedArray, Trajectory
     from tams_pour.ros.motion_msgs import load_motions
     full = THESIS_TRAJECTORY + '\n' + '=' * 80 + '\nMSG: tams_pour/PoseStampedArray\n' + \

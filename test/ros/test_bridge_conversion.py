@@ -85,7 +85,8 @@ def test_non_finite_floats_go_out_as_null_and_come_back_as_nan():
 @pytest.mark.parametrize('data, reason', [
     ({'pose': {'position': {'x': 'a'}}}, 'pose.position.x: expected a number (float64), got "a"'),
     ({'pose': {'position': {'x': True}}}, 'pose.position.x: expected a number'),
-    ({'pose': {'position': [1, 2, 3]}}, 'pose.position: expected an object for geometry_msgs/Point'),
+    ({'pose': {'position': [1, 2, 3]}},
+     'pose.position: expected an object for geometry_msgs/Point'),
     ({'header': {'frame_id': 3}}, 'header.frame_id: expected a string, got 3'),
     ({'header': {'stamp': {'secs': 'x'}}}, 'header.stamp: expected {"secs": int, "nsecs": int}'),
     ({'header': {'stamp': {'secs': -1, 'nsecs': 0}}}, 'header.stamp: '),
@@ -150,7 +151,8 @@ def test_default_whitelists_cover_the_package_interfaces_and_not_force_open():
     assert not config.services.allows('/rosout/get_loggers')
     for topic in ('/showTrajectory/goal', '/tams_pour/pour_result', '/joint_states'):
         assert config.topics.allows(topic)
-    assert not config.topics.allows('/scaled_pos_joint_traj_controller/follow_joint_trajectory/goal')
+    arm = '/scaled_pos_joint_traj_controller/follow_joint_trajectory'
+    assert not config.topics.allows(arm + '/goal')
     with pytest.raises(ValueError, match='~port'):
         BridgeConfig(port=0)
     with pytest.raises(ValueError, match='~max_rate'):

@@ -2,6 +2,10 @@
 import os
 import subprocess
 
+import pytest
+
+pytestmark = pytest.mark.slow          # make test-fast leaves it out
+
 
 def rosrun(*args):
     env = dict(os.environ, ROS_MASTER_URI='http://localhost:1')   # no master there

@@ -5,11 +5,13 @@ import shutil
 from pathlib import Path
 
 import pandas as pd
-
-from tams_pour.core.extraction import match_labels
-from tams_pour.core.recording import MotionSummary
-
+import pytest
 from conftest import rosrun
+
+from tams_pour.motion.extraction import match_labels
+from tams_pour.motion.recording import MotionSummary
+
+pytestmark = pytest.mark.slow          # make test-fast leaves it out
 
 
 def extract(folder, out, *extra):
@@ -76,8 +78,8 @@ def test_optimize_extraction_marks_the_best_row(small_lab):
     result = rosrun('optimize_extraction', '--bag-folder', str(folder), '--labels',
                     str(folder / 'ground_truth.json'), '--x-limits', '0.2', '0.3', '--tilts', '50',
                     '--weight-diffs', '0.001', '0.045', '--repetitions', '2')
-    rows = [l for l in result.stdout.splitlines()[2:] if l.startswith(('* ', '  '))]
-    assert len(rows) == 4 and sum(l.startswith('* ') for l in rows) == 1
+    rows = [line for line in result.stdout.splitlines()[2:] if line.startswith(('* ', '  '))]
+    assert len(rows) == 4 and sum(row.startswith('* ') for row in rows) == 1
     assert 'best: (X, T, W, R) = (20, 50, 045, 2)' in result.stdout
 
 
@@ -96,12 +98,13 @@ def test_acceptance_on_the_default_simulated_lab(tmp_path, default_lab):
     with rosbag.Bag(str(tmp_path / 'traj.bag')) as bag:
         assert bag.get_message_count('/trajectories') == a.extracted
     from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
     store = get_typestore(Stores.ROS1_NOETIC)
     msg_dir = Path(__file__).resolve().parents[2] / 'msg'
     types = {}
     for name in ('PoseStampedArray', 'Trajectory'):
-        types.update(get_types_from_msg((msg_dir / f'{name}.msg').read_text(), f'tams_pour/msg/{name}'))
+        types.update(get_types_from_msg((msg_dir / f'{name}.msg').read_text(),
+                                        f'tams_pour/msg/{name}'))
     store.register(types)
     with AnyReader([tmp_path / 'traj.bag'], default_typestore=store) as reader:
         first = next(reader.messages())

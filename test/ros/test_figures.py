@@ -1,12 +1,14 @@
 """The figures tool writes non-trivial PNGs with the expected content."""
 import numpy as np
+import pytest
+from conftest import rosrun
 from matplotlib import image
 
 from tams_pour import plots
-from tams_pour.core.motion import Motion
-from tams_pour.core.smoothing import smooth
+from tams_pour.motion.motion import Motion
+from tams_pour.motion.smoothing import smooth
 
-from conftest import rosrun
+pytestmark = pytest.mark.slow          # make test-fast leaves it out
 
 
 def test_motions_figure_draws_one_line_per_motion():
@@ -41,8 +43,9 @@ def test_figures_tool_on_extracted_motions(tmp_path, small_lab):
 
 def failed_and_valid():
     from dataclasses import replace
-    from tams_pour.core.motion import MotionMeta
-    from tams_pour.core.recording import Failure
+
+    from tams_pour.motion.motion import MotionMeta
+    from tams_pour.motion.recording import Failure
     t = np.linspace(0, 3, 100)
     x = np.linspace(0.0, 0.3, 100)                     # crosses the 0.2 m x-limit at 2/3
     pos = np.column_stack([x, 0 * t, 0.2 + 0 * t])
@@ -84,9 +87,10 @@ def test_amount_colours_spread_over_the_selection_and_say_their_range():
 
 
 def test_the_x_limit_travels_with_the_motion_through_a_bag(tmp_path):
+    import rospy
+
     from tams_pour.ros.bag_io import read_messages, write_messages
     from tams_pour.ros.motion_msgs import motion_from_trajectory, trajectory_from_motion
-    import rospy
     failed, _, _ = failed_and_valid()
     path = str(tmp_path / 'm.bag')
     write_messages(path, '/trajectories', [trajectory_from_motion(failed)], [rospy.Time(1)])

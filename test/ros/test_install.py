@@ -3,6 +3,10 @@ and the library run from there alone (config and URDF found through the installe
 import os
 import subprocess
 
+import pytest
+
+pytestmark = pytest.mark.slow          # make test-fast leaves it out
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
@@ -28,7 +32,8 @@ def test_install_into_a_prefix_and_run_from_there(tmp_path):
         cd {tmp_path}
         rosrun tams_pour extract --help | head -1
         rosrun tams_pour cell_urdf -o {tmp_path}/cell.urdf
-        python3 -c 'import tams_pour, tams_pour.core.cell as c; print(tams_pour.__file__); print(c.CONFIG_DIR); print(len(c.load_cell().joint_names))'
+        python3 -c 'import tams_pour, tams_pour.cell.config as c; print(tams_pour.__file__,
+            c.CONFIG_DIR, len(c.load_cell().joint_names), sep=chr(10))'
     """
     env = {'HOME': str(tmp_path), 'PATH': '/usr/bin:/bin', 'LANG': 'C.UTF-8'}
     result = run(['bash', '-c', script], env=env)

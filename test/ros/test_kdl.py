@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from tams_pour.core.urdf import urdf_from_tree
+from tams_pour.geometry.urdf import urdf_from_tree
 from tams_pour.ros.kdl import chain_from_urdf, fk_kdl
 
 rng = np.random.default_rng(3)

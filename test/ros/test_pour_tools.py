@@ -3,9 +3,10 @@ import json
 
 import numpy as np
 import pytest
+from conftest import rosrun
 from matplotlib import image
 
-from conftest import rosrun
+pytestmark = pytest.mark.slow          # make test-fast leaves it out
 
 
 @pytest.fixture(scope='module')
@@ -50,6 +51,7 @@ def test_pour_figures(tmp_path, trajectories):
 
 def test_pour_result_json_is_strict():
     import json
+
     from tams_pour.ros.pour_service import finite_or_null
     report = {'duration_ratio_bound': float('inf'), 'shares': {'velocity': float('nan')},
               'rows': [1.5, float('-inf')], 'ok': True}
@@ -60,6 +62,7 @@ def test_pour_result_json_is_strict():
 
 def test_the_scan_plot_says_what_green_red_and_grey_mean():
     from types import SimpleNamespace
+
     from tams_pour.nodes.scan import scan_figure
     path = np.column_stack([np.linspace(0.05, 0.1, 20), np.zeros(20)])
     achieved = np.arange(20) < 12

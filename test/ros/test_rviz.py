@@ -3,7 +3,10 @@ import os
 import subprocess
 
 import numpy as np
+import pytest
 from matplotlib import image
+
+pytestmark = pytest.mark.slow          # make test-fast leaves it out
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..')
 # rviz itself (software OpenGL under Xvfb) sometimes segfaults on start on a loaded machine;

@@ -14,17 +14,16 @@ import numpy as np
 import pytest
 import roslibpy
 import rospy
+from extracted import extracted_lab, trajectory_server
 from geometry_msgs.msg import Pose, PoseStamped
 from roslibpy.ros1.actionlib import ActionClient, Goal
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int32, String
 from std_srvs.srv import SetBool, SetBoolResponse
 from tornado.websocket import websocket_connect
+from ws_client import Client, alive, bridge_pid, resident_kib, run
 
 from tams_pour.srv import Smooth
-
-from extracted import extracted_lab, trajectory_server
-from ws_client import Client, alive, bridge_pid, resident_kib, run
 
 
 @pytest.fixture(scope='module')
@@ -127,7 +126,8 @@ def test_service_arguments_as_a_list_are_the_request_fields_in_order(system):
         answer = await client.call('/tams_pour/test/echo', [True], 'list')
         assert answer['result'] and answer['values'] == {'success': True, 'message': 'echo True'}
         answer = await client.call('/tams_pour/test/echo', [True, 2], 'too many')
-        assert not answer['result'] and '2 arguments for std_srvs/SetBoolRequest' in answer['values']
+        assert not answer['result']
+        assert '2 arguments for std_srvs/SetBoolRequest' in answer['values']
         client.close()
     run(check())
 
@@ -213,7 +213,8 @@ def test_names_outside_the_whitelists_are_refused_with_the_reason(system):
         client.send({'op': 'subscribe', 'topic': '/rosout', 'type': 'rosgraph_msgs/Log',
                      'id': 's1'})
         status = await client.until(lambda f: f['op'] == 'status')
-        assert status['id'] == 's1' and "/rosout is not in the bridge's topics_glob" in status['msg']
+        assert status['id'] == 's1'
+        assert "/rosout is not in the bridge's topics_glob" in status['msg']
         answer = await client.call('/gripperControl/force_open', {}, 'c1')
         assert answer['result'] is False and 'services_glob' in answer['values']
         client.send({'op': 'publish', 'topic': '/scaled_pos_joint_traj_controller/'
@@ -272,10 +273,10 @@ def test_one_clients_bad_requests_do_not_disturb_another(system):
                 i += 1
                 time.sleep(0.01)
         threading.Thread(target=publish, daemon=True).start()
-        for i in range(50):
+        for _ in range(50):
             bad.send('{"op": "call_service", "service": 7}')
-            bad.send({'op': 'subscribe', 'topic': '/tams_pour/test/steady', 'type': 'std_msgs/String'})
-            bad.send({'op': 'advertise', 'topic': '/tams_pour/test/steady', 'type': 'std_msgs/String'})
+            for op in ('subscribe', 'advertise'):
+                bad.send({'op': op, 'topic': '/tams_pour/test/steady', 'type': 'std_msgs/String'})
         seen = [f for f in [await good.until(lambda f: f['op'] == 'publish') for _ in range(50)]]
         answer = await good.call('/tams_pour/test/echo', {'data': True}, 'good')
         statuses = [await bad.until(lambda f: f['op'] == 'status') for _ in range(3)]

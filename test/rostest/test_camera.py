@@ -9,7 +9,7 @@ import tf2_ros
 from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
-from tams_pour.core.cell import load_cell
+from tams_pour.cell.config import load_cell
 from tams_pour.ros.conversions import transform_from_transform_msg
 
 

@@ -34,10 +34,10 @@ from recorder import JointStates, Messages
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
-from tams_pour.core.cell import load_cell
-from tams_pour.core.liquid import BottleModel
-from tams_pour.core.planning import Pourer
+from tams_pour.cell.config import load_cell
+from tams_pour.liquid.model import BottleModel
 from tams_pour.msg import LiquidState, PourAmountAction, PourAmountGoal
+from tams_pour.planning.pourer import Pourer
 from tams_pour.srv import SetLiquid
 
 ARM = '/scaled_pos_joint_traj_controller/follow_joint_trajectory'
@@ -61,7 +61,8 @@ class Relay:
         self.scale_pub = rospy.Publisher(RELAY + '/glass_scale/weight', Float64, queue_size=20)
         rospy.Subscriber('/glass_scale/weight', Float64, self._on_scale, queue_size=20)
         # the wrist and the joint states only for the full table: a relay in this busy
-        # process is a hop the server's 0.15 s deadlines on them would see as a fault
+        # process is a hop the server's deadlines on them (0.25 and 0.15 s) may see as a
+        # fault
         for topic, kind, mode in ((WRIST, WrenchStamped, 'wrist'),
                                   ('/joint_states', JointState, 'joints'))[:2 if FULL else 0]:
             pub = rospy.Publisher(RELAY + topic, kind, queue_size=50)

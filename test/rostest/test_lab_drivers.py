@@ -10,10 +10,10 @@ from geometry_msgs.msg import PoseStamped
 from recorder import Messages
 from std_msgs.msg import Bool, Float64, String
 
-from tams_pour.core.geometry import pq_from_transform, rotation_about_axis, transform_from
-from tams_pour.core.mouth_tracking import load_mouth_offset
-from tams_pour.core.pty_scale import PtyScale
-from tams_pour.core.scale_protocol import format_line
+from tams_pour.geometry.transforms import pq_from_transform, rotation_about_axis, transform_from
+from tams_pour.lab.mouth_tracking import load_mouth_offset
+from tams_pour.lab.scale_protocol import format_line
+from tams_pour.sim.pty_scale import PtyScale
 
 LINK = '/tmp/tams_pour_test_scale'
 

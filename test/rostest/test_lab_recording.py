@@ -16,12 +16,12 @@ import rospy
 import yaml
 from std_srvs.srv import Trigger
 
-from tams_pour.core.extraction import match_labels
-from tams_pour.core.lab import load_lab
-from tams_pour.core.mouth_tracking import load_mouth_offset
-from tams_pour.core.recording import MotionSummary
+from tams_pour.lab.mouth_tracking import load_mouth_offset
+from tams_pour.motion.extraction import match_labels
+from tams_pour.motion.recording import MotionSummary
 from tams_pour.ros.bag_io import read_glass_calibration
 from tams_pour.ros.extraction_run import ExtractorConfig, run_extraction
+from tams_pour.sim.lab import load_lab
 
 LINK = '/tmp/tams_pour_test_lab_scale'
 PACKAGE = rospkg.RosPack().get_path('tams_pour')

@@ -6,16 +6,14 @@ import time
 import numpy as np
 import pytest
 import rospy
+from extracted import extracted_lab, trajectory_server
 from geometry_msgs.msg import Pose
+from recorder import JointStates
 from std_msgs.msg import String
-
-from tams_pour.core.cell import load_cell
 from std_srvs.srv import Trigger
 
+from tams_pour.cell.config import load_cell
 from tams_pour.srv import GripperControl, Pour, PourHumanly
-
-from extracted import extracted_lab, trajectory_server
-from recorder import JointStates
 
 
 @pytest.fixture(scope='module')

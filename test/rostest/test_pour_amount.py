@@ -10,15 +10,14 @@ import numpy as np
 import pytest
 import rospy
 from actionlib_msgs.msg import GoalStatus
-from std_msgs.msg import Float64, String
-
-from tams_pour.core.cell import load_cell
-from tams_pour.core.planning import Pourer
-from tams_pour.msg import LiquidState, PourAmountAction, PourAmountGoal
-from tams_pour.srv import SetLiquid
-
 from extracted import extracted_lab, trajectory_server
 from recorder import JointStates, Messages
+from std_msgs.msg import Float64, String
+
+from tams_pour.cell.config import load_cell
+from tams_pour.msg import LiquidState, PourAmountAction, PourAmountGoal
+from tams_pour.planning.pourer import Pourer
+from tams_pour.srv import SetLiquid
 
 
 @pytest.fixture(scope='module')

@@ -6,16 +6,15 @@ import rospy
 import tf2_ros
 from actionlib_msgs.msg import GoalStatus
 from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryGoal
+from recorder import JointStates
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-from tams_pour.core.arm_simulation import ErrorCode
-from tams_pour.core.cell import cell_tree, load_cell
-from tams_pour.core.kinematics import UR5Kinematics
+from tams_pour.arm.kinematics import UR5Kinematics
+from tams_pour.cell.config import cell_tree, load_cell
 from tams_pour.ros.conversions import transform_from_transform_msg
+from tams_pour.sim.arm import ErrorCode
 from tams_pour.srv import GripperControl
-
-from recorder import JointStates
 
 ACTION = '/scaled_pos_joint_traj_controller/follow_joint_trajectory'
 
@@ -120,11 +119,13 @@ def test_unknown_joints_and_bad_times_are_refused(ros):
     client.send_goal(make_goal(cell.joint_names, [(2.0, q0), (2.0, q0 + 0.01)]))
     client.wait_for_result(rospy.Duration(5))
     result = client.get_result()
-    assert result.error_code == ErrorCode.INVALID_GOAL and 'increase strictly' in result.error_string
+    assert result.error_code == ErrorCode.INVALID_GOAL
+    assert 'increase strictly' in result.error_string
     client.send_goal(make_goal(cell.joint_names, [(0.0, q0 + 0.2), (2.0, q0)]))
     client.wait_for_result(rospy.Duration(5))
     result = client.get_result()
-    assert result.error_code == ErrorCode.INVALID_GOAL and 'time_from_start 0' in result.error_string
+    assert result.error_code == ErrorCode.INVALID_GOAL
+    assert 'time_from_start 0' in result.error_string
 
 
 def test_cancel_stops_the_arm_within_the_acceleration_limit(ros):
@@ -205,7 +206,7 @@ def test_a_driver_that_dies_mid_motion_is_noticed_within_the_driver_timeout(ros)
     import threading
     import time
 
-    from tams_pour.core.joint_trajectory import JointTrajectory
+    from tams_pour.arm.trajectory import JointTrajectory
     from tams_pour.ros.arm_client import ArmClient, ExecutionError
     cell = ros[0]
     ns = '/arm2/follow_joint_trajectory'

@@ -1,17 +1,17 @@
-"""Analyzer selections through the ShowTrajectory action and /smooth (test/trajectory_server.test)."""
+"""Analyzer selections through the ShowTrajectory action and /smooth
+(test/trajectory_server.test)."""
 import json
 
 import numpy as np
 import pytest
 import rospy
+from extracted import extracted_lab, trajectory_server
 from geometry_msgs.msg import Pose
 from visualization_msgs.msg import Marker, MarkerArray
 
 from tams_pour.msg import ShowTrajectoryGoal
 from tams_pour.ros.show_client import ShowClient, is_final
 from tams_pour.srv import Smooth
-
-from extracted import extracted_lab, trajectory_server
 
 
 @pytest.fixture(scope='module')
@@ -98,8 +98,9 @@ def test_smooth_service(server):
 def test_the_glass_frame_of_the_lab_is_on_tf(server):
     # rviz's fixed frame in analysis.launch and extract.launch: published by lab_frames
     import tf2_ros
-    from tams_pour.core.lab import load_lab
+
     from tams_pour.ros.conversions import transform_from_transform_msg
+    from tams_pour.sim.lab import load_lab
     buffer = tf2_ros.Buffer()
     tf2_ros.TransformListener(buffer)
     lab = load_lab()

@@ -12,6 +12,7 @@ import subprocess
 
 import pytest
 import rospy
+from extracted import extracted_lab, trajectory_server
 from selenium import webdriver
 from selenium.common.exceptions import TimeoutException
 from selenium.webdriver.chrome.service import Service
@@ -19,8 +20,6 @@ from selenium.webdriver.common.by import By
 from selenium.webdriver.common.keys import Keys
 from selenium.webdriver.support.ui import WebDriverWait
 from std_msgs.msg import String
-
-from extracted import extracted_lab, trajectory_server
 
 PAGE = 'http://127.0.0.1:8000/'
 SCREENSHOT = os.environ.get('WEB_SCREENSHOT', '')
@@ -74,7 +73,8 @@ def fill(driver, element_id, value):
 def press(driver, element_id):
     """The button, scrolled into view, clicked as a user would."""
     button = driver.find_element(By.ID, element_id)
-    driver.execute_script('arguments[0].scrollIntoView({block: "center", behavior: "instant"})', button)
+    driver.execute_script('arguments[0].scrollIntoView({block: "center", behavior: "instant"})',
+                          button)
     WebDriverWait(driver, 10, 0.1).until(lambda d: button.is_enabled())
     button.click()
 
@@ -114,7 +114,8 @@ def test_show_trajectories_fills_the_list_with_progress(browser):
 def select_first_valid(browser):
     """With the keyboard: focus the first row, arrow down to the first valid one, Enter."""
     rows = browser.find_elements(By.CSS_SELECTOR, '#motion-table tbody tr')
-    index = next(i for i, r in enumerate(rows) if r.find_elements(By.TAG_NAME, 'td')[5].text == 'yes')
+    index = next(i for i, r in enumerate(rows)
+                 if r.find_elements(By.TAG_NAME, 'td')[5].text == 'yes')
     browser.execute_script('arguments[0].focus()', rows[0])
     for _ in range(index):
         browser.switch_to.active_element.send_keys(Keys.ARROW_DOWN)
@@ -124,7 +125,8 @@ def select_first_valid(browser):
 
 def test_selecting_a_motion_plots_it_and_smooth_overlays_the_smoothed_one(browser):
     motion = select_first_valid(browser)
-    assert wait_text(browser, 'selected-id', rf'^{motion} \(configuration 1').startswith(str(motion))
+    selected = wait_text(browser, 'selected-id', rf'^{motion} \(configuration 1')
+    assert selected.startswith(str(motion))
     title = wait_text(browser, 'plot-title', rf'^{motion}: \d+ poses')
     poses = int(re.search(r': (\d+) poses', title).group(1))
     counts = browser.execute_script(

@@ -13,7 +13,7 @@ import argparse
 import sys
 
 from .. import cli
-from ..core.colormaps import COLOR_MAPS
+from ..motion.colours import COLOR_MAPS
 
 
 def main(argv=None) -> None:
@@ -39,7 +39,7 @@ def main(argv=None) -> None:
     cli.wait_for_master('analyzer', args.timeout)
     import rospy
 
-    from tams_pour.core.errors import ConfigError
+    from tams_pour.errors import ConfigError
     from tams_pour.msg import ShowTrajectoryGoal
     from tams_pour.ros.server_config import set_server_params
     from tams_pour.ros.show_client import ShowClient

@@ -2,7 +2,7 @@
 
 Subscribes ``~image`` (``sensor_msgs/Image``, mono8 or bgr8/rgb8) and ``~camera_info``;
 detects the tag (family, id and size from config/cell.yaml) with Debian's AprilTag 3 and
-solves its pose with OpenCV's ``solvePnP`` (:func:`tams_pour.core.tag_camera.locate_tag`).
+solves its pose with OpenCV's ``solvePnP`` (:func:`tams_pour.lab.tag_camera.locate_tag`).
 The tag's place is known (the table frame in config/cell.yaml), so the camera's pose is
 ``world2tag @ inv(camera2tag)``; it is broadcast on tf as ``~world_frame`` ->
 ``~camera_frame`` (default ``camera_localized``, beside the description's own camera frame,
@@ -28,9 +28,9 @@ import tf2_ros
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import String
 
-from ..core.cell import Cell, cell_tree
-from ..core.geometry import invert_transform, rpy_from_matrix
-from ..core.tag_camera import CameraModel, TagMissing, locate_tag
+from ..cell.config import Cell, cell_tree
+from ..geometry.transforms import invert_transform, rpy_from_matrix
+from ..lab.tag_camera import CameraModel, TagMissing, locate_tag
 from ..ros.conversions import stamped_transform
 from ..ros.params import load_cell_from_params, param
 
@@ -49,9 +49,9 @@ def grey_from_msg(msg: Image) -> np.ndarray:
 
 class AprilTagLocalizer:
     def __init__(self, cell: Cell) -> None:
-        self.tag = cell.raw['table_tag']
+        self.tag = cell.table_tag
         self.world = cell.world_frame
-        self.world2tag = cell_tree(cell).fixed_transform(self.world, self.tag['frame'])
+        self.world2tag = cell_tree(cell).fixed_transform(self.world, self.tag.frame)
         self.camera_frame = param('camera_frame', 'camera_localized')
         self.camera: CameraModel | None = None
         self.detector = None
@@ -77,10 +77,10 @@ class AprilTagLocalizer:
         if self.camera is None:
             self.status(stamp, status='no camera info yet')
             return
-        self.detector = self.detector or apriltag.apriltag(str(self.tag['family']))
+        self.detector = self.detector or apriltag.apriltag(self.tag.family)
         try:
-            camera2tag = locate_tag(grey_from_msg(msg), self.camera, float(self.tag['size']),
-                                    str(self.tag['family']), int(self.tag['id']),
+            camera2tag = locate_tag(grey_from_msg(msg), self.camera, self.tag.size,
+                                    self.tag.family, self.tag.id,
                                     self.detector)
         except (TagMissing, ValueError) as err:
             age = None if self.last_located is None else round(stamp - self.last_located, 3)

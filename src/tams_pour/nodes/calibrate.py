@@ -9,7 +9,7 @@ where record.launch looks for them.)
 
 ``mouth``: hold the bottle mouth in one point (a dimple in the table) and turn the bottle
 about it for ``--duration`` s, then stand it upright and still (on the scale); the pivot
-calibration (:func:`~tams_pour.core.calibration.pivot_calibration`) gives the mouth on the
+calibration (:func:`~tams_pour.lab.calibration.pivot_calibration`) gives the mouth on the
 rigid body with its residual, the upright stand its rotation. Writes the offset YAML that
 ``mouth_publisher _offset:=`` reads. Input: the driver's rigid body (``--body-topic``).
 
@@ -39,7 +39,11 @@ import time
 import numpy as np
 
 from .. import cli
-from ..core.calibration import (
+from ..cell.config import CONFIG_DIR
+from ..errors import RequestRefused
+from ..files import write_text_atomic
+from ..geometry.transforms import transform_from
+from ..lab.calibration import (
     glass_from_mouth,
     mean_pose,
     pivot_calibration,
@@ -47,11 +51,7 @@ from ..core.calibration import (
     transform_yaml,
     upright_rotation,
 )
-from ..core.cell import CONFIG_DIR
-from ..core.errors import RequestRefused
-from ..core.files import write_text_atomic
-from ..core.geometry import transform_from
-from ..core.mouth_tracking import save_mouth_offset
+from ..lab.mouth_tracking import save_mouth_offset
 from ..ros.conversions import transform_from_pose
 
 #: where record.launch looks for the calibrations (its root's default)

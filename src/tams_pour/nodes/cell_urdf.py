@@ -9,9 +9,9 @@ import argparse
 import sys
 
 from .. import cli
-from ..core.cell import bottle_tree, cell_tree, load_cell
-from ..core.files import write_text_atomic
-from ..core.urdf import urdf_from_tree
+from ..cell.config import bottle_tree, cell_tree, load_cell
+from ..files import write_text_atomic
+from ..geometry.urdf import urdf_from_tree
 
 
 def main(argv=None) -> None:

@@ -14,10 +14,10 @@ import time
 
 import numpy as np
 
-from ..core.cell import CONFIG_DIR, cell_tree, load_cell
-from ..core.geometry import rpy_from_matrix
-from ..core.joint_trajectory import JointTrajectory
-from ..core.kinematics import UR5Kinematics
+from ..arm.kinematics import UR5Kinematics
+from ..arm.trajectory import JointTrajectory
+from ..cell.config import CONFIG_DIR, cell_tree, load_cell
+from ..geometry.transforms import rpy_from_matrix
 
 PAGE = 'http://localhost:8000/'
 BRIDGE = 'ws://localhost:9090'
@@ -123,22 +123,25 @@ LAB = os.path.join(CACHE, 'lab_seed1')
 
 def simulate_lab_once() -> None:
     """The default simulated lab (seed 1), generated once into .cache/."""
-    from .simulate_lab import simulate
     if os.path.exists(os.path.join(LAB, 'ground_truth.json')):
         print(f'[demo] simulated lab: reusing {os.path.relpath(LAB, ROOT)} '
               f'(delete it to simulate again)')
         return
     print(f'[demo] simulating the pouring lab (seed 1, 13 recordings) into '
           f'{os.path.relpath(LAB, ROOT)}')
-    simulate(LAB, 1)
+    # the tool itself, as a user runs it (a node does not import another node)
+    done = subprocess.run(['rosrun', 'tams_pour', 'simulate_lab', '--out', LAB, '--seed', '1'])
+    if done.returncode != 0:
+        print(f'[demo] FAILED: simulate_lab exited with {done.returncode}')
+        sys.exit(1)
 
 
 def extract_motions() -> bool:
     """Extraction with the default parameters; prints the table 7.1 line and the agreement."""
     import json
 
-    from ..core.extraction import match_labels
-    from ..core.recording import MotionSummary
+    from ..motion.extraction import match_labels
+    from ..motion.recording import MotionSummary
     from ..ros.extraction_run import ExtractorConfig, run_extraction
     config = ExtractorConfig(bag_folder=LAB, out_bag=os.path.join(CACHE, 'trajectories.bag'),
                              csv_folder=os.path.join(CACHE, 'csv'),

@@ -20,10 +20,10 @@ import sys
 import numpy as np
 
 from .. import cli
-from ..core import analysis
-from ..core.lab import load_lab
-from ..core.recording import FAILURE_LETTERS
-from ..core.smoothing import smooth
+from ..lab.config import load_lab_setup
+from ..motion import analysis
+from ..motion.recording import FAILURE_LETTERS
+from ..motion.smoothing import smooth
 
 GROUPS = {'regular': ((1, 2, 3), 'fig_7_5_regular', 'Configurations 1, 2, 3 (regular)'),
           'spout': ((7, 8), 'fig_7_6_spout', 'Configurations 7, 8 (spout)'),
@@ -59,7 +59,7 @@ def main(argv=None) -> None:
     if args.pour is not None:
         pour_pngs(args, motions, plots)
         return
-    glass_cfg = load_lab().cell.glass
+    glass_cfg = load_lab_setup().cell.glass
     glass = plots.GlassDrawing(glass_cfg.outer_radius, glass_cfg.height,
                                glass_cfg.bottom_thickness)
     written = []
@@ -127,11 +127,11 @@ def table_png(args, motions, plots) -> str:
                  ', '.join(str(counts[c]) for c in 'XTPR')]]
         best = 0
         if args.labels:
-            from ..core.extraction import match_labels
-            from ..core.recording import MotionSummary
+            from ..motion.extraction import match_labels
+            from ..motion.recording import MotionSummary
             with open(args.labels) as f:
                 truths = [MotionSummary.from_json(d) for d in json.load(f)]
-            from ..core.extraction import summary_of
+            from ..motion.extraction import summary_of
             agreement = match_labels([summary_of(m) for m in motions], truths)
             header.append('correct')
             rows[0].append(f'{agreement.correct}/{agreement.truths}')
@@ -141,8 +141,9 @@ def table_png(args, motions, plots) -> str:
 
 
 def pour_pngs(args, motions, plots) -> None:
-    from ..core.cell import load_cell
-    from ..core.planning import PlanningError, Pourer, PourParameters
+    from ..cell.config import load_cell
+    from ..planning.parameters import PourParameters
+    from ..planning.pourer import PlanningError, Pourer
     by_id = {m.meta.id: m for m in motions}
     if args.pour not in by_id:
         sys.exit(f'figures: unknown motion id {args.pour}')

@@ -11,7 +11,7 @@ from __future__ import annotations
 import rospy
 import tf2_ros
 
-from ..core.lab import load_lab
+from ..lab.config import load_lab_setup
 from ..ros.bag_io import BagError, glass_calibration
 from ..ros.conversions import stamped_transform
 from ..ros.params import param
@@ -20,7 +20,7 @@ from ..ros.params import param
 def main() -> None:
     rospy.init_node('lab_frames')
     try:
-        lab = load_lab(param('lab_config', '') or None)
+        lab = load_lab_setup(param('lab_config', '') or None)
     except ValueError as err:
         rospy.logfatal('lab_frames: %s', err)
         raise SystemExit(1) from err

@@ -25,9 +25,9 @@ import tf2_ros
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import String
 
-from ..core.errors import ConfigError
-from ..core.geometry import transform_from_pq
-from ..core.mouth_tracking import TrackingMonitor, load_mouth_offset
+from ..errors import ConfigError
+from ..geometry.transforms import transform_from_pq
+from ..lab.mouth_tracking import TrackingMonitor, load_mouth_offset
 from ..ros.conversions import pose_from_transform, transform_from_transform_msg
 from ..ros.params import param
 

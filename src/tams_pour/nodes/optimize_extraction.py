@@ -18,14 +18,14 @@ import sys
 from dataclasses import replace
 
 from .. import cli
-from ..core.extraction import (
+from ..motion.extraction import (
     ExtractionParams,
     classify,
     extract_recording,
     match_labels,
     statistics,
 )
-from ..core.recording import MotionSummary, configuration_from_path
+from ..motion.recording import MotionSummary, configuration_from_path
 from ..ros.extraction_run import ExtractorConfig, find_bags
 
 
@@ -92,7 +92,7 @@ def main(argv=None) -> None:
               f'{stats.valid:>6} {stats.failed:>6} {reasons:>14} '
               f'{agreement.correct:>4}/{agreement.truths:<3} {agreement.invented:>8}')
     if args.json:
-        from ..core.files import write_text_atomic
+        from ..files import write_text_atomic
         write_text_atomic(args.json, json.dumps([
             {'parameters': p.table_row(), 'extracted': st.extracted, 'valid': st.valid,
              'failed': st.failed, 'reasons': ', '.join(str(st.reasons[c]) for c in 'XTPR'),

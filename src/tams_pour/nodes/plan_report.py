@@ -24,10 +24,11 @@ from dataclasses import replace
 import numpy as np
 
 from .. import cli
-from ..core.cell import ArmLimits, load_cell
-from ..core.files import write_text_atomic
-from ..core.planning import ROTATION_CHOICES, PlanningError, Pourer, PourParameters
-from ..core.timing import JERK_SCOPES
+from ..cell.config import ArmLimits, load_cell
+from ..files import write_text_atomic
+from ..planning.parameters import ROTATION_CHOICES, PourParameters
+from ..planning.pourer import PlanningError, Pourer
+from ..planning.timing import JERK_SCOPES
 
 FITS = 1.05         # the goal: within 5 % of the human's duration
 

@@ -22,8 +22,7 @@ import json
 import numpy as np
 
 from .. import cli
-
-TYPES = ('normal', 'high', 'slow', 'spout')
+from ..control.evaluation import batch_requests
 
 
 def main(argv=None) -> None:
@@ -48,8 +47,8 @@ def main(argv=None) -> None:
 
 def plant_argument(spread: float, seed: int) -> str:
     """The ``plant:=`` mapping of sim.launch for a plant ``spread`` away (seeded)."""
-    from ..core.cell import load_cell
-    from ..core.liquid_plant import PlantParameters, drawn_parameters
+    from ..cell.config import load_cell
+    from ..sim.plant import PlantParameters, drawn_parameters
     cell = load_cell()
     plant = drawn_parameters(PlantParameters.nominal(cell), cell.bottle, spread,
                              np.random.default_rng(seed))
@@ -60,13 +59,6 @@ def plant_argument(spread: float, seed: int) -> str:
     return '{' + ', '.join(f'{k}: {v:.6g}' for k, v in values.items()) + '}'
 
 
-def requests(count: int, seed: int) -> list[tuple[float, str, float]]:
-    """(amount g, type, initial fill g) of the batch."""
-    rng = np.random.default_rng(seed)
-    return [(float(rng.uniform(20, 150)), TYPES[k % 4], float(rng.uniform(200, 700)))
-            for k in range(count)]
-
-
 def run(args: argparse.Namespace) -> None:
     import actionlib
     import rospy
@@ -74,7 +66,7 @@ def run(args: argparse.Namespace) -> None:
     from tams_pour.msg import LiquidState, PourAmountAction, PourAmountGoal
     from tams_pour.srv import SetLiquid
 
-    from ..core.files import write_text_atomic
+    from ..files import write_text_atomic
     cli.wait_for_master('pour_amount_batch', args.timeout)
     rospy.init_node('pour_amount_batch', anonymous=True, disable_signals=True)
     client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
@@ -89,7 +81,7 @@ def run(args: argparse.Namespace) -> None:
     print('| request | type | initial | loop | poured | spilled | error | within limits | '
           'motion |')
     print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
-    for amount, kind, fill in requests(args.count, args.seed):
+    for amount, kind, fill in batch_requests(args.count, args.seed):
         for open_loop in ((False, True) if args.open_loop else (False,)):
             answer = set_liquid(fill, True, 1 if kind == 'spout' else 0)
             if not answer.success:

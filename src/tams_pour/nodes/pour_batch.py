@@ -40,8 +40,8 @@ def main(argv=None) -> None:
 def run(args: argparse.Namespace) -> None:
     import rospy
 
-    from ..core.errors import ConfigError
-    from ..core.files import write_text_atomic
+    from ..errors import ConfigError
+    from ..files import write_text_atomic
     from ..ros.motion_msgs import load_motions
     from ..ros.pour_client import PourClient
     from ..ros.server_config import set_server_params

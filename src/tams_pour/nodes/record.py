@@ -6,7 +6,7 @@ Records the recording contract's topics (docs/recording_format.md: the bottle mo
 scale, tf and tf_static with the glass; the camera image with ``~camera``; also the tracking
 and scale status, for a later look at what went wrong) with ``rosbag record`` into
 ``<root>/<configuration>/<person>/<n>.bag``, ``n`` counted up from the bags already there
-(:func:`~tams_pour.core.recording.next_bag_path`). A configuration outside table 5.1, a bad
+(:func:`~tams_pour.motion.recording.next_bag_path`). A configuration outside table 5.1, a bad
 name, or an existing bag (``~number`` given) is refused before anything is recorded.
 
 Every ``~status_period`` s it prints one line, so the person running the experiment sees a
@@ -40,7 +40,7 @@ from roslib.packages import find_node
 from std_msgs.msg import Bool, Float64, String
 from std_srvs.srv import Trigger, TriggerResponse
 
-from ..core.recording import next_bag_path
+from ..motion.recording import next_bag_path
 from ..ros.params import param
 
 

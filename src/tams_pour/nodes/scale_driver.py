@@ -1,7 +1,7 @@
 """Driver of a USB (serial) scale: ``/scale/weight`` in kilograms, as the recordings want.
 
 Reads the scale's lines over a serial port with pyserial, parses them with a line protocol
-(:mod:`tams_pour.core.scale_protocol`: a preset, or a regular expression of your own), and
+(:mod:`tams_pour.lab.scale_protocol`: a preset, or a regular expression of your own), and
 publishes every reading as it comes, at the scale's own rate:
 
 - ``~output`` (``/scale/weight``, ``std_msgs/Float64``, kg);
@@ -29,7 +29,7 @@ import rospy
 import serial
 from std_msgs.msg import Bool, Float64, String
 
-from ..core.scale_protocol import BadLine, LineProtocol, LineSplitter, protocol_from_options
+from ..lab.scale_protocol import BadLine, LineProtocol, LineSplitter, protocol_from_options
 from ..ros.params import param
 
 PARITIES = {'N': serial.PARITY_NONE, 'E': serial.PARITY_EVEN, 'O': serial.PARITY_ODD}

@@ -21,11 +21,12 @@ import time
 import numpy as np
 
 from .. import cli
-from ..core.cell import load_cell
-from ..core.files import write_text_atomic
-from ..core.geometry import rotation_z
-from ..core.planning import Pourer, PourParameters
-from ..core.reachability import scan_rotations
+from ..cell.config import load_cell
+from ..files import write_text_atomic
+from ..geometry.transforms import rotation_z
+from ..planning.parameters import PourParameters
+from ..planning.pourer import Pourer
+from ..planning.reachability import scan_rotations
 
 
 def scan_figure(scan, glass_radius: float, title: str):

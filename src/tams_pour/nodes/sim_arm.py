@@ -2,7 +2,7 @@
 
 It offers what ur_robot_driver's ``scaled_pos_joint_traj_controller`` offers, so clients
 cannot tell it from the real arm: goals are checked and interpolated by
-:class:`tams_pour.core.arm_simulation.SimulatedArm`; a cancel brakes within the limits.
+:class:`tams_pour.sim.arm.SimulatedArm`; a cancel brakes within the limits.
 
 Parameters (private)
 --------------------
@@ -36,10 +36,10 @@ from control_msgs.msg import (
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-from ..core.arm_simulation import ErrorCode, GoalRejected, SimulatedArm
-from ..core.files import atomic_path
+from ..files import atomic_path
 from ..ros.conversions import joint_trajectory_from_msg
 from ..ros.params import load_cell_from_params, param
+from ..sim.arm import ErrorCode, GoalRejected, SimulatedArm
 
 
 def _point(q, qd, qdd) -> JointTrajectoryPoint:

@@ -4,7 +4,7 @@ Publishes ``~image`` (``/camera/color/image_raw``, ``sensor_msgs/Image`` mono8) 
 ``~camera_info`` (``/camera/color/camera_info``) at ``~rate`` Hz (1: the camera stands still,
 and rendering and detecting cost the cell's two cores), the tag (family, id, size from
 config/cell.yaml) posed as the cell description places the camera's optical frame and the
-tag, with blur and noise (:func:`tams_pour.core.tag_camera.render_tag`). The service
+tag, with blur and noise (:func:`tams_pour.lab.tag_camera.render_tag`). The service
 ``/sim_cell/occlude_camera`` (``std_srvs/SetBool``) hides the tag (for tests: someone stands
 in the way).
 
@@ -18,9 +18,9 @@ import rospy
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import SetBool, SetBoolResponse
 
-from ..core.cell import Cell, cell_tree
-from ..core.geometry import transform_from
-from ..core.tag_camera import CameraModel, render_tag
+from ..cell.config import Cell, cell_tree
+from ..geometry.transforms import transform_from
+from ..lab.tag_camera import CameraModel, render_tag
 from ..ros.params import load_cell_from_params, param
 
 
@@ -37,13 +37,13 @@ class SimCameraNode:
     def __init__(self, cell: Cell) -> None:
         self.cell = cell
         self.camera = CameraModel.of(cell.camera.intrinsics)
-        self.tag = cell.raw['table_tag']
+        self.tag = cell.table_tag
         self.frame = cell.camera.optical_frame
         self.blur, self.noise = param('blur', 0.8), param('noise', 3.0)
         self.rng = np.random.default_rng(param('seed', 0))
         self.occluded = False
         # both frames are fixed in the cell description: no tf listener needed
-        self.camera2tag = cell_tree(cell).fixed_transform(self.frame, self.tag['frame'])
+        self.camera2tag = cell_tree(cell).fixed_transform(self.frame, self.tag.frame)
         self.image_pub = rospy.Publisher(param('image', '/camera/color/image_raw'), Image,
                                          queue_size=2)
         self.info_pub = rospy.Publisher(param('camera_info', '/camera/color/camera_info'),
@@ -59,8 +59,8 @@ class SimCameraNode:
         camera2tag = self.camera2tag
         if self.occluded:                   # the tag far out of the image: a bare table
             camera2tag = transform_from(np.eye(3), [50.0, 0.0, 1.0]) @ camera2tag
-        image = render_tag(self.camera, camera2tag, float(self.tag['size']),
-                           str(self.tag['family']), int(self.tag['id']), self.blur, self.noise,
+        image = render_tag(self.camera, camera2tag, self.tag.size,
+                           self.tag.family, self.tag.id, self.blur, self.noise,
                            rng=self.rng)
         stamp = rospy.Time.now()
         out = Image(height=image.shape[0], width=image.shape[1], encoding='mono8',

@@ -22,11 +22,12 @@ from sensor_msgs.msg import JointState
 
 from tams_pour.srv import GripperControl, GripperControlResponse
 
-from ..core.cell import Cell, cell_tree
-from ..core.geometry import transform_from
-from ..core.gripper_simulation import FingerGeometry, SimulatedGripper
+from ..cell.config import Cell, cell_tree
+from ..cell.gripper import FingerGeometry
+from ..geometry.transforms import transform_from
 from ..ros.conversions import stamped_transform, transform_from_transform_msg
 from ..ros.params import load_cell_from_params, param
+from ..sim.gripper import SimulatedGripper
 
 
 def _bottle_home(cell: Cell, table2scale: np.ndarray) -> np.ndarray:

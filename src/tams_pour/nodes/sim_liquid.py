@@ -1,6 +1,6 @@
 """Simulated liquid, glass scale and wrist force-torque sensor of the cell (thesis 4.2, 8.3.1).
 
-Integrates :class:`tams_pour.core.liquid_plant.LiquidPlant` along the bottle mouth's pose
+Integrates :class:`tams_pour.sim.plant.LiquidPlant` along the bottle mouth's pose
 while the fingers hold the bottle, and publishes what a real lab's drivers would. The pose
 comes from the arm's ``/joint_states`` through the cell's kinematics and the grasp (the held
 bottle moves with the tool; the plant steps on the arm's own states), the glass and the arm's
@@ -42,14 +42,14 @@ from std_msgs.msg import Float64
 from tams_pour.msg import LiquidState
 from tams_pour.srv import SetLiquid, SetLiquidResponse
 
-from ..core.cell import Cell, cell_tree
-from ..core.geometry import Array, transform_from
-from ..core.gripper_simulation import FingerGeometry, grasp_transform
-from ..core.kinematics import UR5Kinematics
-from ..core.liquid import GlassGeometry
-from ..core.liquid_plant import LiquidPlant, PlantParameters
-from ..core.safety import bottle_held
+from ..arm.kinematics import UR5Kinematics
+from ..cell.config import Cell, cell_tree
+from ..cell.gripper import FingerGeometry, grasp_transform
+from ..geometry.transforms import Array, transform_from
+from ..liquid.model import GlassGeometry
+from ..planning.safety import bottle_held
 from ..ros.params import load_cell_from_params, param
+from ..sim.plant import LiquidPlant, PlantParameters
 
 
 def read_plant_parameters(cell: Cell) -> PlantParameters:

@@ -8,7 +8,7 @@ docs/recording_format.md and ``DIR/ground_truth.json``. Deterministic for a seed
     rosrun tams_pour simulate_lab --live pivot|glass|record [--config N --person NAME
         --motions K --truth FILE] [--body-topic T] [--pty-link PATH] [--preset and]
 
-plays a session live instead (:mod:`tams_pour.core.live_lab`), for the recording tools
+plays a session live instead (:mod:`tams_pour.sim.live_lab`), for the recording tools
 without hardware: the mocap rigid body on ``--body-topic`` (``geometry_msgs/PoseStamped``),
 the scale as a byte stream on a pseudo-terminal linked at ``--pty-link`` (open it with
 ``scale_driver _port:=PATH``). ``pivot`` turns the bottle about its held mouth and stands it
@@ -28,8 +28,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
 from .. import cli
-from ..core.files import write_text_atomic
-from ..core.lab import RecordingPlan, load_lab, plan_recordings, simulate_recording
+from ..files import write_text_atomic
+from ..sim.lab import RecordingPlan, load_lab, plan_recordings, simulate_recording
 
 
 def parse_configs(text: str) -> list[int]:
@@ -85,9 +85,9 @@ def play_live(args: argparse.Namespace) -> None:
     """``--live``: one session played in real time (module docstring)."""
     import rospy
 
-    from ..core.lab import plan_recordings
-    from ..core.live_lab import glass_session, pivot_session, recording_session
     from ..ros.live_lab import LivePlayer
+    from ..sim.lab import plan_recordings
+    from ..sim.live_lab import glass_session, pivot_session, recording_session
     lab = load_lab(args.lab)
     if args.live == 'record':
         people = [p for p in lab.people if p.name == args.person]

@@ -30,7 +30,7 @@ PourHumanly's glassPose, ``table_top``), planner/<name> (PourParameters: kernels
 max_distance, min_tilt, min_plan_completion, point_skip, eef_step ...), cell_config,
 bottles_config.
 
-Safety (:class:`tams_pour.core.safety.SafetyConfig`): max_glass_tilt (deg, 5),
+Safety (:class:`tams_pour.planning.safety.SafetyConfig`): max_glass_tilt (deg, 5),
 allow_invalid_motions (false), min_acceleration (rad/s^2, 0.1), min_velocity (rad/s, 0.05),
 release_height (m, 0.01), release_tilt (deg, 10), smooth_max_poses (20000),
 smooth_max_kernels (200), check_bottle_held (true), driver_timeout (s, 1.5).
@@ -50,12 +50,12 @@ from visualization_msgs.msg import MarkerArray
 from tams_pour.msg import ShowTrajectoryAction, ShowTrajectoryFeedback, ShowTrajectoryResult
 from tams_pour.srv import GetMotion, GetMotionResponse, Smooth, SmoothResponse
 
-from ..core import analysis
-from ..core.cell import Cell
-from ..core.errors import ConfigError
-from ..core.lab import load_lab
-from ..core.safety import check_smooth_request
-from ..core.smoothing import smooth
+from ..cell.config import Cell
+from ..errors import ConfigError
+from ..lab.config import load_lab_setup
+from ..motion import analysis
+from ..motion.smoothing import smooth
+from ..planning.safety import check_smooth_request
 from ..ros.amount_service import AmountService
 from ..ros.bag_io import BagError
 from ..ros.markers import arrow_markers, motion_markers, scene_markers
@@ -72,7 +72,7 @@ class TrajectoryServer:
         self.lock = threading.Lock()
         self.marker_pub = rospy.Publisher(config.marker_topic, MarkerArray, queue_size=2,
                                           latch=True)
-        lab = load_lab(config.lab_config or None)
+        lab = load_lab_setup(config.lab_config or None)
         glass = lab.cell.glass
         self.scene = scene_markers(glass.frame, glass.outer_radius, glass.height,
                                    glass.bottom_thickness, table_z=-float(lab.table2glass[2, 3]),

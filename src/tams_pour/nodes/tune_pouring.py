@@ -8,7 +8,7 @@ bottle, the weir of an emptier one, the spout), each a ``/pourAmount`` goal (clo
 with the parameters the server has now) from a fill set through ``/sim_cell/set_liquid``
 into an emptied glass. While each runs it records the arm's ``/joint_states`` (the mouth
 through the kinematics and the grasp) and the glass scale; then
-:func:`tams_pour.core.pour_tuning.fit_pours` finds the liquid's discharge and glugging
+:func:`tams_pour.control.tuning.fit_pours` finds the liquid's discharge and glugging
 coefficients, the scale's lag and the empty bottle's mass (from where the flow started) that
 make the model reproduce the scale, and the flow factor's remaining spread. The result is
 written to ``--output`` (default: the file the trajectory server reads, its
@@ -115,18 +115,17 @@ def run(args: argparse.Namespace) -> None:
     from tams_pour.msg import PourAmountAction, PourAmountGoal
     from tams_pour.srv import SetLiquid
 
-    from ..core.cell import cell_tree
-    from ..core.errors import ConfigError
-    from ..core.evaluation import mouth_path
-    from ..core.gripper_simulation import grasp_transform
-    from ..core.kinematics import UR5Kinematics
-    from ..core.liquid import GlassGeometry
-    from ..core.pour_control import load_control_parameters, save_control_parameters
-    from ..core.pour_tuning import PourRecord, fit_pours, tuned_parameters
-    from ..core.sensors import settled
+    from ..arm.kinematics import UR5Kinematics
+    from ..cell.config import cell_tree
+    from ..cell.gripper import grasp_transform
+    from ..cell.sensors import settled
+    from ..control.controller import load_control_parameters, save_control_parameters
+    from ..control.evaluation import batch_requests, mouth_path
+    from ..control.tuning import PourRecord, fit_pours, tuned_parameters
+    from ..errors import ConfigError
+    from ..liquid.model import GlassGeometry
     from ..ros.params import config_path, load_cell_from_params
     from ..ros.server_config import set_server_params
-    from .pour_amount_batch import requests
 
     cli.wait_for_master('tune_pouring', args.timeout)
     rospy.init_node('tune_pouring', anonymous=True, disable_signals=True)
@@ -232,7 +231,7 @@ def run(args: argparse.Namespace) -> None:
     if args.validate:
         print('| request | type | initial | poured | error |\n| --- | --- | --- | --- | --- |')
         errors = []
-        for amount, kind, fill in requests(args.validate, args.seed):
+        for amount, kind, fill in batch_requests(args.validate, args.seed):
             answer, _ = pour(amount, kind, fill)
             if answer and answer.success:
                 errors.append(answer.poured - amount)
@@ -261,7 +260,7 @@ def save_records(path: str, records: list) -> None:
 def _comment(believed, tuned, result, pours: int) -> str:
     """The file's header: what was fitted from what, before and after."""
     lines = ["What the adaptive pour's controller believes and how it decides "
-             '(tams_pour.core.pour_control.ControlParameters),',
+             '(tams_pour.control.controller.ControlParameters),',
              'written by rosrun tams_pour tune_pouring (run it again, or edit by hand).',
              f'tune_pouring: fitted from {pours} pours on the glass scale '
              f'({result.evaluations} model replays); scale residual '

@@ -1,8 +1,8 @@
 """``/pourAmount`` (``tams_pour/PourAmount`` action): the core's amount-pour sequence on ROS.
 
 The pour itself, its phases, leases, watchdogs and results are
-:class:`~tams_pour.core.amount_sequence.AmountSequence`'s; this module is its adapter: the
-protocols of :mod:`tams_pour.core.devices` on the real drivers' interfaces (the
+:class:`~tams_pour.control.sequence.AmountSequence`'s; this module is its adapter: the
+protocols of :mod:`tams_pour.control.devices` on the real drivers' interfaces (the
 FollowJointTrajectory action and ``/joint_states`` through
 :class:`~tams_pour.ros.arm_client.ArmClient`, the glass scale's ``Float64``, the wrist's
 ``WrenchStamped``, ROS time), the goal handle, feedback, tf for the glass, the grasp check and
@@ -38,14 +38,14 @@ from std_msgs.msg import Float64
 
 from tams_pour.msg import PourAmountAction, PourAmountFeedback, PourAmountResult
 
-from ..core.amount_pour import AmountRequest
-from ..core.amount_sequence import AmountOutcome, AmountSequence, Feedback, Topics
-from ..core.devices import GoalReport, JointReading
-from ..core.errors import ExecutionError, RequestRefused
-from ..core.files import atomic_path
-from ..core.geometry import Array
-from ..core.joint_trajectory import JointTrajectory
-from ..core.motion import Motion
+from ..arm.trajectory import JointTrajectory
+from ..control.devices import GoalReport, JointReading
+from ..control.preparation import AmountRequest
+from ..control.sequence import AmountOutcome, AmountSequence, Feedback, Topics
+from ..errors import ExecutionError, RequestRefused
+from ..files import atomic_path
+from ..geometry.transforms import Array
+from ..motion.motion import Motion
 from .arm_client import ArmClient
 from .conversions import msg_from_joint_trajectory
 from .pour_service import PourService
@@ -85,7 +85,7 @@ class RosClock:
 
 
 class RosArm:
-    """The :class:`~tams_pour.core.devices.Arm` protocol on an
+    """The :class:`~tams_pour.control.devices.Arm` protocol on an
     :class:`~tams_pour.ros.arm_client.ArmClient` (a FollowJointTrajectory driver)."""
 
     def __init__(self, client: ArmClient) -> None:

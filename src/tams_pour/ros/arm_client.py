@@ -22,11 +22,11 @@ from actionlib_msgs.msg import GoalStatus, GoalStatusArray
 from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryGoal
 from sensor_msgs.msg import JointState
 
-from ..core.cell import ArmLimits
-from ..core.devices import JointReading
-from ..core.errors import ExecutionError, TrajectoryRefused
-from ..core.geometry import Array
-from ..core.joint_trajectory import JointTrajectory, check_goal
+from ..arm.trajectory import JointTrajectory, check_goal
+from ..cell.config import ArmLimits
+from ..control.devices import JointReading
+from ..errors import ExecutionError, TrajectoryRefused
+from ..geometry.transforms import Array
 from .conversions import msg_from_joint_trajectory
 
 __all__ = ['ArmClient', 'TrajectoryRefused', 'ExecutionError', 'ExecutionResult']

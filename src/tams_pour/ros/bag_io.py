@@ -18,11 +18,11 @@ from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Float32, Float64
 from tf2_msgs.msg import TFMessage
 
-from ..core.calibration import read_transform_yaml
-from ..core.errors import ExtractionError
-from ..core.files import atomic_path
-from ..core.geometry import Array, invert_transform
-from ..core.recording import Recording
+from ..errors import ExtractionError
+from ..files import atomic_path
+from ..geometry.transforms import Array, invert_transform
+from ..lab.calibration import read_transform_yaml
+from ..motion.recording import Recording
 from .conversions import stamped_transform, transform_from_transform_msg
 
 __all__ = ['BagError', 'write_recording', 'read_recording', 'read_glass_calibration',

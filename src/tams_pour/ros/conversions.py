@@ -9,8 +9,8 @@ from geometry_msgs.msg import Point, Pose, Quaternion, Transform, TransformStamp
 from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-from ..core.geometry import Array, pq_from_transform, transform_from_pq
-from ..core.joint_trajectory import JointTrajectory
+from ..arm.trajectory import JointTrajectory
+from ..geometry.transforms import Array, pq_from_transform, transform_from_pq
 
 __all__ = ['transform_from_pose', 'pose_from_transform', 'transform_from_transform_msg',
            'transform_msg_from_transform', 'stamped_transform', 'joint_trajectory_from_msg',

@@ -2,7 +2,7 @@
 tool and the ``extractor`` node.
 
 :func:`run_extraction` reads every bag (a bad bag is reported and skipped), cuts the motions
-with :mod:`tams_pour.core.extraction` and writes the Trajectory bag, the CSVs and the summary as
+with :mod:`tams_pour.motion.extraction` and writes the Trajectory bag, the CSVs and the summary as
 one set (:func:`write_outputs`). Units: metres, degrees, kilograms.
 """
 from __future__ import annotations
@@ -16,16 +16,16 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from ..core.extraction import (
+from ..files import OutputSet
+from ..motion.extraction import (
     ExtractedMotion,
     ExtractionParams,
     ExtractionStats,
     extract_recording,
     statistics,
 )
-from ..core.files import OutputSet
-from ..core.motion import csv_name, unique_names
-from ..core.recording import configuration_from_path
+from ..motion.motion import csv_name, unique_names
+from ..motion.recording import configuration_from_path
 
 __all__ = ['ExtractorConfig', 'ExtractionRun', 'run_extraction', 'find_bags', 'write_outputs',
            'check_outputs']
@@ -120,7 +120,7 @@ def run_extraction(config: ExtractorConfig, report: Callable[[str], None] = prin
 
 
 def write_outputs(config: ExtractorConfig, run: ExtractionRun) -> None:
-    """Trajectory bag, CSVs and summary as one set (:class:`~tams_pour.core.files.OutputSet`:
+    """Trajectory bag, CSVs and summary as one set (:class:`~tams_pour.files.OutputSet`:
     all or none, the CSV folder replaced whole); nothing at all when nothing was extracted."""
     if not run.motions:
         return

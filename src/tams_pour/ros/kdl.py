@@ -6,7 +6,7 @@ import numpy as np
 import PyKDL as kdl
 from urdf_parser_py import urdf as urdf_parser
 
-from ..core.geometry import Array
+from ..geometry.transforms import Array
 
 __all__ = ['tree_from_urdf', 'chain_from_urdf', 'fk_kdl']
 

@@ -1,9 +1,9 @@
-"""Plays a session of the simulated lab live (:mod:`tams_pour.core.live_lab`): the rigid
+"""Plays a session of the simulated lab live (:mod:`tams_pour.sim.live_lab`): the rigid
 body as a mocap driver publishes it, the scale as bytes on a pseudo-terminal.
 
 Each body pose goes out as ``geometry_msgs/PoseStamped`` in the world frame at its time
 (stamped with it, as a driver stamps the capture), each scale reading as a line of the
-chosen preset on the terminal behind ``pty_link`` (:class:`~tams_pour.core.pty_scale.PtyScale`).
+chosen preset on the terminal behind ``pty_link`` (:class:`~tams_pour.sim.pty_scale.PtyScale`).
 """
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from collections.abc import Callable
 import rospy
 from geometry_msgs.msg import PoseStamped
 
-from ..core.live_lab import LiveSession
-from ..core.pty_scale import PtyScale
-from ..core.scale_protocol import format_line
+from ..lab.scale_protocol import format_line
+from ..sim.live_lab import LiveSession
+from ..sim.pty_scale import PtyScale
 from .conversions import pose_from_transform
 
 __all__ = ['LivePlayer']

@@ -13,8 +13,8 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..core.colormaps import amount_range, motion_colors
-from ..core.motion import Motion
+from ..motion.colours import amount_range, motion_colors
+from ..motion.motion import Motion
 
 __all__ = ['motion_colors', 'line_strip', 'motion_markers', 'delete_all']
 
@@ -64,7 +64,7 @@ def arrow_markers(motions: Sequence[Motion], every: int = 3, ns: str = 'arrows',
                   length: float = 0.03) -> list[Marker]:
     """Every ``every``-th pose an arrow along the bottle axis and a flat box that shows the
     roll about it (thesis fig. 6.2 right). Ids: 2 k per pose, stable for a selection."""
-    from ..core.geometry import matrix_from_quaternion, quaternion_from_matrix
+    from ..geometry.transforms import matrix_from_quaternion, quaternion_from_matrix
     markers = []
     k = 0
     # a marker ARROW points along its x axis: turn x onto the bottle axis (local z)

@@ -9,8 +9,8 @@ from geometry_msgs.msg import Pose, PoseStamped
 
 from tams_pour.msg import PoseStampedArray, Trajectory
 
-from ..core.motion import Motion, MotionMeta
-from ..core.recording import CONFIGURATIONS, Failure, configuration_from_flags
+from ..motion.motion import Motion, MotionMeta
+from ..motion.recording import CONFIGURATIONS, Failure, configuration_from_flags
 from .bag_io import BagError, read_messages
 
 __all__ = ['trajectory_from_motion', 'motion_from_trajectory', 'poses_from_motion',

@@ -5,7 +5,7 @@ from __future__ import annotations
 import rospy
 from visualization_msgs.msg import MarkerArray
 
-from ..core.extraction import ExtractedMotion
+from ..motion.extraction import ExtractedMotion
 from .markers import motion_markers
 
 __all__ = ['MotionShow']

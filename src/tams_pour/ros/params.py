@@ -6,7 +6,7 @@ from typing import Any
 
 import rospy
 
-from ..core.cell import CONFIG_DIR, Cell, load_cell
+from ..cell.config import CONFIG_DIR, Cell, load_cell
 
 __all__ = ['param', 'load_cell_from_params', 'config_path']
 

@@ -5,12 +5,12 @@ served by the adaptive pour (:mod:`tams_pour.ros.amount_service`, type normal): 
 that fits the amount and the weighed fill best, adapted, the next best where planning fails,
 the loop on the glass scale; its ``initialAmount`` is checked, the wrist sensor's fill used.
 
-Plans with :class:`tams_pour.core.planning.Pourer`, shows each step as markers, sends the
+Plans with :class:`tams_pour.planning.pourer.Pourer`, shows each step as markers, sends the
 trajectory through the arm's FollowJointTrajectory interface (checked against the limits first),
 records the executed joint states, checks the limits on them and pours the executed bottle-mouth
 path through the liquid model.
 
-A request that is bad or would spill, drop or collide (see :mod:`tams_pour.core.safety`:
+A request that is bad or would spill, drop or collide (see :mod:`tams_pour.planning.safety`:
 unknown id, a motion marked invalid, a motion with NaN, an unreachable or tilted glass, a glass
 pose in an unknown frame, bad or too low limits, impossible amounts, no bottle in the gripper,
 letting go of the bottle in mid-air) answers ``success: false`` and nothing moves. Every
@@ -44,14 +44,15 @@ from tams_pour.srv import (
     PourResponse,
 )
 
-from ..core import colormaps
-from ..core.cell import Cell
-from ..core.evaluation import report_pour
-from ..core.geometry import Array, transform_from
-from ..core.gripper_simulation import FingerGeometry
-from ..core.motion import Motion
-from ..core.planning import PlanningError, Pourer, PourParameters, PourPlan
-from ..core.safety import (
+from ..cell.config import Cell
+from ..cell.gripper import FingerGeometry
+from ..control.evaluation import report_pour
+from ..geometry.transforms import Array, transform_from
+from ..motion import colours as colormaps
+from ..motion.motion import Motion
+from ..planning.parameters import PourParameters
+from ..planning.pourer import PlanningError, Pourer, PourPlan
+from ..planning.safety import (
     RequestRefused,
     SafetyConfig,
     bottle_held,
@@ -62,7 +63,7 @@ from ..core.safety import (
     release_surfaces,
     upright_glass,
 )
-from ..core.timing import PlanningTimeError
+from ..planning.timing import PlanningTimeError
 from .arm_client import ArmClient, ExecutionError, TrajectoryRefused
 from .conversions import (
     msg_from_joint_trajectory,

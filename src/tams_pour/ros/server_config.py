@@ -12,14 +12,14 @@ from dataclasses import dataclass, fields, replace
 
 import rospy
 
-from ..core.amount_sequence import SequenceConfig
-from ..core.cell import Liquid
-from ..core.colormaps import COLOR_MAPS
-from ..core.errors import ConfigError
-from ..core.planning import PourParameters
-from ..core.pour_control import ControlParameters, load_control_parameters
-from ..core.safety import SafetyConfig
-from ..core.watchdog import WatchParameters
+from ..cell.config import Liquid
+from ..control.controller import ControlParameters, load_control_parameters
+from ..control.sequence import SequenceConfig
+from ..control.watchdog import WatchParameters
+from ..errors import ConfigError
+from ..motion.colours import COLOR_MAPS
+from ..planning.parameters import PourParameters
+from ..planning.safety import SafetyConfig
 from .params import config_path, param
 
 __all__ = ['ServerConfig', 'read_server_config', 'read_planner', 'read_safety',

@@ -1,0 +1,1 @@
+"""The UR5: forward and inverse kinematics, collision checking, joint trajectories."""

@@ -1,0 +1,1 @@
+"""The cell as configured: the records of config/cell.yaml."""

@@ -1,0 +1,1 @@
+"""Pouring an amount: adaptation, preparation, the controller, the loop, the sequence, tuning."""

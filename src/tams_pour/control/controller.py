@@ -1,0 +1,351 @@
+"""Closing the loop on the weight: when to end a pour so the glass gets the amount asked for.
+
+The thesis' prototype replays a motion open loop (6.7); its concept asks for the amount
+(4.1 item 2, 4.2 item 4) and its outlook for the scale under the glass (8.3.1). This module is
+the controller's arithmetic, on the caller's clock; it never commands the arm itself.
+
+Model and observer
+------------------
+The controller runs a *shadow* of the liquid (:class:`~tams_pour.liquid.stream.Stream`
+with the controller's own, tuned parameters) along the mouth poses the arm is commanded to. The
+shadow says how much lands in the glass in each step, Δl; its bottle holds the measured fill
+less what the filter says has landed and is in flight. The true plant differs (its
+discharge, glugging, lag), which a factor ``k`` on the flow absorbs. A Kalman filter estimates
+
+    x = [m, y, k, b]:   m+ = m + k Δl,   y+ = y + α (m+ - y),   k+ = k,   b+ = b,
+
+m the liquid landed in the glass (kg above the tare), y the scale's first-order-lagged reading
+(α = 1 - exp(-dt / τ), τ the scale's lag), b the error of the tare, from the scale readings
+z = y + b + noise. The filter is linearised about its estimate (the k Δl term); k starts at 1
+with the spread ``flow_spread``, and is kept within [``k_min``, ``k_max``]. Without b, the
+tare's error (a tenth of a gram: the scale's rounding) would read as a flow 20 % off while
+the first gram lands, and swing the prediction by grams. A reading's noise is the scale's plus
+its rise rate times ``reading_jitter``: how well its time is known.
+
+Prediction and decision
+-----------------------
+At each cycle the controller predicts the final amount if the pour were ended now:
+
+    final = m + k (in flight + what lands while the arm goes on for the latency and then
+                   brings the bottle upright along the given return),
+
+the last integrated with the shadow along the return's mouth poses. ``offset`` is a tuned bias
+(``tune_pouring``). The prediction grows by about Δ a cycle (what the last cycle added); once
+``final + Δ`` reaches the target, the cut is timed ``(target - final) / Δ`` of the last
+cycle's duration later (``reach``): cuts are not bound to the cycle's grid, so the decision
+does not overshoot by up to a cycle's flow.
+
+Units: kg, seconds, poses (4, 4) in the world frame.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from ..cell.config import Bottle, Liquid
+from ..errors import ConfigError
+from ..files import write_text_atomic
+from ..geometry.transforms import Array
+from ..liquid.model import JET_SPEEDS, GlassGeometry, LiquidParameters, PourState
+from ..liquid.stream import Stream
+
+__all__ = ['ControlParameters', 'GlassObserver', 'Prediction', 'PourController',
+           'load_control_parameters', 'save_control_parameters']
+
+
+@dataclass(frozen=True)
+class ControlParameters:
+    """What the controller believes and how it decides (fitted by ``tune_pouring``)."""
+
+    liquid: LiquidParameters = field(default_factory=LiquidParameters)
+    scale_lag: float = 0.25                 # s
+    scale_noise: float = 6e-5               # kg, reading noise with the rounding
+    # s, how well a reading's time is known (through ROS: its arrival, a few ms after the
+    # scale took it); while the reading rises, that is weight: (rise rate * this) adds to the
+    # noise, or the first readings of a pour swing the flow factor by 10 %
+    reading_jitter: float = 0.005
+    tare_spread: float = 5e-5               # kg, error of the tare (its mean reading)
+    flow_spread: float = 0.3                # prior spread of the flow factor k
+    flow_drift: float = 0.05                # 1/sqrt(s), random walk of k while liquid lands
+    k_min: float = 0.3
+    k_max: float = 3.0
+    latency: float = 0.3                    # s from a decision to the arm's new motion
+    cycle: float = 0.02                     # s between decisions
+    prediction_step: float = 0.01           # s, of the shadow along the return
+    offset: float = 0.0                     # kg added to the prediction (tuned)
+    # kg: the empty bottle as tune_pouring found it from where the flow starts (None: the
+    # bottle table's); the fill is the wrist sensor at rest less it
+    bottle_empty_mass: float | None = None
+
+    def empty_mass(self, bottle: Bottle) -> float:
+        """The empty mass (kg) the fill is weighed against."""
+        return bottle.empty_mass if self.bottle_empty_mass is None else self.bottle_empty_mass
+
+    def __post_init__(self) -> None:
+        if not (self.scale_lag >= 0 and self.scale_noise > 0 and self.flow_spread > 0
+                and self.tare_spread > 0 and self.reading_jitter >= 0
+                and 0 < self.k_min < 1 < self.k_max and self.latency >= 0
+                and self.cycle > 0 and self.prediction_step > 0
+                and math.isfinite(self.offset)
+                and (self.bottle_empty_mass is None or self.bottle_empty_mass > 0)):
+            raise ValueError(f'control parameters out of range: {self}')
+
+
+_FROM_TABLE = ('density', 'viscosity_factor')       # the liquid table's, not the controller's
+
+
+def load_control_parameters(path: str, liquid: Liquid | None = None) -> ControlParameters:
+    """The controller's parameters from a YAML file (``tune_pouring`` writes it): the keys of
+    :class:`ControlParameters`, ``liquid`` a mapping of :class:`LiquidParameters`' model
+    coefficients; what is missing keeps its default. The density and viscosity factor are
+    ``liquid``'s (the liquid table's; None: water). Raises ConfigError naming the file and the
+    key."""
+    try:
+        with open(path) as f:
+            raw = yaml.safe_load(f) or {}
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError(f'{path}: cannot read the control parameters: {err}') from err
+    try:
+        values = dict(raw)
+        coefficients = dict(values.pop('liquid', None) or {})
+        for key in _FROM_TABLE:
+            if key in coefficients:
+                raise ConfigError(f'{path}: liquid.{key}: the liquid\'s {key} comes from the '
+                                  'liquid table (config/liquids.yaml), not from here')
+        model = LiquidParameters(**coefficients)
+        return ControlParameters(liquid=model.of(liquid) if liquid else model, **values)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f'{path}: {err}') from err
+
+
+def save_control_parameters(path: str, parameters: ControlParameters, comment: str) -> None:
+    """Write ``parameters`` as YAML (atomically; without the liquid table's values), ``comment``
+    lines on top."""
+    values = dataclasses.asdict(parameters)
+    for key in _FROM_TABLE:
+        values['liquid'].pop(key)
+    values = _plain(values)
+    text = ''.join(f'# {line}\n' for line in comment.splitlines())
+    write_text_atomic(path, text + yaml.safe_dump(values, sort_keys=False))
+
+
+def _plain(value):
+    """``value`` with numpy scalars as Python numbers (YAML's safe dumper knows only those)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value.item() if isinstance(value, np.generic) else value
+
+
+class GlassObserver:
+    """Kalman filter of [landed mass, lagged reading, flow factor, tare error] (module
+    docstring)."""
+
+    def __init__(self, parameters: ControlParameters) -> None:
+        self.p = parameters
+        self.x = np.array([0.0, 0.0, 1.0, 0.0])
+        self.P = np.diag([1e-8, 1e-8, parameters.flow_spread ** 2, parameters.tare_spread ** 2])
+
+    @property
+    def landed(self) -> float:
+        return float(self.x[0])
+
+    @property
+    def k(self) -> float:
+        return float(self.x[2])
+
+    def predict(self, landed_model: float, dt: float) -> None:
+        """Over ``dt`` s in which the shadow landed ``landed_model`` kg."""
+        if dt <= 0:
+            return
+        p = self.p
+        alpha = 1.0 if p.scale_lag <= 0 else 1.0 - math.exp(-dt / p.scale_lag)
+        m, y, k, b = self.x
+        m_new = m + k * landed_model
+        self.x = np.array([m_new, y + alpha * (m_new - y), k, b])
+        F = np.array([[1.0, 0.0, landed_model, 0.0],
+                      [alpha, 1.0 - alpha, alpha * landed_model, 0.0],
+                      [0.0, 0.0, 1.0, 0.0],
+                      [0.0, 0.0, 0.0, 1.0]])
+        # k drifts only while liquid lands: before the flow the scale says nothing of k, and a
+        # drift over the approach (seconds) would widen the tuned prior threefold by the
+        # onset, where a tenth of a gram then swings k by 10 %
+        drift = p.flow_drift ** 2 * dt if landed_model > 0 else 0.0
+        Q = np.diag([(0.05 * landed_model) ** 2 + 1e-12, 1e-12, drift, 0.0])
+        self.P = F @ self.P @ F.T + Q
+
+    def correct(self, reading: float) -> None:
+        """A scale reading (kg above the tare)."""
+        H = np.array([0.0, 1.0, 0.0, 1.0])
+        p = self.p
+        rise = (self.x[0] - self.x[1]) / p.scale_lag if p.scale_lag > 0 else 0.0   # kg/s
+        S = float(H @ self.P @ H) + p.scale_noise ** 2 + (rise * p.reading_jitter) ** 2
+        gain = self.P @ H / S
+        self.x = self.x + gain * (reading - self.x[1] - self.x[3])
+        self.P = self.P - np.outer(gain, H @ self.P)
+        self.x[2] = float(np.clip(self.x[2], self.p.k_min, self.p.k_max))
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """One cycle's view, kg: landed (estimated), in flight and still to come, the final."""
+
+    time: float
+    landed: float
+    in_flight: float
+    to_come: float
+    final: float
+    k: float
+    rate: float                      # kg/s landing, the shadow's times k
+    reach: float | None              # s from now, when a cut reaches the target (0:
+                                     # already; None: not before the next cycle)
+    spill: float = 0.0               # what the return would spill, by the model with the
+                                     # stream leaving the lip as fast or 30 % off
+
+    @property
+    def stop(self) -> bool:
+        return self.reach is not None
+
+
+class PourController:
+    """Decides when a pour ends (module docstring).
+
+    Parameters
+    ----------
+    bottle : Bottle
+        The database's bottle; its empty mass is the controller's, not the plant's.
+    glass : GlassGeometry
+        The glass in the world frame (as localised).
+    parameters : ControlParameters
+    fill : float, kg
+        The measured liquid in the bottle at the start.
+    target : float, kg
+        The amount asked for.
+    spout : bool
+    """
+
+    def __init__(self, bottle: Bottle, glass: GlassGeometry, parameters: ControlParameters,
+                 fill: float, target: float, spout: bool = False) -> None:
+        self.p = parameters
+        self.target = float(target)
+        self.fill = float(fill)
+        self.shadow = Stream(bottle, glass, parameters.liquid, 0.0, spout)
+        self.shadow.set_fill(min(self.fill, self.shadow.capacity))
+        self.observer = GlassObserver(parameters)
+        self.tare: float | None = None
+        self._time: float | None = None
+        self._pose = np.eye(4)
+        self.history: list[Prediction] = []
+
+    # -- measurements -------------------------------------------------------------------------
+
+    def set_tare(self, reading: float) -> None:
+        """The scale's reading (kg) with the glass before the pour."""
+        self.tare = float(reading)
+
+    def advance(self, t: float, world2mouth: Array, reading: float | None,
+                reading_time: float | None = None) -> None:
+        """Up to time ``t`` s with the mouth at ``world2mouth`` (4, 4) since the last call (the
+        caller passes the pose of the interval, e.g. at its middle); a scale reading (kg, as
+        published) if one arrived, taken at ``reading_time`` s (default ``t``): it corrects the
+        estimate at its own time (a reading compared with a later state would make a rising
+        flow look weaker than it is)."""
+        self._pose = world2mouth
+        if self._time is None:
+            self._time, self.shadow.time = t, t
+        if reading is not None and reading_time is not None and self._time < reading_time < t:
+            self._step(reading_time)
+            self._correct(reading)
+            reading = None
+        self._step(t)
+        if reading is not None:
+            self._correct(reading)
+
+    def _step(self, t: float) -> None:
+        assert self._time is not None
+        dt = t - self._time
+        if dt <= 0:
+            return
+        # the shadow's bottle holds what the scale says has left it (landed, and in flight by
+        # the flow factor), not the shadow's own outflow nor k times it: near the onset a
+        # small error in the flow grows k, k times the outflow empties the shadow, its flow
+        # stops, and k grows on (a runaway to k_max seen on slow pours)
+        k = self.observer.k
+        left = max(self.observer.landed, 0.0) + k * self.shadow.in_flight
+        self.shadow.state.bottle = max(self.fill - left, 0.0)
+        before_landed = self.shadow.landed
+        self.shadow.advance(t, self._pose)
+        self.observer.predict(self.shadow.landed - before_landed, dt)
+        self._time = t
+
+    def _correct(self, reading: float) -> None:
+        if self.tare is None:
+            raise ValueError('a scale reading before the tare: call set_tare first')
+        self.observer.correct(reading - self.tare)
+
+    def onset(self) -> float:
+        """The tilt (rad) at which what the bottle holds now starts to flow, by the model."""
+        model = self.shadow.model
+        return model.onset_tilt(self.shadow.state.bottle / model.liquid.density)
+
+    # -- prediction ---------------------------------------------------------------------------
+
+    def predict(self, ahead: Callable[[Array], Array], ahead_duration: float,
+                returning: Array, return_dt: float, keep: bool = True) -> Prediction:
+        """The final amount if the pour ended now.
+
+        Parameters
+        ----------
+        ahead : callable, s (m,) -> (m, 4, 4)
+            The mouth poses the current motion reaches ``s`` s from now (0 <= s <= latency).
+        ahead_duration : float, s
+            How long the current motion goes on before the return starts (the latency).
+        returning : array, shape (n, 4, 4)
+            Mouth poses of the return, ``return_dt`` s apart, from where it starts.
+        keep : bool
+            Add it to :attr:`history` (the next prediction's step is taken from the last
+            kept; a caller weighing several returns keeps the one it takes).
+        """
+        p, k = self.p, self.observer.k
+        trial = PourState(self.shadow.model, self.shadow.glass, self.shadow.state.bottle,
+                          self.shadow.state.in_glass, JET_SPEEDS)
+        before = trial.in_glass
+        h = p.prediction_step
+        times = np.arange(0.0, ahead_duration, h)
+        poses = np.concatenate([ahead(times), returning]) if len(times) else returning
+        durations = np.concatenate([np.minimum(h, ahead_duration - times),
+                                    np.full(len(returning), return_dt)])
+        substeps = np.concatenate([np.full(len(times), h), np.full(len(returning), return_dt)])
+        # on the return, the steps end once it is upright enough for what is left
+        trial.steps(poses, durations, substeps, upright_from=len(times))
+        to_come = k * (trial.in_glass - before)
+        # the stream 30 % slower and faster too (the scale tells the flow, not the jet's
+        # speed), by where it lands only: three whole trials would not fit a cycle
+        spill = k * max(trial.spilled, *trial.jet_spilled)
+        in_flight = k * self.shadow.in_flight
+        rate = k * self.shadow.rate
+        final = self.observer.landed + in_flight + to_come + p.offset
+        # a cut one cycle later would add about what the last cycle added, over the time the
+        # last cycle took (through ROS cycles run late: a step timed as a nominal cycle would
+        # start the cut early by the difference)
+        now = float(self._time or 0.0)
+        last = self.history[-1] if self.history else None
+        step = final - last.final if last else 0.0
+        interval = now - last.time if last else 0.0
+        if final >= self.target:
+            reach: float | None = 0.0
+        elif step > 0 and interval > 0 and final + step >= self.target:
+            reach = (self.target - final) / step * interval
+        else:
+            reach = None
+        prediction = Prediction(now, self.observer.landed, in_flight,
+                                to_come, final, k, rate, reach, spill)
+        if keep:
+            self.history.append(prediction)
+        return prediction
+
+

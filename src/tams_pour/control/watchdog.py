@@ -1,0 +1,274 @@
+"""Watchdogs of a pour: every input has a deadline of its own, and the two weights must agree.
+
+A status that is evaluated only when data arrives cannot report that the data stopped, so each
+check here runs on the sequence's own clock, every control cycle
+(:class:`~tams_pour.control.sequence.AmountSequence`), whether or not anything arrived:
+
+- **Deadlines** (:class:`InputWatch`). An input's deadline is ``periods`` of its own period,
+  measured from its readings before the pour (the scale at 10 Hz: 0.4 s; the wrist at 100 Hz
+  and the joint states at 125 Hz: the floors of :class:`WatchParameters`, 0.25 s and 0.15 s:
+  through ROS on a loaded host the wrist's readings came 0.16-0.18 s apart at times, and the
+  scale still guards the pour while the wrist is late), and the arm driver's action status
+  (5 Hz) has ``driver_timeout``. A missed deadline is a fault.
+- **Frozen readings** (:class:`FrozenScale`). A scale that repeats one value while the model
+  says at least ``frozen_change`` must have landed (with the smallest flow factor the
+  controller admits) is not weighing: it counts as missing.
+- **Outflow against inflow** (:class:`FlowCrossCheck`). What the wrist sensor says left the
+  bottle, less the model's liquid in flight and through the scale's lag, is compared with
+  what the glass scale says arrived. A difference beyond ``disagreement`` plus
+  ``disagreement_share`` of the larger, or a scale showing ``low_share`` less than it should
+  once ``low_from`` should show (a scale reading a fraction of the flow shows so
+  early, while the share of the larger is still small), on two readings running (or on one:
+  half as much again beyond the allowance, or that low by ``disagreement``), is a fault
+  (flow leaving the bottle and none arriving: a frozen or miscalibrated scale, a stream
+  missing the glass, a wrist sensor that stopped). Its noise: the FT150's 0.08 N over
+  ``wrist_window`` (10 readings) averages to about 2.6 g, the lag and fall time modelled to
+  about 10 % of a 40 g/s flow's 0.4 s; 22 healthy pours on the in-process cell stayed within
+  5.9 g, and 19 % low once 8 g should show; through ROS the wrist's view reached 6.2 g at
+  the onset before the scale showed anything (docs/results.md).
+- **Tracking** (:class:`TrackingCheck`). The arm's joint states against the motion the
+  sequence believes it commanded at their stamps: a goal that arrived late or not at all, or
+  a driver that does something else, shows as a difference beyond ``tracking`` rad.
+
+Each check returns None or a :class:`Fault` naming the input, what was seen and the numbers.
+The wrist check assumes the wrench is gravity-compensated for the gripper (the FT150 driver's
+zeroing at rest takes it out for one orientation only; see the real-cell notes). Masses kg,
+forces N, times s.
+"""
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry.transforms import Array
+from ..liquid.model import GRAVITY
+
+__all__ = ['WatchParameters', 'Fault', 'InputWatch', 'FrozenScale', 'FlowCrossCheck',
+           'TrackingCheck', 'period_of', 'INPUTS']
+
+#: the inputs a fault can name (the result's ``fault`` field)
+INPUTS = ('scale', 'wrist', 'joint_states', 'driver', 'goals', 'server', 'cancel')
+
+
+@dataclass(frozen=True)
+class WatchParameters:
+    """Deadlines and tolerances of the watchdogs (module docstring)."""
+
+    periods: float = 4.0                 # a deadline is this many periods of the input
+    scale_floor: float = 0.3             # s, the least deadline of each input
+    wrist_floor: float = 0.25            # the wrist is the second sensor: a loaded host
+    #                                      delays its 100 Hz by 0.16-0.18 s at times
+    joints_floor: float = 0.15
+    driver_timeout: float = 1.0          # s without an action status (5 Hz)
+    frozen_change: float = 0.002         # kg the model must expect for a still scale to be
+    #                                      frozen (times k_min)
+    disagreement: float = 0.006          # kg
+    disagreement_share: float = 0.15
+    low_share: float = 0.35              # a scale showing this share less than the wrist
+    low_from: float = 0.012              # kg says, once this much should show, reads low
+    wrist_window: float = 0.1            # s of wrist readings averaged
+    tracking: float = 0.05               # rad between joint states and the commanded motion
+
+    def __post_init__(self) -> None:
+        if not (self.periods >= 2 and self.scale_floor > 0 and self.wrist_floor > 0
+                and self.joints_floor > 0 and self.driver_timeout > 0
+                and self.frozen_change > 0 and self.disagreement > 0
+                and 0 <= self.disagreement_share < 1 and 0 < self.low_share < 1
+                and self.low_from > 0 and self.wrist_window > 0
+                and self.tracking > 0):
+            raise ValueError(f'watch parameters out of range: {self}')
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A failed input (one of :data:`INPUTS`), what was seen (a sentence), and when (s)."""
+
+    input: str
+    text: str
+    time: float
+
+
+def period_of(stamps, what: str) -> float:
+    """The period (s) of readings stamped ``stamps`` (k,) s: their median interval; raises
+    ValueError naming ``what`` when fewer than three readings came."""
+    stamps = np.asarray(stamps, dtype=float)
+    if len(stamps) < 3:
+        raise ValueError(f'{what}: {len(stamps)} readings are too few to tell the rate')
+    return float(np.median(np.diff(stamps)))
+
+
+class InputWatch:
+    """The deadline of one input: a fault when its newest reading is older than ``deadline``
+    s (``what`` names it in the text: a topic, say)."""
+
+    def __init__(self, name: str, what: str, deadline: float) -> None:
+        self.name, self.what, self.deadline = name, what, deadline
+
+    @classmethod
+    def of_rate(cls, name: str, what: str, period: float, periods: float,
+                floor: float) -> InputWatch:
+        return cls(name, what, max(periods * period, floor))
+
+    def check(self, now: float, newest: float) -> Fault | None:
+        """``newest`` the stamp (s) of the newest reading (-inf: none)."""
+        age = now - newest
+        if age <= self.deadline:
+            return None
+        seen = 'no reading at all' if math.isinf(age) else f'no reading for {age:.2f} s'
+        return Fault(self.name, f'{self.what}: {seen} (deadline {self.deadline:.2f} s)', now)
+
+
+class FrozenScale:
+    """A scale whose readings repeat one value while liquid lands (module docstring): judged
+    between readings (a 10 Hz scale holds its value between them, and silence is the
+    deadline's)."""
+
+    def __init__(self, what: str, change: float, k_min: float) -> None:
+        self.what, self.change, self.k_min = what, change, k_min
+        self._value: float | None = None
+        self._since = self._last = -math.inf
+
+    def reading(self, stamp: float, value: float) -> None:
+        if self._value is None or value != self._value:
+            self._value, self._since = value, stamp
+        self._last = stamp
+
+    def check(self, now: float, model_landed) -> Fault | None:
+        """``model_landed(t)``: the model's landed mass (kg, flow factor 1) at ``t`` s, as
+        the scale would show it."""
+        if self._value is None or self._last <= self._since:
+            return None
+        expected = self.k_min * (model_landed(self._last) - model_landed(self._since))
+        if expected < self.change:
+            return None
+        return Fault('scale', f'{self.what}: frozen at {self._value * 1000:.1f} g for '
+                     f'{self._last - self._since:.2f} s while at least {expected * 1000:.1f} g '
+                     f'should have landed', now)
+
+
+class FlowCrossCheck:
+    """What left the bottle (wrist) against what arrived in the glass (scale).
+
+    Parameters
+    ----------
+    rest_force : float, N
+        The norm of the wrist's mean force with the bottle at rest before the pour.
+    tare : float, kg
+        The scale's reading before the pour.
+    scale_lag : float, s
+        The scale's time constant (the controller's).
+    parameters : WatchParameters
+    """
+
+    def __init__(self, rest_force: float, tare: float, scale_lag: float,
+                 parameters: WatchParameters) -> None:
+        self.rest_force, self.tare, self.lag = rest_force, tare, scale_lag
+        self.p = parameters
+        self._forces: collections.deque[tuple[float, float]] = collections.deque()
+        self._expected = 0.0            # kg, the outflow through the scale's lag
+        self._time: float | None = None
+        self._outflow = 0.0
+        self._strikes = 0
+        self.difference = 0.0           # kg, the last comparison (expected - scale)
+        # how close the pour came to the rules: the largest |difference| (kg) and the least
+        # share the scale showed of what should show once ``low_from`` should
+        self.widest = 0.0
+        self.lowest_share = math.inf
+
+    @property
+    def outflow(self) -> float:
+        """kg left the bottle, by the wrist (its window's mean)."""
+        return self._outflow
+
+    def wrist(self, stamp: float, force: Array) -> None:
+        self._forces.append((stamp, float(np.linalg.norm(force))))
+        while self._forces and self._forces[0][0] < stamp - self.p.wrist_window:
+            self._forces.popleft()
+        mean = float(np.mean([f for _, f in self._forces]))
+        self._outflow = (self.rest_force - mean) / GRAVITY
+
+    def advance(self, t: float, in_flight: float) -> None:
+        """To ``t`` s with the model's ``in_flight`` kg (left the bottle, not yet landed)."""
+        arrived = max(self._outflow - in_flight, 0.0)
+        if self._time is not None and t > self._time:
+            dt = t - self._time
+            alpha = 1.0 if self.lag <= 0 else 1.0 - math.exp(-dt / self.lag)
+            self._expected += alpha * (arrived - self._expected)
+        self._time = t
+
+    def scale(self, stamp: float, reading: float, model: float) -> Fault | None:
+        """Compare at a scale reading (kg as published); ``model`` kg is what the liquid model
+        says the scale shows (flow factor 1): of two sensors that disagree, the one further
+        from it is named (by ratio: a sensor's error is mostly a gain, and the plant's flow
+        factor scales both)."""
+        seen = reading - self.tare
+        self.difference = self._expected - seen
+        self.widest = max(self.widest, abs(self.difference))
+        if self._expected >= self.p.low_from:
+            self.lowest_share = min(self.lowest_share, seen / self._expected)
+        allowed = self.p.disagreement + self.p.disagreement_share * max(self._expected, seen)
+        # low: only once the wrist's view is well above its noise (through ROS it read
+        # 6.2 g at the onset of a healthy pour before the scale showed anything)
+        low = (self._expected >= self.p.low_from
+               and seen < (1.0 - self.p.low_share) * self._expected)
+        if abs(self.difference) <= allowed and not low:
+            self._strikes = 0
+            return None
+        self._strikes += 1
+        if (self._strikes < 2 and abs(self.difference) <= 1.5 * allowed
+                and not (low and self.difference > self.p.disagreement)):
+            return None                   # one reading beyond: again at the next
+        odd = 'scale' if _further(seen, self._expected, model) else 'wrist'
+        bound = (f'at most {allowed * 1000:.1f} g apart' if abs(self.difference) > allowed
+                 else f'it may show at most {self.p.low_share:.0%} less')
+        return Fault(odd, f'the wrist sensor and the glass scale disagree: '
+                     f'{self._outflow * 1000:.1f} g left the bottle (about '
+                     f'{self._expected * 1000:.1f} g should show on the scale), the scale '
+                     f'shows {seen * 1000:.1f} g ({bound}; the model says '
+                     f'{model * 1000:.1f} g: the {odd} is taken to be wrong)', stamp)
+
+
+    def margins(self) -> str:
+        """How close the readings came to the rules (a sentence, for the log: what a lab
+        tunes ``disagreement`` and ``low_share`` by)."""
+        share = ('never' if math.isinf(self.lowest_share) else
+                 f'at least {self.lowest_share:.0%} of it')
+        return (f'the wrist and the scale were at most {self.widest * 1000:.1f} g apart '
+                f'(the rule {self.p.disagreement * 1000:.0f} g plus '
+                f'{self.p.disagreement_share:.0%}); once {self.p.low_from * 1000:.0f} g '
+                f'should show, the scale showed {share} (the rule: '
+                f'{1 - self.p.low_share:.0%})')
+
+
+def _further(seen: float, expected: float, model: float) -> bool:
+    """Whether the scale's ``seen`` kg is further from the ``model``'s kg than the wrist's
+    ``expected`` kg: by their ratios once all three are above 1 g, else by kg."""
+    if min(seen, expected, model) > 0.001:
+        return abs(math.log(seen / model)) > abs(math.log(expected / model))
+    return abs(seen - model) > abs(expected - model)
+
+
+class TrackingCheck:
+    """The arm's joint states against the commanded motion (module docstring)."""
+
+    def __init__(self, tolerance: float, joint_names) -> None:
+        self.tolerance = tolerance
+        self.joint_names = list(joint_names)
+        self._strikes = 0
+
+    def check(self, stamp: float, q: Array, commanded: Array) -> Fault | None:
+        gap = np.abs(np.asarray(q) - np.asarray(commanded))
+        if gap.max() <= self.tolerance:
+            self._strikes = 0
+            return None
+        self._strikes += 1
+        if self._strikes < 3:
+            return None
+        j = int(np.argmax(gap))
+        return Fault('goals', f'the arm is not where it was commanded: {self.joint_names[j]} '
+                     f'{math.degrees(gap[j]):.1f} deg off at {stamp:.2f} s (at most '
+                     f'{math.degrees(self.tolerance):.1f} deg): its goals reach it late or '
+                     f'not at all', stamp)

@@ -1,0 +1,1 @@
+"""The liquid: the model of a pouring bottle and its compiled kernels."""

@@ -1,0 +1,1 @@
+"""Recorded human motions: recording contract, motions, extraction, analysis, smoothing, colours."""

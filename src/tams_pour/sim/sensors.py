@@ -1,0 +1,74 @@
+"""The cell's weight sensors as a real lab's drivers deliver them (thesis table 4.1, 8.3.1).
+
+- :class:`KitchenScale`: the USB scale under the glass. Its load cell follows the load with a
+  first-order lag (time constant ``lag``, seconds) as kitchen scales filter their reading; it
+  reports at ``rate`` Hz in steps of ``resolution`` kg with Gaussian noise.
+- :class:`ForceTorqueSensor`: the Robotiq FT150 on the wrist. It measures the static weight of
+  the payload below it (bottle and liquid) in its own frame, plus a bias and noise, in steps of
+  ``resolution`` N and N m. The gripper's own weight is calibrated out at rest, as the FT150's
+  driver does after zeroing with the empty gripper; what remains is the payload. Forces of
+  acceleration are left out (the fill is measured at rest).
+
+Both are deterministic for a given ``seed``. Masses in kg, forces in N, torques in N m, times
+in seconds.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..cell.sensors import ForceTorqueParameters, ScaleParameters, lag_step, quantise
+from ..geometry.transforms import Array
+from ..liquid.model import GRAVITY
+
+__all__ = ['KitchenScale', 'ForceTorqueSensor', 'payload_wrench']
+
+class KitchenScale:
+    """Reading of a load under a first-order lag, sampled at ``rate``.
+
+    Parameters
+    ----------
+    parameters : ScaleParameters
+    load : float, kg
+        The load at the start (the reading starts settled on it).
+    seed : int
+    """
+
+    def __init__(self, parameters: ScaleParameters, load: float, seed: int = 0) -> None:
+        self.parameters = parameters
+        self.filtered = float(load)
+        self._rng = np.random.default_rng(seed)
+
+    def advance(self, load: float, dt: float) -> None:
+        """The load cell follows ``load`` (kg, constant over ``dt`` s)."""
+        self.filtered = lag_step(self.filtered, float(load), dt, self.parameters.lag)
+
+    def reading(self) -> float:
+        """What the scale reports now (kg)."""
+        p = self.parameters
+        return float(quantise(self.filtered + self._rng.normal(0.0, p.noise), p.resolution))
+
+
+def payload_wrench(world2sensor: Array, mass: float, sensor2centre: Array) -> tuple[Array, Array]:
+    """Static force (3,) N and torque (3,) N m of a payload of ``mass`` kg with its centre of
+    mass at ``sensor2centre`` (3,) m, both in the sensor frame posed at ``world2sensor``
+    (4, 4); gravity is -z of the world."""
+    weight = np.array([0.0, 0.0, -mass * GRAVITY])
+    force = world2sensor[:3, :3].T @ weight
+    return force, np.cross(np.asarray(sensor2centre, dtype=float), force)
+
+
+class ForceTorqueSensor:
+    """The wrist sensor's reading of its payload (see the module docstring)."""
+
+    def __init__(self, parameters: ForceTorqueParameters, seed: int = 0) -> None:
+        self.parameters = parameters
+        self._rng = np.random.default_rng(seed)
+
+    def reading(self, world2sensor: Array, mass: float,
+                sensor2centre: Array) -> tuple[Array, Array]:
+        """(force (3,) N, torque (3,) N m) as published."""
+        p = self.parameters
+        force, torque = payload_wrench(world2sensor, mass, sensor2centre)
+        force = force + np.asarray(p.bias) + self._rng.normal(0.0, p.noise, 3)
+        torque = torque + self._rng.normal(0.0, p.noise * 0.05, 3)
+        return quantise(force, p.resolution), quantise(torque, p.torque_resolution)

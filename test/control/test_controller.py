@@ -1,0 +1,171 @@
+"""The controller's observer and prediction, against a plant it does not know exactly."""
+import math
+
+import numpy as np
+import pytest
+
+from tams_pour.cell.sensors import ScaleParameters
+from tams_pour.control.controller import ControlParameters, GlassObserver, PourController
+from tams_pour.geometry.transforms import matrix_from_rpy, transform_from
+from tams_pour.liquid.model import GlassGeometry
+from tams_pour.sim.sensors import KitchenScale
+
+
+def test_the_observer_finds_the_true_flow_and_undoes_the_scale_lag():
+    params = ControlParameters(scale_lag=0.25)
+    observer = GlassObserver(params)
+    scale = KitchenScale(ScaleParameters(lag=0.25), load=0.0, seed=1)
+    true_factor, dt, landed = 1.3, 0.02, 0.0
+    for k in range(150):                                  # 3 s, a flow that swells and ebbs
+        model_rate = 0.025 * math.sin(math.pi * k / 150)  # kg/s the model expects
+        landed += true_factor * model_rate * dt
+        for _ in range(2):
+            scale.advance(landed, dt / 2)
+        observer.predict(model_rate * dt, dt)
+        if k % 5 == 4:                                     # 10 Hz readings
+            observer.correct(scale.reading())
+    assert observer.k == pytest.approx(true_factor, abs=0.05)
+    assert observer.landed == pytest.approx(landed, abs=5e-4)
+    # the bare reading is far behind while the flow goes on
+    assert abs(scale.filtered - landed) > 3 * abs(observer.landed - landed)
+
+
+def test_prediction_counts_what_runs_out_while_the_bottle_comes_upright(cell):
+    glass = GlassGeometry.of(transform_from(np.eye(3), [0.0, 0.0, 0.8]), cell.glass)
+    controller = PourController(cell.bottle, glass, ControlParameters(), fill=0.5,
+                                target=0.05)
+    controller.set_tare(0.21)
+
+    def pose(tilt_deg):
+        return transform_from(matrix_from_rpy([0, math.radians(tilt_deg), 0]), [0, 0, 0.95])
+    upright_at_once = np.array([pose(0)] * 10)
+    slowly = np.array([pose(t) for t in np.linspace(110, 0, 60)])
+    for k in range(1, 50):                                # pour for a second at 110 deg
+        controller.advance(0.02 * k, pose(110), None)
+    quick = controller.predict(lambda s: np.array([pose(110)] * len(s)), 0.0, upright_at_once, 0.02)
+    slow = controller.predict(lambda s: np.array([pose(110)] * len(s)), 0.0, slowly, 0.02)
+    assert quick.in_flight > 0.0 and quick.to_come == 0.0
+    assert slow.to_come > 0.005                            # more than 5 g on the way back
+    assert slow.final == pytest.approx(quick.final + slow.to_come, abs=1e-9)
+
+
+def test_a_reading_before_the_tare_is_refused(cell):
+    glass = GlassGeometry.of(np.eye(4), cell.glass)
+    controller = PourController(cell.bottle, glass, ControlParameters(), 0.3, 0.05)
+    with pytest.raises(ValueError, match='before the tare'):
+        controller.advance(0.0, np.eye(4), 0.21)
+
+
+def test_the_cut_is_timed_by_the_last_cycles_real_duration(cell):
+    """Two predictions 50 ms apart (a late cycle, as through ROS) that rose by 10 g, 4 g short
+    of the target: the target is reached 40 % of that cycle on, 20 ms, not 40 % of the
+    nominal 20 ms cycle."""
+    glass = GlassGeometry.of(transform_from(np.eye(3), [0.0, 0.0, 0.8]), cell.glass)
+    controller = PourController(cell.bottle, glass, ControlParameters(cycle=0.02), fill=0.5,
+                                target=0.05)
+    controller.set_tare(0.21)
+    tilted = transform_from(matrix_from_rpy([0, math.radians(110), 0]), [0, 0, 0.95])
+    upright = np.array([transform_from(np.eye(3), [0, 0, 0.95])] * 5)
+    ahead = lambda s: np.array([tilted] * len(s))           # noqa: E731
+    controller.advance(0.0, tilted, None)
+    first = controller.predict(ahead, 0.0, upright, 0.02)
+    controller.advance(0.05, tilted, None)
+    second = controller.predict(ahead, 0.0, upright, 0.02)
+    step = second.final - first.final
+    assert step > 0 and second.final < controller.target
+    controller.target = second.final + 0.4 * step            # 40 % of the last step short
+    controller.history.pop()
+    again = controller.predict(ahead, 0.0, upright, 0.02)
+    assert again.reach == pytest.approx(0.4 * 0.05, rel=1e-6)
+
+
+def test_the_tuned_flow_prior_holds_through_the_approach_until_liquid_lands():
+    """Seconds of approach with nothing landing tell the filter nothing of k: its spread at
+    the onset is still the tuned one, and the first grams, read to the scale's 0.1 g, do not
+    swing k (a drift over the approach widened it 2.4-fold, and k then swung by 10 %)."""
+    params = ControlParameters(scale_lag=0.2, flow_spread=0.05)
+    scale = KitchenScale(ScaleParameters(lag=0.2, noise=0.0), load=0.0, seed=2)
+    observer = GlassObserver(params)
+    dt, landed, worst = 0.02, 0.0, 0.0
+    for k in range(300):                         # 5 s still, then the flow swells over 1 s
+        rate = 0.0 if k < 250 else 0.01 * (k - 250) / 50          # kg/s, the model's = true
+        landed += rate * dt
+        scale.advance(landed, dt)
+        observer.predict(rate * dt, dt)
+        if k % 5 == 4:
+            observer.correct(scale.reading())
+        if k == 249:
+            assert math.sqrt(observer.P[2, 2]) == pytest.approx(0.05, rel=0.01)
+        if landed > 5e-4:                       # from half a gram on
+            worst = max(worst, abs(observer.k - 1.0))
+    assert landed > 2e-3
+    assert worst < 0.04
+
+
+def test_a_refused_cut_is_withdrawn_and_the_motion_it_was_to_replace_goes_on(cell, pourer):
+    """The arm refuses a cut that reaches it after its start (it never runs): the loop takes
+    it back, commands the motion before it again, and decides anew."""
+    from tams_pour.control.evaluation import mouth_path
+    from tams_pour.control.loop import PourLoop
+    from tams_pour.planning.timing import move_to
+    q0 = np.asarray(cell.named_states['pour_default'], dtype=float)
+    tilted = q0 + [0, 0, 0, 0, 0, 1.2]
+    rest = (q0, np.zeros(6), np.zeros(6))
+    trajectory = move_to([tilted, q0], cell.limits, rest)
+    retreat = move_to([q0 + [0.1, 0, 0, 0, 0, 0]], cell.limits, rest)
+    kin = pourer.kin
+    glass = GlassGeometry(transform_from(np.eye(3), [0.5, 0.2, 0.0]), 0.035, 0.1)
+    controller = PourController(cell.bottle, glass, ControlParameters(), 0.4, 0.05)
+    controller.set_tare(0.2)
+
+    def world2mouth(q):
+        return mouth_path(kin, np.atleast_2d(q), np.eye(4), np.eye(4), cell.tool_frame)
+    loop = PourLoop(trajectory, (0.0, trajectory.t[-1]), retreat, controller, world2mouth,
+                    cell.limits, lambda q: True)
+    before = loop.commanded(1.5)
+    cut = loop.cancel(0.5)
+    assert cut is not None
+    loop.commit(cut)
+    assert np.abs(loop.commanded(1.5)[0] - before[0]).max() > 1e-3     # the cut commands now
+    assert loop.withdraw() is cut and loop.cut is None
+    for now, then in zip(loop.commanded(1.5), before):
+        assert np.allclose(now, then)
+    assert loop.cancel(0.6) is not None                    # and it can be cut again
+    with pytest.raises(ValueError, match='no goal'):
+        loop.withdraw()
+
+
+def test_a_lease_follows_the_plan_for_its_horizon_then_comes_upright(pourer, cell):
+    """The goal the arm holds while healthy: the plan up to ``start + horizon``, then the way
+    upright a cut from there takes; renewed, the plan goes on; a cut after a lease's end is
+    not offered (its way upright comes first)."""
+    from tams_pour.control.evaluation import mouth_path
+    from tams_pour.control.loop import PourLoop
+    from tams_pour.planning.timing import move_to
+    q0 = np.asarray(cell.named_states['pour_default'], dtype=float)
+    rest = (q0, np.zeros(6), np.zeros(6))
+    trajectory = move_to([q0 + [0, 0, 0, 0, 0, 2.2], q0], cell.limits, rest)  # to 126 deg
+    retreat = move_to([q0 + [0.1, 0, 0, 0, 0, 0]], cell.limits, rest)
+    glass = GlassGeometry(transform_from(np.eye(3), [0.5, 0.2, 0.0]), 0.035, 0.1)
+    controller = PourController(cell.bottle, glass, ControlParameters(), 0.4, 0.05)
+    controller.set_tare(0.2)
+
+    def world2mouth(q):
+        return mouth_path(pourer.kin, np.atleast_2d(q), np.eye(4), np.eye(4), cell.tool_frame)
+    loop = PourLoop(trajectory, (0.0, trajectory.t[-1]), retreat, controller, world2mouth,
+                    cell.limits, lambda q: True)
+    plan = loop.commanded(0.9)
+    lease = loop.lease(0.2, 0.5)
+    assert lease.end == pytest.approx(0.7)
+    loop.commit_lease(lease)
+    # on the plan before the lease's end, off it after
+    assert np.allclose(loop.commanded(0.65)[0], loop._plan.sample([0.65])[0][0], atol=1e-9)
+    assert np.abs(loop.commanded(0.9)[0] - plan[0]).max() > 1e-3
+    assert np.allclose(loop.commanded(lease.trajectory.t[-1])[1], 0, atol=1e-6)  # at rest
+    assert loop.held_until == pytest.approx(0.7)
+    assert loop.stop(0.75) is None                        # its way upright has begun
+    assert loop.stop(0.5) is not None
+    renewed = loop.lease(0.6, 0.5)
+    loop.commit_lease(renewed)
+    assert np.allclose(loop.commanded(0.9)[0], plan[0], atol=1e-9)    # the plan goes on
+    assert loop.withdraw() is None and loop.held_until == pytest.approx(0.7)
