@@ -266,8 +266,9 @@ FAULTS = (('scale frozen', 'scale', _set('scale', 'frozen'), True),
           ('scale x0.5', 'scale', _set('scale', 'scaled'), True),
           ('joint states stalled', 'joint_states', _set('joints', 'silent'), False),
           ('goals delayed 0.5 s', 'goals', _set('delay', 0.5), True))
-NOT_MET = {'scale x0.5': 'a scale whose gain halves lags the wrist by 35 % only once about '
-                         '15 g should show',
+NOT_MET = {'scale x0.5': 'a scale whose gain halves shows 35 % less than the wrist\'s view '
+                         'once 12 g should show, but through ROS that view lags the truth '
+                         '(+12.8 g over in one run, -2.1 g in another)',
            'goals delayed 0.5 s': 'the arm pours on to the end of the lease it holds and of '
                                   'the one in flight (+12 g)'}
 AMOUNTS = (80.0, 150.0) if FULL else (80.0,)

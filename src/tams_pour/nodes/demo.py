@@ -238,6 +238,8 @@ def pour_amount(grams: float = 60.0, fill: float = 450.0) -> bool:
 
     from tams_pour.msg import PourAmountAction, PourAmountGoal
     from tams_pour.srv import SetLiquid
+
+    from ..cell.sensors import settled
     set_liquid = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)
     set_liquid.wait_for_service(30)
     if not set_liquid(fill, True, 0).success:
@@ -245,7 +247,11 @@ def pour_amount(grams: float = 60.0, fill: float = 450.0) -> bool:
         return False
     readings: list[float] = []
     rospy.Subscriber('/glass_scale/weight', Float64, lambda m: readings.append(m.data))
-    rospy.sleep(1.0)
+    # the tare once the scale is at rest: the glass was just emptied, and a tare taken while
+    # the reading still moves shows grams the server (which waits for rest) does not
+    deadline = time.monotonic() + 15.0
+    while not settled(readings[-5:]) and time.monotonic() < deadline:
+        rospy.sleep(0.1)
     tare = readings[-1] if readings else float('nan')
     client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
     if not client.wait_for_server(rospy.Duration(30)):
