@@ -27,9 +27,27 @@ from __future__ import annotations
 import argparse
 import threading
 
+import actionlib
 import numpy as np
+import rospy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from tams_pour.msg import PourAmountAction, PourAmountGoal
+from tams_pour.srv import SetLiquid
 
 from .. import cli
+from ..arm.kinematics import UR5Kinematics
+from ..cell.config import cell_tree
+from ..cell.gripper import grasp_transform
+from ..cell.sensors import settled
+from ..control.controller import load_control_parameters, save_control_parameters
+from ..control.evaluation import batch_requests, mouth_path
+from ..control.tuning import PourRecord, fit_pours, tuned_parameters
+from ..errors import ConfigError
+from ..liquid.model import GlassGeometry
+from ..ros.params import config_path, load_cell_from_params
+from ..ros.server_config import set_server_params
 
 #: the fitting pours: (amount g, type, fill g)
 FIT_POURS = ((80.0, 'normal', 600.0), (50.0, 'high', 350.0), (70.0, 'slow', 500.0),
@@ -63,9 +81,6 @@ class _Recorder:
     """The arm's joint states and the glass scale's readings, stamped (thread-safe)."""
 
     def __init__(self, joints: list[str], scale_topic: str) -> None:
-        import rospy
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Float64
         self.joints = joints
         self.states: list[tuple[float, np.ndarray]] = []
         self.readings: list[tuple[float, float]] = []
@@ -108,141 +123,158 @@ def ask_to_prepare(number: int, fill: float, spout: bool, ask=input) -> None:
         raise SystemExit(f'tune_pouring: stopped before pour {number}') from None
 
 
-def run(args: argparse.Namespace) -> None:
-    import actionlib
-    import rospy
+class TuningSession:
+    """The cell as the tool pours on it: the ``/pourAmount`` client, the recorder of joint
+    states and scale readings, and what turns a recorded pour into a :class:`PourRecord`."""
 
-    from tams_pour.msg import PourAmountAction, PourAmountGoal
-    from tams_pour.srv import SetLiquid
-
-    from ..arm.kinematics import UR5Kinematics
-    from ..cell.config import cell_tree
-    from ..cell.gripper import grasp_transform
-    from ..cell.sensors import settled
-    from ..control.controller import load_control_parameters, save_control_parameters
-    from ..control.evaluation import batch_requests, mouth_path
-    from ..control.tuning import PourRecord, fit_pours, tuned_parameters
-    from ..errors import ConfigError
-    from ..liquid.model import GlassGeometry
-    from ..ros.params import config_path, load_cell_from_params
-    from ..ros.server_config import set_server_params
-
-    cli.wait_for_master('tune_pouring', args.timeout)
-    rospy.init_node('tune_pouring', anonymous=True, disable_signals=True)
-    cell = load_cell_from_params()
-    # what the server pours with: its file (its parameter, or the package's as the server
-    # defaults to it); the fit goes to --output, by default the same file
-    current = rospy.get_param(f'{args.server}/pouring_config', config_path('pouring.yaml'))
-    output = args.output or current
-    try:                                     # refused before any pour, not after 85 s
-        cli.output_file(output)
-    except argparse.ArgumentTypeError as err:
-        raise SystemExit(f'tune_pouring: --output {err}') from None
-    try:
-        believed = load_control_parameters(current, cell.liquid)
-    except ConfigError as err:
-        raise SystemExit(f'tune_pouring: {err}') from err
-    scale_topic = rospy.get_param(f'{args.server}/scale_topic', '/glass_scale/weight')
-    client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
-    if not client.wait_for_server(rospy.Duration(args.timeout)):
-        raise SystemExit('tune_pouring: no /pourAmount action server (is pour.launch running?)')
-    set_liquid = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)
-    if not args.prompt:
+    def __init__(self, args: argparse.Namespace) -> None:
+        cli.wait_for_master('tune_pouring', args.timeout)
+        rospy.init_node('tune_pouring', anonymous=True, disable_signals=True)
+        self.args = args
+        self.cell = cell = load_cell_from_params()
+        # what the server pours with: its file (its parameter, or the package's as the server
+        # defaults to it); the fit goes to --output, by default the same file
+        self.current = rospy.get_param(f'{args.server}/pouring_config',
+                                       config_path('pouring.yaml'))
+        self.output = args.output or self.current
+        try:                                 # refused before any pour, not after 85 s
+            cli.output_file(self.output)
+        except argparse.ArgumentTypeError as err:
+            raise SystemExit(f'tune_pouring: --output {err}') from None
         try:
-            set_liquid.wait_for_service(args.timeout)
-        except rospy.ROSException as err:
-            raise SystemExit('tune_pouring: no /sim_cell/set_liquid: it refills the bottle '
-                             'and empties the glass between pours on the simulated cell (on '
-                             'a real cell: --prompt)') from err
-    tree = cell_tree(cell)
-    kin = UR5Kinematics.from_cell(cell, tree)
-    world2base = tree.fixed_transform(cell.world_frame, cell.base_frame)
-    world2glass = tree.fixed_transform(cell.world_frame, cell.frame('glass'))
-    glass = GlassGeometry.of(world2glass, cell.glass)
-    tool2mouth = grasp_transform(cell.bottle)
-    recorder = _Recorder(list(cell.joint_names), scale_topic)
+            self.believed = load_control_parameters(self.current, cell.liquid)
+        except ConfigError as err:
+            raise SystemExit(f'tune_pouring: {err}') from err
+        self.scale_topic = rospy.get_param(f'{args.server}/scale_topic', '/glass_scale/weight')
+        self.client = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
+        if not self.client.wait_for_server(rospy.Duration(args.timeout)):
+            raise SystemExit('tune_pouring: no /pourAmount action server (is pour.launch '
+                             'running?)')
+        self.set_liquid = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)
+        if not args.prompt:
+            try:
+                self.set_liquid.wait_for_service(args.timeout)
+            except rospy.ROSException as err:
+                raise SystemExit('tune_pouring: no /sim_cell/set_liquid: it refills the bottle '
+                                 'and empties the glass between pours on the simulated cell '
+                                 '(on a real cell: --prompt)') from err
+        tree = cell_tree(cell)
+        self.kin = UR5Kinematics.from_cell(cell, tree)
+        self.world2base = tree.fixed_transform(cell.world_frame, cell.base_frame)
+        self.glass = GlassGeometry.of(tree.fixed_transform(cell.world_frame, cell.frame('glass')),
+                                      cell.glass)
+        self.tool2mouth = grasp_transform(cell.bottle)
+        self.recorder = _Recorder(list(cell.joint_names), self.scale_topic)
+        self.poured = 0
 
-    poured = 0
+    def prepare(self, fill: float, spout: bool) -> None:
+        """The bottle filled with ``fill`` g and the glass emptied: by the simulated cell, or
+        by the person at a real one (``--prompt``)."""
+        self.poured += 1
+        if self.args.prompt:
+            ask_to_prepare(self.poured, fill, spout)
+            return
+        answer = self.set_liquid(fill, True, 1 if spout else 0)
+        if not answer.success:
+            raise SystemExit(f'tune_pouring: /sim_cell/set_liquid: {answer.message}')
 
-    def pour(amount: float, kind: str, fill: float) -> tuple[object, PourRecord | None]:
-        nonlocal poured
-        poured += 1
-        if args.prompt:
-            ask_to_prepare(poured, fill, kind == 'spout')
-        else:
-            answer = set_liquid(fill, True, 1 if kind == 'spout' else 0)
-            if not answer.success:
-                raise SystemExit(f'tune_pouring: /sim_cell/set_liquid: {answer.message}')
-        recorder.clear()
-        deadline = rospy.get_time() + 10.0
-        while True:                   # the emptied glass's reading settles first
+    def settled_tare(self, timeout: float = 10.0) -> float:
+        """The emptied glass's reading (kg) once the scale is at rest."""
+        self.recorder.clear()
+        deadline = rospy.get_time() + timeout
+        while True:
             rospy.sleep(0.5)
-            _, before = recorder.taken()
+            _, before = self.recorder.taken()
             last = [v for _, v in before[-5:]]
             if len(last) == 5 and settled(last):
-                break
+                return float(np.mean(last))
             if rospy.get_time() > deadline:
-                raise SystemExit(f'tune_pouring: the glass scale on {scale_topic} does not '
-                                 f'settle ({len(before)} readings in 10 s)')
-        tare = float(np.mean(last))
+                raise SystemExit(f'tune_pouring: the glass scale on {self.scale_topic} does '
+                                 f'not settle ({len(before)} readings in {timeout:.0f} s)')
+
+    def pour(self, amount: float, kind: str, fill: float) -> tuple[object, PourRecord | None]:
+        """One ``/pourAmount`` of ``amount`` g ``kind`` from ``fill`` g: (its result, the
+        recorded pour, None where a fault ended it or too little was recorded)."""
+        self.prepare(fill, kind == 'spout')
+        tare = self.settled_tare()
         start = rospy.get_time()
-        result = cli.pour_goal('tune_pouring', client,
+        result = cli.pour_goal('tune_pouring', self.client,
                                PourAmountGoal(amount=amount, type=kind, motion_id=-1))
         if result is None:
             raise SystemExit('tune_pouring: no result in 300 s')
-        states, readings = recorder.taken()
+        # a pour that missed is what the fit learns from; one a fault ended is not
+        if result.fault or not result.final:
+            return result, None
+        return result, self.record(start, tare, result.fill / 1000, kind == 'spout')
+
+    def record(self, start: float, tare: float, fill: float, spout: bool) -> PourRecord | None:
+        """What the recorder took since ``start`` (ROS s) as a pour from ``fill`` kg."""
+        states, readings = self.recorder.taken()
         states = [(t, q) for t, q in states if t >= start]
         readings = [(t, v) for t, v in readings if t >= start]
-        # a pour that missed is what the fit learns from; one a fault ended is not
-        if result.fault or not result.final or len(states) < 2 or len(readings) < 3:
-            return result, None
+        if len(states) < 2 or len(readings) < 3:
+            return None
         times = np.array([t for t, _ in states])
         keep = np.concatenate([[True], np.diff(times) > 0])
         q = np.array([q for _, q in states])[keep]
-        record = PourRecord(times[keep], mouth_path(kin, q, world2base, tool2mouth,
-                                                    cell.tool_frame),
-                            np.array([t for t, _ in readings]),
-                            np.array([v - tare for _, v in readings]), result.fill / 1000,
-                            kind == 'spout')
-        return result, record
+        mouths = mouth_path(self.kin, q, self.world2base, self.tool2mouth, self.cell.tool_frame)
+        return PourRecord(times[keep], mouths, np.array([t for t, _ in readings]),
+                          np.array([v - tare for _, v in readings]), fill, spout)
 
-    records = []
-    print(f'tune_pouring: {args.pours} pours to fit from, with {current}', flush=True)
-    for k, (amount, kind, fill) in enumerate(FIT_POURS[:args.pours]):
-        result, record = pour(amount, kind, fill)
-        reason = result.reason if result else 'no result'
-        if record is None:
-            raise SystemExit(f'tune_pouring: pour {k + 1} ({amount:.0f} g {kind} from '
-                             f'{fill:.0f} g) failed: {reason}')
-        records.append(record)
-        print(f'  pour {k + 1}/{args.pours}: {amount:.0f} g {kind} from {fill:.0f} g -> '
-              f'{result.poured:.1f} g ({len(record.times)} joint states, '
-              f'{len(record.readings)} scale readings)', flush=True)
+
+def run(args: argparse.Namespace) -> None:
+    """Pour, fit, write, reload, validate (module docstring)."""
+    session = TuningSession(args)
+    records = fitting_pours(session, args.pours)
     if args.records:
         save_records(args.records, records)
-    result = fit_pours(records, cell.bottle, glass, believed,
+    believed, cell = session.believed, session.cell
+    result = fit_pours(records, cell.bottle, session.glass, believed,
                        progress=lambda text: print(f'  {text}', flush=True))
     tuned = tuned_parameters(believed, result, believed.empty_mass(cell.bottle))
     comment = _comment(believed, tuned, result, args.pours)
     print(comment, flush=True)
-    save_control_parameters(output, tuned, comment)
-    set_server_params(args.server, {'pouring_config': output})
-    print(f'tune_pouring: wrote {output}; {args.server} reloaded it', flush=True)
+    save_control_parameters(session.output, tuned, comment)
+    set_server_params(args.server, {'pouring_config': session.output})
+    print(f'tune_pouring: wrote {session.output}; {args.server} reloaded it', flush=True)
     if args.validate:
-        print('| request | type | initial | poured | error |\n| --- | --- | --- | --- | --- |')
-        errors = []
-        for amount, kind, fill in batch_requests(args.validate, args.seed):
-            answer, _ = pour(amount, kind, fill)
-            if answer and answer.success:
-                errors.append(answer.poured - amount)
-                print(f'| {amount:.1f} g | {kind} | {fill:.0f} g | {answer.poured:.1f} g | '
-                      f'{errors[-1]:+.1f} g |', flush=True)
-            else:
-                print(f'| {amount:.1f} g | {kind} | {fill:.0f} g | failed: '
-                      f'{answer.reason if answer else "no result"} | |', flush=True)
-        if errors:
-            print(f'validation: {len(errors)} pours, median |error| '
-                  f'{np.median(np.abs(errors)):.1f} g, max {np.max(np.abs(errors)):.1f} g')
+        validate(session, args.validate, args.seed)
+
+
+def fitting_pours(session: TuningSession, count: int) -> list[PourRecord]:
+    """The first ``count`` of :data:`FIT_POURS`, recorded; any that fails ends the tool."""
+    records = []
+    print(f'tune_pouring: {count} pours to fit from, with {session.current}', flush=True)
+    for k, (amount, kind, fill) in enumerate(FIT_POURS[:count]):
+        result, record = session.pour(amount, kind, fill)
+        if record is None:
+            raise SystemExit(f'tune_pouring: pour {k + 1} ({amount:.0f} g {kind} from '
+                             f'{fill:.0f} g) failed: {result.reason}')
+        records.append(record)
+        print(f'  pour {k + 1}/{count}: {amount:.0f} g {kind} from {fill:.0f} g -> '
+              f'{result.poured:.1f} g ({len(record.times)} joint states, '
+              f'{len(record.readings)} scale readings)', flush=True)
+    return records
+
+
+def validate(session: TuningSession, count: int, seed: int) -> None:
+    """``count`` requests (:func:`~tams_pour.control.evaluation.batch_requests`) poured with
+    the fitted values, tabulated; every pour that was measured counts, within its tolerance
+    or not."""
+    print('| request | type | initial | poured | error |\n| --- | --- | --- | --- | --- |')
+    errors = []
+    for amount, kind, fill in batch_requests(count, seed):
+        answer, _ = session.pour(amount, kind, fill)
+        if answer.poured_by and not answer.fault:
+            errors.append(answer.poured - amount)
+            print(f'| {amount:.1f} g | {kind} | {fill:.0f} g | {answer.poured:.1f} g | '
+                  f'{errors[-1]:+.1f} g |', flush=True)
+        else:
+            print(f'| {amount:.1f} g | {kind} | {fill:.0f} g | failed: {answer.reason} | |',
+                  flush=True)
+    if errors:
+        print(f'validation: {len(errors)} pours, median |error| '
+              f'{np.median(np.abs(errors)):.1f} g, max {np.max(np.abs(errors)):.1f} g')
 
 
 def save_records(path: str, records: list) -> None:
