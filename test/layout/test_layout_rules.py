@@ -1,7 +1,7 @@
 """The layout's rules, read from the source's imports (every import, also inside functions and
 under TYPE_CHECKING): the subpackages by concept depend one way, no module imports itself round
 a circle, nothing outside ``sim`` uses the simulation but the nodes and the adapter that run
-it, no node imports another, and the bridge uses nothing of tams_pour.
+it (node shells only), no node imports another, and the bridge uses nothing of tams_pour.
 
 ``TAMS_POUR_SRC`` points the rules at another tree's ``src`` (how they were shown to fail on
 the flat ``core`` of a8fa806)."""
@@ -18,12 +18,11 @@ PACKAGE = os.path.join(SRC, 'tams_pour')
 #: the ROS-free subpackages; each may import only those before it (and the leaves)
 ORDER = ('geometry', 'cell', 'motion', 'arm', 'planning', 'liquid', 'control', 'lab', 'sim')
 LEAVES = ('errors', 'files')
-#: outside sim, what may use it: the nodes that run the simulation, and its ROS player
+#: outside sim, what may use it: the node shells that run the simulation
 RUN_THE_SIMULATION = {
     'tams_pour.nodes.sim_arm', 'tams_pour.nodes.sim_gripper', 'tams_pour.nodes.sim_liquid',
     'tams_pour.nodes.sim_camera', 'tams_pour.nodes.simulate_lab', 'tams_pour.nodes.demo',
-    'tams_pour.nodes.pour_amount_batch',      # --draw-plant: the simulated cell's plant
-    'tams_pour.ros.live_lab'}
+    'tams_pour.nodes.pour_amount_batch'}      # --draw-plant: the simulated cell's plant
 
 
 def modules() -> dict[str, str]:

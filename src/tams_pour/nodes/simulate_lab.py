@@ -24,6 +24,7 @@ import json
 import os
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
@@ -81,11 +82,67 @@ def simulate(out: str, seed: int, n_bags: int = 13, configs=None, persons=None,
     return ordered
 
 
+class LivePlayer:
+    """Plays a session of the simulated lab live (:mod:`tams_pour.sim.live_lab`): each body
+    pose as ``geometry_msgs/PoseStamped`` in the world frame at its time (stamped with it, as
+    a mocap driver stamps the capture), each scale reading as a line of the chosen preset on
+    the pseudo-terminal behind ``pty_link`` (:class:`~tams_pour.sim.pty_scale.PtyScale`).
+    rospy is imported here, not with the module: the batch mode needs no ROS."""
+
+    def __init__(self, body_topic: str, world_frame: str, pty_link: str,
+                 preset: str = 'and') -> None:
+        import rospy
+        from geometry_msgs.msg import PoseStamped
+
+        from ..lab.scale_protocol import format_line
+        from ..sim.pty_scale import PtyScale
+        self.pub = rospy.Publisher(body_topic, PoseStamped, queue_size=100)
+        self.world_frame = world_frame
+        self.scale = PtyScale(pty_link)
+        self.preset = preset
+        format_line(preset, 0.0)                    # an unknown preset fails here, not later
+
+    def play(self, session, progress: Callable[[str], None] | None = None,
+             start_delay: float = 0.5) -> float:
+        """Play ``session`` (a :class:`~tams_pour.sim.live_lab.LiveSession`) in real time;
+        returns the ROS time (s) of its time 0."""
+        import rospy
+        from geometry_msgs.msg import PoseStamped
+
+        from ..lab.scale_protocol import format_line
+        from ..ros.conversions import pose_from_transform
+        t0 = rospy.get_time() + start_delay
+        poses, readings = 0, 0
+        n_poses, n_readings = len(session.pose_time), len(session.weight_time)
+        said = time.monotonic()
+        message = PoseStamped()
+        message.header.frame_id = self.world_frame
+        while (poses < n_poses or readings < n_readings) and not rospy.is_shutdown():
+            now = rospy.get_time() - t0
+            while poses < n_poses and session.pose_time[poses] <= now:
+                message.pose = pose_from_transform(session.world2body[poses])
+                message.header.stamp = rospy.Time.from_sec(t0 + session.pose_time[poses])
+                self.pub.publish(message)
+                poses += 1
+            while readings < n_readings and session.weight_time[readings] <= now:
+                self.scale.send(format_line(self.preset, float(session.weight[readings]),
+                                            bool(session.stable[readings])))
+                readings += 1
+            self.scale.read_commands()              # a polling driver's commands: unused
+            if progress and time.monotonic() - said > 5.0:
+                said = time.monotonic()
+                progress(f'{now:.0f} of {session.duration:.0f} s played')
+            time.sleep(0.002)
+        return t0
+
+    def close(self) -> None:
+        self.scale.close()
+
+
 def play_live(args: argparse.Namespace) -> None:
     """``--live``: one session played in real time (module docstring)."""
     import rospy
 
-    from ..ros.live_lab import LivePlayer
     from ..sim.lab import plan_recordings
     from ..sim.live_lab import glass_session, pivot_session, recording_session
     lab = load_lab(args.lab)

@@ -4,8 +4,8 @@ The batch simulator (:mod:`.lab`) writes finished bags. To test the recording to
 hardware, the same lab is played in real time (``simulate_lab --live``): the motion-capture
 *rigid body* (not the mouth: the markers' case, ``body_to_mouth`` of config/lab.yaml away
 from it) and the scale's readings. This module makes the timed samples; the player
-(:mod:`tams_pour.ros.live_lab`) publishes them. Three sessions, in the order a lab does
-them:
+(``simulate_lab --live``, its ``LivePlayer``) publishes them. Three sessions, in the order a
+lab does them:
 
 - ``pivot`` (for ``calibrate mouth``): the mouth held in a dimple while the bottle is turned
   about it (a cone of 15-35 deg, twice round), then stood upright on the scale;
