@@ -22,6 +22,7 @@ import os
 import numpy as np
 
 from tams_pour.cell.config import Cell, load_cell
+from tams_pour.control.adaptation import POUR_TYPES
 from tams_pour.control.controller import load_control_parameters
 from tams_pour.control.preparation import AmountRequest
 from tams_pour.motion.motion import Motion
@@ -31,7 +32,7 @@ from tams_pour.sim.plant import PlantParameters, drawn_parameters
 from tams_pour.sim.pour import simulate_amount_pour
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-TYPES = ('normal', 'high', 'slow', 'spout')
+TYPES = POUR_TYPES                  # the requests' types, in turn
 
 
 def parser_with_trajectories(doc: str) -> argparse.ArgumentParser:

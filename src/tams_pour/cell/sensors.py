@@ -12,17 +12,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['ScaleParameters', 'ForceTorqueParameters', 'lag_step', 'quantise', 'settled',
+__all__ = ['ScaleParameters', 'ForceTorqueParameters', 'lag_share', 'lag_step', 'quantise',
+           'settled',
            'SETTLED_SPREAD']
 
 
+def lag_share(dt: float, lag: float) -> float:
+    """The share of the way to a new load a first-order lag of time constant ``lag`` s (0:
+    none) goes in ``dt`` s (> 0): the scale's reading model, 1 - exp(-dt / lag)."""
+    return 1.0 if lag <= 0 else 1.0 - math.exp(-dt / lag)
+
+
 def lag_step(filtered: float, load: float, dt: float, lag: float) -> float:
-    """A first-order lag of time constant ``lag`` s (0: none) following ``load`` (constant
-    over ``dt`` s) from ``filtered``: the scale's reading model."""
+    """The lagged reading ``filtered`` after following ``load`` (constant over ``dt`` s)."""
     if dt <= 0:
         return filtered
-    alpha = 1.0 if lag <= 0 else 1.0 - math.exp(-dt / lag)
-    return filtered + alpha * (load - filtered)
+    return filtered + lag_share(dt, lag) * (load - filtered)
 
 
 #: kg: a scale is at rest when its readings over half a second vary by less than this (a glass

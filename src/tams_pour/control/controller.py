@@ -48,6 +48,7 @@ import numpy as np
 import yaml
 
 from ..cell.config import Bottle, Liquid
+from ..cell.sensors import lag_share
 from ..errors import ConfigError
 from ..files import write_text_atomic
 from ..geometry.transforms import Array
@@ -163,7 +164,7 @@ class GlassObserver:
         if dt <= 0:
             return
         p = self.p
-        alpha = 1.0 if p.scale_lag <= 0 else 1.0 - math.exp(-dt / p.scale_lag)
+        alpha = lag_share(dt, p.scale_lag)
         m, y, k, b = self.x
         m_new = m + k * landed_model
         self.x = np.array([m_new, y + alpha * (m_new - y), k, b])

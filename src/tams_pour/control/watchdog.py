@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..cell.sensors import lag_step
 from ..geometry.transforms import Array
 from ..liquid.model import GRAVITY
 
@@ -194,9 +195,7 @@ class FlowCrossCheck:
         """To ``t`` s with the model's ``in_flight`` kg (left the bottle, not yet landed)."""
         arrived = max(self._outflow - in_flight, 0.0)
         if self._time is not None and t > self._time:
-            dt = t - self._time
-            alpha = 1.0 if self.lag <= 0 else 1.0 - math.exp(-dt / self.lag)
-            self._expected += alpha * (arrived - self._expected)
+            self._expected = lag_step(self._expected, arrived, t - self._time, self.lag)
         self._time = t
 
     def scale(self, stamp: float, reading: float, model: float) -> Fault | None:

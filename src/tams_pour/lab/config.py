@@ -24,6 +24,7 @@ class LabSetup:
     """config/lab.yaml's geometry, parsed once (``raw`` is the YAML)."""
 
     raw: dict
+    path: str                           # the file it was read from
     cell: Cell
     world2table: Array
     table2glass: Array
@@ -50,7 +51,7 @@ def load_lab_setup(path: str | None = None, cell: Cell | None = None) -> LabSetu
     try:
         w2t, t2g = raw['world_to_table'], raw['table_to_glass']
         return LabSetup(
-            raw, cell, transform_from_xyz_rpy(w2t['xyz'], w2t['rpy']),
+            raw, path, cell, transform_from_xyz_rpy(w2t['xyz'], w2t['rpy']),
             transform_from_xyz_rpy(t2g['xyz'], t2g['rpy']),
             frames=(str(raw['frames']['world']), str(raw['frames']['table']),
                     str(raw['frames']['glass'])),

@@ -15,12 +15,11 @@ each recording draws from its own child of the seed.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..cell.config import CONFIG_DIR, Cell
+from ..cell.config import Cell
 from ..errors import ConfigError
 from ..geometry.transforms import (
     Array,
@@ -100,7 +99,6 @@ def load_lab(path: str | None = None, cell: Cell | None = None) -> Lab:
     (:func:`~tams_pour.lab.config.load_lab_setup`) and the people, scale and recordings."""
     setup = load_lab_setup(path, cell)
     raw, cell = setup.raw, setup.cell
-    path = path or os.path.join(CONFIG_DIR, 'lab.yaml')
     try:
         people = tuple(Person(**p) for p in raw['people'])
         s, rec = raw['scale'], raw['recordings']
@@ -121,7 +119,7 @@ def load_lab(path: str | None = None, cell: Cell | None = None) -> Lab:
                    bottles=tuple(int(b) for b in rec['bottles']),
                    failures=tuple((str(k), float(v)) for k, v in raw['failures'].items()))
     except (KeyError, TypeError, ValueError, IndexError) as err:
-        raise ConfigError(f'{path}: missing or bad entry {err}') from err
+        raise ConfigError(f'{setup.path}: missing or bad entry {err}') from err
 
 
 @dataclass(frozen=True)
