@@ -83,7 +83,10 @@ def test_five_second_trajectory_reaches_the_goal_and_tf_matches_fk(ros):
         moving[:3], arrived[:3], len(t), t[0], sent)
     tree = cell_tree(cell)
     kin = UR5Kinematics.from_cell(cell, tree)
-    msg = buffer.lookup_transform('world', 's_model_tool0', rospy.Time(0), rospy.Duration(2))
+    # tf at the stamp of a joint state at the target: the latest tf may still be
+    # robot_state_publisher's of a sample a few micrometres before it
+    msg = buffer.lookup_transform('world', 's_model_tool0', rospy.Time.from_sec(t[arrived[0]]),
+                                  rospy.Duration(2))
     world2tool = transform_from_transform_msg(msg.transform)
     expected = tree.fixed_transform('world', cell.base_frame) @ kin.fk(q_end, 's_model_tool0')
     assert np.linalg.norm(world2tool[:3, 3] - expected[:3, 3]) < 1e-6
