@@ -54,6 +54,7 @@ from .evaluation import executed_limits, mouth_path
 from .loop import Cut, Lease, PourLoop, upright_cut
 from .preparation import WEIGH_TIME, AmountRequest, check_request, fill_from_wrench, prepare_pour
 from .watchdog import (
+    MODEL_TIMING,
     Fault,
     FlowCrossCheck,
     FrozenScale,
@@ -426,7 +427,9 @@ class _Run:
         self.tracking = TrackingCheck(w.tracking, seq.cell.joint_names)
         self.newest = {'scale': -math.inf, 'wrist': -math.inf, 'joint_states': -math.inf}
         self.model_landed: list[tuple[float, float]] = []
-        self._model_seen = 0.0              # kg the model says the scale shows (k = 1)
+        self.model_left: list[tuple[float, float]] = []       # (s, kg left the bottle)
+        # kg the model says the scale shows (k = 1), least and most over its timing
+        self._model_seen = (0.0, 0.0)
         self.fed: list[tuple[float, float]] = []
         self.t0 = math.nan
         self.fault: Fault | None = None
@@ -550,14 +553,18 @@ class _Run:
         for stamp, force in seq.wrist.readings_after(self.newest['wrist']):
             self.newest['wrist'] = stamp
             self.cross.wrist(stamp, force)
-        self.cross.advance(t, loop.controller.shadow.in_flight)
-        self._model_seen = self._model_landed(now - self.seq.control.scale_lag)
+        self.cross.advance(t, self._not_landed(loop.controller.shadow))
+        at = now - self.seq.control.scale_lag
+        self._model_seen = (self._model_landed(at - MODEL_TIMING),
+                            self._model_landed(min(at + MODEL_TIMING, now)))
         rows = seq.scale.readings_after(self.newest['scale'])
         for stamp, value in rows:
             self.newest['scale'] = stamp
             self.frozen.reading(stamp, value)
             if self.fault is None and not self.stopping and compare:
                 fault = self.cross.scale(stamp, value, self._model_seen)
+                if fault is not None and fault.input == 'scale':
+                    fault = Fault('scale', fault.text + self.frozen.repeated(), fault.time)
                 if fault is not None:
                     self._fault(fault)
         joints = self.arm.latest()
@@ -578,7 +585,18 @@ class _Run:
                                       f'{err}', now))
         else:
             loop.advance(t, weight, stamp - self.t0)
-        self.model_landed.append((now, loop.controller.shadow.landed))
+        shadow = loop.controller.shadow
+        self.model_landed.append((now, shadow.landed))
+        self.model_left.append((now, shadow.landed + shadow.in_flight))
+
+    def _not_landed(self, shadow) -> float:
+        """kg the model says had left the bottle by the wrist's view time and not landed by
+        now (:meth:`FlowCrossCheck.advance`)."""
+        view = self.cross.view_time
+        if view is None or not self.model_left:
+            return shadow.in_flight
+        times, left = zip(*self.model_left)
+        return float(np.interp(view, times, left)) - shadow.landed
 
     def _model_landed(self, at: float) -> float:
         rows = self.model_landed

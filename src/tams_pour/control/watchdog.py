@@ -6,22 +6,24 @@ check here runs on the sequence's own clock, every control cycle
 
 - **Deadlines** (:class:`InputWatch`). An input's deadline is ``periods`` of its own period,
   measured from its readings before the pour (the scale at 10 Hz: 0.4 s; the wrist at 100 Hz
-  and the joint states at 125 Hz: the floors of :class:`WatchParameters`, 0.25 s and 0.15 s:
-  through ROS on a loaded host the wrist's readings came 0.16-0.18 s apart at times, and the
-  scale still guards the pour while the wrist is late), and the arm driver's action status
+  and the joint states at 125 Hz: the floor of :class:`WatchParameters`, 0.25 s: through ROS
+  on a loaded host both came 0.15-0.18 s apart at times, and while one is late the scale
+  guards the pour, the driver's status the arm), and the arm driver's action status
   (5 Hz) has ``driver_timeout``. A missed deadline is a fault.
 - **Frozen readings** (:class:`FrozenScale`). A scale that repeats one value while the model
   says at least ``frozen_change`` must have landed (with the smallest flow factor the
   controller admits) is not weighing: it counts as missing.
 - **Outflow against inflow** (:class:`FlowCrossCheck`). What the wrist sensor says left the
-  bottle, less the model's liquid in flight and through the scale's lag, is compared with
+  bottle, less what the model says of it had not landed yet (the wrist's view is its
+  window's centre, older than the cycle) and through the scale's lag, is compared with
   what the glass scale says arrived. A difference beyond ``disagreement`` plus
   ``disagreement_share`` of the larger, or a scale showing ``low_share`` less than it should
   once ``low_from`` should show (a scale reading a fraction of the flow shows so
   early, while the share of the larger is still small), on two readings running (or on one:
   half as much again beyond the allowance, or that low by ``disagreement``), is a fault
   (flow leaving the bottle and none arriving: a frozen or miscalibrated scale, a stream
-  missing the glass, a wrist sensor that stopped). Its noise: the FT150's 0.08 N over
+  missing the glass, a wrist sensor that stopped); the sensor reading less is named, unless
+  the model holds it and not the other. Its noise: the FT150's 0.08 N over
   ``wrist_window`` (10 readings) averages to about 2.6 g, the lag and fall time modelled to
   about 10 % of a 40 g/s flow's 0.4 s; 22 healthy pours on the in-process cell stayed within
   5.9 g, and 19 % low once 8 g should show; through ROS the wrist's view reached 6.2 g at
@@ -48,7 +50,7 @@ from ..geometry.transforms import Array
 from ..liquid.model import GRAVITY
 
 __all__ = ['WatchParameters', 'Fault', 'InputWatch', 'FrozenScale', 'FlowCrossCheck',
-           'TrackingCheck', 'period_of', 'INPUTS']
+           'TrackingCheck', 'period_of', 'INPUTS', 'MODEL_TIMING']
 
 #: the inputs a fault can name (the result's ``fault`` field)
 INPUTS = ('scale', 'wrist', 'joint_states', 'driver', 'goals', 'server', 'cancel')
@@ -60,9 +62,8 @@ class WatchParameters:
 
     periods: float = 4.0                 # a deadline is this many periods of the input
     scale_floor: float = 0.3             # s, the least deadline of each input
-    wrist_floor: float = 0.25            # the wrist is the second sensor: a loaded host
-    #                                      delays its 100 Hz by 0.16-0.18 s at times
-    joints_floor: float = 0.15
+    wrist_floor: float = 0.25            # a loaded host delays the wrist's 100 Hz and the
+    joints_floor: float = 0.25           # joint states' 125 Hz by 0.15-0.18 s at times
     driver_timeout: float = 1.0          # s without an action status (5 Hz)
     frozen_change: float = 0.002         # kg the model must expect for a still scale to be
     #                                      frozen (times k_min)
@@ -137,6 +138,15 @@ class FrozenScale:
             self._value, self._since = value, stamp
         self._last = stamp
 
+    def repeated(self) -> str:
+        """How long the scale has repeated its value, as a clause for another check's fault
+        ('' unless for 0.2 s or more: a scale frozen at the onset is often first seen
+        disagreeing with the wrist)."""
+        held = self._last - self._since
+        if self._value is None or not held >= 0.2:
+            return ''
+        return f'; it has shown {self._value * 1000:.1f} g for {held:.2f} s: frozen?'
+
     def check(self, now: float, model_landed) -> Fault | None:
         """``model_landed(t)``: the model's landed mass (kg, flow factor 1) at ``t`` s, as
         the scale would show it."""
@@ -184,6 +194,14 @@ class FlowCrossCheck:
         """kg left the bottle, by the wrist (its window's mean)."""
         return self._outflow
 
+    @property
+    def view_time(self) -> float | None:
+        """s, the time :attr:`outflow` describes: the mean stamp of the wrist's window (a
+        window's mean trails its newest reading by half the window), None before any."""
+        if not self._forces:
+            return None
+        return float(np.mean([s for s, _ in self._forces]))
+
     def wrist(self, stamp: float, force: Array) -> None:
         self._forces.append((stamp, float(np.linalg.norm(force))))
         while self._forces and self._forces[0][0] < stamp - self.p.wrist_window:
@@ -191,18 +209,22 @@ class FlowCrossCheck:
         mean = float(np.mean([f for _, f in self._forces]))
         self._outflow = (self.rest_force - mean) / GRAVITY
 
-    def advance(self, t: float, in_flight: float) -> None:
-        """To ``t`` s with the model's ``in_flight`` kg (left the bottle, not yet landed)."""
-        arrived = max(self._outflow - in_flight, 0.0)
+    def advance(self, t: float, not_landed: float) -> None:
+        """To ``t`` s; ``not_landed`` kg is what the model says had left the bottle by
+        :attr:`view_time` but not landed by ``t`` (its liquid in flight then, less what landed
+        since: the wrist's view is older than ``t``, by half its window and the readings'
+        transport, and on a rising flow that age alone read 4 g low through ROS)."""
+        arrived = max(self._outflow - not_landed, 0.0)
         if self._time is not None and t > self._time:
             self._expected = lag_step(self._expected, arrived, t - self._time, self.lag)
         self._time = t
 
-    def scale(self, stamp: float, reading: float, model: float) -> Fault | None:
-        """Compare at a scale reading (kg as published); ``model`` kg is what the liquid model
-        says the scale shows (flow factor 1): of two sensors that disagree, the one further
-        from it is named (by ratio: a sensor's error is mostly a gain, and the plant's flow
-        factor scales both)."""
+    def scale(self, stamp: float, reading: float, model: tuple[float, float]) -> Fault | None:
+        """Compare at a scale reading (kg as published). ``model`` is the least and the most
+        kg the liquid model (flow factor 1) says the scale shows, over its timing's
+        uncertainty (:data:`MODEL_TIMING`). Of two sensors that disagree, the one reading less
+        is named (a frozen, stalled or miscalibrated sensor and a stream beside the glass all
+        read low), unless the model holds it and not the other (:func:`_odd_one`)."""
         seen = reading - self.tare
         self.difference = self._expected - seen
         self.widest = max(self.widest, abs(self.difference))
@@ -220,14 +242,15 @@ class FlowCrossCheck:
         if (self._strikes < 2 and abs(self.difference) <= 1.5 * allowed
                 and not (low and self.difference > self.p.disagreement)):
             return None                   # one reading beyond: again at the next
-        odd = 'scale' if _further(seen, self._expected, model) else 'wrist'
+        odd = _odd_one(seen, self._expected, model, self.p.disagreement)
         bound = (f'at most {allowed * 1000:.1f} g apart' if abs(self.difference) > allowed
                  else f'it may show at most {self.p.low_share:.0%} less')
         return Fault(odd, f'the wrist sensor and the glass scale disagree: '
                      f'{self._outflow * 1000:.1f} g left the bottle (about '
                      f'{self._expected * 1000:.1f} g should show on the scale), the scale '
                      f'shows {seen * 1000:.1f} g ({bound}; the model says '
-                     f'{model * 1000:.1f} g: the {odd} is taken to be wrong)', stamp)
+                     f'{model[0] * 1000:.1f}-{model[1] * 1000:.1f} g: the {odd} is taken to '
+                     f'be wrong)', stamp)
 
 
     def margins(self) -> str:
@@ -242,12 +265,23 @@ class FlowCrossCheck:
                 f'{1 - self.p.low_share:.0%})')
 
 
-def _further(seen: float, expected: float, model: float) -> bool:
-    """Whether the scale's ``seen`` kg is further from the ``model``'s kg than the wrist's
-    ``expected`` kg: by their ratios once all three are above 1 g, else by kg."""
-    if min(seen, expected, model) > 0.001:
-        return abs(math.log(seen / model)) > abs(math.log(expected / model))
-    return abs(seen - model) > abs(expected - model)
+def _odd_one(seen: float, expected: float, model: tuple[float, float],
+             slack: float) -> str:
+    """The sensor to name when the scale's ``seen`` kg and the wrist's ``expected`` kg
+    disagree: the one reading less, unless the ``model``'s span (kg, least and most, widened
+    by ``slack`` kg) holds it and not the other. At an onset the model alone is no judge: 55
+    ms of its timing are 5 g of a 100 g/s flow, and on the in-process cell it said 6.1 g where
+    a half-reading scale showed 5.8 g of 11.6 g."""
+    low, high = ('scale', 'wrist') if seen < expected else ('wrist', 'scale')
+    low_kg, high_kg = sorted((seen, expected))
+    least, most = model[0] - slack, model[1] + slack
+    if least <= low_kg <= most and not least <= high_kg <= most:
+        return high
+    return low
+
+
+#: s either side of the model's time over which its view of the scale is taken (its span)
+MODEL_TIMING = 0.15
 
 
 class TrackingCheck:
