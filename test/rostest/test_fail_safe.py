@@ -2,19 +2,21 @@
 
 The trajectory server runs apart from the cell (a process of this test, so that it can be
 killed with SIGKILL or stopped with SIGSTOP while the simulated arm goes on), its scale, wrist
-and joint-state topics and its arm's action through a relay in this process that freezes,
-silences, scales or delays them, as a failing sensor or a slow network would. Each row: the
+and joint-state topics and its arm's action through a relay (test/rostest/fault_relay.py, a
+process of its own) that freezes, silences, scales or delays them, as a failing sensor or a
+slow network would. Each row: the
 fault 0.5 s into the flow (by the ground truth's bottle), then the grams landed over the
 request, the seconds from the fault to the bottle upright (tilt 10 deg below the onset of what
 it holds, from the joint states) and to the result. The table is written to
 ``$ROS_HOME/fail_safe_table.md``. make test runs the short table (80 g; cancel at 150 g);
 ``FAIL_SAFE_FULL=1 rostest tams_pour fail_safe.test`` every row at 80 and 150 g
 (docs/results.md holds a run of it)."""
-import heapq
+import json
 import math
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 
@@ -22,17 +24,13 @@ import actionlib
 import numpy as np
 import pytest
 import rospy
-from actionlib_msgs.msg import GoalID, GoalStatus, GoalStatusArray
+from actionlib_msgs.msg import GoalStatus
 from control_msgs.msg import (
-    FollowJointTrajectoryActionFeedback,
     FollowJointTrajectoryActionGoal,
-    FollowJointTrajectoryActionResult,
 )
 from extracted import extracted_lab
-from geometry_msgs.msg import WrenchStamped
 from recorder import JointStates, Messages
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, String
+from std_msgs.msg import String
 
 from tams_pour.cell.config import load_cell
 from tams_pour.liquid.model import BottleModel
@@ -49,78 +47,36 @@ ROWS = []
 FULL = os.environ.get('FAIL_SAFE_FULL') == '1'
 
 
-class Relay:
-    """Between the cell and the server: the scale (``scale`` mode pass | frozen | scaled |
-    silent), the wrist sensor and the joint states (``wrist``, ``joints``: pass | silent) and
-    the arm's action (goals and cancels delayed by ``delay`` s; its answers passed on)."""
+class RelayControl:
+    """The test's end of test/rostest/fault_relay.py (its own process): :meth:`set` a fault,
+    returning the ROS time it took effect there."""
 
     def __init__(self):
-        self.reset()
-        self.factor = 0.5
-        self._queue, self._cv = [], threading.Condition()
-        self.scale_pub = rospy.Publisher(RELAY + '/glass_scale/weight', Float64, queue_size=20)
-        rospy.Subscriber('/glass_scale/weight', Float64, self._on_scale, queue_size=20)
-        # the wrist and the joint states only for the full table: a relay in this busy
-        # process is a hop the server's deadlines on them (0.25 and 0.15 s) may see as a
-        # fault
-        for topic, kind, mode in ((WRIST, WrenchStamped, 'wrist'),
-                                  ('/joint_states', JointState, 'joints'))[:2 if FULL else 0]:
-            pub = rospy.Publisher(RELAY + topic, kind, queue_size=50)
-            rospy.Subscriber(topic, kind, self._pass, (pub, mode), queue_size=50)
-        for name, kind, delayed in (('goal', FollowJointTrajectoryActionGoal, True),
-                                    ('cancel', GoalID, True),
-                                    ('status', GoalStatusArray, False),
-                                    ('feedback', FollowJointTrajectoryActionFeedback, False),
-                                    ('result', FollowJointTrajectoryActionResult, False)):
-            source, target = ((RELAY + ARM, ARM) if delayed else (ARM, RELAY + ARM))
-            pub = rospy.Publisher(f'{target}/{name}', kind, queue_size=50)
-            rospy.Subscriber(f'{source}/{name}', kind, self._forward, (pub, delayed),
-                             queue_size=50)
-        threading.Thread(target=self._sender, daemon=True).start()
+        self.process = subprocess.Popen(
+            [sys.executable, os.path.join(os.path.dirname(__file__), 'fault_relay.py')]
+            + (['--sensors'] if FULL else []))
+        self.states = Messages(RELAY + '/state', String, 200)
+        self.pub = rospy.Publisher(RELAY + '/set', String, queue_size=10)
+        self._seq = 0
+        assert self.states.wait(lambda m: True, 60), 'the fault relay did not start'
+
+    def set(self, **change):
+        self._seq += 1
+        seq = self._seq
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:      # the subscription may still be connecting
+            self.pub.publish(String(data=json.dumps(dict(change, seq=seq))))
+            found = self.states.wait(lambda m: json.loads(m.data)['seq'] == seq, 0.5)
+            if found:
+                return json.loads(found[0].data)['applied']
+        raise AssertionError(f'the fault relay did not take {change}')
 
     def reset(self):
-        self.scale, self.wrist, self.joints, self.delay = 'pass', 'pass', 'pass', 0.0
-        self._frozen = self._tare = None
+        return self.set(reset=True)
 
-
-    def _pass(self, msg, args):
-        pub, mode = args
-        if getattr(self, mode) == 'pass':
-            pub.publish(msg)
-
-    def _on_scale(self, msg):
-        value = msg.data
-        if self.scale == 'silent':
-            return
-        if self.scale == 'pass':
-            # a scaled scale is scaled about the emptied glass before the pour (its least
-            # reading since the reset), as the in-process cell's scale_scaled: a scale whose
-            # gain halves at the fault
-            self._frozen = value
-            self._tare = value if self._tare is None else min(self._tare, value)
-        elif self.scale == 'frozen':
-            value = self._frozen
-        elif self.scale == 'scaled':
-            value = self._tare + (value - self._tare) * self.factor
-        self.scale_pub.publish(Float64(data=value))
-
-    def _forward(self, msg, args):
-        pub, delayed = args
-        if not delayed or self.delay <= 0:
-            pub.publish(msg)
-            return
-        with self._cv:
-            heapq.heappush(self._queue, (time.monotonic() + self.delay, id(msg), msg, pub))
-            self._cv.notify()
-
-    def _sender(self):
-        while not rospy.is_shutdown():
-            with self._cv:
-                while not self._queue or self._queue[0][0] > time.monotonic():
-                    wait = self._queue[0][0] - time.monotonic() if self._queue else 0.5
-                    self._cv.wait(max(wait, 0.001))
-                _, _, msg, pub = heapq.heappop(self._queue)
-            pub.publish(msg)
+    def close(self):
+        self.process.terminate()
+        self.process.wait(10)
 
 
 def start_server(bag):
@@ -135,7 +91,7 @@ def start_server(bag):
 def world(tmp_path_factory):
     bag, _ = extracted_lab(tmp_path_factory, 6, 2, '2,8')
     rospy.init_node('test_fail_safe', anonymous=True, disable_signals=True)
-    relay = Relay()
+    relay = RelayControl()
     cell = load_cell()
     w = dict(cell=cell, bag=bag, relay=relay, pourer=Pourer(cell),
              states=JointStates(cell.joint_names),
@@ -151,6 +107,7 @@ def world(tmp_path_factory):
     w['server'].wait(10)
     if 'driver' in w:
         w['driver'].terminate()
+    relay.close()
     # pytest captures the fixture's output (fd 1 too): the table goes to a file
     table = os.path.join(os.environ.get('ROS_HOME', os.path.expanduser('~/.ros')),
                          'fail_safe_table.md')
@@ -229,8 +186,9 @@ def pour_with_fault(w, fault, amount=80.0, result_wait=3.0, dead=False):
     start = flow_start(w, t0)
     while rospy.get_time() < start + 0.5:
         time.sleep(0.005)
-    fault_time = rospy.get_time()
-    fault()
+    before = rospy.get_time()
+    applied = fault()                # the relay's faults: the ROS time they took effect
+    fault_time = before if applied is None else applied
     told = math.nan
     result = None
     if client.wait_for_result(rospy.Duration(result_wait)):
@@ -254,23 +212,16 @@ def row(name, amount, over, upright, told, result):
 
 
 def _set(attribute, value):
-    return lambda r: setattr(r, attribute, value)
+    return lambda relay: relay.set(**{attribute: value})
 
 
-#: (name, the input the result must name, the relay's fault, in the short table); the rows of
-#: NOT_MET have been measured beyond 10 g over through ROS (docs/results.md): there the grams
-#: are reported as an expected failure, everything else of the row is asserted
+#: (name, the input the result must name, the relay's fault, in the short table)
 FAULTS = (('scale frozen', 'scale', _set('scale', 'frozen'), True),
           ('scale silent', 'scale', _set('scale', 'silent'), False),
           ('wrist silent', 'wrist', _set('wrist', 'silent'), False),
           ('scale x0.5', 'scale', _set('scale', 'scaled'), True),
           ('joint states stalled', 'joint_states', _set('joints', 'silent'), False),
           ('goals delayed 0.5 s', 'goals', _set('delay', 0.5), True))
-NOT_MET = {'scale x0.5': 'a scale whose gain halves shows 35 % less than the wrist\'s view '
-                         'once 12 g should show, but through ROS that view lags the truth '
-                         '(+12.8 g over in one run, -2.1 g in another)',
-           'goals delayed 0.5 s': 'the arm pours on to the end of the lease it holds and of '
-                                  'the one in flight (+12 g)'}
 AMOUNTS = (80.0, 150.0) if FULL else (80.0,)
 
 
@@ -288,8 +239,6 @@ def test_a_fault_through_ros_ends_the_pour_upright_and_is_named(world, name, fau
     assert upright <= 1.5, (name, upright, result.reason if result else None)
     assert told <= 2.0 and result.fault == fault_input and not result.success, result.reason
     assert not result.final                    # told while the arm was still on its way
-    if over > 10.0 and name in NOT_MET:
-        pytest.xfail(f'not met: {over:+.1f} g over {amount:.0f} g: {NOT_MET[name]}')
     assert over <= 10.0, (name, over)
 
 
