@@ -12,7 +12,6 @@ from tams_pour.planning.safety import (
     RequestRefused,
     SafetyConfig,
     bottle_held,
-    check_amounts,
     check_motion_valid,
     check_planning_limits,
     check_release,
@@ -38,15 +37,6 @@ def test_upright_glass_keeps_the_yaw_only_and_refuses_a_tilted_glass():
         upright_glass(rotation_x(math.pi / 2), math.radians(5))
     with pytest.raises(RequestRefused, match='6.0 deg'):
         upright_glass(rotation_x(math.radians(6)), math.radians(5))
-
-
-def test_amounts():
-    check_amounts(50, 600, 750, 388)
-    for poured, initial, match in ((5000, 10000, 'can hold'), (600, 100, 'holds now'),
-                                   (450, 700, 'glass holds'), (0, 100, 'positive'),
-                                   (float('nan'), 100, 'positive')):
-        with pytest.raises(RequestRefused, match=match):
-            check_amounts(poured, initial, 750, 388)
 
 
 def test_invalid_motions_only_when_allowed():

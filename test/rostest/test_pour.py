@@ -122,7 +122,7 @@ def test_impossible_amounts_are_refused(server):
     humanly = rospy.ServiceProxy('/pourHumanly', PourHumanly)
     refused(server, lambda: humanly(pose(), 5000.0, 10000.0), 'more than the bottle can hold')
     refused(server, lambda: humanly(pose(), 600.0, 100.0), 'more than the bottle holds now')
-    refused(server, lambda: humanly(pose(), 450.0, 700.0), 'more than the glass holds')
+    refused(server, lambda: humanly(pose(), 450.0, 700.0), 'more than the glass takes')
     refused(server, lambda: humanly(pose(), -5.0, 100.0), 'positive grams')
 
 

@@ -41,7 +41,8 @@ from .controller import ControlParameters, PourController
 from .evaluation import mouth_path
 from .loop import SPILL_TOLERANCE, PourLoop
 
-__all__ = ['AmountRequest', 'check_request', 'fill_from_wrench', 'transport_tolerance',
+__all__ = ['AmountRequest', 'check_amount', 'check_request', 'fill_from_wrench',
+           'transport_tolerance',
            'PreparedPour', 'prepare_pour', 'planned_spill', 'ending_spill', 'mouths_in_base',
            'WEIGH_TIME']
 
@@ -70,22 +71,36 @@ class AmountRequest:
     open_loop: bool = False
 
 
+def check_amount(amount: float, in_bottle: float, glass_room: float, *,
+                 known_by: str = 'measured', bottle_capacity: float = math.inf) -> None:
+    """The one check of an amount to pour (RequestRefused naming the input and the reason,
+    in grams): ``amount`` kg positive, no more than the ``in_bottle`` kg (``known_by``: how
+    that is known, 'measured' or 'the initial amount') and the ``glass_room`` kg; an
+    ``in_bottle`` said by the caller positive and within the ``bottle_capacity`` kg."""
+    if not math.isfinite(amount) or amount <= 0:
+        raise RequestRefused(f'amount must be a positive number of grams, got {amount * 1000:g}')
+    if not math.isfinite(in_bottle) or in_bottle <= 0:
+        raise RequestRefused(f'the bottle\'s amount ({known_by}) must be a positive number of '
+                             f'grams, got {in_bottle * 1000:g}')
+    if in_bottle > bottle_capacity:
+        raise RequestRefused(f'{known_by} {in_bottle * 1000:.0f} g is more than the bottle can '
+                             f'hold ({bottle_capacity * 1000:.0f} g)')
+    if amount > in_bottle:
+        raise RequestRefused(f'{amount * 1000:.0f} g is more than the bottle holds now '
+                             f'({in_bottle * 1000:.0f} g {known_by})')
+    if amount > glass_room:
+        raise RequestRefused(f'{amount * 1000:.0f} g is more than the glass takes '
+                             f'({glass_room * 1000:.0f} g of room left)')
+
+
 def check_request(request: AmountRequest, fill: float, glass_room: float,
                   motions: dict[int, Motion]) -> None:
     """Refuse a goal that cannot be poured (RequestRefused with the reason); ``fill`` kg in
     the bottle, ``glass_room`` kg the glass still takes."""
-    amount = request.amount
     if request.kind not in POUR_TYPES:
         raise RequestRefused(f'unknown pouring type {request.kind!r} (one of '
                              f'{", ".join(POUR_TYPES)})')
-    if not math.isfinite(amount) or amount <= 0:
-        raise RequestRefused(f'amount must be a positive number of grams, got {amount * 1000}')
-    if amount > fill:
-        raise RequestRefused(f'{amount * 1000:.0f} g is more than the bottle holds now '
-                             f'({fill * 1000:.0f} g measured)')
-    if amount > glass_room:
-        raise RequestRefused(f'{amount * 1000:.0f} g is more than the glass takes '
-                             f'({glass_room * 1000:.0f} g of room left)')
+    check_amount(request.amount, fill, glass_room)
     if request.motion_id >= 0:
         motion = motions.get(request.motion_id)
         if motion is None:

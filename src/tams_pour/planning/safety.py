@@ -21,7 +21,7 @@ from ..geometry.robot_model import Tree
 from ..geometry.transforms import Array, rotation_z
 
 __all__ = ['RequestRefused', 'SafetyConfig', 'Surface', 'Deadline', 'BudgetExceeded',
-           'upright_glass', 'check_amounts', 'check_motion_valid', 'check_release',
+           'upright_glass', 'check_motion_valid', 'check_release',
            'bottle_held', 'check_planning_limits', 'check_smooth_request', 'release_surfaces']
 
 
@@ -76,24 +76,6 @@ def upright_glass(table2glass: Array, max_tilt: float, what: str = 'glass pose')
     out = rotation_z(math.atan2(x[1], x[0]) if math.hypot(x[0], x[1]) > 1e-9 else 0.0)
     out[:3, 3] = table2glass[:3, 3]
     return out
-
-
-def check_amounts(poured: float, initial: float, bottle_capacity: float,
-                  glass_capacity: float) -> None:
-    """Grams: poured and initial positive, poured at most initial, initial at most what the
-    bottle holds, poured at most what the glass holds."""
-    if not (math.isfinite(poured) and math.isfinite(initial)) or poured <= 0 or initial <= 0:
-        raise RequestRefused(f'amounts must be positive grams, got poured {poured}, initial '
-                             f'{initial}')
-    if poured > initial:
-        raise RequestRefused(f'poured amount {poured:.0f} g is more than the bottle holds now '
-                             f'(initial amount {initial:.0f} g)')
-    if initial > bottle_capacity:
-        raise RequestRefused(f'initial amount {initial:.0f} g is more than the bottle can hold '
-                             f'({bottle_capacity:.0f} g)')
-    if poured > glass_capacity:
-        raise RequestRefused(f'poured amount {poured:.0f} g is more than the glass holds '
-                             f'({glass_capacity:.0f} g)')
 
 
 def check_motion_valid(motion_id: int, valid: bool, failure: object, allow: bool) -> None:

@@ -47,6 +47,7 @@ from tams_pour.srv import (
 from ..cell.config import Cell
 from ..cell.gripper import FingerGeometry
 from ..control.evaluation import report_pour
+from ..control.preparation import check_amount
 from ..geometry.transforms import Array, transform_from
 from ..motion import colours as colormaps
 from ..motion.motion import Motion
@@ -56,7 +57,6 @@ from ..planning.safety import (
     RequestRefused,
     SafetyConfig,
     bottle_held,
-    check_amounts,
     check_motion_valid,
     check_planning_limits,
     check_release,
@@ -95,7 +95,6 @@ class PourService:
         self._finger_angles: dict = {}
         self._finger_sub = rospy.Subscriber('/joint_states', JointState, self._on_joint_states,
                                             queue_size=20)
-        self.glass_capacity_g = cell.glass.capacity * 1e6                  # of water, g
         self.marker_pub = rospy.Publisher('/tams_pour/pour_markers', MarkerArray, queue_size=2,
                                           latch=True)
         self.plan_pub = rospy.Publisher('/tams_pour/planned_trajectory', JointTrajectoryMsg,
@@ -249,8 +248,9 @@ class PourService:
             table = self.cell.frame('table')
             glass = self.table2glass(self.lookup(table, frame) @ frame2glass,
                                      f'glassPose (in {frame})')
-            check_amounts(request.pouredAmount, request.initialAmount,
-                          self.cell.bottle.capacity * 1e6, self.glass_capacity_g)
+            check_amount(request.pouredAmount / 1000, request.initialAmount / 1000,
+                         self.cell.glass.capacity * 1000.0, known_by='the initial amount',
+                         bottle_capacity=self.cell.bottle.capacity * 1000.0)
         except (ValueError, tf2_ros.TransformException) as err:
             return self._refuse(name, err, PourHumanlyResponse,
                                 {'poured_amount_g': request.pouredAmount,
