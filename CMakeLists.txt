@@ -19,12 +19,21 @@ catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs actionlib_m
 file(GLOB node_launchers CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/nodes/*)
 catkin_install_python(PROGRAMS ${node_launchers}
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-# the package's data; web/ once the page exists (a missing folder would fail the install)
-foreach(share_dir config launch rviz urdf web)
-  if(EXISTS ${PROJECT_SOURCE_DIR}/${share_dir})
-    install(DIRECTORY ${share_dir} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-  endif()
+# the package's data
+foreach(share_dir config launch rviz urdf)
+  install(DIRECTORY ${share_dir} DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 endforeach()
+# the page as it is served: its files, its modules and the three bundles index.html loads (not
+# its tests, its lint configuration or the npm development packages)
+install(FILES web/index.html web/style.css web/favicon.svg
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/web)
+install(DIRECTORY web/js DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/web)
+install(FILES web/node_modules/roslib/build/roslib.min.js
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/web/node_modules/roslib/build)
+install(FILES web/node_modules/chart.js/dist/chart.umd.js
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/web/node_modules/chart.js/dist)
+install(FILES web/node_modules/bootstrap/dist/css/bootstrap.min.css
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/web/node_modules/bootstrap/dist/css)
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)

@@ -27,7 +27,7 @@ test-fast:            # the edit-run loop: no master, no slow test, no set-up (a
 	@[ -d .ws/devel ] || { echo "make test-fast: build first (make build)"; exit 1; }
 	@tools/run_tests.sh fast
 
-test-lint: build
+test-lint: setup      # the gate needs the venv and npm packages, not a build
 	@tools/run_tests.sh lint
 
 test-core: build

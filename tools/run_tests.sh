@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every test: the lint and type gate (ruff, mypy), the pytest suites without a master
+# Every test: the lint and type gate (ruff, mypy, ESLint and node --test for the page), the pytest suites without a master
 # (every folder of test/ but rostest/: they mirror src/), then each rostest
 # suite (test/*.test) with its own master. Prints each runner's summary; non-zero on failure.
 set -uo pipefail
@@ -15,6 +15,10 @@ if [ "$what" = all ] || [ "$what" = lint ]; then
   echo "== lint: ruff check src bench test tools, mypy (configuration in pyproject.toml)"
   ./env.sh ruff check src bench test tools --output-format concise || failed+=("ruff")
   ./env.sh mypy --no-error-summary || failed+=("mypy")
+  echo "== lint: the page's modules (ESLint) and their tests (node --test web/test)"
+  (cd web && npm run --silent lint) || failed+=("eslint")
+  (cd web && node --test test/ >"$results/node-test.tap" 2>&1) \
+    || { failed+=("node --test"); tail -40 "$results/node-test.tap"; }
 fi
 
 if [ "$what" = all ] || [ "$what" = core ] || [ "$what" = fast ]; then

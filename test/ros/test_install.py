@@ -45,5 +45,9 @@ def test_install_into_a_prefix_and_run_from_there(tmp_path):
     assert lines[3] == '6'
     assert run(['check_urdf', str(tmp_path / 'cell.urdf')]).returncode == 0
     for data in ('config/cell.yaml', 'launch/pour.launch', 'rviz/pour.rviz', 'launch/web.launch',
-                 'web/index.html', 'web/node_modules/roslib/build/roslib.min.js'):
+                 'web/index.html', 'web/js/main.js', 'web/node_modules/roslib/build/roslib.min.js',
+                 'web/node_modules/chart.js/dist/chart.umd.js',
+                 'web/node_modules/bootstrap/dist/css/bootstrap.min.css'):
         assert (prefix / 'share' / 'tams_pour' / data).is_file(), data
+    for dev in ('web/test', 'web/node_modules/eslint', 'web/eslint.config.js'):  # not served
+        assert not (prefix / 'share' / 'tams_pour' / dev).exists(), dev

@@ -130,14 +130,15 @@ def test_selecting_a_motion_plots_it_and_smooth_overlays_the_smoothed_one(browse
     title = wait_text(browser, 'plot-title', rf'^{motion}: \d+ poses')
     poses = int(re.search(r': (\d+) poses', title).group(1))
     counts = browser.execute_script(
-        'return [plots.charts.tilt.data.datasets[0].data.length,'
-        ' plots.charts.top.data.datasets.length]')
+        'return [Chart.getChart("tilt-chart").data.datasets[0].data.length,'
+        ' Chart.getChart("top-chart").data.datasets.length]')
     assert counts == [poses, 2]                        # the mouth path and the glass
     fill(browser, 'smooth-kernels', 20)
     press(browser, 'smooth-btn')
     status = wait_text(browser, 'status', r'smooth: (success|failed)', 30)
     assert status == f'smooth: success: {poses} poses with 20 kernels'
-    labels = browser.execute_script('return plots.charts.tilt.data.datasets.map(d => d.label)')
+    labels = browser.execute_script(
+        'return Chart.getChart("tilt-chart").data.datasets.map(d => d.label)')
     assert labels == ['person', 'smoothed, 20 kernels']
 
 
@@ -152,7 +153,8 @@ def test_pouring_the_selected_motion_shows_success_and_the_report(browser):
     assert mine and mine[-1]['motion'] == motion and mine[-1]['success']
     shown = float(re.search(r'robot poured ([\d.]+) g', status).group(1))
     assert shown == mine[-1]['robot_poured_g'] > 5
-    points = browser.execute_script('return plots.charts.timeline.data.datasets[0].data.length')
+    points = browser.execute_script(
+        'return Chart.getChart("timeline-chart").data.datasets[0].data.length')
     assert points == len(mine[-1]['timeline']['human_s']) > 10
     assert f'Last pour, motion {motion}' in text_of(browser, 'pour-report')
     if SCREENSHOT:
@@ -165,7 +167,8 @@ def test_a_refusal_shows_the_pourers_reason(browser):
     fill(browser, 'humanly-initial', 100)
     press(browser, 'humanly-btn')
     status = wait_text(browser, 'status', r'pour humanly 600 g from 100 g: (success|failed)', 60)
-    assert 'failed: refused: poured amount 600 g is more than the bottle holds now' in status
+    assert ('failed: refused: 600 g is more than the bottle holds now (100 g the initial '
+            'amount)') in status
     assert 'failure' in browser.find_element(By.ID, 'status').get_attribute('class')
     press(browser, 'gripper-open')                      # the bottle is held in the air
     status = wait_text(browser, 'status', r'open the gripper: (success|failed)', 30)
@@ -188,7 +191,8 @@ def test_the_stop_button_ends_an_amount_pour_with_the_bottle_upright(browser):
     result = wait_text(browser, 'amount-result', r'^(success|failed):', 30)
     assert result.startswith('failed: canceled in pour, the bottle is upright'), result
     wait_text(browser, 'log', r'stop: /pourAmount cancelled', 10)     # Stop's own answer
-    points = browser.execute_script('return plots.charts.amount.data.datasets[1].data.length')
+    points = browser.execute_script(
+        'return Chart.getChart("amount-chart").data.datasets[1].data.length')
     assert points > 5                                   # the prediction was plotted
 
 
