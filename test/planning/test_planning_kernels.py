@@ -1,0 +1,40 @@
+"""Each numba kernel of the planner (the Cartesian path's branch following, the rotations'
+stacked products) against its own source interpreted (test/kernel_reference.py), on the
+arguments of a small real workload: every IK start of a short line followed, and the turns
+of a few rotations."""
+import numpy as np
+import pytest
+from kernel_reference import check_calls, kernels_of, recorded
+
+from tams_pour.geometry.transforms import rotation_z
+from tams_pour.planning import cartesian, rotation_search
+from tams_pour.planning.pourer import Pourer
+
+MODULES = (cartesian, rotation_search)
+
+
+def workload(pourer, q0):
+    start = pourer.kin.fk(q0, pourer.tool)
+    poses = np.tile(start, (5, 1, 1))
+    poses[:, :3, 3] += np.linspace(0, 1, 5)[:, None] * np.array([0.05, 0.08, 0.0])
+    starts = pourer.kin.ik(poses[0], pourer.tool, seed=q0).solutions(0)
+    cartesian.cartesian_paths(pourer.kin, poses, np.linspace(0, 2, 5), starts,
+                              pourer.collision, pourer.tool)
+    turns = np.stack([rotation_z(a) for a in (0.0, 0.4, -0.4)])
+    rotation_search._turned(turns, poses)
+
+
+@pytest.fixture(scope='module')
+def setup(cell):
+    pourer = Pourer(cell)
+    q0 = np.array([0.0, -2.0, -1.8, -0.9, 1.57, 0.0])
+    workload(pourer, q0)                         # compiled (or loaded) before any patching
+    return pourer, q0
+
+
+def test_every_planning_kernel_equals_its_interpreted_source(setup):
+    with recorded(MODULES) as calls:
+        workload(*setup)
+    checked = check_calls(MODULES, calls)
+    every = {f'{m.__name__}.{name}' for m in MODULES for name in kernels_of(m)}
+    assert set(checked) == every, f'not exercised: {sorted(every - set(checked))}'
