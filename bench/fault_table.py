@@ -20,9 +20,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from pour_amount import in_process_cell, parser_with_trajectories  # noqa: E402
 
+from tams_pour.control.amount import SequenceConfig  # noqa: E402
 from tams_pour.control.controller import load_control_parameters  # noqa: E402
 from tams_pour.control.preparation import AmountRequest  # noqa: E402
-from tams_pour.control.sequence import SequenceConfig  # noqa: E402
 from tams_pour.sim.cell import Injection  # noqa: E402
 from tams_pour.sim.plant import PlantParameters  # noqa: E402
 from tams_pour.sim.pour import simulate_amount_pour  # noqa: E402

@@ -24,7 +24,8 @@ import time
 import numpy as np
 from ur_analytic_ik import ur5 as reference
 
-from tams_pour.arm.kinematics import UR5Kinematics, arrange_branches
+from tams_pour.arm.ik import arrange_branches
+from tams_pour.arm.kinematics import UR5Kinematics
 from tams_pour.cell.config import load_cell
 from tams_pour.planning.parameters import PourParameters
 from tams_pour.planning.pourer import PlanningError, Pourer

@@ -22,7 +22,7 @@ def cell():
 
 @pytest.fixture(scope='session')
 def tree(cell):
-    from tams_pour.cell.config import cell_tree
+    from tams_pour.cell.tree import cell_tree
     return cell_tree(cell)
 
 

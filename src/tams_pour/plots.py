@@ -139,8 +139,10 @@ def smoothing_figures(original: Motion, result: SmoothingResult, kernels: int):
     ax3.set_title(f'(a) motion and its {kernels}-kernel fit')
     bars = fig8.add_subplot(1, 2, 2)
     index = np.arange(kernels)
+    weights = result.weights_
+    assert weights is not None, 'a smoothing result without its weights'
     for j, (name, c) in enumerate((('x', 'tab:red'), ('y', 'tab:green'), ('z', 'tab:blue'))):
-        bars.bar(index + (j - 1) * 0.27, result.weights_[:, j], width=0.27, color=c, label=name)
+        bars.bar(index + (j - 1) * 0.27, weights[:, j], width=0.27, color=c, label=name)
     bars.set_xlabel('kernel')
     bars.set_ylabel('weight (m: the position near the kernel centre)')
     bars.legend()

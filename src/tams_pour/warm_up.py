@@ -9,7 +9,7 @@ afterwards a process loads them from the cache in a fraction of a second, until 
 of theirs changes.
 
 Each kernel is called with the argument types the planner gives it, on the serial and the
-parallel path (:data:`~tams_pour.arm.kinematics.PARALLEL_POSES`,
+parallel path (:data:`~tams_pour.arm.ik.PARALLEL_POSES`,
 :data:`~tams_pour.arm.collision.PARALLEL_STATES`): a call with other types would compile
 again.
 """
@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from .arm.collision import PARALLEL_STATES
-from .arm.kinematics import PARALLEL_POSES
+from .arm.ik import PARALLEL_POSES
 from .cell.config import Cell, load_cell
 from .liquid.model import BottleModel, GlassGeometry, PourState
 from .planning.cartesian import follow_branches

@@ -141,7 +141,7 @@ def test_large_ik_calls_from_several_threads_at_once_give_the_same_solutions(kin
     # them from several threads at once, which the threading layer must allow
     from concurrent.futures import ThreadPoolExecutor
 
-    from tams_pour.arm.kinematics import PARALLEL_POSES
+    from tams_pour.arm.ik import PARALLEL_POSES
     poses = kin.fk(random_q(cell, 2 * PARALLEL_POSES), 'ur5_tool0')
     one = kin.ik(poses[:PARALLEL_POSES - 1], 'ur5_tool0')          # one range, no threads
     with ThreadPoolExecutor(4) as pool:

@@ -4,7 +4,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from tams_pour.cell.config import bottle_tree, load_cell
+from tams_pour.cell.config import load_cell
+from tams_pour.cell.tree import bottle_tree
 from tams_pour.geometry.urdf import urdf_from_tree
 
 

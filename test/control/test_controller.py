@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tams_pour.cell.sensors import ScaleParameters
-from tams_pour.control.controller import ControlParameters, GlassObserver, PourController
+from tams_pour.control.controller import Controller, ControlParameters, GlassObserver
 from tams_pour.geometry.transforms import matrix_from_rpy, transform_from
 from tams_pour.liquid.model import GlassGeometry
 from tams_pour.sim.sensors import KitchenScale
@@ -32,7 +32,7 @@ def test_the_observer_finds_the_true_flow_and_undoes_the_scale_lag():
 
 def test_prediction_counts_what_runs_out_while_the_bottle_comes_upright(cell):
     glass = GlassGeometry.of(transform_from(np.eye(3), [0.0, 0.0, 0.8]), cell.glass)
-    controller = PourController(cell.bottle, glass, ControlParameters(), fill=0.5,
+    controller = Controller(cell.bottle, glass, ControlParameters(), fill=0.5,
                                 target=0.05)
     controller.set_tare(0.21)
 
@@ -51,7 +51,7 @@ def test_prediction_counts_what_runs_out_while_the_bottle_comes_upright(cell):
 
 def test_a_reading_before_the_tare_is_refused(cell):
     glass = GlassGeometry.of(np.eye(4), cell.glass)
-    controller = PourController(cell.bottle, glass, ControlParameters(), 0.3, 0.05)
+    controller = Controller(cell.bottle, glass, ControlParameters(), 0.3, 0.05)
     with pytest.raises(ValueError, match='before the tare'):
         controller.advance(0.0, np.eye(4), 0.21)
 
@@ -61,7 +61,7 @@ def test_the_cut_is_timed_by_the_last_cycles_real_duration(cell):
     of the target: the target is reached 40 % of that cycle on, 20 ms, not 40 % of the
     nominal 20 ms cycle."""
     glass = GlassGeometry.of(transform_from(np.eye(3), [0.0, 0.0, 0.8]), cell.glass)
-    controller = PourController(cell.bottle, glass, ControlParameters(cycle=0.02), fill=0.5,
+    controller = Controller(cell.bottle, glass, ControlParameters(cycle=0.02), fill=0.5,
                                 target=0.05)
     controller.set_tare(0.21)
     tilted = transform_from(matrix_from_rpy([0, math.radians(110), 0]), [0, 0, 0.95])
@@ -106,8 +106,8 @@ def test_a_refused_cut_is_withdrawn_and_the_motion_it_was_to_replace_goes_on(cel
     """The arm refuses a cut that reaches it after its start (it never runs): the loop takes
     it back, commands the motion before it again, and decides anew."""
     from tams_pour.control.evaluation import mouth_path
-    from tams_pour.control.loop import PourLoop
-    from tams_pour.planning.timing import move_to
+    from tams_pour.control.loop import Loop
+    from tams_pour.planning.transport_timing import move_to
     q0 = np.asarray(cell.named_states['pour_default'], dtype=float)
     tilted = q0 + [0, 0, 0, 0, 0, 1.2]
     rest = (q0, np.zeros(6), np.zeros(6))
@@ -115,12 +115,12 @@ def test_a_refused_cut_is_withdrawn_and_the_motion_it_was_to_replace_goes_on(cel
     retreat = move_to([q0 + [0.1, 0, 0, 0, 0, 0]], cell.limits, rest)
     kin = pourer.kin
     glass = GlassGeometry(transform_from(np.eye(3), [0.5, 0.2, 0.0]), 0.035, 0.1)
-    controller = PourController(cell.bottle, glass, ControlParameters(), 0.4, 0.05)
+    controller = Controller(cell.bottle, glass, ControlParameters(), 0.4, 0.05)
     controller.set_tare(0.2)
 
     def world2mouth(q):
         return mouth_path(kin, np.atleast_2d(q), np.eye(4), np.eye(4), cell.tool_frame)
-    loop = PourLoop(trajectory, (0.0, trajectory.t[-1]), retreat, controller, world2mouth,
+    loop = Loop(trajectory, (0.0, trajectory.t[-1]), retreat, controller, world2mouth,
                     cell.limits, lambda q: True)
     before = loop.commanded(1.5)
     cut = loop.cancel(0.5)
@@ -140,19 +140,19 @@ def test_a_lease_follows_the_plan_for_its_horizon_then_comes_upright(pourer, cel
     upright a cut from there takes; renewed, the plan goes on; a cut after a lease's end is
     not offered (its way upright comes first)."""
     from tams_pour.control.evaluation import mouth_path
-    from tams_pour.control.loop import PourLoop
-    from tams_pour.planning.timing import move_to
+    from tams_pour.control.loop import Loop
+    from tams_pour.planning.transport_timing import move_to
     q0 = np.asarray(cell.named_states['pour_default'], dtype=float)
     rest = (q0, np.zeros(6), np.zeros(6))
     trajectory = move_to([q0 + [0, 0, 0, 0, 0, 2.2], q0], cell.limits, rest)  # to 126 deg
     retreat = move_to([q0 + [0.1, 0, 0, 0, 0, 0]], cell.limits, rest)
     glass = GlassGeometry(transform_from(np.eye(3), [0.5, 0.2, 0.0]), 0.035, 0.1)
-    controller = PourController(cell.bottle, glass, ControlParameters(), 0.4, 0.05)
+    controller = Controller(cell.bottle, glass, ControlParameters(), 0.4, 0.05)
     controller.set_tare(0.2)
 
     def world2mouth(q):
         return mouth_path(pourer.kin, np.atleast_2d(q), np.eye(4), np.eye(4), cell.tool_frame)
-    loop = PourLoop(trajectory, (0.0, trajectory.t[-1]), retreat, controller, world2mouth,
+    loop = Loop(trajectory, (0.0, trajectory.t[-1]), retreat, controller, world2mouth,
                     cell.limits, lambda q: True)
     plan = loop.commanded(0.9)
     lease = loop.lease(0.2, 0.5)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from tams_pour.cell.config import CONFIG_DIR
+from tams_pour.control.amount import SequenceConfig
 from tams_pour.control.controller import load_control_parameters
 from tams_pour.control.preparation import AmountRequest
-from tams_pour.control.sequence import SequenceConfig
 from tams_pour.sim.cell import Injection
 from tams_pour.sim.plant import PlantParameters
 from tams_pour.sim.pour import simulate_amount_pour

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from tams_pour.cell.config import cell_tree
+from tams_pour.cell.tree import cell_tree
 from tams_pour.geometry.transforms import invert_transform, matrix_from_rpy, transform_from
 from tams_pour.lab.tag_camera import CameraModel, TagMissing, locate_tag, render_tag
 

@@ -50,9 +50,10 @@ def imports_of(name: str, path: str, known) -> set[str]:
                 module = '.'.join(base + ([node.module] if node.module else []))
             else:
                 module = node.module or ''
-            targets.add(module)
-            targets.update(f'{module}.{alias.name}' for alias in node.names
-                           if f'{module}.{alias.name}' in known)
+            submodules = {f'{module}.{alias.name}' for alias in node.names} & set(known)
+            targets.update(submodules)
+            if len(submodules) < len(node.names):    # names of the module itself
+                targets.add(module)
     resolved = set()
     for target in targets:
         while target not in known and '.' in target:
@@ -135,3 +136,23 @@ def test_no_module_imports_itself_round_a_circle(graph):
         if state[module] == 0:
             visit(module)
     assert not circles, '\n'.join(circles)
+
+
+@pytest.mark.parametrize('subpackage', ORDER)
+def test_each_subpackage_has_a_one_line_docstring_and_a_small_facade(subpackage):
+    """pytransform3d's way: the ``__init__`` opens with one line and re-exports a small API
+    from its own modules, every name of ``__all__`` imported there (and nothing else)."""
+    path = os.path.join(PACKAGE, subpackage, '__init__.py')
+    tree = ast.parse(open(path).read(), path)
+    doc = ast.get_docstring(tree) or ''
+    assert doc and len(doc.splitlines()[0]) <= 100 and doc.splitlines()[0].endswith('.'), doc
+    imported, listed = [], None
+    for node in tree.body:
+        if isinstance(node, ast.ImportFrom):
+            assert node.level == 1 and node.module, f'{path}: imports {node.module} from outside'
+            imported += [alias.asname or alias.name for alias in node.names]
+        elif isinstance(node, ast.Assign) and getattr(node.targets[0], 'id', '') == '__all__':
+            listed = ast.literal_eval(node.value)
+    assert listed is not None, f'{path}: no __all__'
+    assert sorted(listed) == sorted(imported), (set(listed) ^ set(imported))
+    assert 0 < len(listed) <= 30, f'{path}: {len(listed)} names is no small facade'

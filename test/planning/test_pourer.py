@@ -273,7 +273,7 @@ def test_unknown_rotation_choice_and_jerk_scope_are_refused():
 def test_rank_estimate_is_the_human_time_over_the_speed_the_limits_allow():
     from tams_pour.cell.config import ArmLimits
     from tams_pour.planning.cartesian import CartesianPath
-    from tams_pour.planning.pourer import rank_estimates
+    from tams_pour.planning.plan import rank_estimates
     lim = ArmLimits(np.full(6, -10.0), np.full(6, 10.0), np.full(6, 1.0), np.full(6, 3.0),
                     np.full(6, 40.0), np.full(6, 100.0))
     t = np.linspace(0.0, 2.0, 201)

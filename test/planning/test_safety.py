@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from tams_pour.arm.kinematics import UR5Kinematics
-from tams_pour.cell.config import cell_tree
 from tams_pour.cell.gripper import FingerGeometry, grasp_transform
+from tams_pour.cell.tree import cell_tree
 from tams_pour.geometry.transforms import rotation_z, transform_from
 from tams_pour.planning.safety import (
     RequestRefused,

@@ -11,7 +11,8 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 from tams_pour.arm.kinematics import UR5Kinematics
-from tams_pour.cell.config import cell_tree, load_cell
+from tams_pour.cell.config import load_cell
+from tams_pour.cell.tree import cell_tree
 from tams_pour.ros.conversions import transform_from_transform_msg
 from tams_pour.sim.arm import ErrorCode
 from tams_pour.srv import GripperControl

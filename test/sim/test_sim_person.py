@@ -8,14 +8,14 @@ from tams_pour.geometry.transforms import tilt_angle
 from tams_pour.liquid.model import BottleModel
 from tams_pour.motion.recording import CONFIGURATIONS
 from tams_pour.sim.lab import load_lab
-from tams_pour.sim.person import Person, PourIntent, synthesize_pour
+from tams_pour.sim.person import Intent, Person, synthesize_pour
 
 
 @pytest.fixture(scope='module')
 def pour():
     lab = load_lab()
     rng = np.random.default_rng(11)
-    motion = synthesize_pour(rng, Person('test'), PourIntent(0.060, CONFIGURATIONS[2]),
+    motion = synthesize_pour(rng, Person('test'), Intent(0.060, CONFIGURATIONS[2]),
                              BottleModel(lab.cell.bottle), lab.glass, lab.scale_top, 0.600)
     return lab, motion
 

@@ -10,8 +10,8 @@ fingers on the bottle they hold).
 
 :meth:`CollisionModel.clearance` computes every distance of many states at once (numpy: the
 reasons and the tests' reference); :meth:`CollisionModel.first_collisions` and ``colliding``
-decide the same per state with a compiled scan (numba) that computes only the distances a
-state's capsule moves can make small.
+decide the same per state with a compiled scan (numba, :mod:`.collision_kernels`) that
+computes only the distances a state's capsule moves can make small.
 """
 from __future__ import annotations
 
@@ -19,12 +19,12 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from numba import njit, prange
 
 from ..cell.config import Cell
 from ..geometry.robot_model import Shape, Tree
 from ..geometry.transforms import Array, Index, Mask, invert_transform
-from .kinematics import UR5Kinematics, frames_at
+from .collision_kernels import HOLLOW, PAIR, SOLID, TABLE, Compiled, scan_parallel, scan_paths
+from .kinematics import UR5Kinematics
 
 __all__ = ['Capsule', 'VerticalCylinder', 'CollisionModel', 'segment_distance', 'body_class',
            'SELF_EXCLUDED', 'SELF_MARGIN']
@@ -199,7 +199,7 @@ class CollisionModel:
                            and frozenset((self.classes[i], self.classes[j])) not in SELF_EXCLUDED]
         self.self_pair_names = [f'{self.classes[i]}-{self.classes[j]}' for i, j in self.self_pairs]
         self.cylinders: list[VerticalCylinder] = []
-        self._arrays: _Compiled | None = None
+        self._arrays: Compiled | None = None
         plate = cell.mount_plate.size
         base_in_table = self.table2base[:3, 3]
         self.cylinders.append(VerticalCylinder(
@@ -242,7 +242,7 @@ class CollisionModel:
     def first_collisions(self, paths: list[Array], reanchor: int = REANCHOR) -> list[int]:
         """Index of the first colliding state of each joint path (m_i, 6), -1 where none:
         exactly the decision of :meth:`clearance` (below the margin) on every state, with
-        fewer distances computed (compiled, :func:`_scan_paths`).
+        fewer distances computed (compiled, :func:`scan_paths`).
 
         The states of a path are taken in order, and each stops the path's scan when it
         collides. Every distance (a capsule to the table or a cylinder, a pair of capsules)
@@ -261,7 +261,7 @@ class CollisionModel:
         return [int(h) for h in self._first_hits(np.concatenate(paths), offsets, reanchor)]
 
     def _first_hits(self, q: Array, offsets: np.ndarray, reanchor: int) -> Index:
-        """:func:`_scan_paths` of this model: states q (m, 6), path p from offsets[p]; many
+        """:func:`scan_paths` of this model: states q (m, 6), path p from offsets[p]; many
         paths of many states are spread over the cores."""
         m = self._compiled()
         q = np.ascontiguousarray(q, dtype=float)
@@ -271,13 +271,13 @@ class CollisionModel:
                 m.radius, m.kind, m.first, m.second, m.threshold, m.cylinders, int(reanchor),
                 out)
         if len(out) >= 8 and len(q) >= PARALLEL_STATES:
-            _scan_parallel(*args, min(len(out), 4 * numba.get_num_threads()))
+            scan_parallel(*args, min(len(out), 4 * numba.get_num_threads()))
         else:
-            _scan_paths(*args, 0, len(out))
+            scan_paths(*args, 0, len(out))
         return out
 
-    def _compiled(self) -> _Compiled:
-        """The model as the arrays of :func:`_scan_paths` (built at the first scan after
+    def _compiled(self) -> Compiled:
+        """The model as the arrays of :func:`scan_paths` (built at the first scan after
         :meth:`set_glass`, with the margins as they are then)."""
         if self._arrays is not None:
             return self._arrays
@@ -285,15 +285,15 @@ class CollisionModel:
         # (kind, capsule, other capsule or cylinder, threshold) of every distance checked
         items: list[tuple[int, int, int, float]] = []
         for i in self.moving:
-            items.append((_TABLE, i, 0, self.margin))
-            items += [(_HOLLOW if cyl.inner_radius > 0 else _SOLID, i, y, cyl.margin)
+            items.append((TABLE, i, 0, self.margin))
+            items += [(HOLLOW if cyl.inner_radius > 0 else SOLID, i, y, cyl.margin)
                       for y, cyl in enumerate(self.cylinders)
                       if self.capsules[i].link not in cyl.ignore]
-        items += [(_PAIR, i, j, SELF_MARGIN) for i, j in self.self_pairs]
+        items += [(PAIR, i, j, SELF_MARGIN) for i, j in self.self_pairs]
         kind, first, second, threshold = zip(*items)
         cylinders = [[c.x, c.y, c.radius, c.bottom, c.top, c.inner_radius, c.floor]
                      for c in self.cylinders]
-        self._arrays = _Compiled(
+        self._arrays = Compiled(
             self.table2base.copy(), program.parent, program.origin, program.axis,
             program.joint, np.array([program.slots[c.link] for c in self.capsules],
                                     dtype=np.int64),
@@ -364,185 +364,3 @@ class CollisionModel:
 
 
 # -- the compiled first-collision scan -------------------------------------------------------
-
-#: item kinds of the compiled scan: a capsule against the table, a solid upright cylinder,
-#: a hollow one (a glass), or another capsule
-_TABLE, _SOLID, _HOLLOW, _PAIR = 0, 1, 2, 3
-
-
-@dataclass(frozen=True)
-class _Compiled:
-    """The collision model as arrays for :func:`_scan_paths` (built by
-    :meth:`CollisionModel._compiled`); frames are in the table frame."""
-
-    root: Array           # (4, 4) table2base
-    parent: Index         # (f,) frame slot each FK step starts from (slot 0: the root)
-    origin: Array         # (f, 4, 4) the step's fixed transform
-    axis: Array           # (f, 3) its rotation axis (unit)
-    joint: Index          # (f,) arm joint index of its rotation, -1: none (fixed)
-    link: Index           # (c,) frame slot of each capsule
-    ends: Array           # (c, 2, 3) capsule ends in their link frame
-    radius: Array         # (c,)
-    kind: Index           # (items,) _TABLE .. _PAIR
-    first: Index          # (items,) capsule
-    second: Index         # (items,) the other capsule (_PAIR) or the cylinder
-    threshold: Array      # (items,) m: the item collides below this surface distance
-    cylinders: Array      # (y, 7) x, y, radius, bottom, top, inner radius, floor
-
-
-@njit(cache=True, inline='always')
-def _segment_distance(ax: float, ay: float, az: float, bx: float, by: float, bz: float,
-                      cx: float, cy: float, cz: float, dx: float, dy: float, dz: float
-                      ) -> float:
-    """Shortest distance between the segments a-b and c-d (Ericson 5.1.9), the same
-    clamping as :func:`segment_distance`; scalars, so that no array view is made per pair."""
-    d1x, d1y, d1z = bx - ax, by - ay, bz - az
-    d2x, d2y, d2z = dx - cx, dy - cy, dz - cz
-    rx, ry, rz = ax - cx, ay - cy, az - cz
-    a = d1x * d1x + d1y * d1y + d1z * d1z
-    e = d2x * d2x + d2y * d2y + d2z * d2z
-    f = d2x * rx + d2y * ry + d2z * rz
-    c = d1x * rx + d1y * ry + d1z * rz
-    b = d1x * d2x + d1y * d2y + d1z * d2z
-    denom = a * e - b * b
-    eps = 1e-12
-    s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > eps else 0.0
-    t = (b * s + f) / e if e > eps else 0.0
-    if t < 0:
-        s = min(max(-c / a, 0.0), 1.0) if a > eps else 0.0
-    elif t > 1:
-        s = min(max((b - c) / a, 0.0), 1.0) if a > eps else 0.0
-    t = min(max(t, 0.0), 1.0)
-    ux = (ax + d1x * s) - (cx + d2x * t)
-    uy = (ay + d1y * s) - (cy + d2y * t)
-    uz = (az + d1z * s) - (cz + d2z * t)
-    return np.sqrt(ux * ux + uy * uy + uz * uz)
-
-
-@njit(cache=True, inline='always')
-def _hollow(ax: float, ay: float, az: float, bx: float, by: float, bz: float, x: float,
-            y: float, outer: float, bottom: float, top: float, inner: float, floor: float
-            ) -> float:
-    """:func:`_hollow_distance` of one segment a-b to a glass (its axis at x, y; radii,
-    heights: :class:`VerticalCylinder`)."""
-    best = np.inf
-    for k in range(9):
-        s = k / 8.0
-        px = ax + (bx - ax) * s
-        py = ay + (by - ay) * s
-        z = az + (bz - az) * s
-        radial = np.hypot(px - x, py - y)
-        wall = np.hypot(max(inner - radial, 0.0, radial - outer), max(bottom - z, 0.0, z - top))
-        solid = np.hypot(max(radial - outer, 0.0), max(bottom - z, 0.0, z - floor))
-        best = min(best, wall, solid)
-    return best
-
-
-@njit(cache=True)
-def _slack(kind: Index, first: Index, second: Index, threshold: Array, radius: Array,
-           cylinders: Array, item: int, A: Array, B: Array) -> float:
-    """Surface distance minus threshold of one item at capsule ends A, B (c, 3): < 0
-    collides."""
-    i = first[item]
-    ax, ay, az, bx, by, bz = A[i, 0], A[i, 1], A[i, 2], B[i, 0], B[i, 1], B[i, 2]
-    if kind[item] == _TABLE:
-        d = min(az, bz) - radius[i]
-    elif kind[item] == _PAIR:
-        j = second[item]
-        d = (_segment_distance(ax, ay, az, bx, by, bz, A[j, 0], A[j, 1], A[j, 2], B[j, 0],
-                               B[j, 1], B[j, 2]) - radius[i] - radius[j])
-    else:
-        y = second[item]
-        x0, y0, outer, bottom, top = (cylinders[y, 0], cylinders[y, 1], cylinders[y, 2],
-                                      cylinders[y, 3], cylinders[y, 4])
-        if kind[item] == _HOLLOW:
-            d = _hollow(ax, ay, az, bx, by, bz, x0, y0, outer, bottom, top, cylinders[y, 5],
-                        cylinders[y, 6]) - radius[i]
-        else:
-            d = (_segment_distance(ax, ay, az, bx, by, bz, x0, y0, bottom, x0, y0, top)
-                 - radius[i] - outer)
-    return d - threshold[item]
-
-
-@njit(cache=True)
-def _capsule_ends(q: Array, root: Array, parent: Index, origin: Array, axis: Array,
-                  joint: Index, link: Index, ends: Array, frames: Array, A: Array,
-                  B: Array) -> None:
-    """Capsule ends A, B (c, 3) in the table frame at joint state q (6,); ``frames``
-    (f + 1, 3, 4) is scratch space for :func:`~tams_pour.arm.kinematics.frames_at`."""
-    frames_at(q, root, parent, origin, axis, joint, frames)
-    for i in range(link.shape[0]):
-        k = link[i]
-        for r in range(3):
-            A[i, r] = (frames[k, r, 0] * ends[i, 0, 0] + frames[k, r, 1] * ends[i, 0, 1]
-                       + frames[k, r, 2] * ends[i, 0, 2] + frames[k, r, 3])
-            B[i, r] = (frames[k, r, 0] * ends[i, 1, 0] + frames[k, r, 1] * ends[i, 1, 1]
-                       + frames[k, r, 2] * ends[i, 1, 2] + frames[k, r, 3])
-
-
-@njit(cache=True)
-def _scan_paths(q: Array, offsets: Index, root: Array, parent: Index, origin: Array,
-                axis: Array, joint: Index, link: Index, ends: Array, radius: Array,
-                kind: Index, first: Index, second: Index, threshold: Array,
-                cylinders: Array, reanchor: int, out: Index, begin: int, end: int) -> None:
-    """The first colliding state of paths ``begin`` to ``end`` - 1 (path p: states
-    ``offsets[p]`` to ``offsets[p + 1]`` - 1 of q (m, 6)) into ``out``, -1 where none; see
-    :meth:`CollisionModel.first_collisions`."""
-    c, items = link.shape[0], kind.shape[0]
-    frames = np.empty((parent.shape[0] + 1, 3, 4))
-    A, B = np.empty((c, 3)), np.empty((c, 3))
-    anchor_a, anchor_b = np.empty((c, 3)), np.empty((c, 3))
-    anchor_slack = np.empty(items)
-    move = np.empty(c)
-    for p in range(begin, end):
-        out[p] = -1
-        anchored = False
-        for s in range(offsets[p], offsets[p + 1]):
-            _capsule_ends(q[s], root, parent, origin, axis, joint, link, ends, frames, A, B)
-            uncertain = 0
-            hit = False
-            if anchored:
-                for i in range(c):
-                    da = db = 0.0
-                    for m in range(3):
-                        da += (A[i, m] - anchor_a[i, m]) ** 2
-                        db += (B[i, m] - anchor_b[i, m]) ** 2
-                    move[i] = np.sqrt(max(da, db))
-                for item in range(items):
-                    bound = move[first[item]] + (move[second[item]] if kind[item] == _PAIR
-                                                 else 0.0)
-                    if anchor_slack[item] - bound > 0:
-                        continue                 # certified free: no point moved that far
-                    uncertain += 1
-                    if _slack(kind, first, second, threshold, radius, cylinders, item, A,
-                              B) < 0:
-                        hit = True
-                        break
-            if not hit and (not anchored or uncertain > reanchor):
-                # a new anchor: every distance at this state
-                for item in range(items):
-                    anchor_slack[item] = _slack(kind, first, second, threshold, radius,
-                                                cylinders, item, A, B)
-                    if anchor_slack[item] < 0:
-                        hit = True
-                        break
-                anchor_a[:] = A
-                anchor_b[:] = B
-                anchored = True
-            if hit:
-                out[p] = s - offsets[p]
-                break
-
-
-@njit(cache=True, parallel=True)
-def _scan_parallel(q: Array, offsets: Index, root: Array, parent: Index, origin: Array,
-                   axis: Array, joint: Index, link: Index, ends: Array, radius: Array,
-                   kind: Index, first: Index, second: Index, threshold: Array,
-                   cylinders: Array, reanchor: int, out: Index, chunks: int) -> None:
-    """:func:`_scan_paths` of all paths, in ``chunks`` ranges on the cores (each path is
-    scanned on its own: the result is the same as in one range)."""
-    n = offsets.shape[0] - 1
-    for k in prange(chunks):
-        _scan_paths(q, offsets, root, parent, origin, axis, joint, link, ends, radius, kind,
-                    first, second, threshold, cylinders, reanchor, out, k * n // chunks,
-                    (k + 1) * n // chunks)

@@ -55,7 +55,7 @@ from ..geometry.transforms import Array
 from ..liquid.model import JET_SPEEDS, GlassGeometry, LiquidParameters, PourState
 from ..liquid.stream import Stream
 
-__all__ = ['ControlParameters', 'GlassObserver', 'Prediction', 'PourController',
+__all__ = ['ControlParameters', 'GlassObserver', 'Prediction', 'Controller',
            'load_control_parameters', 'save_control_parameters']
 
 
@@ -212,7 +212,7 @@ class Prediction:
         return self.reach is not None
 
 
-class PourController:
+class Controller:
     """Decides when a pour ends (module docstring).
 
     Parameters

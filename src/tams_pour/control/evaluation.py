@@ -16,11 +16,11 @@ from ..cell.config import ArmLimits, Bottle, GlassConfig
 from ..geometry.transforms import Array
 from ..liquid.model import BottleModel, GlassGeometry, simulate_pour
 from ..motion.motion import Motion
-from ..planning.pourer import Fidelity, PourPlan
+from ..planning.plan import Fidelity, Plan
 from .adaptation import POUR_TYPES
 
-__all__ = ['ExecutedLimits', 'executed_limits', 'PourScore', 'score_pour', 'mouth_path',
-           'poured_with', 'PourReport', 'report_pour', 'batch_requests']
+__all__ = ['ExecutedLimits', 'executed_limits', 'Score', 'score_pour', 'mouth_path',
+           'poured_with', 'Report', 'report_pour', 'batch_requests']
 
 
 def batch_requests(count: int, seed: int) -> list[tuple[float, str, float]]:
@@ -66,7 +66,7 @@ def mouth_path(kin: UR5Kinematics, q: Array, world2base: Array, tool2mouth: Arra
 
 
 @dataclass(frozen=True)
-class PourScore:
+class Score:
     poured: float           # kg into the glass
     spilled: float          # kg
     left: float             # kg still in the bottle
@@ -80,17 +80,17 @@ def poured_with(bottle: Bottle, motion: Motion) -> BottleModel:
 
 
 def score_pour(model: BottleModel, t: Array, world2mouth: Array, initial: float,
-               glass: GlassGeometry) -> PourScore:
+               glass: GlassGeometry) -> Score:
     """Pour the executed mouth path through the liquid model."""
     keep = np.concatenate([[True], np.diff(t) > 1e-6])
     result = simulate_pour(model, np.asarray(t)[keep], np.asarray(world2mouth)[keep], initial,
                            glass)
-    return PourScore(result.poured, float(result.spilled[-1]), float(result.bottle[-1]),
+    return Score(result.poured, float(result.spilled[-1]), float(result.bottle[-1]),
                      result.outflow_duration)
 
 
 @dataclass(frozen=True)
-class PourReport:
+class Report:
     """What one executed pour did: the human's and the robot's amounts, the plan's fidelity,
     the limits on the executed samples (thesis table 7.2's columns, and the result topic's)."""
 
@@ -99,7 +99,7 @@ class PourReport:
     spout: bool
     initial: float                  # kg in the bottle before the pour
     human_poured: float             # kg the person poured
-    score: PourScore                # what the robot poured, from the executed joint states
+    score: Score                # what the robot poured, from the executed joint states
     rotation: float                 # rad about the glass axis
     planning_time: float            # s
     fidelity: Fidelity
@@ -132,9 +132,9 @@ class PourReport:
                              'robot_s': [round(float(t), 3) for t in self.timeline[1]]}}
 
 
-def report_pour(motion: Motion, plan: PourPlan, t: Array, q: Array, qd: Array,
+def report_pour(motion: Motion, plan: Plan, t: Array, q: Array, qd: Array,
                 limits: ArmLimits, kin: UR5Kinematics, world2base: Array, base2glass: Array,
-                tool2mouth: Array, tool: str, bottle: Bottle, glass: GlassConfig) -> PourReport:
+                tool2mouth: Array, tool: str, bottle: Bottle, glass: GlassConfig) -> Report:
     """Score an executed pour: joint states at times t (k,) s, q and qd (k, 6), the arm base
     and the glass in the world (4, 4); the person's bottle model (spout or not)."""
     executed = executed_limits(t, q, qd, limits)
@@ -146,6 +146,6 @@ def report_pour(motion: Motion, plan: PourPlan, t: Array, q: Array, qd: Array,
     n = len(plan.waypoint_time)
     keep = np.unique(np.r_[np.arange(0, n, max(1, -(-n // 200))), n - 1]) if n else []
     timeline = (plan.waypoint_time[keep], plan.pour.arrival[keep])
-    return PourReport(motion.meta.id, motion.meta.configuration, bool(motion.meta.spout),
+    return Report(motion.meta.id, motion.meta.configuration, bool(motion.meta.spout),
                       initial, motion.meta.poured_mass, score, plan.rotation,
                       plan.planning_time, plan.fidelity, len(t), executed, timeline)

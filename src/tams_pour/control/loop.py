@@ -1,7 +1,7 @@
 """One pour of a requested amount on a planned trajectory: the cycle that ends it on time.
 
-The planned trajectory (approach, pour, return, :class:`~tams_pour.planning.pourer.PourPlan`) is
-sent whole. While the pour part runs, every cycle (:meth:`PourLoop.cycle`) feeds the
+The planned trajectory (approach, pour, return, :class:`~tams_pour.planning.pourer.Plan`) is
+sent whole. While the pour part runs, every cycle (:meth:`Loop.cycle`) feeds the
 controller (:mod:`tams_pour.control.controller`) the commanded mouth pose and the newest scale
 reading, builds the *cut*: from the state the arm will have one latency from now, jerk-limited
 joint moves (Ruckig, phase-synchronised) back to the last planned state that was tilted
@@ -16,19 +16,19 @@ the target, the cut is returned for the caller to send; it replaces the running
 FollowJointTrajectory goal from the current state, as joint_trajectory_controller replaces a
 goal (continuous in position, velocity and acceleration).
 
-**The goal the arm holds is always a lease** (:meth:`PourLoop.lease`): the plan for the next
-``horizon`` s (by default 0.4 s: :class:`~tams_pour.control.sequence.SequenceConfig`), then
+**The goal the arm holds is always a lease** (:meth:`Loop.lease`): the plan for the next
+``horizon`` s (by default 0.4 s: :class:`~tams_pour.control.amount.SequenceConfig`), then
 the way upright a cut from there takes. The sequence renews it while every input is healthy; a
 server that dies, freezes or loses its network leaves the arm a goal that ends with the bottle
 upright within the horizon, never the whole trajectory (which is sized for about three times
 the request). The controller's own cut always starts before the held lease's way upright (the
 horizon is longer than the latency and a renewal period), so a healthy pour ends exactly as
-without leases. :meth:`PourLoop.stop` is the cut of a cancel or a fault: it starts as soon as
+without leases. :meth:`Loop.stop` is the cut of a cancel or a fault: it starts as soon as
 it can reach the arm, not one latency later.
 
 A cut that would collide is not sent, and the loop tries again next cycle; a pour that ends
 before the target is reached is reported as short. Before the arm moves,
-:meth:`PourLoop.ending_spill` runs the same cuts dry on the plan with the model as the plant:
+:meth:`Loop.ending_spill` runs the same cuts dry on the plan with the model as the plant:
 where every way upright spills near the amount, another motion is chosen
 (:func:`~tams_pour.control.preparation.ending_spill`). The same cut brings the bottle upright when
 a pour is cancelled. Times in seconds from the start of the sent trajectory; joint states in
@@ -45,11 +45,12 @@ import numpy as np
 from ..arm.trajectory import Spline, spline_through
 from ..cell.config import ArmLimits
 from ..geometry.transforms import Array, pose_tilt
-from ..planning.pourer import PourPlan
-from ..planning.timing import TimedPath, concatenate, move_to
-from .controller import PourController, Prediction
+from ..planning.plan import Plan
+from ..planning.timing import TimedPath, concatenate
+from ..planning.transport_timing import move_to
+from .controller import Controller, Prediction
 
-__all__ = ['Cut', 'Lease', 'PourLoop', 'upright_cut', 'UNTILT']
+__all__ = ['Cut', 'Lease', 'Loop', 'upright_cut', 'UNTILT']
 
 #: s: the least interval between a lease's own points and the plan's it keeps
 GAP = 0.002
@@ -118,7 +119,7 @@ def upright_cut(state: tuple[Array, Array, Array], q_back: Array, q_end: Array,
     return concatenate([move, retreat])
 
 
-class PourLoop:
+class Loop:
     """The closed loop of one pour (module docstring).
 
     Parameters
@@ -129,7 +130,7 @@ class PourLoop:
         Start and end of its pour part.
     retreat : TimedPath
         The planned return, from the pour path's last state ``retreat.q[0]``.
-    controller : PourController
+    controller : Controller
     world2mouth : callable, q (n, 6) -> (n, 4, 4)
         Mouth poses of joint states, in the controller's world frame.
     limits : ArmLimits
@@ -138,7 +139,7 @@ class PourLoop:
     """
 
     def __init__(self, trajectory: TimedPath, pour_window: tuple[float, float],
-                 retreat: TimedPath, controller: PourController,
+                 retreat: TimedPath, controller: Controller,
                  world2mouth: Callable[[Array], Array], limits: ArmLimits,
                  collision_free: Callable[[Array], bool], return_step: float = 0.02) -> None:
         self.controller = controller
@@ -163,9 +164,9 @@ class PourLoop:
         self.refused = 0                     # cuts not sent because they would collide
 
     @classmethod
-    def for_plan(cls, plan: PourPlan, controller: PourController,
+    def for_plan(cls, plan: Plan, controller: Controller,
                  world2mouth: Callable[[Array], Array], limits: ArmLimits,
-                 collision_free: Callable[[Array], bool]) -> PourLoop:
+                 collision_free: Callable[[Array], bool]) -> Loop:
         """The loop of ``plan``'s pour: its trajectory, its pour part and its return."""
         return cls(plan.trajectory, (plan.pour_start, plan.pour_start + plan.pour.duration),
                    plan.retreat, controller, world2mouth, limits, collision_free)

@@ -35,11 +35,12 @@ from ..liquid.model import GRAVITY, BottleModel, GlassGeometry, jet_variants, si
 from ..motion.analysis import rank_by_amounts
 from ..motion.motion import Motion
 from ..planning.parameters import PourParameters
-from ..planning.pourer import Pourer, PourPlan
+from ..planning.plan import Plan
+from ..planning.pourer import Pourer
 from .adaptation import POUR_TYPES, Adaptation, adapt_motion, choose_and_adapt, pour_type
-from .controller import ControlParameters, PourController
+from .controller import Controller, ControlParameters
 from .evaluation import mouth_path
-from .loop import SPILL_TOLERANCE, PourLoop
+from .loop import SPILL_TOLERANCE, Loop
 
 __all__ = ['AmountRequest', 'check_amount', 'check_request', 'fill_from_wrench',
            'transport_tolerance',
@@ -137,7 +138,7 @@ def transport_tolerance(model: BottleModel, fill: float) -> float:
 @dataclass(frozen=True)
 class PreparedPour:
     adaptation: Adaptation
-    plan: PourPlan
+    plan: Plan
     params: PourParameters
     tried: tuple[str, ...]           # why earlier candidates did not plan
 
@@ -222,7 +223,7 @@ def mouths_in_base(pourer: Pourer, q: Array) -> Array:
     return mouth_path(pourer.kin, np.atleast_2d(q), np.eye(4), pourer.tool2mouth, pourer.tool)
 
 
-def planned_spill(pourer: Pourer, plan: PourPlan, model: BottleModel, fill: float,
+def planned_spill(pourer: Pourer, plan: Plan, model: BottleModel, fill: float,
                   amount: float, step: float = 0.02) -> float:
     """The most the model's :func:`~tams_pour.liquid.model.jet_variants` spill (kg) along
     the planned trajectory from ``fill`` kg until the cell's glass (at the pourer's glass
@@ -239,22 +240,22 @@ def planned_spill(pourer: Pourer, plan: PourPlan, model: BottleModel, fill: floa
                for variant in jet_variants(model))
 
 
-def ending_spill(pourer: Pourer, plan: PourPlan, params: PourParameters,
+def ending_spill(pourer: Pourer, plan: Plan, params: PourParameters,
                  control: ControlParameters, fill: float, amount: float,
                  spout: bool, abort: Callable[[str], None] | None = None
                  ) -> tuple[float, float]:
     """The most the controller expects a cut of ``plan`` to spill (kg), among the cuts that
     would end the pour near ``amount`` kg, and where (the glass's kg then): the closed loop
-    (:class:`~tams_pour.control.loop.PourLoop`) run dry on the plan from ``fill`` kg with the
-    controller's model as the plant (:meth:`~tams_pour.control.loop.PourLoop.ending_spill`).
+    (:class:`~tams_pour.control.loop.Loop`) run dry on the plan from ``fill`` kg with the
+    controller's model as the plant (:meth:`~tams_pour.control.loop.Loop.ending_spill`).
     The real flow is the model's times the flow factor, known to ``control.flow_spread``: so
     the model's amounts from ``amount / (1 + 2 spread)`` to ``amount / (1 - 2 spread)`` (the
     spread at most 0.25) are where the loop may cut. ``abort(doing)`` is called between its
     steps (it raises to stop)."""
     cell = pourer.cell
-    controller = PourController(cell.bottle, GlassGeometry.of(pourer.base2glass, cell.glass),
+    controller = Controller(cell.bottle, GlassGeometry.of(pourer.base2glass, cell.glass),
                                 control, fill, amount, spout)
-    loop = PourLoop.for_plan(plan, controller, lambda q: mouths_in_base(pourer, q),
+    loop = Loop.for_plan(plan, controller, lambda q: mouths_in_base(pourer, q),
                              params.limits(cell.limits), lambda q: True)
     spread = 2.0 * min(control.flow_spread, 0.25)
     return loop.ending_spill(amount / (1.0 + spread), amount / (1.0 - spread), abort=abort)

@@ -41,7 +41,7 @@ from ..liquid.model import GlassGeometry, LiquidParameters
 from ..liquid.stream import Stream
 from .controller import ControlParameters
 
-__all__ = ['PourRecord', 'TuningResult', 'replay_scale', 'fit_pours', 'tuned_parameters',
+__all__ = ['Record', 'TuningResult', 'replay_scale', 'fit_pours', 'tuned_parameters',
            'MIN_FLOW_SPREAD']
 
 #: the flow factor's prior spread after a fit is never below this (model error left)
@@ -55,7 +55,7 @@ _OFFSET_STARTS = (0.0, -0.05, 0.05)   # kg, where the fill offset's search start
 
 
 @dataclass(frozen=True)
-class PourRecord:
+class Record:
     """One pour as the cell's sensors saw it.
 
     Attributes
@@ -105,7 +105,7 @@ class TuningResult:
     evaluations: int
 
 
-def replay_scale(record: PourRecord, bottle: Bottle, glass: GlassGeometry,
+def replay_scale(record: Record, bottle: Bottle, glass: GlassGeometry,
                  liquid: LiquidParameters, scale_lag: float, fill_offset: float = 0.0,
                  flow: float = 1.0) -> Array:
     """What a noise-free scale would have read (kg above the tare, shape (m,)) at
@@ -127,7 +127,7 @@ def replay_scale(record: PourRecord, bottle: Bottle, glass: GlassGeometry,
     return np.interp(record.reading_times, record.times, filtered)
 
 
-def fit_pours(records: Sequence[PourRecord], bottle: Bottle, glass: GlassGeometry,
+def fit_pours(records: Sequence[Record], bottle: Bottle, glass: GlassGeometry,
               believed: ControlParameters,
               progress: Callable[[str], None] | None = None) -> TuningResult:
     """The liquid coefficients, the scale's lag and the fill offset that make the model
@@ -190,7 +190,7 @@ def _rms(parts: list[Array]) -> float:
     return math.sqrt(float(np.mean(np.concatenate(parts) ** 2)))
 
 
-def _flow_factor(record: PourRecord, bottle: Bottle, glass: GlassGeometry,
+def _flow_factor(record: Record, bottle: Bottle, glass: GlassGeometry,
                  liquid: LiquidParameters, lag: float, offset: float) -> float:
     """The factor on the outflow that fits this one pour best (the rest held)."""
     solution = least_squares(

@@ -1,7 +1,7 @@
 """The liquid model's inner loop, compiled with numba (the equations: :mod:`.liquid`).
 
 The adaptive pour's controller integrates the model along the way upright of every cut it
-weighs, once or twice per 20 ms cycle (:meth:`~tams_pour.control.controller.PourController
+weighs, once or twice per 20 ms cycle (:meth:`~tams_pour.control.controller.Controller
 .predict`): some forty steps of the outflow, the glass share of the stream and its two jet
 variants. In Python that took most of the cycle's 8 ms. No library integrates this model, so
 the steps are written here as scalar numba functions, and :class:`~.liquid.BottleModel` and

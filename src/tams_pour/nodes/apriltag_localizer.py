@@ -28,7 +28,8 @@ import tf2_ros
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import String
 
-from ..cell.config import Cell, cell_tree
+from ..cell.config import Cell
+from ..cell.tree import cell_tree
 from ..geometry.transforms import invert_transform, rpy_from_matrix
 from ..lab.tag_camera import CameraModel, TagMissing, locate_tag
 from ..ros.conversions import stamped_transform

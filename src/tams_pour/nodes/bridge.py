@@ -13,6 +13,7 @@ set).
 from __future__ import annotations
 
 from dataclasses import fields
+from typing import Any
 
 import rospy
 
@@ -26,7 +27,7 @@ LISTS = ('read_only_params', 'allowed_origins')       # the same syntax, plain t
 def read_bridge_config() -> BridgeConfig:
     """``~<name>`` for every field of :class:`BridgeConfig`; the whitelists from ``~*_glob``."""
     defaults = BridgeConfig()
-    values = {}
+    values: dict[str, Any] = {}
     for f in fields(BridgeConfig):
         if f.name in GLOBS:
             given = rospy.get_param('~' + GLOBS[f.name], None)

@@ -9,7 +9,8 @@ import argparse
 import sys
 
 from .. import cli
-from ..cell.config import bottle_tree, cell_tree, load_cell
+from ..cell.config import load_cell
+from ..cell.tree import bottle_tree, cell_tree
 from ..files import write_text_atomic
 from ..geometry.urdf import urdf_from_tree
 

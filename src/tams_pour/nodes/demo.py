@@ -16,7 +16,8 @@ import numpy as np
 
 from ..arm.kinematics import UR5Kinematics
 from ..arm.trajectory import JointTrajectory
-from ..cell.config import CONFIG_DIR, cell_tree, load_cell
+from ..cell.config import CONFIG_DIR, load_cell
+from ..cell.tree import cell_tree
 from ..geometry.transforms import rpy_from_matrix
 
 PAGE = 'http://localhost:8000/'
@@ -84,8 +85,7 @@ def move_arm(cell_desc) -> bool:
     arm = ArmClient(cell_desc.joint_names, cell_desc.limits)
     buffer = tf2_ros.Buffer()
     tf2_ros.TransformListener(buffer)
-    arm.wait()
-    q0 = arm.current()
+    q0 = arm.wait()
     traj = demo_trajectory(q0)
     print(f'[demo] arm at {np.round(q0, 4).tolist()} rad')
     for t, q in zip(traj.time, traj.q):
@@ -102,7 +102,7 @@ def move_arm(cell_desc) -> bool:
     print(f'[demo] FollowJointTrajectory result: {result.state_name}, error_code '
           f'{result.error_code} after {time.time() - started:.2f} s')
     rospy.sleep(0.2)
-    q_end = arm.current()
+    q_end = arm.wait()
     error = float(np.max(np.abs(q_end - traj.q[-1])))
     print(f'[demo] final joint state {np.round(q_end, 4).tolist()}, max error {error:.2e} rad')
     tool = cell_desc.tool_frame
@@ -151,7 +151,7 @@ def extract_motions() -> bool:
     with open(os.path.join(LAB, 'ground_truth.json')) as f:
         truth = [MotionSummary.from_json(d) for d in json.load(f)]
     agreement = match_labels([m.summary() for m in run.motions], truth)
-    print(f'[demo] table 7.1: {run.stats.line()}')
+    print(f'[demo] table 7.1: {run.stats.line() if run.stats else "no statistics"}')
     print(f'[demo] against the ground truth: {agreement.correct} of {agreement.truths} motions '
           f'right ({agreement.share:.1%}), {agreement.invented} invented')
     return not run.errors and agreement.share >= 0.99
@@ -169,8 +169,11 @@ def check_page() -> bool:
         connection = await asyncio.wait_for(websocket_connect(BRIDGE), 10)
         connection.write_message(json.dumps({'op': 'call_service', 'id': 'demo',
                                              'service': '/rosapi/topics'}))
-        answer = json.loads(await asyncio.wait_for(connection.read_message(), 10))
+        message = await asyncio.wait_for(connection.read_message(), 10)
         connection.close()
+        if message is None:                         # the bridge closed the connection
+            return []
+        answer = json.loads(message)
         return answer['values']['topics'] if answer.get('result') else []
     deadline = time.time() + 30
     while True:

@@ -11,6 +11,7 @@ is not empty); show (bool, default true: markers on
 from __future__ import annotations
 
 from dataclasses import fields
+from typing import Any
 
 import rospy
 
@@ -21,7 +22,7 @@ from ..ros.params import param
 
 def main() -> None:
     rospy.init_node('extractor')
-    values = {}
+    values: dict[str, Any] = {}
     for f in fields(ExtractorConfig):
         default = getattr(ExtractorConfig(), f.name)
         value = param(f.name, list(default) if isinstance(default, tuple) else default)

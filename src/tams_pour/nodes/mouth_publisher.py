@@ -80,6 +80,7 @@ class MouthPublisher:
         self._publish(msg.header.stamp, transform_from_pq(values[:3], values[3:]))
 
     def _poll_tf(self, _event) -> None:
+        assert self.buffer is not None, 'polled tf without a tf buffer'
         try:
             t = self.buffer.lookup_transform(self.world_frame, self.body_frame, rospy.Time(0))
         except tf2_ros.TransformException:

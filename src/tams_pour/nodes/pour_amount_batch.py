@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import Any
 
 import numpy as np
 
@@ -92,7 +93,8 @@ def run(args: argparse.Namespace) -> None:
                 amount=amount, type=kind, motion_id=-1, open_loop=open_loop))
             rospy.sleep(0.5)
             spilled = (truth[-1].spilled - spilled_before) if truth else float('nan')
-            row = {'request_g': round(amount, 1), 'type': kind, 'initial_g': round(fill, 1),
+            row: dict[str, Any] = {
+                'request_g': round(amount, 1), 'type': kind, 'initial_g': round(fill, 1),
                    'open_loop': open_loop, 'success': bool(result and result.success),
                    'poured_g': round(result.poured, 1) if result else None,
                    'spilled_g': round(spilled, 1), 'motion': result.motion_id if result else -1,

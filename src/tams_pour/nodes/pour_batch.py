@@ -19,6 +19,7 @@ import sys
 import numpy as np
 
 from .. import cli
+from ..motion.motion import Motion
 
 
 def main(argv=None) -> None:
@@ -53,7 +54,7 @@ def run(args: argparse.Namespace) -> None:
     by_config: dict[int, list] = {}
     for m in valid:
         by_config.setdefault(m.meta.configuration, []).append(m)
-    chosen = []
+    chosen: list[Motion] = []
     while len(chosen) < min(args.count, len(valid)):            # configurations in turn
         for config in sorted(by_config):
             if by_config[config] and len(chosen) < args.count:

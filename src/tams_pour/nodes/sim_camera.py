@@ -18,7 +18,8 @@ import rospy
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import SetBool, SetBoolResponse
 
-from ..cell.config import Cell, cell_tree
+from ..cell.config import Cell
+from ..cell.tree import cell_tree
 from ..geometry.transforms import transform_from
 from ..lab.tag_camera import CameraModel, render_tag
 from ..ros.params import load_cell_from_params, param

@@ -22,8 +22,9 @@ from sensor_msgs.msg import JointState
 
 from tams_pour.srv import GripperControl, GripperControlResponse
 
-from ..cell.config import Cell, cell_tree
+from ..cell.config import Cell
 from ..cell.gripper import FingerGeometry
+from ..cell.tree import cell_tree
 from ..geometry.transforms import transform_from
 from ..ros.conversions import stamped_transform, transform_from_transform_msg
 from ..ros.params import load_cell_from_params, param

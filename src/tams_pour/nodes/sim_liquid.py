@@ -43,8 +43,9 @@ from tams_pour.msg import LiquidState
 from tams_pour.srv import SetLiquid, SetLiquidResponse
 
 from ..arm.kinematics import UR5Kinematics
-from ..cell.config import Cell, cell_tree
+from ..cell.config import Cell
 from ..cell.gripper import FingerGeometry, grasp_transform
+from ..cell.tree import cell_tree
 from ..geometry.transforms import Array, transform_from
 from ..liquid.model import GlassGeometry
 from ..planning.safety import bottle_held
@@ -63,9 +64,11 @@ def read_plant_parameters(cell: Cell) -> PlantParameters:
     scale = dataclasses.replace(base.scale, lag=param('plant/scale_lag', base.scale.lag),
                                 noise=param('plant/scale_noise', base.scale.noise))
     bias = [float(x) for x in param('plant/ft_bias', list(base.force_torque.bias))]
+    if len(bias) != 3:
+        raise SystemExit(f'sim_liquid: ~plant/ft_bias: expected 3 forces (N), got {bias}')
     force_torque = dataclasses.replace(base.force_torque,
                                        noise=param('plant/ft_noise', base.force_torque.noise),
-                                       bias=tuple(bias))
+                                       bias=(bias[0], bias[1], bias[2]))
     empty = rospy.get_param('~plant/bottle_empty_mass', None)
     return PlantParameters(coefficients, scale, force_torque,
                            None if empty is None else float(empty),
@@ -189,10 +192,11 @@ class SimLiquidNode:
             return
         stamps = np.array([s for s, _ in self._history])
         history = np.array([q for _, q in self._history])
+        held_q = self._q if self._q is not None else history[-1]
 
         def mouths_at(mids: Array) -> Array:
             if len(stamps) < 2:
-                qs = np.tile(self._q, (len(mids), 1))
+                qs = np.tile(held_q, (len(mids), 1))
             else:
                 qs = np.column_stack([np.interp(mids, stamps, history[:, j])
                                       for j in range(6)])

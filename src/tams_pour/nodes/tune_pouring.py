@@ -33,17 +33,17 @@ import rospy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from tams_pour.msg import PourAmountAction, PourAmountGoal
+from tams_pour.msg import PourAmountAction, PourAmountGoal, PourAmountResult
 from tams_pour.srv import SetLiquid
 
 from .. import cli
 from ..arm.kinematics import UR5Kinematics
-from ..cell.config import cell_tree
 from ..cell.gripper import grasp_transform
 from ..cell.sensors import settled
+from ..cell.tree import cell_tree
 from ..control.controller import load_control_parameters, save_control_parameters
 from ..control.evaluation import batch_requests, mouth_path
-from ..control.tuning import PourRecord, fit_pours, tuned_parameters
+from ..control.tuning import Record, fit_pours, tuned_parameters
 from ..errors import ConfigError
 from ..liquid.model import GlassGeometry
 from ..ros.params import config_path, load_cell_from_params
@@ -125,7 +125,7 @@ def ask_to_prepare(number: int, fill: float, spout: bool, ask=input) -> None:
 
 class TuningSession:
     """The cell as the tool pours on it: the ``/pourAmount`` client, the recorder of joint
-    states and scale readings, and what turns a recorded pour into a :class:`PourRecord`."""
+    states and scale readings, and what turns a recorded pour into a :class:`Record`."""
 
     def __init__(self, args: argparse.Namespace) -> None:
         cli.wait_for_master('tune_pouring', args.timeout)
@@ -192,7 +192,8 @@ class TuningSession:
                 raise SystemExit(f'tune_pouring: the glass scale on {self.scale_topic} does '
                                  f'not settle ({len(before)} readings in {timeout:.0f} s)')
 
-    def pour(self, amount: float, kind: str, fill: float) -> tuple[object, PourRecord | None]:
+    def pour(self, amount: float, kind: str, fill: float
+             ) -> tuple[PourAmountResult, Record | None]:
         """One ``/pourAmount`` of ``amount`` g ``kind`` from ``fill`` g: (its result, the
         recorded pour, None where a fault ended it or too little was recorded)."""
         self.prepare(fill, kind == 'spout')
@@ -207,7 +208,7 @@ class TuningSession:
             return result, None
         return result, self.record(start, tare, result.fill / 1000, kind == 'spout')
 
-    def record(self, start: float, tare: float, fill: float, spout: bool) -> PourRecord | None:
+    def record(self, start: float, tare: float, fill: float, spout: bool) -> Record | None:
         """What the recorder took since ``start`` (ROS s) as a pour from ``fill`` kg."""
         states, readings = self.recorder.taken()
         states = [(t, q) for t, q in states if t >= start]
@@ -218,7 +219,7 @@ class TuningSession:
         keep = np.concatenate([[True], np.diff(times) > 0])
         q = np.array([q for _, q in states])[keep]
         mouths = mouth_path(self.kin, q, self.world2base, self.tool2mouth, self.cell.tool_frame)
-        return PourRecord(times[keep], mouths, np.array([t for t, _ in readings]),
+        return Record(times[keep], mouths, np.array([t for t, _ in readings]),
                           np.array([v - tare for _, v in readings]), fill, spout)
 
 
@@ -241,7 +242,7 @@ def run(args: argparse.Namespace) -> None:
         validate(session, args.validate, args.seed)
 
 
-def fitting_pours(session: TuningSession, count: int) -> list[PourRecord]:
+def fitting_pours(session: TuningSession, count: int) -> list[Record]:
     """The first ``count`` of :data:`FIT_POURS`, recorded; any that fails ends the tool."""
     records = []
     print(f'tune_pouring: {count} pours to fit from, with {session.current}', flush=True)

@@ -18,7 +18,8 @@ import numpy as np
 from numba import njit, prange
 
 from ..arm.collision import CollisionModel
-from ..arm.kinematics import NO_SOLUTION_REASONS, TWO_PI, UR5Kinematics
+from ..arm.ik import NO_SOLUTION_REASONS, TWO_PI
+from ..arm.kinematics import UR5Kinematics
 from ..geometry.transforms import (
     Array,
     Index,

@@ -20,7 +20,8 @@ Steps, each a function of its own module where it is a component of its own:
    joint space if it satisfies them, else RRT-Connect with shortcutting, checked along the
    path and again on the timed samples; the pour path itself runs without them (6.4.7).
 
-:class:`PourPlan` reports the duration ratio robot/human and the time-synchronised deviation
+:class:`~tams_pour.planning.plan.Plan` (:mod:`.plan`: the plan and the attempts' records)
+reports the duration ratio robot/human and the time-synchronised deviation
 of the bottle mouth from the human's (the thesis' fig. 7.16, measured).
 """
 from __future__ import annotations
@@ -28,23 +29,23 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from enum import Enum
+from dataclasses import replace
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ..arm.collision import CollisionModel
 from ..arm.kinematics import UR5Kinematics
 from ..arm.trajectory import check_limits, spline_through
-from ..cell.config import ArmLimits, Cell, cell_tree
+from ..cell.config import ArmLimits, Cell
 from ..cell.gripper import grasp_transform
+from ..cell.tree import cell_tree
 from ..errors import PlanningError
 from ..geometry.transforms import Array, Mask, invert_transform, pose_tilt
 from ..motion.motion import Motion
 from ..motion.smoothing import smooth
-from .cartesian import CartesianPath, Stop
+from .cartesian import CartesianPath
 from .parameters import PourParameters, pour_segment
+from .plan import STOP_OUTCOME, Attempt, Fidelity, Outcome, Plan, rank_estimates, travel
 from .rotation_search import RotationJudgement, check_path, judge_rotations
 from .safety import BudgetExceeded, Deadline
 from .timing import (
@@ -54,129 +55,16 @@ from .timing import (
     duration_bound,
     executed_jerk,
     follow_timeline,
-    increasing,
-    max_path_speed,
-    move_to,
 )
 from .transport import edge, rrt_connect, straight_path
+from .transport_timing import move_to
 
-__all__ = ['PourPlan', 'PlanningError', 'Pourer', 'Fidelity', 'Attempt', 'Outcome',
-           'rank_estimates']
+__all__ = ['Pourer', 'PlanningError']
 
 TIMED_CANDIDATES = 3        # complete paths timed in full when choosing the best rotation
 
 #: paths ranked and checked for straight transports in one batch (between deadline checks)
 BATCH = 24
-
-
-def rank_estimates(paths: list[CartesianPath], limits: ArmLimits,
-                   step: float = 0.01) -> Array:
-    """A quick estimate (len(paths),) of each path's duration ratio: the human time over
-    the path divided by the fastest path speed the velocity and acceleration limits allow at
-    each point (:func:`~tams_pour.planning.timing.max_path_speed`, capped at the human's speed),
-    on a grid every ``step`` s; the speeding up and slowing down between are left out. One
-    vectorised evaluation for all paths: it ranks the candidates for full timing."""
-    # paths over the same human times (all complete ones) share one spline fit, their
-    # joints side by side
-    groups: dict[bytes, tuple[Array, list[tuple[int, Array]]]] = {}    # by the times s
-    for k, path in enumerate(paths):
-        s, q, _ = path.at_sources()
-        s, q = increasing(s - s[0], q)
-        groups.setdefault(s.tobytes(), (s, []))[1].append((k, q))
-    d1_parts: list[Array] = []
-    d2_parts: list[Array] = []
-    owner, widths = [], []
-    for s, members in groups.values():
-        spline = CubicSpline(s, np.concatenate([q for _, q in members], axis=1), axis=0)
-        grid = np.arange(0.5 * step, max(float(s[-1]), step), step)
-        for derivative, parts in ((1, d1_parts), (2, d2_parts)):
-            values = spline(grid, derivative).reshape(len(grid), len(members), 6)
-            parts.append(values.transpose(1, 0, 2).reshape(-1, 6))
-        owner.append(np.repeat([k for k, _ in members], len(grid)))
-        widths.append(np.full(len(grid) * len(members), step / max(float(s[-1]), 1e-9)))
-    speed = np.minimum(max_path_speed(np.concatenate(d1_parts), np.concatenate(d2_parts),
-                                      limits), 1.0)
-    return np.asarray(np.bincount(np.concatenate(owner),
-                                  np.concatenate(widths) / np.maximum(speed, 1e-3),
-                                  minlength=len(paths)), dtype=float)
-
-
-def _travel(path: CartesianPath) -> float:
-    """Joint travel (rad) along a path: the sum of all joints' steps."""
-    return float(np.abs(np.diff(path.q, axis=0)).sum())
-
-
-
-@dataclass(frozen=True)
-class Fidelity:
-    """How closely the robot's bottle mouth keeps the human timeline (pour part only)."""
-
-    duration_ratio: float           # robot / human
-    deviation_median: float         # m, robot mouth at human time t vs the human's at t
-    deviation_max: float            # m
-    lag_max: float                  # s, largest delay reaching a waypoint
-    ratio_bound: float = 1.0        # the least duration ratio the arm's limits allow this path
-                                    # (rest to rest, jerk and reserves left out)
-    jerk_share: float = 0.0         # largest joint jerk of the timed pour / the cell's limit
-                                    # (finite differences of the samples sent)
-
-    def line(self) -> str:
-        return (f'duration ratio robot/human {self.duration_ratio:.3f} (the limits allow '
-                f'{self.ratio_bound:.3f} at best), time-synchronised mouth deviation median '
-                f'{self.deviation_median * 1000:.1f} mm, max {self.deviation_max * 1000:.1f} mm, '
-                f'largest lag {self.lag_max:.3f} s, jerk {self.jerk_share:.2f} of the limit')
-
-
-class Outcome(Enum):
-    """What became of one attempt (a rotation, a side and an IK start of its first pose)."""
-
-    PLANNED = 'planned'
-    UNREACHABLE = 'first pose unreachable'
-    FIRST_POSE_COLLIDES = 'the first pose collides'
-    NO_IK = 'no IK solution'
-    JOINT_JUMP = 'joint jump'
-    COLLISION = 'collision'
-    INCOMPLETE = 'below the plan completion asked for'
-    TIMING = 'no timing or transport'
-
-
-_STOP_OUTCOME = {Stop.NO_IK: Outcome.NO_IK, Stop.JOINT_JUMP: Outcome.JOINT_JUMP,
-                 Stop.COLLISION: Outcome.COLLISION, Stop.COMPLETE: Outcome.INCOMPLETE}
-
-
-@dataclass(frozen=True)
-class Attempt:
-    angle: float                    # rad about the glass axis
-    side: float                     # +-1: the grip's side about the bottle axis
-    q_start: Array | None           # (6,) rad, the IK start; None when there was none
-    fraction: float                 # share of the motion the Cartesian path achieved
-    outcome: Outcome
-    detail: str = ''                # the reason in words (time, joint, obstacle)
-
-
-@dataclass
-class PourPlan:
-    """A complete plan; ``trajectory`` is approach + pour + return, sampled."""
-
-    motion: Motion                  # the pour segment as planned: glass frame, rotated
-    rotation: float                 # rad about the glass axis
-    cartesian: CartesianPath
-    approach: TimedPath
-    pour: TimedPath
-    retreat: TimedPath
-    trajectory: TimedPath
-    human_time: Array               # (k,) s of the pour segment
-    human_mouth: Array              # (k, 3) mouth positions in the base frame
-    robot_mouth: Array              # (k, 3) robot mouth at the same times
-    fidelity: Fidelity
-    waypoint_time: Array = field(default_factory=lambda: np.zeros(0))
-    # (w,) s, the human's clock at each timed waypoint; pour.arrival is the robot's (fig. 7.16)
-    attempts: list[Attempt] = field(default_factory=list)
-    planning_time: float = 0.0
-
-    @property
-    def pour_start(self) -> float:
-        return float(self.approach.t[-1])
 
 
 class Pourer:
@@ -259,7 +147,7 @@ class Pourer:
     def plan(self, motion: Motion, q_current: Array, params: PourParameters = PourParameters(),
              progress: Callable[[str], None] | None = None,
              clock: Callable[[], float] = time.perf_counter,
-             abort: Callable[[], bool] | None = None) -> PourPlan:
+             abort: Callable[[], bool] | None = None) -> Plan:
         """A complete plan: of the rotation the arm times closest to the human
         (``params.rotation_choice`` 'best') or the first complete one in the thesis' order
         ('first'); raises PlanningError (also when the time budget ``params.time_budget`` runs
@@ -303,7 +191,7 @@ class Pourer:
                                         reason))
             elif path.fraction < params.min_plan_completion:
                 attempts.append(Attempt(angle, side, q0, path.fraction,
-                                        _STOP_OUTCOME[path.stop], reason))
+                                        STOP_OUTCOME[path.stop], reason))
             else:
                 usable.append((q0, path))
         return usable
@@ -311,7 +199,7 @@ class Pourer:
     def _search_first(self, motion: Motion, segment: Motion, q_current: Array,
                       limits: ArmLimits, params: PourParameters, attempts: list[Attempt],
                       deadline: Deadline, rng: np.random.Generator,
-                      progress: Callable[[str], None] | None) -> PourPlan:
+                      progress: Callable[[str], None] | None) -> Plan:
         """The thesis' search: rotations in order, the first that can be planned."""
         for k, angle in enumerate(self.rotations(segment, q_current, params)):
             deadline.check(f'rotation {math.degrees(angle):.0f} deg')
@@ -330,7 +218,7 @@ class Pourer:
     def _search_best(self, motion: Motion, segment: Motion, q_current: Array,
                      limits: ArmLimits, params: PourParameters, attempts: list[Attempt],
                      deadline: Deadline, rng: np.random.Generator,
-                     progress: Callable[[str], None] | None) -> PourPlan:
+                     progress: Callable[[str], None] | None) -> Plan:
         """All rotations judged at once (collisions left for later); the paths that reach the
         end ranked by the duration their speed limits allow (:func:`rank_estimates`, ties in
         two decimals: the least joint travel); in that order each is checked for collisions
@@ -358,9 +246,9 @@ class Pourer:
             straights.append(self.straight_transports(q_current, paths[first:first + BATCH],
                                                       params))
         estimates, straight = np.concatenate(estimated), np.concatenate(straights)
-        order = np.lexsort((np.array([_travel(path) for _, _, path in candidates]),
+        order = np.lexsort((np.array([travel(path) for _, _, path in candidates]),
                             np.round(estimates, 2)))
-        planned: list[PourPlan] = []
+        planned: list[Plan] = []
         checked: dict[int, CartesianPath] = {}
         # straight approach and return lines first: a rotation that needs a sampled transport
         # is taken only when no other can be planned
@@ -393,12 +281,12 @@ class Pourer:
             raise self._no_plan(motion, attempts)
         ratios = np.array([p.fidelity.duration_ratio for p in planned])
         close = [p for p, r in zip(planned, ratios) if r <= ratios.min() * 1.01]
-        return min(close, key=lambda p: _travel(p.cartesian))
+        return min(close, key=lambda p: travel(p.cartesian))
 
     def _attempt(self, segment: Motion, judgement: RotationJudgement, q0: Array,
                  path: CartesianPath, q_current: Array, limits: ArmLimits,
                  params: PourParameters, deadline: Deadline, rng: np.random.Generator,
-                 attempts: list[Attempt], sampling: bool = True) -> PourPlan | None:
+                 attempts: list[Attempt], sampling: bool = True) -> Plan | None:
         """Time one complete path with approach and return (``sampling``: RRT-Connect where
         the straight line fails); the attempt is recorded."""
         angle, side = judgement.angle, judgement.side
@@ -424,7 +312,7 @@ class Pourer:
 
     def _time(self, segment: Motion, glass2mouth: Array, angle: float, path: CartesianPath,
               q_current: Array, limits: ArmLimits, params: PourParameters,
-              deadline: Deadline, rng: np.random.Generator, sampling: bool = True) -> PourPlan:
+              deadline: Deadline, rng: np.random.Generator, sampling: bool = True) -> Plan:
         t_src, q_src, _ = path.at_sources()
         # the transports first (cheaper, and the pour starts and ends at rest on the path's
         # ends): a rotation whose approach or return fails is not timed at all
@@ -476,7 +364,7 @@ class Pourer:
                             float(np.median(deviation)), float(deviation.max()),
                             float(max(lag.max(), 0.0)), float('nan'),
                             float((executed_jerk(pour) / self.cell.limits.jerk).max()))
-        return PourPlan(replace(segment, position=glass2mouth[:, :3, 3]), angle, path, approach,
+        return Plan(replace(segment, position=glass2mouth[:, :3, 3]), angle, path, approach,
                         pour, retreat, whole, human_t, human_mouth, robot_mouth, fidelity,
                         t_src - t_src[0])
 

@@ -39,9 +39,11 @@ from std_msgs.msg import Float64
 from tams_pour.msg import PourAmountAction, PourAmountFeedback, PourAmountResult
 
 from ..arm.trajectory import JointTrajectory
+from ..control.amount import AmountOutcome, Feedback
 from ..control.devices import GoalReport, JointReading
+from ..control.guard import Topics
 from ..control.preparation import AmountRequest
-from ..control.sequence import AmountOutcome, AmountSequence, Feedback, Topics
+from ..control.sequence import AmountSequence
 from ..errors import ExecutionError, RequestRefused
 from ..files import atomic_path
 from ..geometry.transforms import Array

@@ -115,16 +115,18 @@ class ArmClient:
         return (np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
                 np.array([r[2] for r in rows]))
 
-    def wait(self, timeout: float = 30.0) -> None:
-        """Wait for the action server and a first joint state; raises ExecutionError."""
+    def wait(self, timeout: float = 30.0) -> Array:
+        """Wait for the action server and a first joint state; returns the arm's joint
+        positions (6,) rad; raises ExecutionError."""
         if not self.client.wait_for_server(rospy.Duration(timeout)):
             raise ExecutionError(f'no FollowJointTrajectory server at {self.action_ns} '
                                  f'after {timeout:.0f} s')
         deadline = rospy.get_time() + timeout
-        while self.current() is None:
+        while (q := self.current()) is None:
             if rospy.get_time() > deadline or rospy.is_shutdown():
                 raise ExecutionError('no /joint_states with the arm joints')
             rospy.sleep(0.02)
+        return q
 
     def current(self) -> Array | None:
         with self._lock:

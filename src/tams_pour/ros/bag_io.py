@@ -175,6 +175,8 @@ def read_recording(path: str, pose_topic: str = '/bottle/pose',
             weight[k] = struct.unpack_from(fmt, raw[1], 0)[0]
             weight_time[k] = t.to_sec()
             k += 1
+        world2glass: Array | None
+        world2table: Array | None
         if glass_calibration:
             world2glass = read_glass_calibration(glass_calibration)
             world2table = None

@@ -52,7 +52,8 @@ from ..geometry.transforms import Array, transform_from
 from ..motion import colours as colormaps
 from ..motion.motion import Motion
 from ..planning.parameters import PourParameters
-from ..planning.pourer import PlanningError, Pourer, PourPlan
+from ..planning.plan import Plan
+from ..planning.pourer import PlanningError, Pourer
 from ..planning.safety import (
     RequestRefused,
     SafetyConfig,
@@ -134,8 +135,9 @@ class PourService:
         """Refuse a pour unless the fingers rest on the bottle (from their joint states)."""
         if not self.safety.check_bottle_held:
             return
-        angles = [self._finger_angles.get(n) for n in self.finger_joints]
-        if any(a is None for a in angles):
+        known = [self._finger_angles.get(n) for n in self.finger_joints]
+        angles = [a for a in known if a is not None]
+        if len(angles) < len(known):
             raise RequestRefused(f'no bottle: the finger joints {self.finger_joints} are not on '
                                  f'/joint_states, so the grasp is unknown')
         if not bottle_held(np.array(angles), self.fingers, self.cell.bottle.body_radius):
@@ -149,8 +151,8 @@ class PourService:
 
     def release_surface(self) -> str:
         """The surface the held bottle would stand on if let go now; refuses in mid-air."""
-        self.arm.wait(5.0)
-        table2tool = self.pourer.table2base @ self.kin.fk(self.arm.current(), self.cell.tool_frame)
+        q = self.arm.wait(5.0)
+        table2tool = self.pourer.table2base @ self.kin.fk(q, self.cell.tool_frame)
         bottle = self.cell.bottle
         table2bottom = table2tool @ self.pourer.tool2mouth @ transform_from(
             np.eye(3), [0.0, 0.0, -bottle.height])
@@ -302,8 +304,7 @@ class PourService:
         started = time.time()
         report: dict = {'motion': motion.meta.id}
         try:
-            self.arm.wait(5.0)
-            q_now = self.arm.current()
+            q_now = self.arm.wait(5.0)
             self.pourer.set_glass(base2glass)
             plan = self.pourer.plan(motion, q_now, params,
                                     progress=lambda text: rospy.loginfo('%s: %s', name, text))
@@ -354,13 +355,13 @@ class PourService:
                     f'{result.state_name}: {result.error_string}')
         return 'stopped: the arm braked within its limits and went back to where it started'
 
-    def evaluate(self, motion: Motion, plan: PourPlan, t, q, qd) -> dict:
+    def evaluate(self, motion: Motion, plan: Plan, t, q, qd) -> dict:
         world2base = self.lookup(self.cell.world_frame, self.cell.base_frame)
         return report_pour(motion, plan, t, q, qd, self.cell.limits, self.kin, world2base,
                            self.pourer.base2glass, self.pourer.tool2mouth, self.cell.tool_frame,
                            self.cell.bottle, self.cell.glass).to_json()
 
-    def show(self, plan: PourPlan) -> None:
+    def show(self, plan: Plan) -> None:
         """The human pour segment (blue) and the planned robot mouth (red), in the base frame."""
         base = self.cell.base_frame
         human = Motion.from_arrays(plan.human_time, plan.human_mouth,

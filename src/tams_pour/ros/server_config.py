@@ -13,8 +13,8 @@ from dataclasses import dataclass, fields, replace
 import rospy
 
 from ..cell.config import Liquid
+from ..control.amount import SequenceConfig
 from ..control.controller import ControlParameters, load_control_parameters
-from ..control.sequence import SequenceConfig
 from ..control.watchdog import WatchParameters
 from ..errors import ConfigError
 from ..motion.colours import COLOR_MAPS

@@ -15,7 +15,12 @@ from collections.abc import Callable
 import actionlib
 import rospy
 
-from tams_pour.msg import ShowTrajectoryAction, ShowTrajectoryActionFeedback, ShowTrajectoryGoal
+from tams_pour.msg import (
+    ShowTrajectoryAction,
+    ShowTrajectoryActionFeedback,
+    ShowTrajectoryGoal,
+    ShowTrajectoryResult,
+)
 
 FINAL_STAGES = ('shown', 'error')
 
@@ -64,7 +69,7 @@ class ShowClient:
 
     def show(self, goal: ShowTrajectoryGoal, timeout: float,
              on_state: Callable[[dict], None] | None = None,
-             final_wait: float = 3.0) -> tuple[object, list[dict]]:
+             final_wait: float = 3.0) -> tuple[ShowTrajectoryResult | None, list[dict]]:
         """Send ``goal``, wait for its result and its final feedback.
 
         Returns

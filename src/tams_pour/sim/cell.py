@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..arm.trajectory import JointTrajectory, check_goal
+from ..control.amount import UPRIGHT_MARGIN
 from ..control.devices import GoalReport, JointReading
 from ..control.preparation import mouths_in_base
-from ..control.sequence import UPRIGHT_MARGIN
 from ..geometry.transforms import Array, pose_tilt, transform_from
 from ..liquid.model import GlassGeometry
 from ..planning.pourer import Pourer

@@ -30,7 +30,7 @@ from ..geometry.transforms import (
 from ..lab.config import load_lab_setup
 from ..liquid.model import BottleModel, GlassGeometry
 from ..motion.recording import CONFIGURATIONS, Failure, MotionSummary, Recording
-from .person import HumanMotion, Person, PourIntent, synthesize_pour
+from .person import HumanMotion, Intent, Person, synthesize_pour
 
 __all__ = ['Lab', 'RecordingPlan', 'load_lab', 'plan_recordings', 'simulate_recording',
            'FAILURE_LABELS', 'BAG_EPOCH']
@@ -280,7 +280,7 @@ def simulate_recording(plan: RecordingPlan, lab: Lab) -> tuple[Recording, list[M
             draw -= fail[kind]
         if last and failure in ('aborted', 'repeated', 'spill'):
             failure = None                  # the emptying pour keeps its own pattern
-        intent = PourIntent(math.inf if last else target, cfg,
+        intent = Intent(math.inf if last else target, cfg,
                             None if failure == 'scale_bump' else failure)
         motion = synthesize_pour(rng, plan.person, intent, model, lab.glass,
                                  home, liquid, lab.pose_rate)

@@ -40,7 +40,7 @@ from ..geometry.transforms import (
 from ..liquid.model import BottleModel, GlassGeometry, PourState
 from ..motion.recording import Configuration
 
-__all__ = ['Person', 'PourIntent', 'HumanMotion', 'synthesize_pour', 'tremor']
+__all__ = ['Person', 'Intent', 'HumanMotion', 'synthesize_pour', 'tremor']
 
 DEG = math.pi / 180
 
@@ -60,7 +60,7 @@ class Person:
 
 
 @dataclass(frozen=True)
-class PourIntent:
+class Intent:
     """What the person means to do: pour ``target`` kg into the glass (inf: empty the bottle);
     ``failure`` is None or one of spill, aborted, repeated, unusual."""
 
@@ -142,7 +142,7 @@ def tremor(rng: np.random.Generator, t: Array, person: Person) -> tuple[Array, A
 class _Pourer:
     """State of one synthesis (see :func:`synthesize_pour`)."""
 
-    def __init__(self, rng: np.random.Generator, person: Person, intent: PourIntent,
+    def __init__(self, rng: np.random.Generator, person: Person, intent: Intent,
                  model: BottleModel, glass: GlassGeometry, scale_top: Array, liquid: float,
                  dt: float) -> None:
         self.rng, self.person, self.intent = rng, person, intent
@@ -338,7 +338,7 @@ class _Pourer:
         self.travel(points, duration * self.rng.uniform(0.9, 1.1), self.theta[-1], 0.0, 0.0, 0.45)
 
 
-def synthesize_pour(rng: np.random.Generator, person: Person, intent: PourIntent,
+def synthesize_pour(rng: np.random.Generator, person: Person, intent: Intent,
                     model: BottleModel, glass: GlassGeometry, scale_top: Array,
                     liquid: float, rate: float = 240.0) -> HumanMotion:
     """One motion in the glass frame (see the module docstring).

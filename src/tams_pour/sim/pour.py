@@ -17,10 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..control.amount import AmountOutcome, SequenceConfig
 from ..control.controller import ControlParameters
 from ..control.preparation import AmountRequest
-from ..control.sequence import AmountOutcome, AmountSequence, SequenceConfig
-from ..control.tuning import PourRecord
+from ..control.sequence import AmountSequence
+from ..control.tuning import Record
 from ..geometry.transforms import Array
 from ..motion.motion import Motion
 from ..planning.parameters import PourParameters
@@ -50,7 +51,7 @@ class SimulatedPour:
     cut_time: float = float('nan')   # s into the trajectory
     duration: float = 0.0            # s of the executed trajectory
     within_limits: bool = True
-    record: PourRecord | None = field(default=None, repr=False)   # what the sensors saw
+    record: Record | None = field(default=None, repr=False)   # what the sensors saw
     outcome: AmountOutcome | None = field(default=None, repr=False)
     early: AmountOutcome | None = field(default=None, repr=False)  # the first report
     reported_at: float = float('nan')   # clock s of the first report
@@ -104,7 +105,7 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     readings = outcome.readings
     if len(readings) >= 3 and math.isfinite(outcome.t0):
         keep = times >= outcome.t0 - config.start_delay
-        record = PourRecord(times[keep] - outcome.t0, np.asarray(truth.mouths)[keep],
+        record = Record(times[keep] - outcome.t0, np.asarray(truth.mouths)[keep],
                             readings[:, 0], readings[:, 1], outcome.fill,
                             request.kind == 'spout')
     return SimulatedPour(

@@ -1,0 +1,173 @@
+"""The watchdogs of one amount pour, on the sequence's own clock (:mod:`.watchdog` has the rules).
+
+:class:`PourGuard` holds every input's deadline, the frozen-scale check, the wrist against the
+scale and the arm's tracking, with what they compare against: the newest stamp of each input,
+and the liquid model's history (what it says had landed and had left the bottle, per control
+cycle). The execution (:mod:`.execution`) feeds it what arrived each cycle and asks it for a
+fault; it never stops anything itself. Masses kg, times s of the sequence's clock.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry.transforms import Array
+from ..liquid.stream import Stream
+from .devices import JointReading
+from .watchdog import (
+    MODEL_TIMING,
+    Fault,
+    FlowCrossCheck,
+    FrozenScale,
+    InputWatch,
+    TrackingCheck,
+    WatchParameters,
+)
+
+__all__ = ['Topics', 'PourGuard', 'SENSORS']
+
+#: the inputs with a reading stamp of their own (the driver's is its heartbeat)
+SENSORS = ('scale', 'wrist', 'joint_states')
+
+
+@dataclass(frozen=True)
+class Topics:
+    """How the inputs are named in the texts of faults (topics through ROS)."""
+
+    scale: str = 'the glass scale'
+    wrist: str = 'the wrist sensor'
+    joint_states: str = 'the joint states'
+    driver: str = 'the arm driver'
+
+
+class PourGuard:
+    """The watchdogs of one pour (module docstring).
+
+    Parameters
+    ----------
+    watch : WatchParameters
+    topics : Topics
+    periods : (3,) s, the scale's, the wrist's and the joint states' periods before the pour
+    rest_force : N, the wrist's force with the bottle at rest
+    tare : kg, the scale before the pour
+    scale_lag, k_min : the controller's scale lag (s) and least flow factor
+    joint_names : the arm's joints (for the tracking's reason)
+    """
+
+    def __init__(self, watch: WatchParameters, topics: Topics, periods: tuple[float, ...],
+                 rest_force: float, tare: float, scale_lag: float, k_min: float,
+                 joint_names) -> None:
+        w = watch
+        floors = (w.scale_floor, w.wrist_floor, w.joints_floor)
+        self.watches = {name: InputWatch.of_rate(name, getattr(topics, name), period,
+                                                 w.periods, floor)
+                        for name, period, floor in zip(SENSORS, periods, floors)}
+        self.watches['driver'] = InputWatch('driver', f'{topics.driver} (its action status)',
+                                            w.driver_timeout)
+        # a cycle this much later than the last is a stall of this process (the inputs'
+        # backlog arrives at once)
+        self.stall_gap = 0.5 * min(x.deadline for x in self.watches.values())
+        self.scale_lag = scale_lag
+        self.frozen = FrozenScale(topics.scale, w.frozen_change, k_min)
+        self.cross = FlowCrossCheck(rest_force, tare, scale_lag, w)
+        self.tracking = TrackingCheck(w.tracking, joint_names)
+        self.newest = {name: -math.inf for name in SENSORS}
+        self._landed: list[tuple[float, float]] = []     # (s, kg the model says landed)
+        self._left: list[tuple[float, float]] = []       # (s, kg it says left the bottle)
+        # kg the model says the scale shows (k = 1), least and most over its timing
+        self._seen = (0.0, 0.0)
+
+    # -- what arrived -----------------------------------------------------------------------
+
+    def wrist(self, stamp: float, force: Array) -> None:
+        self.newest['wrist'] = stamp
+        self.cross.wrist(stamp, force)
+
+    def advance(self, now: float, t: float, shadow: Stream) -> None:
+        """To this cycle (``now`` clock s, ``t`` s of the plan) with the model's ``shadow``
+        as it stood at the last cycle."""
+        self.cross.advance(t, self._not_landed(shadow))
+        at = now - self.scale_lag
+        self._seen = (self.model_landed(at - MODEL_TIMING),
+                      self.model_landed(min(at + MODEL_TIMING, now)))
+
+    def scale(self, stamp: float, value: float, compare: bool) -> Fault | None:
+        """A scale reading (kg as published); compared with the wrist if ``compare`` (a fault
+        that names the scale while it repeats its value says so)."""
+        self.newest['scale'] = stamp
+        self.frozen.reading(stamp, value)
+        if not compare:
+            return None
+        fault = self.cross.scale(stamp, value, self._seen)
+        if fault is not None and fault.input == 'scale':
+            fault = Fault('scale', fault.text + self.frozen.repeated(), fault.time)
+        return fault
+
+    def joints(self, stamp: float) -> None:
+        self.newest['joint_states'] = stamp
+
+    def record(self, now: float, shadow: Stream) -> None:
+        """The model after this cycle."""
+        self._landed.append((now, shadow.landed))
+        self._left.append((now, shadow.landed + shadow.in_flight))
+
+    # -- the model's history ----------------------------------------------------------------
+
+    def _not_landed(self, shadow: Stream) -> float:
+        """kg the model says had left the bottle by the wrist's view time and not landed by
+        now (:meth:`FlowCrossCheck.advance`)."""
+        view = self.cross.view_time
+        if view is None or not self._left:
+            return shadow.in_flight
+        times, left = zip(*self._left)
+        return float(np.interp(view, times, left)) - shadow.landed
+
+    def model_landed(self, at: float) -> float:
+        """kg the model said had landed at clock ``at`` s (its last cycle before)."""
+        rows = self._landed
+        if not rows:
+            return 0.0
+        times = [r[0] for r in rows]
+        k = int(np.searchsorted(times, at, side='right')) - 1
+        return rows[max(k, 0)][1] if k >= 0 else 0.0
+
+    def _model_shown(self, t: float) -> float:
+        return self.model_landed(t - self.scale_lag)
+
+    # -- the checks -------------------------------------------------------------------------
+
+    def check(self, now: float, heartbeat: float, joints: JointReading | None,
+              commanded: Callable[[float], Array]) -> Fault | None:
+        """Every deadline, the frozen scale and the arm's tracking: the first fault or None.
+        ``heartbeat``: the driver's newest status (clock s); ``joints`` the newest joint
+        state (None before any of the pour); ``commanded(stamp)``: q (6,) the sequence
+        believes it commanded then."""
+        for name in SENSORS:
+            fault = self.watches[name].check(now, self.newest[name])
+            if fault is not None:
+                return fault
+        fault = self.watches['driver'].check(now, heartbeat)
+        if fault is not None:
+            return fault
+        fault = self.frozen.check(now, self._model_shown)
+        if fault is not None:
+            return fault
+        if joints is not None:
+            return self.tracking.check(joints.stamp, joints.q, commanded(joints.stamp))
+        return None
+
+    def failed(self, now: float, heartbeat: float) -> list[str]:
+        """The inputs past their deadlines now (while stopping: they decide what can be
+        measured)."""
+        late = [name for name in SENSORS
+                if self.watches[name].check(now, self.newest[name]) is not None]
+        return late + (['driver'] if self.driver_gone(now, heartbeat) else [])
+
+    def driver_gone(self, now: float, heartbeat: float) -> bool:
+        return self.watches['driver'].check(now, heartbeat) is not None
+
+    def driver_fault(self, now: float, heartbeat: float) -> Fault | None:
+        return self.watches['driver'].check(now, heartbeat)
