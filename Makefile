@@ -3,12 +3,13 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ONCE ?=
 
-.PHONY: help setup build test test-fast test-lint test-core test-ros demo bench screenshot clean
+.PHONY: help setup build test test-fast lint test-lint test-core test-ros demo bench screenshot clean
 
 help:
 	@echo "make demo      set up, build and run the demo (ONCE=1: exit when done)"
 	@echo "make test      set up, build and run every test"
 	@echo "make test-fast the tests without a master and under ~5 s each (after a build)"
+	@echo "make lint      ruff, mypy, ESLint, the page's node tests (no build needed)"
 	@echo "make setup     Debian packages + PyPI venv (idempotent)"
 	@echo "make build     catkin workspace in .ws/"
 	@echo "make bench     benchmarks in bench/"
@@ -26,6 +27,8 @@ test: build
 test-fast:            # the edit-run loop: no master, no slow test, no set-up (after a build)
 	@[ -d .ws/devel ] || { echo "make test-fast: build first (make build)"; exit 1; }
 	@tools/run_tests.sh fast
+
+lint: test-lint
 
 test-lint: setup      # the gate needs the venv and npm packages, not a build
 	@tools/run_tests.sh lint
