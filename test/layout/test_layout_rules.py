@@ -156,3 +156,34 @@ def test_each_subpackage_has_a_one_line_docstring_and_a_small_facade(subpackage)
     assert listed is not None, f'{path}: no __all__'
     assert sorted(listed) == sorted(imported), (set(listed) ^ set(imported))
     assert 0 < len(listed) <= 30, f'{path}: {len(listed)} names is no small facade'
+
+
+def test_no_source_file_over_500_lines_and_no_function_over_80():
+    """Small modules, small functions: what a newcomer can read in one go."""
+    long = []
+    for path in sorted(modules().values()):
+        text = open(path).read()
+        if text.count('\n') > 500:
+            long.append(f'{path}: {text.count(chr(10))} lines')
+        for node in ast.walk(ast.parse(text, path)):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                length = node.end_lineno - node.lineno + 1
+                if length > 80:
+                    long.append(f'{path}:{node.lineno} {node.name}: {length} lines')
+    assert not long, '\n'.join(long)
+
+
+def test_only_the_cell_reads_the_raw_yaml():
+    """The cell's YAML is read once into typed records; ``cell.raw`` is for cell/ alone (the
+    lab's ``setup.raw`` is the lab's own)."""
+    wrong = []
+    for name, path in sorted(modules().items()):
+        if part(name) == 'cell':
+            continue
+        for node in ast.walk(ast.parse(open(path).read(), path)):
+            if isinstance(node, ast.Attribute) and node.attr == 'raw':
+                base = node.value
+                owner = base.attr if isinstance(base, ast.Attribute) else getattr(base, 'id', '')
+                if 'cell' in owner:
+                    wrong.append(f'{path}:{node.lineno}')
+    assert not wrong, '\n'.join(wrong)
