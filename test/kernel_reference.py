@@ -94,3 +94,13 @@ def check_calls(modules, calls: dict[str, list]) -> list[str]:
                 if other not in checked and other not in pending and inner.get(other):
                     pending.append(other)
     return checked
+
+
+def assert_every_kernel_checked(modules, workload, *args) -> None:
+    """Run ``workload(*args)`` recorded, check every recorded call, and that every kernel of
+    ``modules`` was among them."""
+    with recorded(modules) as calls:
+        workload(*args)
+    checked = check_calls(modules, calls)
+    every = {f'{m.__name__}.{name}' for m in modules for name in kernels_of(m)}
+    assert set(checked) == every, f'not exercised: {sorted(every - set(checked))}'

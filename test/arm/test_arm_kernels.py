@@ -5,7 +5,7 @@ paths through free and colliding states, the branch arrangement of another solve
 branches."""
 import numpy as np
 import pytest
-from kernel_reference import check_calls, kernels_of, recorded
+from kernel_reference import assert_every_kernel_checked
 
 from tams_pour.arm import collision_kernels, ik, kinematics
 from tams_pour.planning.pourer import Pourer
@@ -55,8 +55,4 @@ def setup(cell):
 
 
 def test_every_arm_kernel_equals_its_interpreted_source(setup):
-    with recorded(MODULES) as calls:
-        workload(*setup)
-    checked = check_calls(MODULES, calls)
-    every = {f'{m.__name__}.{name}' for m in MODULES for name in kernels_of(m)}
-    assert set(checked) == every, f'not exercised: {sorted(every - set(checked))}'
+    assert_every_kernel_checked(MODULES, workload, *setup)

@@ -3,7 +3,7 @@
 the glass edge (so that the stream flows, lands and glugs), with a faster jet variant."""
 import numpy as np
 import pytest
-from kernel_reference import check_calls, kernels_of, recorded
+from kernel_reference import assert_every_kernel_checked
 
 from tams_pour.geometry.transforms import rotation_about_axis, transform_from
 from tams_pour.liquid import kernels
@@ -36,8 +36,4 @@ def setup(cell):
 
 
 def test_every_liquid_kernel_equals_its_interpreted_source(setup):
-    with recorded(MODULES) as calls:
-        workload(*setup)
-    checked = check_calls(MODULES, calls)
-    every = {f'{m.__name__}.{name}' for m in MODULES for name in kernels_of(m)}
-    assert set(checked) == every, f'not exercised: {sorted(every - set(checked))}'
+    assert_every_kernel_checked(MODULES, workload, *setup)

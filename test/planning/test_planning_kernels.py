@@ -4,7 +4,7 @@ arguments of a small real workload: every IK start of a short line followed, and
 of a few rotations."""
 import numpy as np
 import pytest
-from kernel_reference import check_calls, kernels_of, recorded
+from kernel_reference import assert_every_kernel_checked
 
 from tams_pour.geometry.transforms import rotation_z
 from tams_pour.planning import cartesian, rotation_search
@@ -33,8 +33,4 @@ def setup(cell):
 
 
 def test_every_planning_kernel_equals_its_interpreted_source(setup):
-    with recorded(MODULES) as calls:
-        workload(*setup)
-    checked = check_calls(MODULES, calls)
-    every = {f'{m.__name__}.{name}' for m in MODULES for name in kernels_of(m)}
-    assert set(checked) == every, f'not exercised: {sorted(every - set(checked))}'
+    assert_every_kernel_checked(MODULES, workload, *setup)
