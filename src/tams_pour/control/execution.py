@@ -23,9 +23,7 @@ from .evaluation import executed_limits
 from .guard import PourGuard
 from .loop import Cut, Lease, Loop
 from .preparation import AmountRequest
-from .watchdog import (
-    Fault,
-)
+from .watchdog import Fault
 
 __all__ = ['Execution']
 

@@ -11,15 +11,17 @@ in process at exact times as well as through ROS.
 3. **check** the goal against the fill and the glass's room;
 4. **prepare**: choose, adapt, plan (:func:`~tams_pour.control.preparation.prepare_pour`), the
    planner stopping at its next check when the caller cancels;
-5. **control and execute**: every ``control.cycle`` s the loop
+5. **control and execute** (:class:`~tams_pour.control.execution.Execution`, its watchdogs'
+   state in :class:`~tams_pour.control.guard.PourGuard`): every ``control.cycle`` s the loop
    (:class:`~tams_pour.control.loop.Loop`) on the newest scale reading, the watchdogs of
    :mod:`tams_pour.control.watchdog`, and the lease: the goal the arm holds is the plan for the
    next :attr:`SequenceConfig.horizon` s and then the way upright, renewed every
    :attr:`SequenceConfig.renewal` s while every input is healthy. A dead, frozen or
    unreachable server therefore leaves the arm a goal that ends with the bottle upright;
-6. **classify**: ``success`` only within :meth:`SequenceConfig.tolerance_of` of the request,
-   without a fault, within the limits; ``poured`` by the scale, or by the wrist sensor when the
-   scale failed; ``spilled`` 0 within the wrist's noise.
+6. **classify** (:func:`~tams_pour.control.amount.classify`): ``success`` only within
+   :meth:`SequenceConfig.tolerance_of` of the request, without a fault, within the limits;
+   ``poured`` by the scale, or by the wrist sensor when the scale failed; ``spilled`` 0 within
+   the wrist's noise.
 
 **Faults and cancels.** A missed deadline, a frozen scale, the two weights disagreeing, the arm
 off its commanded motion, a goal the driver aborts or loses, or this process stalling past the
@@ -56,9 +58,7 @@ from .execution import Execution
 from .guard import Topics
 from .loop import Loop
 from .preparation import WEIGH_TIME, AmountRequest, check_request, fill_from_wrench, prepare_pour
-from .watchdog import (
-    period_of,
-)
+from .watchdog import period_of
 
 __all__ = ['AmountSequence']
 
