@@ -38,6 +38,7 @@ def test_pour_executes_within_the_limits_and_scores_the_liquid(server):
     pour = rospy.ServiceProxy('/pour', Pour)
     motion = next(i for i, m in enumerate(summary) if m['valid'])
     t0 = rospy.get_time()
+    seen = len(results)
     assert pour(motion, []).success
     rospy.sleep(0.5)
     t, q, qd = states.between(t0)
@@ -47,7 +48,7 @@ def test_pour_executes_within_the_limits_and_scores_the_liquid(server):
     assert np.all(np.abs(acc) <= cell.limits.acceleration * (1 + 1e-6))
     assert np.all(np.abs(qd) <= cell.limits.velocity * (1 + 1e-9))
     assert np.abs(q[-1] - q[0]).max() < 1e-6               # back where it started
-    report = results[-1]
+    report = result_after(results, seen, '/pour')
     assert report['motion'] == motion and report['executed_within_limits']
     assert report['robot_poured_g'] > 5 and report['robot_spilled_g'] < 5
     assert 1.0 <= report['duration_ratio_bound'] <= report['duration_ratio']
@@ -55,6 +56,18 @@ def test_pour_executes_within_the_limits_and_scores_the_liquid(server):
     assert len(human) == len(robot) > 10 and np.all(np.diff(human) > 0)
     assert np.all(np.diff(robot) >= 0) and np.all(robot >= human - 1e-3)   # never ahead
     assert robot[-1] / human[-1] == pytest.approx(report['duration_ratio'], rel=0.05)
+
+
+def result_after(results, seen, service, timeout=10.0):
+    """The last result of ``service`` among those after the first ``seen``, waiting for one:
+    the result topic and a service's reply travel on connections of their own."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        mine = [r for r in results[seen:] if r.get('service') == service]
+        if mine:
+            return mine[-1]
+        time.sleep(0.02)
+    raise AssertionError(f'no result of {service} within {timeout} s: {results[seen:]}')
 
 
 def nothing_moves(states, call):
@@ -123,7 +136,7 @@ def test_impossible_amounts_are_refused(server):
     refused(server, lambda: humanly(pose(), 5000.0, 10000.0), 'more than the bottle can hold')
     refused(server, lambda: humanly(pose(), 600.0, 100.0), 'more than the bottle holds now')
     refused(server, lambda: humanly(pose(), 450.0, 700.0), 'more than the glass takes')
-    refused(server, lambda: humanly(pose(), -5.0, 100.0), 'positive grams')
+    refused(server, lambda: humanly(pose(), -5.0, 100.0), 'a positive number of grams')
 
 
 def test_limits_too_low_to_plan_in_the_budget_are_refused_at_once(server):
@@ -160,10 +173,9 @@ def test_pour_humanly_pours_the_amount_through_the_adaptive_pour(server):
     glass = Pose()
     glass.position.x, glass.position.y = 0.0, -0.10        # where the cell's glass stands
     glass.orientation.w = 1.0
+    seen = len(results)
     success = humanly(glass, 60.0, 450.0).success
-    rospy.sleep(0.5)
-    report = results[-1]
-    assert report['service'] == '/pourHumanly', report
+    report = result_after(results, seen, '/pourHumanly')
     assert abs(report['fill_g'] - 450.0) < 10                 # the wrist sensor, 0.2 N steps
     assert report['predicted_g'] is not None                 # ended by the loop, not the plan
     assert 'of 60.0 g' in report['reason'], report
@@ -185,6 +197,7 @@ def test_the_pages_stop_brakes_a_pour_and_brings_the_arm_back(server):
     motion = next(i for i, m in enumerate(summary) if m['valid'])
     start = states.latest()
     t0 = rospy.get_time()
+    seen = len(results)
     answer = {}
     caller = threading.Thread(target=lambda: answer.update(reply=pour(motion, [])))
     caller.start()
@@ -197,8 +210,8 @@ def test_the_pages_stop_brakes_a_pour_and_brings_the_arm_back(server):
     assert said.success and '/pour stopped' in said.message, said.message
     caller.join(120)
     assert not caller.is_alive() and not answer['reply'].success
-    assert results[-1]['reason'].startswith('stopped'), results[-1]['reason']
-    assert 'went back to where it started' in results[-1]['reason'], results[-1]['reason']
+    reason = result_after(results, seen, '/pour')['reason']
+    assert reason.startswith('stopped') and 'went back to where it started' in reason, reason
     rospy.sleep(0.5)
     t, q, qd = states.between(t0)
     acc = np.diff(qd, axis=0) / np.diff(t)[:, None]
