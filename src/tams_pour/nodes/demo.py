@@ -275,7 +275,8 @@ def pour_amount(grams: float = 60.0, fill: float = 450.0) -> bool:
           f'({scale - grams:+.1f} g) in {time.time() - started:.1f} s; the controller predicted '
           f'{result.predicted:.1f} g when it ended the pour (motion {result.motion_id}, bottle '
           f'weighed {result.fill:.0f} g on the wrist sensor)')
-    print(f'[demo]   {"success" if result.success else "missed"}: {result.reason}')
+    # a miss's reason says 'missed: ...' itself
+    print(f'[demo]   {"success: " if result.success else ""}{result.reason}')
     # the demo fails on a fault, or beyond the nominal table's largest error (docs/results.md);
     # a miss of the 2 g tolerance is shown as what it is
     return abs(result.poured - grams) <= DEMO_GRAMS
