@@ -97,8 +97,10 @@ def check_calls(modules, calls: dict[str, list]) -> list[str]:
 
 
 def assert_every_kernel_checked(modules, workload, *args) -> None:
-    """Run ``workload(*args)`` recorded, check every recorded call, and that every kernel of
-    ``modules`` was among them."""
+    """Run ``workload(*args)`` once to have every kernel compiled (or loaded from the cache)
+    before any is patched, then again recorded; check every recorded call, and that every
+    kernel of ``modules`` was among them."""
+    workload(*args)
     with recorded(modules) as calls:
         workload(*args)
     checked = check_calls(modules, calls)

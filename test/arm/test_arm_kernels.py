@@ -4,12 +4,12 @@ near a free state (also through the parallel path), the frames of every link, th
 paths through free and colliding states, the branch arrangement of another solver's
 branches."""
 import numpy as np
-import pytest
 from kernel_reference import assert_every_kernel_checked
 
 from tams_pour.arm import collision_kernels, ik, kinematics
-from tams_pour.planning.pourer import Pourer
 
+#: a free state away from pour_default's wrist singularity (test_cartesian's)
+FREE = np.array([0.0, -2.0, -1.8, -0.9, 1.57, 0.0])
 MODULES = (ik, kinematics, collision_kernels)
 
 
@@ -46,13 +46,5 @@ def workload(pourer, q0):
                                     m.second, m.threshold, m.cylinders, 4, hits, 2)
 
 
-@pytest.fixture(scope='module')
-def setup(cell):
-    pourer = Pourer(cell)
-    q0 = np.array([0.0, -2.0, -1.8, -0.9, 1.57, 0.0])
-    workload(pourer, q0)                         # compiled (or loaded) before any patching
-    return pourer, q0
-
-
-def test_every_arm_kernel_equals_its_interpreted_source(setup):
-    assert_every_kernel_checked(MODULES, workload, *setup)
+def test_every_arm_kernel_equals_its_interpreted_source(pourer):
+    assert_every_kernel_checked(MODULES, workload, pourer, FREE)

@@ -2,7 +2,6 @@
 (test/kernel_reference.py), on the arguments of a short real pour: a tilt up and down over
 the glass edge (so that the stream flows, lands and glugs), with a faster jet variant."""
 import numpy as np
-import pytest
 from kernel_reference import assert_every_kernel_checked
 
 from tams_pour.geometry.transforms import rotation_about_axis, transform_from
@@ -28,12 +27,6 @@ def workload(model, glass):
     model.outflow(2.0, 2e-4)
 
 
-@pytest.fixture(scope='module')
-def setup(cell):
-    model, glass = BottleModel(cell.bottle), GlassGeometry(np.eye(4), 0.034, 0.107)
-    workload(model, glass)                       # compiled (or loaded) before any patching
-    return model, glass
-
-
-def test_every_liquid_kernel_equals_its_interpreted_source(setup):
-    assert_every_kernel_checked(MODULES, workload, *setup)
+def test_every_liquid_kernel_equals_its_interpreted_source(cell):
+    glass = GlassGeometry(np.eye(4), 0.034, 0.107)
+    assert_every_kernel_checked(MODULES, workload, BottleModel(cell.bottle), glass)

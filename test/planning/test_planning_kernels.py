@@ -3,13 +3,13 @@ stacked products) against its own source interpreted (test/kernel_reference.py),
 arguments of a small real workload: every IK start of a short line followed, and the turns
 of a few rotations."""
 import numpy as np
-import pytest
 from kernel_reference import assert_every_kernel_checked
 
 from tams_pour.geometry.transforms import rotation_z
 from tams_pour.planning import cartesian, rotation_search
-from tams_pour.planning.pourer import Pourer
 
+#: a free state away from pour_default's wrist singularity (test_cartesian's)
+FREE = np.array([0.0, -2.0, -1.8, -0.9, 1.57, 0.0])
 MODULES = (cartesian, rotation_search)
 
 
@@ -24,13 +24,5 @@ def workload(pourer, q0):
     rotation_search._turned(turns, poses)
 
 
-@pytest.fixture(scope='module')
-def setup(cell):
-    pourer = Pourer(cell)
-    q0 = np.array([0.0, -2.0, -1.8, -0.9, 1.57, 0.0])
-    workload(pourer, q0)                         # compiled (or loaded) before any patching
-    return pourer, q0
-
-
-def test_every_planning_kernel_equals_its_interpreted_source(setup):
-    assert_every_kernel_checked(MODULES, workload, *setup)
+def test_every_planning_kernel_equals_its_interpreted_source(pourer):
+    assert_every_kernel_checked(MODULES, workload, pourer, FREE)
