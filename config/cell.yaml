@@ -1,5 +1,5 @@
 # The TAMS UR5 pouring cell: every frame and dimension, in metres, radians, kilograms.
-# Read by the URDF generator (rosrun tams_pour cell_urdf) and by the code (tams_pour.core.cell);
+# Read by the URDF generator (rosrun tams_pour cell_urdf) and by the code (tams_pour.cell.config);
 # nothing here is repeated elsewhere.
 #
 # Origins are {xyz: [x, y, z], rpy: [roll, pitch, yaw]} of a child frame in its parent frame.

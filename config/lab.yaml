@@ -27,7 +27,7 @@ fill: [0.62, 0.70]         # liquid mass after a refill, kg
 empty_below: 0.012         # a bottle with less than this is refilled
 rest: [3.0, 7.0]           # s on the scale between pours (the glass is poured back)
 
-# Configurations are thesis table 5.1 (tams_pour.core.recording.CONFIGURATIONS).
+# Configurations are thesis table 5.1 (tams_pour.motion.recording.CONFIGURATIONS).
 # The default data set: 13 recordings like the thesis', cycling through the people.
 recordings:
   configurations: [1, 2, 3, 4, 5, 6, 7, 8, 9, 1, 2, 3, 8]

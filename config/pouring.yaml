@@ -1,4 +1,4 @@
-# What the adaptive pour's controller believes and how it decides (tams_pour.core.pour_control.ControlParameters),
+# What the adaptive pour's controller believes and how it decides (tams_pour.control.controller.ControlParameters),
 # written by rosrun tams_pour tune_pouring (run it again, or edit by hand); this one on the simulated cell, nominal plant.
 # tune_pouring: fitted from 4 pours on the glass scale (17 model replays); scale residual 0.36 g -> 0.22 g rms
 #   discharge_coefficient: 0.62 -> 0.6221

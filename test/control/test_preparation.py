@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from tams_pour.control.preparation import AmountRequest, check_amount, check_request
+from tams_pour.control.preparation import AmountRequest, check_amount, check_form, check_request
 from tams_pour.errors import RequestRefused
 
 
@@ -36,3 +36,15 @@ def test_a_request_names_the_measured_fill():
         check_request(AmountRequest(0.6), 0.45, 0.3, {})
     with pytest.raises(RequestRefused, match='unknown pouring type'):
         check_request(AmountRequest(0.05, 'sideways'), 0.45, 0.3, {})
+
+
+def test_a_goal_of_the_wrong_form_is_refused_before_anything_is_weighed():
+    """Type, amount and motion need no weighing: refused with the same reasons as after it."""
+    for request, because in ((AmountRequest(0.05, 'sideways'), 'unknown pouring type'),
+                             (AmountRequest(float('nan')), 'positive number'),
+                             (AmountRequest(0.0), 'positive number of grams'),
+                             (AmountRequest(0.05, motion_id=7), 'unknown motion id 7'),
+                             (AmountRequest(0.05, motion_id=-3), 'motion_id must be -1')):
+        with pytest.raises(RequestRefused, match=because):
+            check_form(request, {})
+    check_form(AmountRequest(5.0), {})          # more than any bottle: known only when weighed

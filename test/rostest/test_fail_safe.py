@@ -140,9 +140,12 @@ def send(w, goal, **kwargs):
 
 def fresh(w, fill=450.0):
     w['relay'].reset()
+    asked = rospy.get_time()
     answer = w['set_liquid'](fill, True, 0)
     assert answer.success, answer.message
-    rospy.sleep(0.6)
+    # the cell's state says so (the server waits for the scale to settle by itself)
+    assert w['liquid'].wait(lambda m: abs(m.bottle - fill) < 0.05 and m.glass < 0.05, 10,
+                              asked), 'the simulated liquid was not reset'
 
 
 def flow_start(w, since, timeout=90.0):

@@ -42,9 +42,12 @@ def cell_and_server(tmp_path_factory):
 
 
 def fresh(world, fill=450.0):
+    asked = rospy.get_time()
     answer = world['set_liquid'](fill, True, 0)
     assert answer.success, answer.message
-    rospy.sleep(0.6)
+    # the cell's state says so (the server waits for the scale to settle by itself)
+    assert world['liquid'].wait(lambda m: abs(m.bottle - fill) < 0.05 and m.glass < 0.05, 10,
+                              asked), 'the simulated liquid was not reset'
 
 
 def run(world, goal, cancel_in=None, timeout=150.0):

@@ -42,7 +42,7 @@ from .controller import Controller, ControlParameters
 from .evaluation import mouth_path
 from .loop import SPILL_TOLERANCE, Loop
 
-__all__ = ['AmountRequest', 'check_amount', 'check_request', 'fill_from_wrench',
+__all__ = ['AmountRequest', 'check_amount', 'check_form', 'check_request', 'fill_from_wrench',
            'transport_tolerance',
            'PreparedPour', 'prepare_pour', 'planned_spill', 'ending_spill', 'mouths_in_base',
            'WEIGH_TIME']
@@ -78,8 +78,7 @@ def check_amount(amount: float, in_bottle: float, glass_room: float, *,
     in grams): ``amount`` kg positive, no more than the ``in_bottle`` kg (``known_by``: how
     that is known, 'measured' or 'the initial amount') and the ``glass_room`` kg; an
     ``in_bottle`` said by the caller positive and within the ``bottle_capacity`` kg."""
-    if not math.isfinite(amount) or amount <= 0:
-        raise RequestRefused(f'amount must be a positive number of grams, got {amount * 1000:g}')
+    _check_positive(amount)
     if not math.isfinite(in_bottle) or in_bottle <= 0:
         raise RequestRefused(f'the bottle\'s amount ({known_by}) must be a positive number of '
                              f'grams, got {in_bottle * 1000:g}')
@@ -94,14 +93,19 @@ def check_amount(amount: float, in_bottle: float, glass_room: float, *,
                              f'({glass_room * 1000:.0f} g of room left)')
 
 
-def check_request(request: AmountRequest, fill: float, glass_room: float,
-                  motions: dict[int, Motion]) -> None:
-    """Refuse a goal that cannot be poured (RequestRefused with the reason); ``fill`` kg in
-    the bottle, ``glass_room`` kg the glass still takes."""
+def _check_positive(amount: float) -> None:
+    if not math.isfinite(amount) or amount <= 0:
+        raise RequestRefused(f'amount must be a positive number of grams, got {amount * 1000:g}')
+
+
+def check_form(request: AmountRequest, motions: dict[int, Motion]) -> None:
+    """Refuse a goal that could not be poured whatever the bottle and the glass hold
+    (RequestRefused with the reason): its type, its amount and its motion. Checked before
+    anything is weighed, so such a refusal is answered at once."""
     if request.kind not in POUR_TYPES:
         raise RequestRefused(f'unknown pouring type {request.kind!r} (one of '
                              f'{", ".join(POUR_TYPES)})')
-    check_amount(request.amount, fill, glass_room)
+    _check_positive(request.amount)
     if request.motion_id >= 0:
         motion = motions.get(request.motion_id)
         if motion is None:
@@ -114,6 +118,14 @@ def check_request(request: AmountRequest, fill: float, glass_room: float,
                                  f'{pour_type(motion.meta)!r}, not {request.kind!r}')
     elif request.motion_id != -1:
         raise RequestRefused(f'motion_id must be -1 (choose) or an id, got {request.motion_id}')
+
+
+def check_request(request: AmountRequest, fill: float, glass_room: float,
+                  motions: dict[int, Motion]) -> None:
+    """Refuse a goal that cannot be poured (RequestRefused with the reason); ``fill`` kg in
+    the bottle, ``glass_room`` kg the glass still takes."""
+    check_form(request, motions)
+    check_amount(request.amount, fill, glass_room)
 
 
 def fill_from_wrench(forces: Array, empty_mass: float) -> float:

@@ -57,7 +57,14 @@ from .evaluation import mouth_path
 from .execution import Execution
 from .guard import Topics
 from .loop import Loop
-from .preparation import WEIGH_TIME, AmountRequest, check_request, fill_from_wrench, prepare_pour
+from .preparation import (
+    WEIGH_TIME,
+    AmountRequest,
+    check_form,
+    check_request,
+    fill_from_wrench,
+    prepare_pour,
+)
 from .watchdog import period_of
 
 __all__ = ['AmountSequence']
@@ -220,7 +227,9 @@ class AmountSequence:
         """Pour ``request`` into the glass at ``base2glass`` (4, 4; None: the pourer's)."""
         self._feedback('choose')
         cell = self.cell
+        motions = {m.meta.id: m for m in self.motions}
         try:
+            check_form(request, motions)            # at once: nothing to weigh for these
             q_home, joint_period = self.wait_at_rest()
             if base2glass is not None:
                 self.pourer.set_glass(base2glass)
@@ -230,7 +239,7 @@ class AmountSequence:
             model = BottleModel(cell.bottle, spout=request.kind == 'spout',
                                 liquid=self.control.liquid)
             room = cell.glass.capacity * model.liquid.density - in_glass
-            check_request(request, fill, room, {m.meta.id: m for m in self.motions})
+            check_request(request, fill, room, motions)
         except (RequestRefused, ExecutionError, ValueError) as err:
             return self._done(AmountOutcome(False, f'refused: {err}'))
         tolerance = self.config.tolerance_of(request.amount)
