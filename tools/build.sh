@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Catkin workspace in .ws/ whose src/ links to the repository (and to the bundled
-# message-only control_msgs when the system has none).
+# message-only driver packages of compat/ the system does not have).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 ws=$root/.ws
@@ -16,17 +16,24 @@ done
 mkdir -p "$root/.cache"                      # demo data (git-ignored), seen by $(find tams_pour)
 ln -sfn "$root/.cache" "$pkg/.cache"
 
-have_control_msgs=no
+# the driver message packages Debian lacks (compat/: control_msgs, ur_dashboard_msgs, ...):
+# the system's where it has one (a robot PC with the real drivers), else ours
+from_compat=()
 prefixes=${CMAKE_PREFIX_PATH:-}
-for prefix in ${prefixes//:/ } /usr /opt/ros/*; do
-  case "$prefix" in "$ws"/*) continue ;; esac      # our own devel space does not count
-  [ -f "$prefix/share/control_msgs/package.xml" ] && have_control_msgs=yes
+for dir in "$root"/compat/*/; do
+  name=$(basename "$dir")
+  have=no
+  for prefix in ${prefixes//:/ } /usr /opt/ros/*; do
+    case "$prefix" in "$ws"/*) continue ;; esac      # our own devel space does not count
+    [ -f "$prefix/share/$name/package.xml" ] && have=yes
+  done
+  if [ $have = yes ]; then
+    rm -f "$ws/src/$name"
+  else
+    ln -sfn "$root/compat/$name" "$ws/src/$name"
+    from_compat+=("$name")
+  fi
 done
-if [ $have_control_msgs = yes ]; then
-  rm -f "$ws/src/control_msgs"
-else
-  ln -sfn "$root/compat/control_msgs" "$ws/src/control_msgs"
-fi
 
 cd "$ws"
 # shellcheck disable=SC1091
@@ -39,6 +46,6 @@ if ! catkin_make -DPYTHON_EXECUTABLE="$root/.venv/bin/python3" -DCATKIN_ENABLE_T
   echo "build: catkin_make failed (whole log: $log)"
   exit 1
 fi
-echo "build: ok (control_msgs from $( [ $have_control_msgs = yes ] && echo the system || echo compat/control_msgs ))"
+echo "build: ok (from compat/: ${from_compat[*]:-none})"
 # the planner's numba kernels: compiled once here (about half a minute), not in the first plan
 "$root/env.sh" python3 -m tams_pour.warm_up

@@ -1,6 +1,11 @@
-"""Message, service and action definitions: control_msgs md5sums, thesis field names."""
+"""Message, service and action definitions: the drivers' md5sums, thesis field names."""
 import control_msgs.msg as control
+import controller_manager_msgs.msg as manager
+import controller_manager_msgs.srv as manager_srv
 import pytest
+import robotiq_3f_gripper_articulated_msgs.msg as gripper
+import robotiq_ft_sensor.srv as ft_sensor
+import ur_dashboard_msgs.msg as dashboard
 
 import tams_pour.msg as msg
 import tams_pour.srv as srv
@@ -13,6 +18,23 @@ import tams_pour.srv as srv
     (control.JointTolerance, 'f544fe9c16cf04547e135dd6063ff5be'),
 ])
 def test_control_msgs_md5sums_match_upstream(cls, md5):
+    assert cls._md5sum == md5
+
+
+# the md5sums the real packages' generated code carries (ur_robot_driver's ur_dashboard_msgs,
+# ros_control's controller_manager_msgs for Noetic, ros-industrial robotiq): a message that
+# differs by one field or constant would be refused by the real driver's topic or service
+@pytest.mark.parametrize('cls, md5', [
+    (dashboard.SafetyMode, '5da08725a63d4237bad689481131a84b'),
+    (dashboard.RobotMode, '73b72d58742c4889c47118411b03a3b4'),
+    (manager.ControllerState, 'aeb6b261d97793ab74099a3740245272'),
+    (manager_srv.ListControllers, '1341feb2e63fa791f855565d0da950d8'),
+    (manager_srv.SwitchController, 'b29a7abc673b2c54c14b54e50f8d06a5'),
+    (gripper.Robotiq3FGripperRobotInput, '4d0701156e580a420c48833f57bc83f3'),
+    (gripper.Robotiq3FGripperRobotOutput, '31ba91390a569c669af204c3d006a806'),
+    (ft_sensor.sensor_accessor, 'c8c699ce907261a9c404410e16c0ef0d'),
+])
+def test_the_real_drivers_md5sums(cls, md5):
     assert cls._md5sum == md5
 
 

@@ -1,0 +1,7 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(controller_manager_msgs)
+find_package(catkin REQUIRED COMPONENTS message_generation std_msgs)
+add_message_files(FILES HardwareInterfaceResources.msg ControllerState.msg)
+add_service_files(FILES ListControllers.srv SwitchController.srv)
+generate_messages(DEPENDENCIES std_msgs)
+catkin_package(CATKIN_DEPENDS message_runtime std_msgs)
