@@ -9,6 +9,8 @@ on the in-process cell (:mod:`tams_pour.sim.pour`), closed loop and replayed ope
 loop (the thesis' behaviour), measured on the settled glass scale. With ``--spread S`` the
 plant's discharge and glugging coefficients, viscosity factor, bottle empty mass and scale lag
 are each drawn S away from the controller's values (seeded), for each request; with
+``--arrival S`` the readings reach the sequence S s late at the median, stamped on arrival as
+through ROS (the delays drawn as measured on this host, seeded); with
 ``--draw-plant S`` one plant is drawn for all, the one ``pour_amount_batch --draw-plant S
 --seed N`` gives the simulated cell (``--plant-seed N``). Prints one row per request and
 the median and largest |error| and spill of each column. The acceptance table runs through
@@ -60,6 +62,9 @@ def main() -> None:
                         help='one plant S away for all requests, seeded by --plant-seed')
     parser.add_argument('--plant-seed', type=int, default=3)
     parser.add_argument('--no-open-loop', action='store_true')
+    parser.add_argument('--arrival', type=float, default=0.0, metavar='S',
+                        help='median delay (s) of a reading on its way to the server, drawn '
+                             'as measured through ROS (0: none)')
     args = parser.parse_args()
     cell, pourer, motions = in_process_cell(args.trajectories)
     control = load_control_parameters(args.control, cell.liquid)
@@ -81,7 +86,7 @@ def main() -> None:
             result = simulate_amount_pour(pourer, motions,
                                           AmountRequest(amount, kind, open_loop=open_loop),
                                           fill, cell.named_states['pour_default'], plant,
-                                          control)
+                                          control, arrival=args.arrival, seed=k)
             # every pour that ran counts, within its tolerance or not (an open loop misses by
             # design); one a fault ended says which input
             if result.duration > 0:

@@ -52,6 +52,20 @@ def test_acceleration_limit(cell):
     assert 3.0 < abs(violation.value) < 3.01 and 0 < violation.time < 0.5
 
 
+def test_a_first_point_a_millisecond_ahead_cannot_hide_its_jump(cell):
+    # a late goal whose first kept point is 0.9 ms ahead and 0.2 rad/s slower than the arm:
+    # the joining segment needs about 400 rad/s^2 between two samples of the 1 ms grid, with
+    # the given accelerations (0) at both of its knots
+    moving = (np.zeros(6), np.array([0.8, 0, 0, 0, 0, 0]), np.zeros(6))
+    first = 0.8 * 0.0009
+    traj = JointTrajectory(np.array([0.0009, 2.0009]),
+                           np.array([[first, 0, 0, 0, 0, 0], [first + 0.6, 0, 0, 0, 0, 0]]),
+                           np.array([[0.6, 0, 0, 0, 0, 0], [0.0] * 6]), np.zeros((2, 6)))
+    violation = check_limits(spline_through(traj, 0.0, moving), cell.limits)
+    assert violation is not None and violation.kind == 'acceleration' and violation.joint == 0
+    assert 0 < violation.time < 0.0009 and abs(violation.value) > 100
+
+
 def test_position_limit_of_the_elbow(cell):
     traj = JointTrajectory(np.array([4.0]), np.array([[0, 0, 3.3, 0, 0, 0]]))
     violation = check_limits(spline_through(traj, 0.0, REST), cell.limits)

@@ -8,6 +8,7 @@ from tams_pour.cell.sensors import ScaleParameters
 from tams_pour.control.controller import Controller, ControlParameters, GlassObserver
 from tams_pour.geometry.transforms import matrix_from_rpy, transform_from
 from tams_pour.liquid.model import GlassGeometry
+from tams_pour.liquid.stream import Stream
 from tams_pour.sim.sensors import KitchenScale
 
 
@@ -169,3 +170,37 @@ def test_a_lease_follows_the_plan_for_its_horizon_then_comes_upright(pourer, cel
     loop.commit_lease(renewed)
     assert np.allclose(loop.commanded(0.9)[0], plan[0], atol=1e-9)    # the plan goes on
     assert loop.withdraw() is None and loop.held_until == pytest.approx(0.7)
+
+
+def test_a_reading_that_arrives_a_cycle_late_reads_the_same_flow(cell):
+    """Through ROS a scale reading can reach the cycle after the one it was taken in: the
+    controller's state is then past the reading's time. Compared with the present state, a
+    rising flow read a cycle late looks weaker (the flow factor falls, the cut comes late:
+    overshoots of 3-5 g through ROS); moved to the present by the model's change it reads the
+    flow the reading on time does. The plant is the controller's own model here (k = 1)."""
+    glass = GlassGeometry.of(transform_from(np.eye(3), [0.0, 0.0, 0.8]), cell.glass)
+    params = ControlParameters(scale_lag=0.25, flow_spread=0.05)
+
+    def pose(t):                                    # tilting on from 80 deg at 15 deg/s
+        tilt = math.radians(80 + 15 * t)
+        return transform_from(matrix_from_rpy([0, tilt, 0]), [0, 0, 0.95])
+    truth = Stream(cell.bottle, glass, params.liquid, 0.0)
+    truth.set_fill(0.5)
+    scale = KitchenScale(ScaleParameters(lag=0.25, noise=0.0, resolution=0.0), load=0.0)
+    on_time, late = (Controller(cell.bottle, glass, params, 0.5, 0.2) for _ in range(2))
+    for controller in (on_time, late):
+        controller.set_tare(0.0)
+    dt, pending, worst = 0.02, (None, None), {on_time: 0.0, late: 0.0}
+    for k in range(1, 201):
+        t, middle = k * dt, pose((k - 0.5) * dt)
+        truth.advance(t, middle)
+        scale.advance(truth.landed, dt)
+        reading = (scale.reading(), t) if k % 5 == 0 else (None, None)
+        on_time.advance(t, middle, *reading)
+        late.advance(t, middle, *pending)
+        pending = reading
+        if truth.landed > 0.002:
+            for controller in worst:
+                worst[controller] = max(worst[controller], abs(controller.observer.k - 1.0))
+    assert truth.landed > 0.03
+    assert worst[on_time] < 0.01 and worst[late] < 0.01, worst

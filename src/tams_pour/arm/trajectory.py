@@ -201,12 +201,19 @@ def check_limits(spline: Spline, limits: ArmLimits, dt: float = 1e-3,
                  tolerance: float = 1e-6) -> LimitViolation | None:
     """First violation of the position, velocity or acceleration limits, or None.
 
-    The motion is sampled every ``dt`` s and at each knot, from both sides of it (the
+    The motion is sampled every ``dt`` s, eight times inside each segment shorter than four
+    of them (a segment that joins a late goal's first point within a millisecond hides its
+    acceleration between the grid's samples), and at each knot, from both sides of it (the
     acceleration of a cubic segment jumps at knots). A motion must end at rest: the arm holds
     the last point, so a final velocity would stop with unbounded deceleration.
     ``tolerance`` is relative for rates and absolute (rad) for positions.
     """
     t = sample_uniform(spline, dt)
+    tau = np.diff(spline.knots)
+    short = np.flatnonzero(tau < 4 * dt)
+    if len(short):
+        inside = spline.knots[short, None] + tau[short, None] * np.arange(1, 8) / 8
+        t = np.union1d(t, inside.ravel())
     q, qd, qdd = spline.sample(t)
     # One-sided values at knots: the left limit of each segment's end.
     ends = spline.knots[1:]

@@ -39,6 +39,7 @@ Units: kg, seconds, poses (4, 4) in the world frame.
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 from collections.abc import Callable
@@ -241,6 +242,9 @@ class Controller:
         self._time: float | None = None
         self._pose = np.eye(4)
         self.history: list[Prediction] = []
+        # (time s, the lagged reading's estimate kg) of the last steps: a reading that arrives
+        # after the state has passed its time is moved to the present by the model's change
+        self._lagged: collections.deque[tuple[float, float]] = collections.deque(maxlen=64)
 
     # -- measurements -------------------------------------------------------------------------
 
@@ -254,10 +258,16 @@ class Controller:
         caller passes the pose of the interval, e.g. at its middle); a scale reading (kg, as
         published) if one arrived, taken at ``reading_time`` s (default ``t``): it corrects the
         estimate at its own time (a reading compared with a later state would make a rising
-        flow look weaker than it is)."""
+        flow look weaker than it is). A reading taken before the state's present (it arrived
+        late, or after the cycle its time falls in) is compared with the present by the
+        model's change of the lagged reading since it was taken (extrapolating the measurement
+        over its delay, a few tens of ms against the scale's 0.25 s lag)."""
         self._pose = world2mouth
         if self._time is None:
             self._time, self.shadow.time = t, t
+        if reading is not None and reading_time is not None and reading_time <= self._time:
+            self._correct(reading + self._lagged_change(reading_time))
+            reading = None
         if reading is not None and reading_time is not None and self._time < reading_time < t:
             self._step(reading_time)
             self._correct(reading)
@@ -265,6 +275,14 @@ class Controller:
         self._step(t)
         if reading is not None:
             self._correct(reading)
+
+    def _lagged_change(self, since: float) -> float:
+        """The model's change (kg) of the lagged reading from ``since`` s to the present."""
+        if not self._lagged:
+            return 0.0
+        times = [t for t, _ in self._lagged]
+        values = [y for _, y in self._lagged]
+        return float(self.observer.x[1] - np.interp(since, times, values))
 
     def _step(self, t: float) -> None:
         assert self._time is not None
@@ -282,6 +300,7 @@ class Controller:
         self.shadow.advance(t, self._pose)
         self.observer.predict(self.shadow.landed - before_landed, dt)
         self._time = t
+        self._lagged.append((t, float(self.observer.x[1])))
 
     def _correct(self, reading: float) -> None:
         if self.tare is None:

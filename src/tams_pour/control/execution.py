@@ -23,6 +23,7 @@ from .evaluation import executed_limits
 from .guard import PourGuard
 from .loop import Cut, Lease, Loop
 from .preparation import AmountRequest
+from .taken import TakenTimes
 from .watchdog import Fault
 
 __all__ = ['Execution']
@@ -45,6 +46,8 @@ class Execution:
                                (scale_period, wrist_period, joint_period), rest_force, tare,
                                seq.control.scale_lag, seq.control.k_min, seq.cell.joint_names)
         self.fed: list[tuple[float, float]] = []
+        # the scale's readings are stamped on arrival; the controller needs when they were taken
+        self.scale_taken = TakenTimes(scale_period)
         self.t0 = math.nan
         self.fault: Fault | None = None
         self.faults: list[Fault] = []
@@ -168,7 +171,9 @@ class Execution:
             guard.wrist(stamp, force)
         guard.advance(now, t, loop.controller.shadow)
         rows = seq.scale.readings_after(guard.newest['scale'])
+        taken = self.t0
         for stamp, value in rows:
+            taken = self.scale_taken.taken(stamp)
             fault = guard.scale(stamp, value, self.fault is None and not self.stopping
                                 and compare)
             if fault is not None:
@@ -176,12 +181,12 @@ class Execution:
         joints = self.arm.latest()
         if joints is not None:
             guard.joints(joints.stamp)
-        stamp, value = rows[-1] if rows else (self.t0, math.nan)
+        value = rows[-1][1] if rows else math.nan
         if not math.isnan(value):
-            self.fed.append((stamp - self.t0, value - self.tare))
+            self.fed.append((taken - self.t0, value - self.tare))
         weight = None if math.isnan(value) else value
         if feed and self.fault is None:
-            cut = loop.cycle(t, weight, stamp - self.t0)
+            cut = loop.cycle(t, weight, taken - self.t0)
             if cut is not None:
                 try:
                     self._send('cut', cut, (cut.trajectory.q[0], cut.trajectory.qd[0],
@@ -190,7 +195,7 @@ class Execution:
                     self._fault(Fault('goals', f'the cut was refused by the limit check: '
                                       f'{err}', now))
         else:
-            loop.advance(t, weight, stamp - self.t0)
+            loop.advance(t, weight, taken - self.t0)
         guard.record(now, loop.controller.shadow)
 
     def _stalled(self, now: float, t: float, gap: float) -> None:

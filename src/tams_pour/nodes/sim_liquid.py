@@ -157,11 +157,20 @@ class SimLiquidNode:
         held = self.held()
         with self._lock:
             plant = self.plant
+            was_time, was_load = plant.time, plant.scale.filtered
             self._integrate(now, held)
             stamp = rospy.Time.from_sec(now)
             if now >= self._next_scale:
-                self._next_scale = now + 1.0 / plant.parameters.scale.rate
-                self.scale_pub.publish(Float64(data=plant.scale.reading()))
+                # on the scale's own clock: the load cell at the reading's time (a late timer
+                # tick neither shifts the next reading nor ages this one)
+                period, taken = 1.0 / plant.parameters.scale.rate, self._next_scale
+                share = (min(max((taken - was_time) / (now - was_time), 0.0), 1.0)
+                         if now > was_time else 1.0)
+                load = was_load + share * (plant.scale.filtered - was_load)
+                self._next_scale += period
+                if self._next_scale <= now:
+                    self._next_scale = now + period
+                self.scale_pub.publish(Float64(data=plant.scale.reading(load)))
             if now >= self._next_wrench:
                 self._next_wrench = now + 1.0 / plant.parameters.force_torque.rate
                 # the bottle's centre (half its height below the mouth) in the sensor frame

@@ -42,6 +42,11 @@ __all__ = ['Injection', 'SimulatedCell', 'ServerKilled', 'FAULT_KINDS', 'ARM_STE
 ARM_STEP = 0.008             # s, the arm's 125 Hz
 WRIST_PERIOD = 0.01          # s, the FT150's 100 Hz
 STATUS_PERIOD = 0.2          # s, actionlib's status at 5 Hz
+#: the spread (log) of a reading's arrival delay: through ROS on this 2-core host, the wrist
+#: sensor's stamps against their arrival in the server had a median of 2-4 ms, 6-9 ms at the
+#: 90th and 16-19 ms at the 99th percentile, up to 50 ms (docs/results.md, 2026-12-24)
+ARRIVAL_SIGMA = 0.66
+ARRIVAL_CAP = 0.06           # s
 
 #: what :class:`Injection` can do
 FAULT_KINDS = ('scale_frozen', 'scale_silent', 'scale_scaled', 'wrist_silent', 'wrist_frozen',
@@ -152,12 +157,14 @@ class _ArmPort(_Port):
 
 class _ScalePort(_Port):
     def readings_after(self, t: float) -> list[tuple[float, float]]:
-        return [r for r in self.cell._scale if r[0] > t]
+        now = self.cell.t + 1e-9
+        return [r for r in self.cell._scale if t < r[0] <= now]
 
 
 class _WristPort(_Port):
     def readings_after(self, t: float) -> list[tuple[float, Array]]:
-        return [r for r in self.cell._wrist if r[0] > t]
+        now = self.cell.t + 1e-9
+        return [r for r in self.cell._wrist if t < r[0] <= now]
 
 
 class _ClockPort(_Port):
@@ -184,11 +191,16 @@ class SimulatedCell:
     transmission : float, s
         From sending a goal to its arrival at the driver.
     injections : sequence of Injection
+    arrival : float, s
+        The median delay of a scale or wrist reading on its way to the server, which stamps
+        it on arrival (0: none). Drawn log-normal (:data:`ARRIVAL_SIGMA`) with ``seed``: what a
+        Python node's callbacks see through ROS on a loaded host.
+    seed : int
     """
 
     def __init__(self, pourer: Pourer, plant: PlantParameters, fill: float, q_home: Array,
                  spout: bool = False, transmission: float = 0.005,
-                 injections=()) -> None:
+                 injections=(), arrival: float = 0.0, seed: int = 0) -> None:
         cell = pourer.cell
         self.pourer = pourer
         self.arm = SimulatedArm(cell.joint_names, cell.limits, q_home)
@@ -197,6 +209,8 @@ class SimulatedCell:
         self.sensor2centre = (pourer.tool2mouth @ transform_from(
             np.eye(3), [0, 0, -cell.bottle.height / 2]))[:3, 3]
         self.transmission = transmission
+        self.arrival = arrival
+        self._delays = np.random.default_rng(seed)
         self.injections = list(injections)
         self.t = 0.0
         self.truth = Truth()
@@ -287,7 +301,7 @@ class SimulatedCell:
         state = self.arm.state(self.t)
         mouth = mouths_in_base(self.pourer, state.q)[0]
         self._log(state, mouth)            # the pose the liquid has over the step
-        was = self.liquid.fill
+        was, load_cell = self.liquid.fill, self.liquid.scale.filtered
         self.liquid.advance(self.t + ARM_STEP, mouth)
         self.t = round(self.t + ARM_STEP, 9)
         if self.liquid.fill < was and math.isnan(self.truth.flow_start):
@@ -296,17 +310,29 @@ class SimulatedCell:
         self._driver_faults()
         if not self._driver_dead and self._active('joints_stalled') is None:
             self._record_joints()
-        # a reading is stamped when it is taken: in the step its period falls in
+        # a reading is taken in the step its period falls in (the scale's on its own clock,
+        # the load cell between the step's ends), stamped when it arrives
         while self.t >= self._next['wrist'] - 1e-9:
-            self._wrist_reading(self.t)
+            self._wrist_reading(self._arrival(self.t))
             self._next['wrist'] += WRIST_PERIOD
         while self.t >= self._next['scale'] - 1e-9:
-            self._scale_reading(self.t)
+            taken = self._next['scale']
+            share = min(max(1.0 - (self.t - taken) / ARM_STEP, 0.0), 1.0)
+            filtered = load_cell + share * (self.liquid.scale.filtered - load_cell)
+            self._scale_reading(self._arrival(taken), filtered)
             self._next['scale'] += self._scale_period
         while self.t >= self._next['status'] - 1e-9:
             if not self._driver_dead:
                 self._publish_status()
             self._next['status'] += STATUS_PERIOD
+
+    def _arrival(self, taken: float) -> float:
+        """The stamp of a reading taken at ``taken`` s: its arrival at the server (not before
+        the step it was taken in ends)."""
+        if self.arrival <= 0:
+            return max(taken, self.t)
+        delay = self.arrival * math.exp(ARRIVAL_SIGMA * self._delays.standard_normal())
+        return max(taken + min(delay, ARRIVAL_CAP), self.t)
 
     def _reading(self) -> JointReading:
         state = self.arm.state(self.t)
@@ -368,8 +394,8 @@ class SimulatedCell:
         self._wrist.append((stamp, force))
         del self._wrist[:-400]
 
-    def _scale_reading(self, stamp: float) -> None:
-        value = float(self.liquid.scale.reading())
+    def _scale_reading(self, stamp: float, filtered: float) -> None:
+        value = float(self.liquid.scale.reading(filtered))
         if self._active('scale_silent') is not None:
             return
         if self._active('scale_frozen') is not None:

@@ -69,16 +69,17 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
                          transmission: float = 0.005, settle: float = 2.0,
                          cycle_times: list[float] | None = None,
                          injections=(), config: SequenceConfig | None = None,
-                         progress=None) -> SimulatedPour:
+                         progress=None, arrival: float = 0.0, seed: int = 0) -> SimulatedPour:
     """Pour ``request`` from a bottle holding ``fill`` kg, the arm at rest at ``q_home`` (6,),
     the glass at ``pourer.base2glass``, the physics of ``plant``, the controller believing
     ``control``, the faults ``injections`` (:class:`~tams_pour.sim.cell.
     Injection`); the cell runs on ``settle`` s after the sequence ends (or is killed) for the
     truth. ``cycle_times`` collects the seconds each control cycle of the pour part took
-    (wall clock, for ``bench/pour_loop.py``)."""
+    (wall clock, for ``bench/pour_loop.py``). ``arrival`` s is the median delay of a reading on
+    its way to the sequence (seeded by ``seed``; :class:`~tams_pour.sim.cell.SimulatedCell`)."""
     config = config or SequenceConfig()
     cell = SimulatedCell(pourer, plant, fill, q_home, request.kind == 'spout', transmission,
-                         injections)
+                         injections, arrival, seed)
     reports: list[tuple[float, AmountOutcome]] = []
     sequence = AmountSequence(pourer, motions, cell.arm_port, cell.scale_port,
                               cell.wrist_port, cell.clock, control, params, config, np.eye(4),

@@ -42,10 +42,12 @@ class KitchenScale:
         """The load cell follows ``load`` (kg, constant over ``dt`` s)."""
         self.filtered = lag_step(self.filtered, float(load), dt, self.parameters.lag)
 
-    def reading(self) -> float:
-        """What the scale reports now (kg)."""
+    def reading(self, filtered: float | None = None) -> float:
+        """What the scale reports now (kg), or for the load cell at ``filtered`` kg (its value
+        at the instant the scale took the reading, between two of the caller's steps)."""
         p = self.parameters
-        return float(quantise(self.filtered + self._rng.normal(0.0, p.noise), p.resolution))
+        value = self.filtered if filtered is None else filtered
+        return float(quantise(value + self._rng.normal(0.0, p.noise), p.resolution))
 
 
 def payload_wrench(world2sensor: Array, mass: float, sensor2centre: Array) -> tuple[Array, Array]:
