@@ -68,6 +68,12 @@ class Messages:
         with self.lock:
             return [m for _, m in self.rows[bisect.bisect_left(self._times, t):]]
 
+    def arrived(self, t0, t1):
+        """The messages that arrived within (t0, t1) s."""
+        with self.lock:
+            return [m for _, m in self.rows[bisect.bisect_right(self._times, t0):
+                                            bisect.bisect_left(self._times, t1)]]
+
     def wait(self, test, timeout, since=0.0):
         """The messages since ``since`` that pass ``test``, waiting up to ``timeout`` s for
         one ([] if none came)."""

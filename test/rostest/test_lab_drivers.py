@@ -142,6 +142,38 @@ def test_a_lost_body_is_reported_never_bridged(mocap):
     assert not mouth.since(start)
 
 
+def test_every_gap_past_the_timeout_is_reported_with_its_length(mocap):
+    # a vrpn-style 240 Hz stream with gaps of 0.15-0.6 s (the node's timeout is 0.1 s): each
+    # is reported lost while it lasts and, when the body is back, with its length by the stamps
+    body, _, tracking, _ = mocap
+    sent = []
+
+    def stream(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            stamp = rospy.Time.now()
+            body.publish(_pose_msg(np.eye(4), stamp=stamp))
+            sent.append(stamp.to_sec())
+            time.sleep(1 / 240)
+
+    stream(0.5)
+    gaps = []
+    for pause in (0.15, 0.3, 0.45, 0.6):
+        before = len(sent)
+        time.sleep(pause)
+        stream(0.4)
+        gaps.append((sent[before - 1], sent[before]))
+    assert tracking.wait(lambda m: 'back after a gap of' in m.data, 3.0, gaps[-1][1])
+    ends = [last for last, _ in gaps[1:]] + [float('inf')]
+    for (last, first), end in zip(gaps, ends):
+        during = [m.data for m in tracking.arrived(last, end)]
+        assert any(line.startswith('LOST: no pose for') for line in during), (last, during)
+        said = [line for line in during if 'back after a gap of' in line]
+        assert said, (first - last, during)
+        reported = float(said[0].split('gap of ')[1].split(' s')[0])
+        assert abs(reported - (first - last)) < 0.006, (reported, first - last)
+
+
 def test_a_polled_scale_is_asked_at_its_rate_and_its_answers_read(scale):
     device = PtyScale('/tmp/tams_pour_test_scale_polled')
     weight = Messages('/polled_scale/weight', Float64)

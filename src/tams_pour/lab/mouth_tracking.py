@@ -13,6 +13,8 @@ publishing or publishes NaN (mocap_optitrack and vrpn_client_ros do one or the o
 """
 from __future__ import annotations
 
+import collections
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,42 +46,70 @@ def save_mouth_offset(path: str, body2mouth: Array, body: str, comment: str) -> 
 
 @dataclass(frozen=True)
 class TrackingState:
-    """``tracked``; ``reason`` why not ('' when tracked); ``rate`` Hz of the last second."""
+    """``tracked``; ``reason`` why not ('' when tracked); ``rate`` Hz of the poses' stamps over
+    the last second; ``gap`` s, by the stamps, of the last loss if it ended within the last
+    second (nan otherwise)."""
 
     tracked: bool
     reason: str
     rate: float
+    gap: float = math.nan
 
     def line(self) -> str:
-        return (f'tracked, {self.rate:.0f} Hz' if self.tracked
-                else f'LOST: {self.reason}')
+        if not self.tracked:
+            return f'LOST: {self.reason}'
+        back = '' if math.isnan(self.gap) else f' (back after a gap of {self.gap:.2f} s)'
+        return f'tracked, {self.rate:.0f} Hz{back}'
 
 
 class TrackingMonitor:
-    """Whether the rigid body is tracked: a pose within ``timeout`` s, finite."""
+    """Whether the rigid body is tracked: a pose within ``timeout`` s, finite.
+
+    Arrival times (``now``) decide whether the body is tracked: that is what the recorder sees.
+    The poses' own stamps give the rate and a gap's length: after a backlog, arrivals bunch
+    and would read as a rate the body never had. :meth:`deadline` is when the state turns lost
+    if nothing arrives, for a caller's watchdog (a status evaluated only when poses arrive
+    cannot say that they stopped).
+    """
 
     def __init__(self, timeout: float = 0.1) -> None:
         if not timeout > 0:
             raise ValueError(f'tracking timeout: must be > 0 s, got {timeout}')
         self.timeout = timeout
-        self._last: float | None = None
+        self._last: float | None = None          # arrival of the last finite pose
+        self._last_stamp = math.nan
         self._nan = False
-        self._stamps: list[float] = []
+        self._stamps: collections.deque[float] = collections.deque()
+        self._gap = (math.nan, -math.inf)        # (length s, when it ended: arrival s)
 
-    def pose(self, now: float, world2body: Array) -> bool:
-        """A pose arrived at ``now``; returns whether it is usable (finite)."""
+    def pose(self, now: float, world2body: Array, stamp: float | None = None) -> bool:
+        """A pose stamped ``stamp`` (default ``now``) arrived at ``now``; returns whether it is
+        usable (finite)."""
+        stamp = now if stamp is None else stamp
         finite = bool(np.all(np.isfinite(world2body)))
+        lost = self._nan or (self._last is not None and now - self._last > self.timeout)
         self._nan = not finite
-        if finite:
-            self._last = now
-            self._stamps.append(now)
-            while self._stamps and self._stamps[0] < now - 1.0:
-                self._stamps.pop(0)
-        return finite
+        if not finite:
+            return False
+        if lost and not math.isnan(self._last_stamp):
+            self._gap = (stamp - self._last_stamp, now)
+        self._last, self._last_stamp = now, stamp
+        if self._stamps and stamp < self._stamps[-1]:
+            self._stamps.clear()                 # the driver's clock went back: start again
+        self._stamps.append(stamp)
+        while self._stamps[0] < stamp - 1.0:
+            self._stamps.popleft()
+        return True
+
+    def deadline(self) -> float:
+        """The arrival time (s) past which, with no pose, the body counts as lost (inf before
+        the first pose)."""
+        return math.inf if self._last is None else self._last + self.timeout
 
     def state(self, now: float) -> TrackingState:
-        recent = [s for s in self._stamps if s >= now - 1.0]
-        rate = float(len(recent))
+        stamps = self._stamps
+        span = stamps[-1] - stamps[0] if len(stamps) > 1 else 0.0
+        rate = (len(stamps) - 1) / span if span > 0 else float(len(stamps))
         if self._nan:
             return TrackingState(False, 'the driver sends NaN (the body is not seen)', rate)
         if self._last is None:
@@ -87,4 +117,5 @@ class TrackingMonitor:
         age = now - self._last
         if age > self.timeout:
             return TrackingState(False, f'no pose for {age:.2f} s', rate)
-        return TrackingState(True, '', rate)
+        length, ended = self._gap
+        return TrackingState(True, '', rate, length if now - ended <= 1.0 else math.nan)

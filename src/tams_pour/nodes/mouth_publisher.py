@@ -10,7 +10,10 @@ message: the recording contract's ``/bottle/pose`` (docs/recording_format.md).
 A lost body is reported, never interpolated: a driver's NaN pose is not published, and
 ``~status`` (``std_msgs/String``, 2 Hz and at every change) says ``tracked, 240 Hz`` or
 ``LOST: <reason>`` (no pose for longer than ``~timeout``, the driver sends NaN); a loss is
-also logged once as a warning.
+also logged once as a warning. The loss is seen by a watchdog on the node's own clock (every
+quarter of ``~timeout``, at most 50 ms), so a gap of any length past the timeout is reported,
+and the return says how long the gap was by the poses' stamps (``tracked, 240 Hz (back
+after a gap of 0.31 s)``); the rate is the stamps' too.
 
 Parameters (private): input (``/mocap/bottle/pose``), body_frame ('' = use input; else the
 tf frame of the body, polled at ``~tf_rate`` Hz), tf_rate (240), offset (YAML path; required),
@@ -18,6 +21,8 @@ world_frame (``world``: the input's frame must be it, or tf must know the way), 
 (``/bottle/pose``), status (``/bottle/tracking``), timeout (s, 0.1).
 """
 from __future__ import annotations
+
+import threading
 
 import numpy as np
 import rospy
@@ -41,6 +46,7 @@ class MouthPublisher:
         self.body2mouth = load_mouth_offset(offset_path)
         self.world_frame = param('world_frame', 'world')
         self.monitor = TrackingMonitor(param('timeout', 0.1))
+        self._lock = threading.RLock()       # the callbacks' and the watchdog's threads
         self.pub = rospy.Publisher(param('output', '/bottle/pose'), PoseStamped, queue_size=50)
         self.status_pub = rospy.Publisher(param('status', '/bottle/tracking'), String,
                                           queue_size=5, latch=True)
@@ -59,6 +65,8 @@ class MouthPublisher:
             rospy.Subscriber(topic, PoseStamped, self._on_pose, queue_size=50)
             source = topic
         rospy.Timer(rospy.Duration(0.5), lambda _: self._report(force=True))
+        watch = min(self.monitor.timeout / 4, 0.05)
+        rospy.Timer(rospy.Duration(watch), lambda _: self._report())
         rospy.loginfo('mouth_publisher: %s -> mouth -> %s in %s', source, self.pub.resolved_name,
                       self.world_frame)
 
@@ -74,7 +82,8 @@ class MouthPublisher:
         p, q = msg.pose.position, msg.pose.orientation
         values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
         if not np.all(np.isfinite(values)) or not np.linalg.norm(values[3:]) > 0.5:
-            self.monitor.pose(rospy.get_time(), np.full((4, 4), np.nan))
+            with self._lock:
+                self.monitor.pose(rospy.get_time(), np.full((4, 4), np.nan))
             self._report()
             return
         self._publish(msg.header.stamp, transform_from_pq(values[:3], values[3:]))
@@ -93,7 +102,9 @@ class MouthPublisher:
         self._publish(t.header.stamp, transform_from_transform_msg(t.transform))
 
     def _publish(self, stamp, world2body) -> None:
-        if not self.monitor.pose(rospy.get_time(), world2body):
+        with self._lock:
+            usable = self.monitor.pose(rospy.get_time(), world2body, stamp.to_sec())
+        if not usable:
             self._report()
             return
         out = PoseStamped(pose=pose_from_transform(world2body @ self.body2mouth))
@@ -102,13 +113,19 @@ class MouthPublisher:
         self._report()
 
     def _report(self, force: bool = False) -> None:
+        with self._lock:
+            self._report_locked(force)
+
+    def _report_locked(self, force: bool) -> None:
         state = self.monitor.state(rospy.get_time())
-        changed = state.tracked != self._said.startswith('tracked') or not self._said
+        line = state.line()
+        changed = (state.tracked != self._said.startswith('tracked') or not self._said
+                   or ('gap' in line) != ('gap' in self._said))
         if changed and not state.tracked and self._said:
             rospy.logwarn('mouth_publisher: tracking %s', state.line())
         if changed or force:
-            self._said = state.line()
-            self.status_pub.publish(String(data=self._said))
+            self._said = line
+            self.status_pub.publish(String(data=line))
 
 
 def main() -> None:
