@@ -188,3 +188,43 @@ def test_a_cancel_while_planning_stops_at_the_next_check(pourer, recorded_motion
             prepare_pour(pourer, recorded_motions, request, 0.45, home, PourParameters(),
                          model, glass, control=control, abort=later)
         assert count[0] == after + 1               # at the very next check
+
+
+def test_a_protective_stop_is_named_nothing_is_sent_and_after_play_comes_the_upright(
+        pourer, recorded_motions, cell, control):
+    """The UR stops the arm and its program, the driver preempts the goal without a reason:
+    the result names the stop and what to do, nothing is sent to the stopped controller, and
+    once it is unlocked and played (6 s later) the first motion is the way upright."""
+    result = pour(pourer, recorded_motions, cell, control, 0.08,
+                  Injection('protective_stop', duration=6.0))
+    truth = result.truth
+    assert result.reported_at - truth.fault_time <= 2.0
+    assert result.early.fault == 'driver', result.early.reason
+    assert 'protective stop' in result.early.reason
+    assert 'unlock_protective_stop' in result.early.reason
+    assert truth.goals_refused_stopped == 0, 'goals were sent to the stopped controller'
+    back = truth.fault_time + 6.0
+    t = np.asarray(truth.t)
+    q = np.asarray(truth.q)[(t > truth.fault_time + 1.2) & (t < back)]   # braked, held
+    assert np.abs(q - q[0]).max() < 1e-9
+    # after play the speed ramps up from 0 (1 s): the way upright is slower at first
+    assert truth.upright_after(back) - back <= 2.0
+    assert result.outcome.fault == 'driver' and not result.outcome.success
+
+
+def test_a_stopped_arm_is_refused_before_anything_is_weighed(pourer, cell):
+    from tams_pour.control.sequence import check_arm_may_pour
+    from tams_pour.errors import RequestRefused
+    from tams_pour.sim.cell import SimulatedCell
+    sim = SimulatedCell(pourer, PlantParameters(seed=1), 0.45, cell.named_states['pour_default'])
+    check_arm_may_pour(sim.arm_port)                       # RUNNING, NORMAL, playing
+    sim.robot.protective_stop(sim.t)
+    sim.run_until(1.0)
+    with pytest.raises(RequestRefused, match='protective stop.*unlock_protective_stop'):
+        check_arm_may_pour(sim.arm_port)
+    sim.run_until(6.0)
+    assert sim.robot.unlock_protective_stop(sim.t).success
+    with pytest.raises(RequestRefused, match='program is not running.*dashboard/play'):
+        check_arm_may_pour(sim.arm_port)
+    assert sim.robot.play().success
+    check_arm_may_pour(sim.arm_port)

@@ -6,6 +6,7 @@ import pytest
 import robotiq_3f_gripper_articulated_msgs.msg as gripper
 import robotiq_ft_sensor.srv as ft_sensor
 import ur_dashboard_msgs.msg as dashboard
+import ur_msgs.srv as ur_srv
 
 import tams_pour.msg as msg
 import tams_pour.srv as srv
@@ -33,6 +34,7 @@ def test_control_msgs_md5sums_match_upstream(cls, md5):
     (gripper.Robotiq3FGripperRobotInput, '4d0701156e580a420c48833f57bc83f3'),
     (gripper.Robotiq3FGripperRobotOutput, '31ba91390a569c669af204c3d006a806'),
     (ft_sensor.sensor_accessor, 'c8c699ce907261a9c404410e16c0ef0d'),
+    (ur_srv.SetSpeedSliderFraction, '172aeb6c49379a44cf68480fa5bfad3c'),
 ])
 def test_the_real_drivers_md5sums(cls, md5):
     assert cls._md5sum == md5

@@ -214,3 +214,48 @@ def test_ctrl_c_on_a_tool_cancels_its_pour_and_waits_for_the_bottle_upright(cell
     at_end = [m.bottle for m in world['liquid'].since(ended)]
     assert at_end[0] - at_end[-1] < 0.5, f'{at_end[0] - at_end[-1]:.2f} g left the bottle after'
     assert world['results'].wait(lambda m: '"/pourAmount"' in m.data, 60, since)
+
+
+def test_a_stopped_arm_is_refused_before_planning_naming_what_to_do(cell_and_server):
+    from std_srvs.srv import Trigger
+    world = cell_and_server
+    fresh(world)
+    dashboard = '/ur_hardware_interface/dashboard/'
+    stop, play = (rospy.ServiceProxy(dashboard + n, Trigger) for n in ('stop', 'play'))
+    before, t0 = world['states'].latest(), rospy.get_time()
+    assert stop().success
+    try:
+        state, result, phases = run(world, PourAmountGoal(amount=40.0, type='normal',
+                                                          motion_id=-1))
+    finally:
+        assert play().success
+    assert state == GoalStatus.ABORTED and 'plan' not in phases
+    assert 'the robot program is not running' in result.reason, result.reason
+    assert f'{dashboard}play' in result.reason
+    _, q, _ = world['states'].between(t0)
+    assert np.abs(q - before).max() < 1e-12
+
+
+def test_at_half_speed_the_loop_cuts_on_the_arms_trajectory_time(cell_and_server):
+    """The UR's slider at 50 %: the scaled controller runs the trajectory at half speed and
+    the cut is timed on its trajectory time (at 100 % timing it would land late)."""
+    from ur_msgs.srv import SetSpeedSliderFraction
+    world = cell_and_server
+    fresh(world)
+    slider = rospy.ServiceProxy('/ur_hardware_interface/set_speed_slider',
+                                SetSpeedSliderFraction)
+    speed = Messages('/speed_scaling_factor', Float64, 10)
+    assert slider(0.5).success
+    try:
+        assert speed.wait(lambda m: abs(m.data - 0.5) < 1e-9, 10)
+        t0 = rospy.get_time()
+        state, result, phases = run(world, PourAmountGoal(amount=60.0, type='normal',
+                                                          motion_id=-1), timeout=240.0)
+    finally:
+        assert slider(1.0).success
+    truth = world['liquid'].last()
+    assert abs(truth.glass - 60.0) <= 5.0, result.reason
+    assert truth.spilled < 0.5 and math.isfinite(result.predicted)
+    t, q, qd = world['states'].between(t0)
+    assert within_limits(world, t, q, qd)
+    assert np.all(np.abs(qd) <= 0.5 * world['cell'].limits.velocity + 1e-6)

@@ -215,10 +215,13 @@ def test_a_driver_that_dies_mid_motion_is_noticed_within_the_driver_timeout(ros)
     cell = ros[0]
     ns = '/arm2/follow_joint_trajectory'
     driver = subprocess.Popen(['rosrun', 'tams_pour', 'sim_arm', '__name:=sim_arm2',
-                               f'_action_ns:={ns}', 'joint_states:=/arm2/joint_states'])
+                               f'_action_ns:={ns}', 'joint_states:=/arm2/joint_states',
+                               '_driver_ns:=/arm2/ur_hardware_interface',
+                               '_controller_manager:=/arm2/controller_manager',
+                               '_speed_topic:=/arm2/speed_scaling_factor'])
     try:
         arm = ArmClient(cell.joint_names, cell.limits, ns, '/arm2/joint_states',
-                        driver_timeout=1.5)
+                        driver_timeout=1.5, driver_ns='/arm2/ur_hardware_interface')
         arm.wait(30.0)
         q0 = arm.current()
         traj = JointTrajectory(np.array([3.0, 6.0]), np.array([q0 + [0.4, 0, 0, 0, 0, 0], q0]))
@@ -260,3 +263,86 @@ def test_a_late_goal_is_refused_naming_the_late_stamp_first(ros):
     text = client.get_result().error_string
     assert text.startswith('late stamp: the goal arrived 0.2'), text
     assert 'its earlier points were dropped, and then: ' in text
+
+
+def _latest(topic, kind, timeout=10.0):
+    return rospy.wait_for_message(topic, kind, timeout=timeout)
+
+
+def test_at_half_speed_a_two_second_goal_takes_four_and_the_factor_is_published(ros):
+    from std_msgs.msg import Float64
+    from ur_msgs.srv import SetSpeedSliderFraction
+    cell, client, recorder, _ = ros
+    slider = rospy.ServiceProxy('/ur_hardware_interface/set_speed_slider',
+                                SetSpeedSliderFraction)
+    assert not slider(1.5).success                    # outside [0, 1]: refused
+    assert slider(0.5).success
+    try:
+        wait_until(lambda: abs(_latest('/speed_scaling_factor', Float64).data - 0.5) < 1e-9,
+                   what='the factor at 0.5')
+        q0 = recorder.latest()
+        target = q0 + np.array([0.3, 0, 0, 0, 0, 0])
+        sent = rospy.get_time()
+        client.send_goal(make_goal(cell.joint_names, [(2.0, target)]))
+        assert client.wait_for_result(rospy.Duration(15))
+        assert client.get_state() == GoalStatus.SUCCEEDED
+        t, q, _ = recorder.between(sent - 0.5)
+        moving = np.flatnonzero(np.abs(q - q0).max(axis=1) > 1e-9)
+        arrived = np.flatnonzero(np.abs(q - target).max(axis=1) < 1e-9)
+        # the trajectory advances 0.5 dt per step: 4 s on the joint states' stamps
+        assert t[arrived[0]] - t[moving[0] - 1] == pytest.approx(4.0, abs=0.02)
+    finally:
+        assert slider(1.0).success
+    wait_until(lambda: _latest('/speed_scaling_factor', Float64).data == 1.0,
+               what='the factor back at 1')
+
+
+def test_a_stopped_program_preempts_the_goal_and_refuses_the_next_until_play(ros):
+    from controller_manager_msgs.srv import ListControllers
+    from std_msgs.msg import Bool
+    from std_srvs.srv import Trigger
+    cell, client, recorder, _ = ros
+    dashboard = '/ur_hardware_interface/dashboard/'
+    stop, play = (rospy.ServiceProxy(dashboard + n, Trigger) for n in ('stop', 'play'))
+    listed = rospy.ServiceProxy('/controller_manager/list_controllers', ListControllers)
+    q0 = recorder.latest()
+    sent = rospy.get_time()
+    client.send_goal(make_goal(cell.joint_names, [(3.0, q0 + [0.4, 0, 0, 0, 0, 0])]))
+    wait_until(lambda: len(recorder.between(sent)[2]) and
+               np.abs(recorder.between(sent)[2][-1]).max() > 0.1, what='moving')
+    assert stop().success
+    assert client.wait_for_result(rospy.Duration(10))
+    assert client.get_state() == GoalStatus.PREEMPTED
+    assert not _latest('/ur_hardware_interface/robot_program_running', Bool).data
+    states = {c.name: c.state for c in listed().controller}
+    assert states['scaled_pos_joint_traj_controller'] == 'stopped'
+    wait_until(lambda: np.abs(recorder.between(sent)[2][-1]).max() < 1e-9, what='rest')
+    client.send_goal(make_goal(cell.joint_names, [(2.0, q0)]))
+    assert client.wait_for_result(rospy.Duration(10))
+    assert client.get_state() == GoalStatus.REJECTED
+    assert 'Controller is not running' in client.get_result().error_string
+    assert play().success and _latest('/ur_hardware_interface/robot_program_running',
+                                      Bool).data
+    client.send_goal(make_goal(cell.joint_names, [(2.0, q0)]))
+    assert client.wait_for_result(rospy.Duration(10))
+    assert client.get_state() == GoalStatus.SUCCEEDED
+
+
+def test_a_protective_stop_is_unlocked_five_seconds_after_it_at_the_earliest(ros):
+    from std_srvs.srv import Trigger
+    from ur_dashboard_msgs.msg import SafetyMode
+    dashboard = '/ur_hardware_interface/dashboard/'
+    unlock, play = (rospy.ServiceProxy(dashboard + n, Trigger)
+                    for n in ('unlock_protective_stop', 'play'))
+    stopped_at = rospy.get_time()
+    assert rospy.ServiceProxy('/sim_arm/protective_stop', Trigger)().success
+    assert _latest('/ur_hardware_interface/safety_mode', SafetyMode).mode == \
+        SafetyMode.PROTECTIVE_STOP
+    answer = unlock()
+    assert not answer.success and 'until 5s after occurrence' in answer.message
+    assert not play().success                         # not in a protective stop
+    wait_until(lambda: rospy.get_time() - stopped_at > 4.9 and unlock().success, timeout=15.0,
+               what='the unlock')
+    assert rospy.get_time() - stopped_at >= 5.0
+    assert _latest('/ur_hardware_interface/safety_mode', SafetyMode).mode == SafetyMode.NORMAL
+    assert play().success

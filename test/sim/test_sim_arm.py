@@ -118,3 +118,44 @@ def test_a_goal_starting_later_replaces_the_running_one_from_its_state_then(arm,
     assert np.abs(qdd).max() <= cell.limits.acceleration.max() * 1.01     # nor in velocity
     assert np.allclose(arm.state(4.5).q, second)
     assert arm.state(1.2).qd[0] > 0.1                  # still moving towards the first goal
+
+
+def test_at_half_speed_a_goal_takes_twice_as_long_on_the_clock(arm, cell):
+    # the scaled controller: the trajectory advances f dt per step
+    q0 = cell.named_states['pour_default']
+    target = q0 + [0.3, 0, 0, 0, 0, 0]
+    arm.set_speed_scaling(0.0, 0.5)
+    arm.execute(cell.joint_names, goal(target, 4.0), start=10.0, now=10.0)
+    assert arm.end_time_after(10.0) == pytest.approx(18.0)
+    assert arm.moving(17.9) and not arm.moving(18.01)
+    mid = arm.state(14.0)                       # the motion's middle, 2 s into its 4
+    assert mid.q[0] == pytest.approx(q0[0] + 0.15, abs=1e-6)
+    # the joint speed is half the unscaled one at the same point of the motion
+    arm.set_speed_scaling(20.0, 1.0)
+    unscaled = SimulatedArm(cell.joint_names, cell.limits, q0)
+    unscaled.execute(cell.joint_names, goal(target, 4.0), start=10.0, now=10.0)
+    assert mid.qd[0] == pytest.approx(0.5 * unscaled.state(12.0).qd[0], rel=1e-6)
+
+
+def test_paused_the_arm_holds_and_goes_on_where_it_was(arm, cell):
+    q0 = cell.named_states['pour_default']
+    target = q0 + [0.3, 0, 0, 0, 0, 0]
+    arm.execute(cell.joint_names, goal(target, 4.0), start=0.0, now=0.0)
+    arm.set_speed_scaling(1.0, 0.0)            # the program paused 1 s in
+    still = arm.state(3.0)
+    assert np.allclose(still.qd, 0.0) and arm.end_time_after(3.0) == float('inf')
+    assert np.allclose(arm.state(9.0).q, still.q)
+    arm.set_speed_scaling(9.0, 1.0)             # play: the rest of the motion
+    assert arm.moving(9.5) and np.allclose(arm.state(30.0).q, target)
+    # the ramp up takes 1 s of the clock and 0.5 s of the motion; the rest at full speed
+    tau_stop = arm.scaling.tau(3.0)
+    assert tau_stop == pytest.approx(1.5)
+    assert arm.end_time_after(9.0) == pytest.approx(9.0 + 1.0 + (4.0 - tau_stop - 0.5))
+
+
+def test_a_goal_stamped_ahead_starts_that_far_ahead_on_the_trajectory_time(arm, cell):
+    q0 = cell.named_states['pour_default']
+    arm.set_speed_scaling(0.0, 0.5)
+    arm.execute(cell.joint_names, goal(q0 + [0.2, 0, 0, 0, 0, 0], 2.0), start=10.2, now=10.0)
+    # 0.2 s of trajectory time ahead is 0.4 s on the clock at 50 %
+    assert np.allclose(arm.state(10.39).q, q0) and not np.allclose(arm.state(10.45).q, q0)

@@ -88,6 +88,23 @@ class Arm(Protocol):
         """The state of the goal sent last."""
         ...
 
+    def stopped(self) -> str:
+        """Why the arm may not move now, with what to do ('' when it may): a protective
+        stop, the robot program not running, the trajectory controller stopped, the robot
+        not powered (ur_robot_driver's status topics; the speed scaling is not a stop)."""
+        ...
+
+    def transit(self) -> float:
+        """How long a goal takes to reach the driver (s): a scaled controller takes a goal's
+        stamp on its clock at arrival, so on a slowed arm a goal must be stamped that much
+        of (1 - f) later."""
+        ...
+
+    def speed_scaling(self) -> float:
+        """The factor the arm's scaled controller applies to trajectory time now (0..1;
+        ``/speed_scaling_factor``; 1 where the driver does not say)."""
+        ...
+
     def recorded(self) -> tuple[Array, Array, Array]:
         """Every joint state since the last call: stamps (k,) s, q and qd (k, 6)."""
         ...

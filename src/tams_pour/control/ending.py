@@ -5,6 +5,7 @@ and the joint states recorded so far (``executed``, appended to). Masses kg, tim
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -14,7 +15,8 @@ from ..planning.parameters import PourParameters
 from .amount import Host, weighed
 from .loop import Loop, upright_cut
 
-__all__ = ['wait_until_at_rest', 'back_home', 'upright_from_where_it_stands', 'measure']
+__all__ = ['wait_until_at_rest', 'back_home', 'upright_from_where_it_stands', 'measure',
+           'wait_for_the_driver']
 
 
 def wait_until_at_rest(host: Host, executed: list, duration: float) -> Array | None:
@@ -40,6 +42,25 @@ def back_home(host: Host, executed: list, duration: float, q_home: Array,
         host._progress(f'no way back from the approach: {err}')
         return
     wait_until_at_rest(host, executed, duration)
+
+
+def wait_for_the_driver(host: Host, gone: Callable[[], bool], held: Callable[[], bool],
+                        until: float) -> bool:
+    """Wait (until clock ``until`` s) while the driver is ``gone`` or ``held`` (the arm may
+    not move: a protective stop, its program stopped; or its joint states not yet back);
+    whether it came back. Nothing is sent meanwhile."""
+    stopped = host.arm.stopped()
+    host._progress((f'the arm is stopped ({stopped}): waiting until that is cleared'
+                    if stopped else 'the arm driver is gone: waiting for it to return') +
+                   ', then the bottle is brought upright from where the arm stands')
+    while gone() or held():
+        if host.clock.now() > until:
+            stopped = host.arm.stopped()
+            host._progress(f'the arm stayed stopped ({stopped})' if stopped else
+                           'the arm driver did not return')
+            return False
+        host.clock.sleep(0.1)
+    return True
 
 
 def upright_from_where_it_stands(host: Host, executed: list, loop: Loop, stop: float) -> None:

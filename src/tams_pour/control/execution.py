@@ -18,7 +18,13 @@ from .amount import (
     classify,
 )
 from .devices import GoalReport
-from .ending import back_home, measure, upright_from_where_it_stands, wait_until_at_rest
+from .ending import (
+    back_home,
+    measure,
+    upright_from_where_it_stands,
+    wait_for_the_driver,
+    wait_until_at_rest,
+)
 from .evaluation import executed_limits
 from .guard import PourGuard
 from .loop import Cut, Lease, Loop
@@ -72,14 +78,15 @@ class Execution:
         reach the arm before its start (not sent)."""
         trajectory = goal.trajectory.joint_trajectory()
         self.arm.check(trajectory, start_state)
-        start = self.t0 + goal.start
-        ahead = start - self.clock.now()
+        now = self.clock.now()
+        offset, ahead = self.loop.stamp(goal.start, now - self.t0, self.arm.transit)
+        start = self.t0 + offset
         if ahead < self.config.send_ahead * 0.5:
             self.seq._progress(f'a {kind} for {goal.start:.3f} s was ready {ahead:.3f} s before '
                                f'its start, too late to send; deciding again')
             return False
         self.arm.send(trajectory, start)
-        self._sent = (kind, goal, start)
+        self._sent = (kind, goal, now + ahead if math.isfinite(ahead) else math.inf)
         if isinstance(goal, Lease):
             self.loop.commit_lease(goal)
         else:
@@ -98,17 +105,21 @@ class Execution:
     def execute(self) -> AmountOutcome:
         seq, loop, arm = self.seq, self.loop, self.arm
         rest = np.zeros(6)
-        first = loop.lease(0.0, self.horizon)
+        loop.clock.set(0.0, arm.speed_scaling())
+        first = loop.lease(0.0, loop.clock.span(self.horizon))
         try:
             arm.check(first.trajectory.joint_trajectory(), (self.q_home, rest, rest))
         except TrajectoryRefused as err:
             return AmountOutcome(False, f'not executed: {err}', motion=self.motion_id,
                                  fill=self.fill, tolerance=self.tolerance)
-        self.t0 = self.clock.now() + self.config.start_delay
+        # the plan starts start_delay ahead on the arm's trajectory time (its stamp), which
+        # at a speed factor f is start_delay / f of the clock
+        sent = self.clock.now()
+        self.t0 = sent + loop.clock.seconds(self.config.start_delay)
         arm.recorded()                                  # the executed motion from here
         # only readings from now on (the buffers hold older ones: a glass emptied since)
         self.guard.newest['scale'] = self.guard.newest['wrist'] = self.clock.now()
-        arm.send(first.trajectory.joint_trajectory(), self.t0)
+        arm.send(first.trajectory.joint_trajectory(), sent + self.config.start_delay)
         self._sent = ('lease', first, self.t0)
         loop.commit_lease(first)
         last_cycle = self.clock.now()
@@ -117,6 +128,7 @@ class Execution:
         while True:
             now = self.clock.now()
             t = now - self.t0
+            loop.clock.set(t, arm.speed_scaling())
             gap, last_cycle = now - last_cycle, now
             phase = self._phase(t)
             stalled = gap > self.guard.stall_gap
@@ -125,6 +137,8 @@ class Execution:
             self._sensors(now, t, feed=not self.request.open_loop and not self.stopping,
                           compare=not stalled)
             if not self.stopping:
+                if self.fault is None:
+                    self._driver_held(now)
                 if self.fault is None and not stalled:
                     self._watch(now, t)
                 if self.fault is None and seq.cancelled():
@@ -139,7 +153,8 @@ class Execution:
                 self._name_the_driver(now)
             if self.stopping and self.fault is not None:
                 self._early_report(now, t)
-            if self.stopping and (self.stopped_in == 'approach' or self._driver_gone(now)):
+            if self.stopping and (self.stopped_in == 'approach' or self._driver_gone(now)
+                                  or self._driver_held()):
                 return self._finish(now)
             if not self.stopping and self.fault is None:
                 self._renew(t)
@@ -150,12 +165,13 @@ class Execution:
                               loop.controller.observer.landed,
                               history[-1].final if history else 0.0,
                               self.fault.text if self.fault else '')
-            if t > loop.spline.end + 0.2:
+            if loop.plan(t) > loop.spline.end + loop.clock.span(0.2):
                 return self._finish(now)
             self.clock.sleep(max(period - (self.clock.now() - now), 0.001))
 
     def _phase(self, t: float) -> str:
         start, end = self.loop.pour_window
+        t = self.loop.plan(t)
         if t < start:
             return 'approach'
         if self.loop.cut is None and t < min(end, self.loop.held_until):
@@ -206,9 +222,10 @@ class Execution:
         process's send buffer, reached the arm only after it: through ROS that read as goals
         arriving late)."""
         loop = self.loop
-        ran_out = (t + self.config.send_ahead * 0.5 >= loop.held_until
+        p = loop.plan(t)
+        ran_out = (p + loop.clock.span(self.config.send_ahead * 0.5) >= loop.held_until
                    or gap > self.horizon + self.config.send_ahead)
-        if loop.cut is None and ran_out and t < loop.pour_window[1]:
+        if loop.cut is None and ran_out and p < loop.pour_window[1]:
             self._fault(Fault('server', f'this server stalled for {gap:.2f} s: the arm\'s '
                               f'goal brought the bottle upright by itself (its horizon is '
                               f'{self.horizon:g} s)', now))
@@ -219,7 +236,7 @@ class Execution:
         fault = self.guard.check(
             now, self.arm.heartbeat(),
             reading if reading is not None and reading.stamp > self.t0 else None,
-            lambda stamp: self.loop.spline.sample([stamp - self.t0])[0][0])
+            lambda stamp: self.loop.spline.sample([self.loop.plan(stamp - self.t0)])[0][0])
         if fault is not None:
             self._fault(fault)
 
@@ -236,6 +253,14 @@ class Execution:
 
     def _driver_gone(self, now: float) -> bool:
         return self.guard.driver_gone(now, self.arm.heartbeat())
+
+    def _driver_held(self, now: float | None = None) -> bool:
+        """The driver lives but does not let the arm move (a protective stop, the program
+        stopped): nothing is sent until that is cleared (with ``now``: a fault from then)."""
+        reason = self.arm.stopped()
+        if reason and now is not None:
+            self._fault(Fault('driver', f'the arm stopped: {reason}', now))
+        return bool(reason)
 
     def _begin_stop(self, now: float, t: float, phase: str) -> None:
         """The fault or cancel ends the pour: the way upright at once (module docstring)."""
@@ -254,7 +279,7 @@ class Execution:
         if phase == 'approach':
             arm.cancel()
             return
-        stop = loop.stop(t + self.config.send_ahead)
+        stop = loop.stop(loop.plan(t) + loop.clock.span(self.config.send_ahead))
         if stop is None:
             return                 # the held goal brings the bottle upright first
         try:
@@ -297,7 +322,8 @@ class Execution:
             elif kind == 'cut':
                 pass                         # the loop decides again
             return
-        if report.state in ('aborted', 'lost') and self._handled is not goal:
+        driver_ended = report.state == 'canceled' and not self.stopping
+        if (report.state in ('aborted', 'lost') or driver_ended) and self._handled is not goal:
             self._handled = goal
             if not (self.stopping and report.state == 'aborted' and self.fault
                     and self.fault.input == 'cancel'):
@@ -329,10 +355,10 @@ class Execution:
     def _renew(self, t: float) -> None:
         """A new lease once the held one has less than the horizon less a renewal left."""
         loop, config = self.loop, self.config
-        if loop.cut is not None or math.isinf(loop.held_until):
-            return
-        start = t + config.send_ahead
-        if loop.held_until - start >= self.horizon - config.renewal:
+        if loop.cut is not None or math.isinf(loop.held_until) or loop.clock.paused:
+            return                  # paused: the arm stands, the held lease's way upright too
+        start = loop.plan(t) + loop.clock.span(config.send_ahead)
+        if loop.held_until - start >= loop.clock.span(self.horizon - config.renewal):
             return
         if self.arm.goal().state == 'pending':
             # the lease before is not yet taken: one more in flight could only arrive later
@@ -340,7 +366,7 @@ class Execution:
             return
         if start >= loop.held_until:
             return                              # too late: its way upright has begun
-        lease = loop.lease(start, self.horizon)
+        lease = loop.lease(start, loop.clock.span(self.horizon))
         try:
             self._send('lease', lease, loop.commanded(start))
         except TrajectoryRefused as err:
@@ -365,14 +391,17 @@ class Execution:
                 if self._upright(reading.q):
                     self.upright_at = reading.stamp
             elif (self.arm.heartbeat() > self.guard.newest['joint_states'] + 0.05
-                  and self._upright(self.loop.commanded(t)[0])):
+                  and self._upright(self.loop.commanded(self.loop.plan(t))[0])):
                 # the driver spoke after its joint states stopped: it lives and executes the
                 # commanded motion (a driver that just died still has a fresh status)
                 self.upright_at, how = now, ' (by its commanded motion: no joint states)'
-        if math.isnan(self.upright_at) and not self._driver_gone(now):
+        held = self._driver_held()
+        if math.isnan(self.upright_at) and not self._driver_gone(now) and not held:
             return
         poured, by = self._moving_estimate()
         upright = (f'the bottle is upright{how}' if not math.isnan(self.upright_at) else
+                   'the bottle may still be tilted (the arm is stopped; it is brought upright '
+                   'once the stop is cleared)' if held else
                    'the bottle may still be tilted (the arm driver is gone; it is brought '
                    'upright when the driver returns)')
         assert self.fault is not None
@@ -395,16 +424,18 @@ class Execution:
         """The arm back (or gone): measure and classify."""
         seq = self.seq
         if self.stopped_in == 'approach' and not self._driver_gone(now):
-            self._back_home()
-        if self._driver_gone(self.clock.now()):
+            # the arm braked: the transport back to where it started
+            back_home(seq, self.executed, self.loop.spline.end, self.q_home,
+                      self.prepared.params)
+        if self._driver_gone(self.clock.now()) or self._driver_held():
             self._recover_driver()
         else:
-            self._wait_until_at_rest()
+            wait_until_at_rest(seq, self.executed, self.loop.spline.end)
         t, q, qd = self._collect()
         within = len(t) >= 3 and executed_limits(t, q, qd, seq.cell.limits).within
         seq._progress(f'cross-check: {self.guard.cross.margins()}')
         self.clock.sleep(self.config.settle)
-        poured, by, spilled, weigh_notes = self._measure()
+        poured, by, spilled, weigh_notes = measure(seq, self.failed_inputs, self.fill, self.tare)
         cut = self.loop.cut
         prediction = cut.prediction if cut is not None else None
         success, reason = classify(
@@ -412,11 +443,10 @@ class Execution:
             within, self.fault,
             self.upright_at - self.stop_time if not math.isnan(self.upright_at) else math.nan,
             short=cut is None and not self.request.open_loop)
-        outcome = self._outcome(success, reason, poured, by, spilled, within_limits=within,
-                                executed=(t, q, qd),
-                                predicted=prediction.final if prediction else math.nan,
-                                predicted_spill=prediction.spill if prediction else math.nan)
-        return outcome
+        return self._outcome(success, reason, poured, by, spilled, within_limits=within,
+                             executed=(t, q, qd),
+                             predicted=prediction.final if prediction else math.nan,
+                             predicted_spill=prediction.spill if prediction else math.nan)
 
     def _outcome(self, success: bool, reason: str, poured: float, by: str, spilled: float,
                  final: bool = True, **extra) -> AmountOutcome:
@@ -449,14 +479,6 @@ class Execution:
         keep = ts >= -self.config.start_delay
         return ts[keep], qs[keep], qds[keep]
 
-    def _wait_until_at_rest(self) -> Array | None:
-        return wait_until_at_rest(self.seq, self.executed, self.loop.spline.end)
-
-    def _back_home(self) -> None:
-        """A stopped approach: the arm braked; the transport back to where it started."""
-        back_home(self.seq, self.executed, self.loop.spline.end, self.q_home,
-                  self.prepared.params)
-
     def _recover_driver(self) -> None:
         """The driver died with the arm where it stood: nothing is sent until it is back; then
         the first motion is the way upright from there (module docstring)."""
@@ -464,21 +486,15 @@ class Execution:
         self._early_report(self.clock.now(), math.nan)
         waited = self.clock.now()
         seq._feedback('stopping', fault=self.fault.text if self.fault else '')
-        seq._progress('the arm driver is gone: waiting for it to return, then the bottle is '
-                      'brought upright from where the arm stands')
-        while self._driver_gone(self.clock.now()) or not self._joints_fresh():
-            if self.clock.now() - waited > self.config.driver_wait:
-                seq._progress('the arm driver did not return')
-                return
-            self.clock.sleep(0.1)
-        stop = math.inf if math.isnan(self.stop_time) else self.stop_time - self.t0
+        if not wait_for_the_driver(seq, lambda: self._driver_gone(self.clock.now()),
+                                   lambda: self._driver_held() or not self._joints_fresh(),
+                                   waited + self.config.driver_wait):
+            return
+        stop = (math.inf if math.isnan(self.stop_time) else
+                self.loop.plan(self.stop_time - self.t0))
         upright_from_where_it_stands(seq, self.executed, self.loop, stop)
 
     def _joints_fresh(self) -> bool:
         reading = self.arm.latest()
         return reading is not None and self.clock.now() - reading.stamp < \
             self.guard.watches['joint_states'].deadline
-
-    def _measure(self) -> tuple[float, str, float, str]:
-        """poured (kg) and by which sensor, spilled (kg; nan unknown), notes."""
-        return measure(self.seq, self.failed_inputs, self.fill, self.tare)

@@ -31,8 +31,15 @@ before the target is reached is reported as short. Before the arm moves,
 :meth:`Loop.ending_spill` runs the same cuts dry on the plan with the model as the plant:
 where every way upright spills near the amount, another motion is chosen
 (:func:`~tams_pour.control.preparation.ending_spill`). The same cut brings the bottle upright when
-a pour is cancelled. Times in seconds from the start of the sent trajectory; joint states in
-rad.
+a pour is cancelled.
+
+**Speed scaling.** The arm may run its trajectory slower than planned (a UR's slider or
+safeguard slow-down: :mod:`~tams_pour.control.plan_clock`). The controller, its model and the
+scale keep the clock's time ``t``; the plan's times (the commanded pose, the pour part, a
+cut's, a lease's or a stop's start) are :attr:`Loop.clock`'s, ``plan(t)``. A cut is timed one
+latency of the clock ahead, its way upright predicted at the present factor (the liquid runs
+out over the clock's time while the bottle moves over the plan's); while the arm is paused no
+cut is timed. Times in seconds from the start of the sent trajectory; joint states in rad.
 """
 from __future__ import annotations
 
@@ -49,6 +56,7 @@ from ..planning.plan import Plan
 from ..planning.timing import TimedPath, concatenate
 from ..planning.transport_timing import move_to
 from .controller import Controller, Prediction
+from .plan_clock import PlanClock
 
 __all__ = ['Cut', 'Lease', 'Loop', 'upright_cut', 'UNTILT']
 
@@ -162,6 +170,11 @@ class Loop:
         self.cut: Cut | None = None
         self._fed: float | None = None          # the time the controller was fed up to
         self.refused = 0                     # cuts not sent because they would collide
+        self.clock = PlanClock()             # the plan's time at the controller's
+
+    def plan(self, t):
+        """The plan's time (s) at the controller's ``t`` (s, or an array of them)."""
+        return self.clock.at(t)
 
     @classmethod
     def for_plan(cls, plan: Plan, controller: Controller,
@@ -175,8 +188,20 @@ class Loop:
         q, qd, qdd = self.spline.sample([t])
         return q[0], qd[0], qdd[0]
 
+    def stamp(self, start: float, t: float, transit: Callable[[], float]) -> tuple[float, float]:
+        """(stamp less the plan's zero on the clock, clock s until then) of a goal for the
+        plan's ``start`` s sent at the controller's ``t``: a scaled controller takes a stamp
+        ``stamp - now`` ahead on its trajectory time at the goal's arrival, so the stamp is
+        that far ahead of the plan now, and a slowed arm's goal ``(1 - f)`` of its
+        ``transit()`` s later. At full speed the stamp is the plan's time itself."""
+        behind = t - self.plan(t)
+        slowed = 1.0 - self.clock.factor
+        offset = start + behind + (slowed * transit() if slowed else 0.0)
+        return offset, self.clock.seconds(start - self.plan(t))
+
     def _mouth_at(self, t: float) -> Array:
-        return self.world2mouth(self.spline.sample([t])[0])[0]
+        """The commanded mouth at the controller's ``t``."""
+        return self.world2mouth(self.spline.sample([self.plan(t)])[0])[0]
 
     def advance(self, t: float, reading: float | None, reading_time: float | None) -> None:
         """Feed the controller up to ``t`` s without deciding (a pour that is ending)."""
@@ -197,7 +222,7 @@ class Loop:
         n = max(1, int(np.ceil((t - last) / ARM_STEP - 1e-9)))
         ends = np.linspace(last, t, n + 1)[1:]
         mids = ends - (t - last) / n / 2
-        poses = self.world2mouth(self.spline.sample(mids)[0])
+        poses = self.world2mouth(self.spline.sample(self.plan(mids))[0])
         at = n - 1 if reading_time is None else min(int(np.searchsorted(ends, reading_time)),
                                                      n - 1)
         for k, (end, pose) in enumerate(zip(ends, poses)):
@@ -226,17 +251,21 @@ class Loop:
 
     def _predicted(self, t: float, begin: float,
                    forward: bool) -> tuple[TimedPath, Prediction]:
-        """The cut from ``begin`` s and what the controller predicts for it at ``t`` s."""
+        """The cut from ``begin`` s of the plan and what the controller predicts for it at
+        the controller's ``t`` s (the motion and the cut's way at the present speed)."""
         cut = self.cut_from(begin, forward)
         step = max(1, int(round(self.return_step / max(cut.t[1] - cut.t[0], 1e-9))))
         poses = self.world2mouth(cut.q[::step])
+        now, clock = self.plan(t), self.clock
         prediction = self.controller.predict(
-            lambda s: self.world2mouth(self.spline.sample(t + s)[0]), begin - t, poses,
-            float(cut.t[step] - cut.t[0]), keep=False)
+            lambda s: self.world2mouth(self.spline.sample(now + clock.span(s))[0]),
+            clock.seconds(begin - now), poses, clock.seconds(float(cut.t[step] - cut.t[0])),
+            keep=False)
         return cut, prediction
 
     def best_cut(self, t: float, begin: float) -> tuple[TimedPath, Prediction, bool]:
-        """The cut from ``begin`` s and the controller's prediction for it at ``t`` s: back, or
+        """The cut from ``begin`` s of the plan and the controller's prediction for it at the
+        controller's ``t`` s: back, or
         forward where the way back spills more than :data:`SPILL_TOLERANCE` by the model and
         the way forward less; (cut, prediction, forward)."""
         cut, prediction = self._predicted(t, begin, False)
@@ -272,15 +301,14 @@ class Loop:
 
     def cycle(self, t: float, reading: float | None,
               reading_time: float | None = None) -> Cut | None:
-        """One control cycle at ``t`` s with a new scale reading (kg, taken at
-        ``reading_time`` s) or None; returns the cut to send when the pour should end now
+        """One control cycle at the controller's ``t`` s with a new scale reading (kg, taken
+        at ``reading_time`` s) or None; returns the cut to send when the pour should end now
         (:meth:`commit` it once it is sent)."""
         self._advance(t, reading, reading_time)
         start, end = self.pour_window
-        if self.cut is not None or not start <= t < end:
+        if self.cut is not None or not start <= self.plan(t) < end or self.clock.paused:
             return None
-        latency = self.controller.p.latency
-        begin = t + latency
+        begin = self.plan(t) + self.clock.span(self.controller.p.latency)
         if begin >= end:
             return None                      # the plan brings the bottle back by itself
         cut, prediction, forward = self.best_cut(t, begin)
@@ -288,7 +316,7 @@ class Loop:
         if prediction.reach is None:
             return None
         if prediction.reach > 0:                 # the target falls between two cycles
-            begin += prediction.reach
+            begin += self.clock.span(prediction.reach)
             if begin >= end:
                 return None
             cut = self.cut_from(begin, forward)
@@ -376,15 +404,16 @@ class Loop:
 
     def fastest_stop(self, t: float, limits: ArmLimits) -> float:
         """What the model says still lands (kg, in flight and to come, times the flow factor)
-        when the bottle goes upright from the commanded state at ``t`` s as fast as
-        ``limits`` (the arm's own, not the planning share) allow, with no latency: the
-        physical minimum a stop at ``t`` can pour on."""
-        way = move_to([self.via_state(t, forward=False)], limits, self.commanded(t))
+        when the bottle goes upright from the commanded state at the controller's ``t`` s as
+        fast as ``limits`` (the arm's own, not the planning share) allow at the present
+        speed, with no latency: the physical minimum a stop at ``t`` can pour on."""
+        p = self.plan(t)
+        way = move_to([self.via_state(p, forward=False)], limits, self.commanded(p))
         step = max(1, int(round(self.return_step / max(way.t[1] - way.t[0], 1e-9))))
         poses = self.world2mouth(way.q[::step])
         prediction = self.controller.predict(lambda s: self.world2mouth(
-            self.spline.sample(t + s)[0]), 0.0, poses, float(way.t[step] - way.t[0]),
-            keep=False)
+            self.spline.sample(p + s)[0]), 0.0, poses,
+            self.clock.seconds(float(way.t[step] - way.t[0])), keep=False)
         return prediction.in_flight + prediction.to_come
 
 

@@ -57,6 +57,7 @@ from .evaluation import mouth_path
 from .execution import Execution
 from .guard import Topics
 from .loop import Loop
+from .plan_clock import wait_while_paused
 from .preparation import (
     WEIGH_TIME,
     AmountRequest,
@@ -67,7 +68,7 @@ from .preparation import (
 )
 from .watchdog import period_of
 
-__all__ = ['AmountSequence']
+__all__ = ['AmountSequence', 'check_arm_may_pour']
 
 
 class _Stopped(Exception):
@@ -76,6 +77,13 @@ class _Stopped(Exception):
     def __init__(self, outcome: AmountOutcome) -> None:
         super().__init__(outcome.reason)
         self.outcome = outcome
+
+
+def check_arm_may_pour(arm: Arm) -> None:
+    """Refuse (:class:`RequestRefused`, with what to do) while the arm may not move."""
+    stopped = arm.stopped()
+    if stopped:
+        raise RequestRefused(f'the arm may not move: {stopped}')
 
 
 class AmountSequence:
@@ -223,6 +231,13 @@ class AmountSequence:
 
     # -- the sequence -----------------------------------------------------------------------
 
+    def _wait_while_paused(self) -> None:
+        """A paused arm is waited for ``paused_wait`` s, then the request refused."""
+        why = wait_while_paused(self.arm.speed_scaling, self.clock.now, self.clock.sleep,
+                                self.config.paused_wait, self.cancelled)
+        if why:
+            raise RequestRefused(why)
+
     def run(self, request: AmountRequest, base2glass: Array | None = None) -> AmountOutcome:
         """Pour ``request`` into the glass at ``base2glass`` (4, 4; None: the pourer's)."""
         self._feedback('choose')
@@ -230,6 +245,8 @@ class AmountSequence:
         motions = {m.meta.id: m for m in self.motions}
         try:
             check_form(request, motions)            # at once: nothing to weigh for these
+            check_arm_may_pour(self.arm)
+            self._wait_while_paused()
             q_home, joint_period = self.wait_at_rest()
             if base2glass is not None:
                 self.pourer.set_glass(base2glass)
@@ -279,6 +296,11 @@ class AmountSequence:
                                  lambda q: self.pourer.collision.first_collisions([q])[0] < 0)
         run = Execution(self, request, loop, q_home, prepared, fill, tare, tolerance, rest_force,
                    wrist_period, scale_period, joint_period)
+        try:
+            self._wait_while_paused()            # again: it may have paused while planning
+        except RequestRefused as err:
+            return self._done(AmountOutcome(False, f'not executed: {err}', motion=run.motion_id,
+                                            fill=fill, tolerance=tolerance))
         return self._done(run.execute())
 
     def _done(self, outcome: AmountOutcome) -> AmountOutcome:

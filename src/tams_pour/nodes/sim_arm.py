@@ -2,7 +2,21 @@
 
 It offers what ur_robot_driver's ``scaled_pos_joint_traj_controller`` offers, so clients
 cannot tell it from the real arm: goals are checked and interpolated by
-:class:`tams_pour.sim.arm.SimulatedArm`; a cancel brakes within the limits.
+:class:`tams_pour.sim.arm.SimulatedArm`; a cancel brakes within the limits. And what the
+driver's node says of the control box (:class:`tams_pour.sim.ur_robot.URRobot`), under the
+real names: ``/ur_hardware_interface/robot_mode``, ``safety_mode`` (ur_dashboard_msgs,
+latched), ``robot_program_running`` (std_msgs/Bool, latched), ``/speed_scaling_factor``
+(std_msgs/Float64 at the joint states' rate), the dashboard's std_srvs/Trigger services
+(``/ur_hardware_interface/dashboard/play``, ``stop``, ``pause``, ``unlock_protective_stop``,
+``power_on``, ``power_off``, ``brake_release``, ``close_safety_popup``),
+``/ur_hardware_interface/set_speed_slider`` (ur_msgs) and the controller manager's
+``list_controllers`` and ``switch_controller``. The speed scaling is applied to the
+trajectory time as the scaled controller does. When the program stops (dashboard stop,
+a protective stop, the trajectory controller switched off) the arm brakes and the running
+goal is preempted without a reason, as the real controller's is; goals are then refused
+("Controller is not running"). The simulated cell's own controls: ``~protective_stop``
+(Trigger) and ``~set_slow_down`` (ur_msgs/SetSpeedSliderFraction: the safety system's
+slow-down).
 
 Parameters (private)
 --------------------
@@ -15,6 +29,9 @@ state_file : str, default ``$ROS_HOME/sim_arm_state.json``; resume_within : floa
     Where the arm stands is kept there (10 Hz, atomically); a driver restarted under the same
     master within ``resume_within`` s of its last write starts where the arm stood, as a real
     arm holds where it is while its driver is gone (else: ``initial_positions``).
+driver_ns : str, default ``/ur_hardware_interface``; controller_manager : str, default
+    ``/controller_manager``; speed_topic : str, default ``/speed_scaling_factor``
+    Where the driver's status, dashboard and controller manager are (a second arm elsewhere).
 cell_config, bottles_config : str, paths of the cell description
 """
 from __future__ import annotations
@@ -33,13 +50,25 @@ from control_msgs.msg import (
     FollowJointTrajectoryFeedback,
     FollowJointTrajectoryResult,
 )
+from controller_manager_msgs.msg import ControllerState
+from controller_manager_msgs.srv import (
+    ListControllers,
+    ListControllersResponse,
+    SwitchController,
+    SwitchControllerResponse,
+)
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import Trigger, TriggerResponse
 from trajectory_msgs.msg import JointTrajectoryPoint
+from ur_dashboard_msgs.msg import RobotMode, SafetyMode
+from ur_msgs.srv import SetSpeedSliderFraction, SetSpeedSliderFractionResponse
 
 from ..files import atomic_path
 from ..ros.conversions import joint_trajectory_from_msg
 from ..ros.params import load_cell_from_params, param
 from ..sim.arm import ErrorCode, GoalRejected, SimulatedArm
+from ..sim.ur_robot import Answer, URRobot
 
 
 def _point(q, qd, qdd) -> JointTrajectoryPoint:
@@ -80,8 +109,129 @@ class SimArmNode:
             param('action_ns', '/scaled_pos_joint_traj_controller/follow_joint_trajectory'),
             FollowJointTrajectoryAction, self.on_goal, self.on_cancel, auto_start=False)
         self.server.start()
+        self.robot = URRobot()
+        self._robot_interfaces(param('action_ns', '/scaled_pos_joint_traj_controller/'
+                                     'follow_joint_trajectory').strip('/').split('/')[0])
         self.timer = rospy.Timer(rospy.Duration(1.0 / param('rate', 125.0)), self.on_tick)
         rospy.loginfo('sim_arm: ready at %s, joints %s', q0.round(4).tolist(), self.names)
+
+    # -- the control box (ur_robot_driver's node) ----------------------------------------------
+
+    def _robot_interfaces(self, controller: str) -> None:
+        self.controller = controller
+        ns = param('driver_ns', '/ur_hardware_interface').rstrip('/')
+        manager = param('controller_manager', '/controller_manager').rstrip('/')
+        self.mode_pub = rospy.Publisher(f'{ns}/robot_mode', RobotMode, queue_size=1, latch=True)
+        self.safety_pub = rospy.Publisher(f'{ns}/safety_mode', SafetyMode, queue_size=1,
+                                          latch=True)
+        self.program_pub = rospy.Publisher(f'{ns}/robot_program_running', Bool, queue_size=1,
+                                           latch=True)
+        self.speed_pub = rospy.Publisher(param('speed_topic', '/speed_scaling_factor'),
+                                         Float64, queue_size=10)
+        robot = self.robot
+        dashboard = {'play': robot.play, 'stop': robot.stop, 'pause': robot.pause,
+                     'unlock_protective_stop': lambda: robot.unlock_protective_stop(
+                         rospy.get_time()),
+                     'power_on': robot.power_on, 'power_off': robot.power_off,
+                     'brake_release': robot.brake_release,
+                     'close_safety_popup': robot.close_safety_popup}
+        self._services = [rospy.Service(f'{ns}/dashboard/{name}', Trigger,
+                                        self._trigger(action))
+                          for name, action in dashboard.items()]
+        self._services += [
+            rospy.Service('~protective_stop', Trigger, self._trigger(
+                lambda: self._protective_stop())),
+            rospy.Service(f'{ns}/set_speed_slider', SetSpeedSliderFraction,
+                          lambda req: self._fraction(robot.set_speed_slider,
+                                                     req.speed_slider_fraction)),
+            rospy.Service('~set_slow_down', SetSpeedSliderFraction,
+                          lambda req: self._fraction(self._slow_down,
+                                                     req.speed_slider_fraction)),
+            rospy.Service(f'{manager}/list_controllers', ListControllers,
+                          self._list_controllers),
+            rospy.Service(f'{manager}/switch_controller', SwitchController,
+                          self._switch_controller),
+        ]
+        self._said: tuple = ()
+        self._factor = 1.0
+        self._robot_changed()
+
+    def _protective_stop(self) -> Answer:
+        self.robot.protective_stop(rospy.get_time(), 'triggered on the simulated cell')
+        return Answer(True, 'protective stop')
+
+    def _slow_down(self, factor: float) -> bool:
+        try:
+            self.robot.set_slow_down(factor)
+        except ValueError:
+            return False
+        return True
+
+    def _trigger(self, action):
+        def serve(_request) -> TriggerResponse:
+            with self._lock:
+                answer = action()
+                self._robot_changed()
+            rospy.loginfo('sim_arm: dashboard: %s', answer.message)
+            return TriggerResponse(success=answer.success, message=answer.message)
+        return serve
+
+    def _fraction(self, setter, value: float) -> SetSpeedSliderFractionResponse:
+        with self._lock:
+            ok = setter(value)
+            self._robot_changed()
+        return SetSpeedSliderFractionResponse(success=ok)
+
+    def _list_controllers(self, _request) -> ListControllersResponse:
+        with self._lock:
+            running = self.robot.controller_running()
+        states = [('joint_state_controller', 'joint_state_controller/JointStateController',
+                   'running'),
+                  ('speed_scaling_state_controller',
+                   'ur_controllers/SpeedScalingStateController', 'running'),
+                  (self.controller, 'pos_controllers/ScaledJointTrajectoryController',
+                   'running' if running else 'stopped')]
+        return ListControllersResponse(controller=[
+            ControllerState(name=n, type=t, state=state) for n, t, state in states])
+
+    def _switch_controller(self, request) -> SwitchControllerResponse:
+        known = {self.controller, 'joint_state_controller', 'speed_scaling_state_controller'}
+        names = set(request.start_controllers) | set(request.stop_controllers)
+        if names - known and request.strictness == request.STRICT:
+            rospy.logwarn('sim_arm: switch_controller: unknown %s', sorted(names - known))
+            return SwitchControllerResponse(ok=False)
+        with self._lock:
+            if self.controller in request.stop_controllers:
+                self.robot.switch_controller(False)
+            if self.controller in request.start_controllers:
+                self.robot.switch_controller(True)
+            self._robot_changed()
+        return SwitchControllerResponse(ok=True)
+
+    def _robot_changed(self) -> None:
+        """Apply the control box's state to the arm and say it (with ``self._lock`` held, or
+        before the node runs)."""
+        now = rospy.get_time()
+        robot = self.robot
+        reason = robot.take_stop_reason()
+        if reason:
+            self.arm.stop(now)
+            if self._active is not None:
+                # the real controller preempts the goal when it is stopped, with no reason
+                self._active.set_canceled(FollowJointTrajectoryResult(
+                    error_code=ErrorCode.SUCCESSFUL))
+                self._active = None
+            rospy.logwarn('sim_arm: %s: the arm brakes, the goal is preempted', reason)
+        factor = robot.speed_scaling()
+        if factor != self._factor:
+            self._factor = factor
+            self.arm.set_speed_scaling(now, factor)
+        said = (robot.robot_mode, robot.safety_mode, robot.program_running)
+        if said != self._said:
+            self._said = said
+            self.mode_pub.publish(RobotMode(mode=int(robot.robot_mode)))
+            self.safety_pub.publish(SafetyMode(mode=int(robot.safety_mode)))
+            self.program_pub.publish(Bool(data=robot.program_running))
 
     # -- action interface -------------------------------------------------------------------
 
@@ -89,12 +239,16 @@ class SimArmNode:
         goal = gh.get_goal()
         now = rospy.get_time()
         stamp = goal.trajectory.header.stamp.to_sec()
+        if not self.robot.controller_running():
+            self._reject(gh, ErrorCode.INVALID_GOAL,
+                         "Can't accept new action goals. Controller is not running.")
+            return
         try:
             self.arm.reorder(goal.trajectory.joint_names)    # INVALID_JOINTS before the points
             names, traj = joint_trajectory_from_msg(goal.trajectory)
             with self._lock:
-                spline = self.arm.execute(names, traj, stamp if stamp > 0 else now, now,
-                                          clock=rospy.get_time)
+                self.arm.execute(names, traj, stamp if stamp > 0 else now, now,
+                                 clock=rospy.get_time)
                 previous, self._active, self._stopping = self._active, gh, False
         except GoalRejected as err:
             late = now - stamp if stamp > 0 else 0.0
@@ -113,7 +267,7 @@ class SimArmNode:
         gh.set_accepted()
         late = rospy.get_time() - stamp if stamp > 0 else 0.0
         rospy.loginfo('sim_arm: executing %d points, %.3f s%s', len(traj.time),
-                      spline.end - max(now, spline.start),
+                      self.arm.end_time_after(now) - now,
                       f' (accepted {late:.3f} s after its stamp)' if late > 0 else '')
 
     def _reject(self, gh, code: ErrorCode, reason: str) -> None:
@@ -137,6 +291,7 @@ class SimArmNode:
         msg = JointState(name=self.names, position=state.q.tolist(), velocity=state.qd.tolist())
         msg.header.stamp = rospy.Time.from_sec(now)
         self.pub.publish(msg)
+        self.speed_pub.publish(Float64(data=self.arm.speed_scaling(now)))
         if now - self._saved >= 0.1:
             self._saved = now
             _save(self.state_file, state.q, self.run_id)
@@ -144,7 +299,7 @@ class SimArmNode:
             gh = self._active
             if gh is None:
                 return
-            if now >= self.arm.end_time:
+            if not self.arm.moving(now):
                 self._active = None
                 result = FollowJointTrajectoryResult(error_code=ErrorCode.SUCCESSFUL)
                 if self._stopping:

@@ -95,6 +95,7 @@ class RosArm:
         self._sent = math.nan
         self._accepted = math.nan
         self._count = 0
+        self._trips: collections.deque[float] = collections.deque(maxlen=15)
         client.start_recording()
 
     def latest(self) -> JointReading | None:
@@ -114,6 +115,7 @@ class RosArm:
         def accepted() -> None:
             if count == self._count:
                 self._accepted = rospy.get_time()
+                self._trips.append(self._accepted - self._sent)
         self.client.send(trajectory, start, checked=True, active_cb=accepted)
 
     def cancel(self) -> None:
@@ -125,11 +127,24 @@ class RosArm:
         simple = self.client.client
         state = _STATES.get(simple.get_state(), 'lost')
         text = ''
-        if state in ('rejected', 'aborted', 'lost'):
+        if state in ('rejected', 'aborted', 'lost', 'canceled'):
             result = simple.get_result()
             text = (result.error_string if result is not None and result.error_string
                     else simple.get_goal_status_text())
+            stopped = self.client.driver.stopped()     # the driver's goal ends say no why
+            text = '; '.join(x for x in (text, stopped) if x)
         return GoalReport(state, text, self._sent, self._accepted)
+
+    def stopped(self) -> str:
+        return self.client.driver.stopped()
+
+    def transit(self) -> float:
+        # half the round trip of the last acceptances (the goal there, its status back)
+        trips = sorted(self._trips)
+        return 0.5 * trips[len(trips) // 2] if trips else 0.0
+
+    def speed_scaling(self) -> float:
+        return self.client.driver.speed_scaling()
 
     def recorded(self) -> tuple[Array, Array, Array]:
         return self.client.stop_recording(go_on=True)

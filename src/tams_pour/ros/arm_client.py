@@ -5,7 +5,9 @@ package: refuse, never clip silently). The check is the one the simulated arm ap
 motion the controller will interpolate from the arm's current state. While a trajectory runs,
 the action server's status (published at 5 Hz by every actionlib server) is watched: when it
 stops for ``driver_timeout`` s the driver is gone and :class:`ExecutionError` says so at once,
-not after the trajectory's end.
+not after the trajectory's end. The driver's own status (protective stop, robot program,
+controller, speed scaling: :class:`~tams_pour.ros.driver_status.DriverStatus`) is kept too,
+so a refusal or a preempted goal can say why and what to do.
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ from ..control.devices import JointReading
 from ..errors import ExecutionError, TrajectoryRefused
 from ..geometry.transforms import Array
 from .conversions import msg_from_joint_trajectory
+from .driver_status import DriverStatus
 
 __all__ = ['ArmClient', 'TrajectoryRefused', 'ExecutionError', 'ExecutionResult']
 
@@ -57,8 +60,10 @@ class ArmClient:
 
     def __init__(self, joint_names: Sequence[str], limits: ArmLimits,
                  action_ns: str = '/scaled_pos_joint_traj_controller/follow_joint_trajectory',
-                 joint_states: str = '/joint_states', driver_timeout: float = 1.5) -> None:
+                 joint_states: str = '/joint_states', driver_timeout: float = 1.5,
+                 driver_ns: str = '/ur_hardware_interface') -> None:
         self.joint_names = list(joint_names)
+        self.driver = DriverStatus(driver_ns, controller=action_ns.strip('/').split('/')[0])
         self.driver_timeout = driver_timeout
         self._last_status = 0.0
         self._status_stamp = -math.inf        # ROS time of the last action status

@@ -303,6 +303,9 @@ class PourService:
         """(success, reason, report) of one pour."""
         started = time.time()
         report: dict = {'motion': motion.meta.id}
+        stopped = self.arm.driver.stopped()
+        if stopped:
+            return False, f'refused: the arm may not move: {stopped}', report
         try:
             q_now = self.arm.wait(5.0)
             self.pourer.set_glass(base2glass)
@@ -329,8 +332,9 @@ class PourService:
         if self._stopped:
             return False, self._back_after_stop(q_now, params), report
         if not result.succeeded:
+            why = self.arm.driver.stopped()          # a preempted goal carries no reason
             return False, (f'the arm reported {result.state_name} ({result.error_code}): '
-                           f'{result.error_string}'), report
+                           f'{result.error_string}' + (f'; {why}' if why else '')), report
         try:
             report = self.evaluate(motion, plan, t, q, qd)
         except (ValueError, tf2_ros.TransformException) as err:     # e.g. no joint states

@@ -7,6 +7,12 @@ check_limits`); otherwise it is refused with a control_msgs error code and a rea
 and the arm goes on with what it was doing. :meth:`SimulatedArm.stop` brakes from the current
 state to rest with Ruckig within the velocity, acceleration and jerk limits. Tracking is
 ideal: the actual state is the desired one.
+
+The arm is speed-scaled like ur_robot_driver's scaled controller
+(:class:`~tams_pour.sim.speed_scaling.ScaledClock`): motions live on the trajectory time,
+which advances ``f dt``; a goal's start is taken on it (``stamp - now`` ahead of the
+trajectory time now), and the state at a clock time is the motion's at its trajectory time,
+velocities times ``f``. At ``f = 1`` (never set) the two times are the same.
 """
 from __future__ import annotations
 
@@ -22,8 +28,15 @@ from ruckig import ControlInterface, InputParameter, Result, Ruckig, Trajectory
 from ..arm.trajectory import JointTrajectory, Spline, check_limits, spline_through
 from ..cell.config import ArmLimits
 from ..geometry.transforms import Array
+from .speed_scaling import ScaledClock
 
 __all__ = ['ErrorCode', 'GoalRejected', 'SimulatedArm', 'ArmState']
+
+
+#: rad: a first point this close to the current state is the current state
+JOIN_EXACT = 1e-6
+#: s: ur_robot_driver's servoj look-ahead (servoj_lookahead_time, default 0.03)
+SERVO_LOOKAHEAD = 0.03
 
 
 class ErrorCode(enum.IntEnum):
@@ -149,19 +162,33 @@ class SimulatedArm:
         self.check_dt = check_dt
         self._motion: _Motion = _Hold(q0, -np.inf)
         self._lock = threading.Lock()
+        self.scaling = ScaledClock()
+
+    def set_speed_scaling(self, t: float, factor: float) -> None:
+        """From clock time ``t``, move the speed scaling to ``factor`` (0..1)."""
+        with self._lock:
+            self.scaling.set(t, factor)
+
+    def speed_scaling(self, t: float) -> float:
+        with self._lock:
+            return self.scaling.factor(t)
 
     def state(self, t: float) -> ArmState:
         with self._lock:
-            q, qd, qdd = self._motion.sample([t])
-        return ArmState(q[0], qd[0], qdd[0])
+            q, qd, qdd = self._motion.sample([self.scaling.tau(t)])
+            f, df = self.scaling.factor(t), self.scaling.rate(t)
+        # d/dt of qd(tau) f: qdd f^2 + qd f'
+        return ArmState(q[0], qd[0] * f, qdd[0] * f * f + qd[0] * df)
 
     def moving(self, t: float) -> bool:
         with self._lock:
-            return t < self._motion.end
+            return self.scaling.tau(t) < self._motion.end
 
-    @property
-    def end_time(self) -> float:
-        return self._motion.end
+    def end_time_after(self, now: float) -> float:
+        """When (clock s) the running motion ends at the present speed scaling (inf while
+        paused)."""
+        with self._lock:
+            return self.scaling.clock_at(self._motion.end, now)
 
     def reorder(self, names: Sequence[str]) -> Array:
         """Column permutation (6,) from ``names`` to the arm's order; raises INVALID_JOINTS."""
@@ -186,12 +213,16 @@ class SimulatedArm:
 
         Points whose time lies before ``now`` are dropped, as JTC does; a start after ``now``
         keeps the running motion until then and starts from its state there. Returns the motion
-        that will be executed; raises :class:`GoalRejected` and leaves the arm unchanged when
-        the goal is not admissible. With ``clock``, a goal that was to start at once starts
-        when its check is done (a real controller accepts within a cycle; the check here takes
-        longer, and the arm must not jump ahead by that time).
+        that will be executed, on the trajectory time (module docstring); raises
+        :class:`GoalRejected` and leaves the arm unchanged when the goal is not admissible.
+        With ``clock``, a goal that was to start at once starts when its check is done (a real
+        controller accepts within a cycle; the check here takes longer, and the arm must not
+        jump ahead by that time).
         """
         order = self.reorder(names)
+        with self._lock:                     # the goal on the trajectory time (module docstring)
+            tau_now = self.scaling.tau(now)
+        start, now = tau_now + (start - now), tau_now
         traj = JointTrajectory(traj.time, traj.q[:, order],
                                None if traj.qd is None else traj.qd[:, order],
                                None if traj.qdd is None else traj.qdd[:, order])
@@ -219,19 +250,25 @@ class SimulatedArm:
                         f'the first point is at time_from_start 0 but {self.joint_names[j]} is '
                         f'{gap[j]:.4f} rad from the current position (tolerance '
                         f'{self.start_tolerance} rad)')
-                # The point is the current state: the motion starts from there.
-                if len(traj.time) == 1:
+                # The point is the current state: the motion starts from there. Nearly: a
+                # goal stamped on a speed-scaled clock joins a few tens of urad off (its
+                # transit shifts it by (1 - f) of that time); the UR's servoj joins that over
+                # its look-ahead, so the points within it are left to the join.
+                after = 1 if gap.max() <= JOIN_EXACT else max(
+                    1, int(np.searchsorted(traj.time, SERVO_LOOKAHEAD)))
+                if len(traj.time) <= after:
                     traj = JointTrajectory(np.zeros(1), state.q[None])
                 else:
-                    traj = JointTrajectory(traj.time[1:], traj.q[1:],
-                                           None if traj.qd is None else traj.qd[1:],
-                                           None if traj.qdd is None else traj.qdd[1:])
+                    traj = JointTrajectory(traj.time[after:], traj.q[after:],
+                                           None if traj.qd is None else traj.qd[after:],
+                                           None if traj.qdd is None else traj.qdd[after:])
             spline = spline_through(traj, begin, (state.q, state.qd, state.qdd))
             violation = check_limits(spline, self.limits, self.check_dt)
             if violation is not None:
                 raise GoalRejected(ErrorCode.INVALID_GOAL, violation.message(self.joint_names))
             if clock is not None and begin == now and now >= self._motion.end:
-                late = clock() - now                 # holding still: start from the same state
+                # holding still: start from the same state
+                late = self.scaling.tau(clock()) - now
                 if late > 0:
                     spline = Spline(spline.knots + late, spline.coefficients)
             # until a later start, the running motion goes on (and is continuous with it there)
@@ -239,18 +276,21 @@ class SimulatedArm:
         return spline
 
     def stop(self, now: float) -> float:
-        """Brake to rest from the state at ``now``; returns the time the arm is still."""
+        """Brake to rest from the state at ``now``; returns the (clock) time the arm is still
+        (the braking is on the trajectory time: JTC's stop trajectory is scaled too)."""
         with self._lock:
-            q, qd, qdd = (x[0] for x in self._motion.sample([now]))
+            tau = self.scaling.tau(now)
+            q, qd, qdd = (x[0] for x in self._motion.sample([tau]))
             if not np.any(np.abs(qd) > 1e-9) and not np.any(np.abs(qdd) > 1e-9):
-                self._motion = _Hold(q, now)
+                self._motion = _Hold(q, tau)
             else:
-                self._motion = _Braking(ArmState(q, qd, qdd), now, self.limits)
-            return self._motion.end
+                self._motion = _Braking(ArmState(q, qd, qdd), tau, self.limits)
+            return self.scaling.clock_at(self._motion.end, now)
 
     def hold(self, q: Array | None = None, now: float = 0.0) -> None:
         """Stand still at ``q`` (default: where the arm is at ``now``)."""
         with self._lock:
+            tau = self.scaling.tau(now)
             if q is None:
-                q = self._motion.sample([now])[0][0]
-            self._motion = _Hold(np.asarray(q, dtype=float), now)
+                q = self._motion.sample([tau])[0][0]
+            self._motion = _Hold(np.asarray(q, dtype=float), tau)

@@ -15,7 +15,10 @@ server killed (its sleep raises :class:`ServerKilled`; the cell goes on under
 :meth:`SimulatedCell.run_until`) or stopped for ``duration`` s (the world goes on meanwhile);
 goals delayed by ``delay`` s on their way; the driver killed (the arm brakes and holds where it
 is, as a UR does when its external control stops; nothing it is sent arrives) and back after
-``duration`` s; a cancel. :attr:`SimulatedCell.truth` logs what really happened.
+``duration`` s; a cancel; a protective stop (the arm brakes, the program stops, the goal is
+preempted; unlocked and played when it ends); a safeguard slow-down of the arm's speed
+scaling (:class:`~tams_pour.sim.ur_robot.URRobot`). :attr:`SimulatedCell.truth` logs what
+really happened.
 
 The world frame here is the arm's base frame. Masses kg, times s, forces N.
 """
@@ -30,12 +33,14 @@ import numpy as np
 from ..arm.trajectory import JointTrajectory, check_goal
 from ..control.amount import UPRIGHT_MARGIN
 from ..control.devices import GoalReport, JointReading
+from ..control.driver_state import SafetyMode, why_stopped
 from ..control.preparation import mouths_in_base
 from ..geometry.transforms import Array, pose_tilt, transform_from
 from ..liquid.model import GlassGeometry
 from ..planning.pourer import Pourer
 from .arm import GoalRejected, SimulatedArm
 from .plant import LiquidPlant, PlantParameters
+from .ur_robot import UNLOCK_AFTER, URRobot
 
 __all__ = ['Injection', 'SimulatedCell', 'ServerKilled', 'FAULT_KINDS', 'ARM_STEP']
 
@@ -51,7 +56,7 @@ ARRIVAL_CAP = 0.06           # s
 #: what :class:`Injection` can do
 FAULT_KINDS = ('scale_frozen', 'scale_silent', 'scale_scaled', 'wrist_silent', 'wrist_frozen',
                'joints_stalled', 'server_killed', 'server_stopped', 'goal_delay',
-               'driver_killed', 'cancel')
+               'driver_killed', 'cancel', 'protective_stop', 'speed_scaled')
 
 
 class ServerKilled(BaseException):
@@ -63,8 +68,10 @@ class ServerKilled(BaseException):
 class Injection:
     """A fault of ``kind`` (:data:`FAULT_KINDS`) from ``after_flow`` s after liquid first
     leaves the bottle, or from ``at`` s on the clock, for ``duration`` s (inf: for good);
-    ``factor`` of the truth the scale reads (scale_scaled, about its tare), ``delay`` s the
-    goals take (goal_delay)."""
+    ``factor`` of the truth the scale reads (scale_scaled, about its tare) or of the arm's
+    speed (speed_scaled: a safeguard slow-down), ``delay`` s the goals take (goal_delay). A
+    protective_stop is unlocked and the program played again when it ends (at least
+    :data:`~tams_pour.sim.ur_robot.UNLOCK_AFTER` s: the controller refuses before)."""
 
     kind: str
     after_flow: float | None = 0.5
@@ -80,6 +87,9 @@ class Injection:
             raise ValueError(f'fault {self.kind}: give after_flow or at, not both')
         if not self.duration > 0 or not self.delay >= 0:
             raise ValueError(f'fault {self.kind}: duration and delay must be positive')
+        if self.kind == 'protective_stop' and self.duration < UNLOCK_AFTER:
+            raise ValueError(f'fault protective_stop: it can be unlocked {UNLOCK_AFTER} s after '
+                             f'it at the earliest, not {self.duration} s')
         if self.kind == 'server_stopped' and math.isinf(self.duration):
             raise ValueError('fault server_stopped: give its duration (a process stopped for '
                              'good is server_killed)')
@@ -102,6 +112,8 @@ class Truth:
     flow_start: float = math.nan
     goals_received: int = 0              # goals that reached a live driver
     goals_sent_to_dead: int = 0
+    goals_refused_stopped: int = 0       # goals that reached a stopped controller
+    goals_rejected: int = 0              # goals the arm's own check refused
 
     def upright_after(self, t: float, margin: float = UPRIGHT_MARGIN) -> float:
         """The first time (s) at ``t`` or later from which the bottle stays upright (its tilt
@@ -146,6 +158,16 @@ class _ArmPort(_Port):
 
     def goal(self) -> GoalReport:
         return self.cell._report
+
+    def stopped(self) -> str:
+        return '' if self.cell._driver_dead else why_stopped(self.cell.robot.state())
+
+    def transit(self) -> float:
+        # a goal sent in one step is delivered at the first step its transmission has ended
+        return math.ceil(self.cell.transmission / ARM_STEP - 1e-9) * ARM_STEP
+
+    def speed_scaling(self) -> float:
+        return self.cell.arm.speed_scaling(self.cell.t)
 
     def recorded(self) -> tuple[Array, Array, Array]:
         rows, self.cell._recorded = self.cell._recorded, []
@@ -225,6 +247,9 @@ class SimulatedCell:
         self._report = GoalReport('lost')
         self._pending: list[tuple[float, tuple, float]] = []    # (arrival, message, sent)
         self._driver_dead = False
+        self.robot = URRobot()
+        self._injected_stop = False          # a protective_stop injection holds the arm
+        self._scaling = 1.0                  # the factor last applied to the arm
         self._stopped_once = False
         self._frozen_force: Array | None = None
         self._frozen_scale: float | None = None
@@ -306,6 +331,7 @@ class SimulatedCell:
         self.t = round(self.t + ARM_STEP, 9)
         if self.liquid.fill < was and math.isnan(self.truth.flow_start):
             self.truth.flow_start = self.t
+        self._robot_events()
         self._deliver()
         self._driver_faults()
         if not self._driver_dead and self._active('joints_stalled') is None:
@@ -346,7 +372,7 @@ class SimulatedCell:
 
     def _publish_status(self) -> None:
         self._heartbeat = self.t
-        if self._report.state == 'active' and self.t >= self.arm.end_time:
+        if self._report.state == 'active' and not self.arm.moving(self.t):
             self._report = GoalReport('succeeded', sent=self._report.sent,
                                       accepted=self._report.accepted)
 
@@ -363,12 +389,42 @@ class SimulatedCell:
                                           accepted=self._report.accepted)
                 continue
             self.truth.goals_received += 1
+            if not self.robot.controller_running():
+                self.truth.goals_refused_stopped += 1
+                self._report = GoalReport('rejected', "Can't accept new action goals. "
+                                          'Controller is not running.', sent=sent)
+                continue
             try:
                 self.arm.execute(self.arm.joint_names, trajectory, start or self.t, self.t)
             except GoalRejected as err:
+                self.truth.goals_rejected += 1
                 self._report = GoalReport('rejected', err.reason, sent=sent)
                 continue
             self._report = GoalReport('active', sent=sent, accepted=self.t)
+
+    def _robot_events(self) -> None:
+        """The control box: a protective stop (unlocked and played again when it ends), a
+        safeguard slow-down; a stop ends the running goal as the driver does (preempted, no
+        reason of its own) and brakes the arm."""
+        robot = self.robot
+        stop = self._active('protective_stop')
+        if stop is not None and robot.safety_mode != SafetyMode.PROTECTIVE_STOP:
+            robot.protective_stop(self.t)
+            self._injected_stop = True
+        elif stop is None and self._injected_stop:
+            self._injected_stop = not robot.unlock_protective_stop(self.t).success
+            robot.play()
+        slow = self._active('speed_scaled')
+        robot.set_slow_down(slow.factor if slow is not None else 1.0)
+        if robot.take_stop_reason():
+            self.arm.stop(self.t)
+            if self._report.state in ('pending', 'active'):
+                self._report = GoalReport('canceled', sent=self._report.sent,
+                                          accepted=self._report.accepted)
+        factor = robot.speed_scaling()
+        if factor != self._scaling:
+            self._scaling = factor
+            self.arm.set_speed_scaling(self.t, factor)
 
     def _driver_faults(self) -> None:
         dead = self._active('driver_killed') is not None

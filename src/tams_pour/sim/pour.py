@@ -92,7 +92,7 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     except ServerKilled:
         killed, outcome = True, None
     cell.run_until(cell.t + settle if not killed else
-                   max(cell.t, cell.arm.end_time) + settle)
+                   min(cell.arm.end_time_after(cell.t), cell.t + 60.0) + settle)
     truth = cell.truth
     if outcome is None:
         return SimulatedPour(request, fill, math.nan, False, 'the server was killed',
