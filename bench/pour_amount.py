@@ -12,7 +12,9 @@ are each drawn S away from the controller's values (seeded), for each request; w
 ``--arrival S`` the readings reach the sequence S s late at the median, stamped on arrival as
 through ROS (the delays drawn as measured on this host, seeded); with
 ``--draw-plant S`` one plant is drawn for all, the one ``pour_amount_batch --draw-plant S
---seed N`` gives the simulated cell (``--plant-seed N``). Prints one row per request and
+--seed N`` gives the simulated cell (``--plant-seed N``); with ``--speed F`` the arm runs
+speed-scaled at F throughout (the UR's slider), with ``--drop F`` its speed falls to F 0.5 s
+into the flow for ``--drop-for`` s (a safeguard slow-down) and comes back. Prints one row per request and
 the median and largest |error| and spill of each column. The acceptance table runs through
 the ROS interfaces; this one runs without a master in a few minutes.
 """
@@ -30,6 +32,7 @@ from tams_pour.control.preparation import AmountRequest
 from tams_pour.motion.motion import Motion
 from tams_pour.planning.pourer import Pourer
 from tams_pour.ros.motion_msgs import load_motions
+from tams_pour.sim.cell import Injection
 from tams_pour.sim.plant import PlantParameters, drawn_parameters
 from tams_pour.sim.pour import simulate_amount_pour
 
@@ -65,7 +68,16 @@ def main() -> None:
     parser.add_argument('--arrival', type=float, default=0.0, metavar='S',
                         help='median delay (s) of a reading on its way to the server, drawn '
                              'as measured through ROS (0: none)')
+    parser.add_argument('--speed', type=float, default=1.0, metavar='F',
+                        help="the arm's speed scaling throughout (0..1)")
+    parser.add_argument('--drop', type=float, default=None, metavar='F',
+                        help='the speed falls to F 0.5 s into the flow')
+    parser.add_argument('--drop-for', type=float, default=1.0, metavar='S')
     args = parser.parse_args()
+    injections = ([Injection('speed_scaled', after_flow=None, at=0.0, factor=args.speed)]
+                  if args.speed < 1 else [])
+    if args.drop is not None:
+        injections.append(Injection('speed_scaled', factor=args.drop, duration=args.drop_for))
     cell, pourer, motions = in_process_cell(args.trajectories)
     control = load_control_parameters(args.control, cell.liquid)
     rng = np.random.default_rng(args.seed)
@@ -86,7 +98,8 @@ def main() -> None:
             result = simulate_amount_pour(pourer, motions,
                                           AmountRequest(amount, kind, open_loop=open_loop),
                                           fill, cell.named_states['pour_default'], plant,
-                                          control, arrival=args.arrival, seed=k)
+                                          control, arrival=args.arrival, seed=k,
+                                          injections=injections)
             # every pour that ran counts, within its tolerance or not (an open loop misses by
             # design); one a fault ended says which input
             if result.duration > 0:

@@ -414,8 +414,9 @@ class SimulatedCell:
         elif stop is None and self._injected_stop:
             self._injected_stop = not robot.unlock_protective_stop(self.t).success
             robot.play()
-        slow = self._active('speed_scaled')
-        robot.set_slow_down(slow.factor if slow is not None else 1.0)
+        robot.set_slow_down(min((i.factor for i in self.injections if i.kind == 'speed_scaled'
+                                 and self._begin(i) <= self.t < self._begin(i) + i.duration),
+                                default=1.0))
         if robot.take_stop_reason():
             self.arm.stop(self.t)
             if self._report.state in ('pending', 'active'):
