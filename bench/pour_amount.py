@@ -14,9 +14,9 @@ through ROS (the delays drawn as measured on this host, seeded); with
 ``--draw-plant S`` one plant is drawn for all, the one ``pour_amount_batch --draw-plant S
 --seed N`` gives the simulated cell (``--plant-seed N``); with ``--speed F`` the arm runs
 speed-scaled at F throughout (the UR's slider), with ``--drop F`` its speed falls to F 0.5 s
-into the flow for ``--drop-for`` s (a safeguard slow-down) and comes back. Prints one row per request and
-the median and largest |error| and spill of each column. The acceptance table runs through
-the ROS interfaces; this one runs without a master in a few minutes.
+into the flow for ``--drop-for`` s (a safeguard slow-down) and comes back. Prints one row per
+request and the median and largest |error| and spill of each column. The acceptance table
+runs through the ROS interfaces; this one runs without a master in a few minutes.
 """
 from __future__ import annotations
 
