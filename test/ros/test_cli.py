@@ -105,3 +105,32 @@ def test_no_master_is_reported_within_the_timeout():
         result = rosrun(tool, '--timeout', '1')
         assert result.returncode == 1, (tool, result.stderr)
         assert f'{tool}: no ROS master at http://localhost:1 after 1 s' in result.stderr
+
+
+def roslaunch(*args):
+    env = dict(os.environ, ROS_MASTER_URI='http://localhost:1')
+    return subprocess.run(['roslaunch', *args], capture_output=True, text=True, env=env,
+                          timeout=60, stdin=subprocess.DEVNULL)
+
+
+def test_the_real_cells_launch_file_parses_without_the_drivers():
+    # no UR, Robotiq or FT driver is installed here: the arguments are listed all the same
+    listed = roslaunch('--ros-args', 'tams_pour', 'real.launch')
+    assert listed.returncode == 0, listed.stderr
+    required = listed.stdout.split('Optional Arguments:')[0]
+    assert 'robot_ip' in required and 'kinematics_config' in required
+    for arg in ('gripper_port', 'ft_port', 'scale_port', 'camera_image', 'ur_driver'):
+        assert arg in listed.stdout
+    # with the drivers off, the package's own nodes on top of them
+    nodes = roslaunch('--nodes', 'tams_pour', 'real.launch', 'robot_ip:=10.0.0.2',
+                      'kinematics_config:=/tmp/ur5.yaml', 'ur_driver:=false',
+                      'gripper_driver:=false', 'ft_driver:=false')
+    assert nodes.returncode == 0, nodes.stderr
+    assert set(nodes.stdout.split()) >= {'/robotiq_3f_adapter', '/glass_scale',
+                                         '/robot_state_publisher', '/apriltag_localizer',
+                                         '/trajectory_server'}
+
+
+def test_preflight_without_a_master_says_so_and_fails():
+    result = rosrun('preflight')
+    assert result.returncode == 1 and 'ROS master: not running' in result.stdout

@@ -167,8 +167,10 @@ def test_every_gap_past_the_timeout_is_reported_with_its_length(mocap):
     ends = [last for last, _ in gaps[1:]] + [float('inf')]
     for (last, first), end in zip(gaps, ends):
         during = [m.data for m in tracking.arrived(last, end)]
-        assert any(line.startswith('LOST: no pose for') for line in during), (last, during)
-        said = [line for line in during if 'back after a gap of' in line]
+        lost = [k for k, line in enumerate(during) if line.startswith('LOST: no pose for')]
+        assert lost, (last, during)
+        # after the loss (the gap before's report may arrive late, into this window)
+        said = [line for line in during[lost[0]:] if 'back after a gap of' in line]
         assert said, (first - last, during)
         reported = float(said[0].split('gap of ')[1].split(' s')[0])
         assert abs(reported - (first - last)) < 0.006, (reported, first - last)

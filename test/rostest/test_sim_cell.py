@@ -346,3 +346,64 @@ def test_a_protective_stop_is_unlocked_five_seconds_after_it_at_the_earliest(ros
     assert rospy.get_time() - stopped_at >= 5.0
     assert _latest('/ur_hardware_interface/safety_mode', SafetyMode).mode == SafetyMode.NORMAL
     assert play().success
+
+
+def test_preflight_passes_on_the_simulated_cell_and_names_a_stopped_program(ros):
+    import subprocess
+
+    from std_srvs.srv import Trigger
+    dashboard = '/ur_hardware_interface/dashboard/'
+    done = subprocess.run(['rosrun', 'tams_pour', 'preflight'], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert 'preflight: ' in done.stdout and 'failed' not in done.stdout.splitlines()[-1]
+    assert '[ ok ] /joint_states: 125 Hz' in done.stdout
+    assert rospy.ServiceProxy(dashboard + 'stop', Trigger)().success
+    try:
+        done = subprocess.run(['rosrun', 'tams_pour', 'preflight'], capture_output=True,
+                              text=True, timeout=60)
+    finally:
+        assert rospy.ServiceProxy(dashboard + 'play', Trigger)().success
+    assert done.returncode == 1
+    assert '[FAIL] the arm may move: the robot program is not running' in done.stdout
+    assert f'{dashboard}play' in done.stdout
+
+
+def test_the_register_adapter_activates_the_gripper_and_closes_it_on_the_bottle(ros):
+    """robotiq_3f_adapter against the simulated gripper's register protocol (the real
+    driver's topics): it activates the inactive gripper, and its GripperControl closes on the
+    held bottle (all fingers stopped on an object) and opens."""
+    import subprocess
+
+    from recorder import Messages
+    from robotiq_3f_gripper_articulated_msgs.msg import (
+        Robotiq3FGripperRobotInput,
+        Robotiq3FGripperRobotOutput,
+    )
+    registers = Messages('/Robotiq3FGripperRobotInput', Robotiq3FGripperRobotInput, 500)
+    # an action before the activation has completed is the manual's fault 0x05
+    out = rospy.Publisher('/Robotiq3FGripperRobotOutput', Robotiq3FGripperRobotOutput,
+                          queue_size=5, latch=True)
+    wait_until(lambda: out.get_num_connections() > 0, what='the gripper listening')
+    t0 = rospy.get_time()
+    out.publish(Robotiq3FGripperRobotOutput(rACT=1))
+    out.publish(Robotiq3FGripperRobotOutput(rACT=1, rGTO=1, rPRA=255))
+    assert registers.wait(lambda m: m.gFLT == 0x05, 5, t0)
+    out.publish(Robotiq3FGripperRobotOutput())                     # reset again
+    adapter = subprocess.Popen(['rosrun', 'tams_pour', 'robotiq_3f_adapter',
+                                '_service:=/gripper_3f/control'])
+    try:
+        rospy.wait_for_service('/gripper_3f/control', 30)
+        assert registers.wait(lambda m: m.gIMC == 3 and m.gACT == 1, 5, t0)
+        control = rospy.ServiceProxy('/gripper_3f/control', GripperControl)
+        t1 = rospy.get_time()
+        assert control(True).success                               # the bottle is held
+        last = registers.wait(lambda m: m.gPRA == 255 and m.gSTA == 2, 5, t1)[-1]
+        assert (last.gDTA, last.gDTB, last.gDTC, last.gFLT) == (2, 2, 2, 0)
+        assert control(False).success
+        assert registers.wait(lambda m: m.gPRA == 0 and m.gSTA == 3, 5, rospy.get_time() - 1)
+        assert control(True).success                               # grasped where it stood
+        assert registers.wait(lambda m: m.gPRA == 255 and m.gSTA == 2, 5, rospy.get_time() - 1)
+    finally:
+        adapter.terminate()
+        adapter.wait(10)

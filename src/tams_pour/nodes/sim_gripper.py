@@ -4,6 +4,14 @@ Offers a ``tams_pour/GripperControl`` service (``close: true`` closes, ``false``
 answer comes when the fingers have stopped), publishes the finger joints on /joint_states and
 the ``bottle`` frame on tf: below ``s_model_tool0`` while held, on the table otherwise.
 
+It also speaks the real gripper's register protocol, as ros-industrial's
+``robotiq_3f_gripper_control`` driver offers it (:mod:`tams_pour.cell.robotiq_3f`): the output
+registers on ``Robotiq3FGripperRobotOutput``, the input registers published on
+``Robotiq3FGripperRobotInput`` at the node's rate. It starts inactive (``gIMC`` 0): ``rACT``
+activates it in ``~activation_time`` s (0.5); an action before that is the fault 0x07;
+``rGTO`` with ``rPRA`` of 128 or more closes, below opens, the same motion as the service.
+So ``robotiq_3f_adapter`` is tested against a device speaking the real protocol.
+
 Parameters (private)
 --------------------
 service : str, default ``/gripper/control``
@@ -13,11 +21,16 @@ cell_config, bottles_config : str
 """
 from __future__ import annotations
 
+import math
 import threading
 
 import numpy as np
 import rospy
 import tf2_ros
+from robotiq_3f_gripper_articulated_msgs.msg import (
+    Robotiq3FGripperRobotInput,
+    Robotiq3FGripperRobotOutput,
+)
 from sensor_msgs.msg import JointState
 
 from tams_pour.srv import GripperControl, GripperControlResponse
@@ -57,6 +70,11 @@ class SimGripperNode:
         self.tf_pub = tf2_ros.TransformBroadcaster()
         self.service = rospy.Service(param('service', '/gripper/control'), GripperControl,
                                      self.on_control)
+        self._registers = _Registers(param('activation_time', 0.5))
+        self.input_pub = rospy.Publisher('Robotiq3FGripperRobotInput',
+                                         Robotiq3FGripperRobotInput, queue_size=10)
+        rospy.Subscriber('Robotiq3FGripperRobotOutput', Robotiq3FGripperRobotOutput,
+                         self.on_registers, queue_size=10)
         self.timer = rospy.Timer(rospy.Duration(1.0 / param('rate', 50.0)), self.on_tick)
         rospy.loginfo('sim_gripper: ready, bottle %s', 'held' if self.sim.held else 'on its place')
 
@@ -86,16 +104,88 @@ class SimGripperNode:
             rospy.sleep(0.01)
         return GripperControlResponse(success=True)
 
+    def on_registers(self, msg) -> None:
+        """An output register write: activation, or a go-to that moves the fingers."""
+        now = rospy.get_time()
+        move = self._registers.write(now, msg)
+        if move is None:
+            return
+        try:
+            table2tool = self._table2tool()
+        except tf2_ros.TransformException as err:
+            rospy.logerr('sim_gripper: no pose of %s: %s', self.tool, err)
+            return
+        with self._lock:
+            if move:
+                self.sim.close(now, table2tool)
+            else:
+                self.sim.open(now, table2tool)
+            self._registers.moving_until = self.sim.motion_end()
+
     def on_tick(self, event) -> None:
         stamp = rospy.Time.now()
         with self._lock:
             angle = self.sim.finger_angle(stamp.to_sec())
             parent, pose = self.sim.bottle_parent, self.sim.bottle_pose
+            held = self.sim.held
+        self.input_pub.publish(self._registers.read(stamp.to_sec(), held, angle,
+                                                    self.sim.fingers))
         msg = JointState(name=self.fingers, position=[angle] * len(self.fingers),
                          velocity=[0.0] * len(self.fingers))
         msg.header.stamp = stamp
         self.joint_pub.publish(msg)
         self.tf_pub.sendTransform(stamped_transform(parent, self.bottle_frame, pose, stamp))
+
+
+class _Registers:
+    """The register side of the simulated gripper (module docstring)."""
+
+    def __init__(self, activation_time: float) -> None:
+        self.activation_time = activation_time
+        self.active_at = math.inf          # when rACT made it active
+        self.requested = 0                 # rPRA taken by the last go-to
+        self.go = 0
+        self.fault = 0
+        self.moving_until = -math.inf
+
+    def write(self, now: float, msg) -> bool | None:
+        """Take the registers; True/False: close/open the fingers now (None: no motion)."""
+        if not msg.rACT:
+            self.active_at, self.go, self.fault = math.inf, 0, 0
+            return None
+        if math.isinf(self.active_at):
+            self.active_at = now + self.activation_time
+            return None
+        if not msg.rGTO:
+            self.go = 0
+            return None
+        if now < self.active_at:
+            self.fault = 0x05              # action delayed: the activation must complete
+            return None
+        self.fault, self.go = 0, 1
+        if msg.rPRA == self.requested and now >= self.moving_until:
+            return None                   # already there
+        self.requested = int(msg.rPRA)
+        return self.requested >= 128
+
+    def read(self, now: float, held: bool, angle: float, fingers) -> Robotiq3FGripperRobotInput:
+        active = now >= self.active_at
+        moving = now < self.moving_until
+        if moving:
+            sta, finger = 0, 0
+        elif held and self.requested >= 128:
+            sta, finger = 2, 2             # all fingers stopped on the bottle while closing
+        else:
+            sta, finger = 3, 3
+        span = fingers.closed - fingers.open
+        position = int(round(255 * min(max((angle - fingers.open) / span, 0.0), 1.0))) \
+            if span else 0
+        return Robotiq3FGripperRobotInput(
+            gACT=int(not math.isinf(self.active_at)), gMOD=0, gGTO=self.go,
+            gIMC=3 if active else (1 if not math.isinf(self.active_at) else 0),
+            gSTA=sta if active else 0, gDTA=finger, gDTB=finger, gDTC=finger, gDTS=3,
+            gFLT=self.fault, gPRA=self.requested, gPOA=position, gPRB=self.requested,
+            gPOB=position, gPRC=self.requested, gPOC=position)
 
 
 def main() -> None:

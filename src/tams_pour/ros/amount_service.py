@@ -95,7 +95,6 @@ class RosArm:
         self._sent = math.nan
         self._accepted = math.nan
         self._count = 0
-        self._trips: collections.deque[float] = collections.deque(maxlen=15)
         client.start_recording()
 
     def latest(self) -> JointReading | None:
@@ -115,7 +114,6 @@ class RosArm:
         def accepted() -> None:
             if count == self._count:
                 self._accepted = rospy.get_time()
-                self._trips.append(self._accepted - self._sent)
         self.client.send(trajectory, start, checked=True, active_cb=accepted)
 
     def cancel(self) -> None:
@@ -139,9 +137,10 @@ class RosArm:
         return self.client.driver.stopped()
 
     def transit(self) -> float:
-        # half the round trip of the last acceptances (the goal there, its status back)
-        trips = sorted(self._trips)
-        return 0.5 * trips[len(trips) // 2] if trips else 0.0
+        # through ROS a goal reaches the driver's callback within a few ms, whose (1 - f)
+        # share the join absorbs; the only stamp of it (the acceptance's status) comes after
+        # the driver's own check, which can take longer than the transit (sim_arm's)
+        return 0.0
 
     def speed_scaling(self) -> float:
         return self.client.driver.speed_scaling()

@@ -220,8 +220,12 @@ class ArmClient:
         """Wait for the result of the goal sent last (``duration`` s long); raises
         ExecutionError as :meth:`execute` does."""
         end = time.monotonic() + duration + timeout_margin
+        last = time.monotonic()
         while not self.client.wait_for_result(rospy.Duration(0.1)):
             now = time.monotonic()
+            # a speed-scaled arm takes longer: the time it did not advance moves the end
+            end += (now - last) * (1.0 - min(max(self.driver.speed_scaling(), 0.0), 1.0))
+            last = now
             if rospy.is_shutdown():
                 raise ExecutionError('shutting down while the arm moved')
             if now - self._last_status > self.driver_timeout:

@@ -1,0 +1,172 @@
+"""``rosrun tams_pour preflight``: checks every interface the package needs on the cell it is
+pointed at (the simulated or the real one), prints a checklist with the fix for each failure
+and exits 1 on any.
+
+For ``--window`` s it listens: the joint states, the arm driver's action status, the UR's
+status (robot and safety mode, the program, the trajectory controller, the speed scaling), the
+glass scale (its rate, that it answers and is stable), the wrist sensor (its rate, and that the
+gripper holds the bottle by the weight it feels), the gripper's service, the tf frames the
+pour needs, and the camera's localisation of the table's tag. Each topic's type is compared
+with what the master lists (a subscriber of another md5 would hear nothing: its rate fails).
+The judgements are :mod:`tams_pour.cell.preflight`'s.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+import time
+
+import numpy as np
+import rosgraph
+import rospy
+import tf2_ros
+from actionlib_msgs.msg import GoalStatusArray
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, String
+
+from ..cell.config import load_cell
+from ..cell.preflight import Check, holding_check, rate_check, report, stable_check
+from ..control.driver_state import why_stopped
+from ..control.plan_clock import PAUSED
+from ..ros.driver_status import DriverStatus
+from ..ros.server_config import ServerConfig
+
+
+class _Heard:
+    """Every message's time (its stamp where it has one, else its arrival) and value."""
+
+    def __init__(self, topic: str, kind, value=lambda m: None) -> None:
+        self.topic, self.kind = topic, kind
+        self.times: list[float] = []
+        self.values: list = []
+        self._lock = threading.Lock()
+        self._value = value
+        rospy.Subscriber(topic, kind, self._add, queue_size=500)
+
+    def _add(self, msg) -> None:
+        header = getattr(msg, 'header', None)
+        stamp = header.stamp.to_sec() if header is not None and header.stamp.to_sec() > 0 \
+            else rospy.get_time()
+        with self._lock:
+            self.times.append(stamp)
+            self.values.append(self._value(msg))
+
+
+def _type_check(topics: dict[str, str], heard: _Heard) -> Check | None:
+    listed = topics.get(rospy.resolve_name(heard.topic))
+    wanted = heard.kind._type
+    if listed is None or listed == wanted:
+        return None
+    return Check(f'{heard.topic} type', False, f'{listed} (this package needs {wanted})',
+                 'remap the topic to one of the right type, or install the matching driver')
+
+
+def _arm_checks(driver: DriverStatus, driver_ns: str) -> list[Check]:
+    """The UR's status: heard, letting the arm move, its speed scaling."""
+    checks: list[Check] = []
+    state = driver.state()
+    said = driver.heard()
+    if not {'robot_mode', 'safety_mode', 'program_running'} <= set(said):
+        checks.append(Check('the UR status', False, f'heard only {sorted(said)}',
+                            f'{driver_ns}/robot_mode, safety_mode and '
+                            f'robot_program_running come from ur_robot_driver: start it'))
+    stopped = why_stopped(state)
+    checks.append(Check('the arm may move', not stopped, stopped or
+                        'RUNNING, safety NORMAL, the program running, the controller running'))
+    speed = driver.speed_scaling()
+    checks.append(Check('speed scaling', speed >= PAUSED,
+                        f'{speed * 100:.0f} %' + (' (pours run slower; the loop follows it)'
+                                                  if PAUSED <= speed < 1 else ''),
+                        'raise the speed slider (pendant or ur_hardware_interface/'
+                        'set_speed_slider) and press play'))
+    return checks
+
+
+def _sensor_checks(args, scale: _Heard, wrench: _Heard, empty_mass: float) -> list[Check]:
+    """The glass scale and the wrist sensor: rates, at rest, the bottle held."""
+    checks: list[Check] = []
+    checks.append(rate_check(args.scale, scale.times, 5.0, args.window,
+                             'the glass scale\'s driver (scale_driver or sim_liquid)'))
+    if scale.values:
+        checks.append(stable_check('the glass scale at rest', scale.values, 0.0003))
+    checks.append(rate_check(args.wrench, wrench.times, 50.0, args.window,
+                             'the wrist sensor\'s driver (robotiq_ft_sensor or sim_liquid)'))
+    if wrench.values:
+        checks.append(holding_check('the bottle in the gripper', wrench.values,
+                                    empty_mass))
+    return checks
+
+
+def main() -> None:
+    d = ServerConfig(trajectories='')
+    parser = argparse.ArgumentParser(prog='preflight', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--window', type=float, default=2.0, help='s to listen (2)')
+    parser.add_argument('--action-ns', default=d.action_ns)
+    parser.add_argument('--driver-ns', default='/ur_hardware_interface')
+    parser.add_argument('--scale', default=d.scale_topic)
+    parser.add_argument('--wrench', default=d.wrench_topic)
+    parser.add_argument('--gripper', default=d.gripper_service)
+    parser.add_argument('--camera-status', default='/apriltag_localizer/status')
+    args = parser.parse_args(rospy.myargv()[1:])
+    if not rosgraph.is_master_online():
+        print('[FAIL] ROS master: not running\n        fix: start the cell (roslaunch '
+              'tams_pour sim.launch, or launch/real.launch) or set ROS_MASTER_URI')
+        raise SystemExit(1)
+    rospy.init_node('preflight', anonymous=True, disable_signals=True)
+    cell = load_cell()
+    joints = _Heard('/joint_states', JointState, lambda m: list(m.name))
+    status = _Heard(args.action_ns + '/status', GoalStatusArray)
+    scale = _Heard(args.scale, Float64, lambda m: m.data)
+    wrench = _Heard(args.wrench, WrenchStamped, lambda m: float(np.linalg.norm(
+        [m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])))
+    camera = _Heard(args.camera_status, String, lambda m: json.loads(m.data).get('status'))
+    driver = DriverStatus(args.driver_ns, controller=args.action_ns.strip('/').split('/')[0])
+    buffer = tf2_ros.Buffer()
+    tf2_ros.TransformListener(buffer)
+    print(f'preflight: listening {args.window:.1f} s ...', flush=True)
+    end = time.monotonic() + args.window
+    while time.monotonic() < end and not rospy.is_shutdown():
+        time.sleep(0.05)
+    driver._ask_manager()
+    topics = dict(rosgraph.Master('/preflight').getTopicTypes())
+    checks: list[Check] = []
+    for listened in (joints, status, scale, wrench):
+        wrong = _type_check(topics, listened)
+        if wrong is not None:
+            checks.append(wrong)
+    named = [n for names in joints.values[-1:] for n in names]
+    checks.append(rate_check('/joint_states', [t for t, names in zip(joints.times, joints.values)
+                                               if cell.joint_names[0] in names], 100.0,
+                             args.window, 'the arm driver (ur_robot_driver or sim_arm)'))
+    missing = [j for j in cell.joint_names if named and j not in named]
+    if missing:
+        checks.append(Check('the arm\'s joints', False, f'{missing} not in /joint_states',
+                            'the driver\'s joint names must be the cell description\'s'))
+    checks.append(rate_check(f'{args.action_ns} status', status.times, 3.0, args.window,
+                             'the trajectory controller (scaled_pos_joint_traj_controller)'))
+    checks += _arm_checks(driver, args.driver_ns)
+    checks += _sensor_checks(args, scale, wrench, cell.bottle.empty_mass)
+    try:
+        rospy.wait_for_service(args.gripper, 1.0)
+        checks.append(Check(f'{args.gripper}', True, 'answers'))
+    except rospy.ROSException:
+        checks.append(Check(f'{args.gripper}', False, 'no such service',
+                            'start the gripper (sim_gripper, or robotiq_3f_adapter over the '
+                            'gripper driver)'))
+    for frame in (cell.base_frame, cell.tool_frame, 'table_top'):
+        try:
+            buffer.lookup_transform(cell.world_frame, frame, rospy.Time(0), rospy.Duration(0.5))
+            checks.append(Check(f'tf {cell.world_frame} -> {frame}', True, 'known'))
+        except tf2_ros.TransformException as err:
+            checks.append(Check(f'tf {cell.world_frame} -> {frame}', False, str(err)[:80],
+                                'start robot_state_publisher with the cell\'s description'))
+    located = [s for s in camera.values if s == 'located']
+    checks.append(Check('the camera locates the table\'s tag', bool(located),
+                        f'{len(located)} of {len(camera.values)} images located',
+                        'start the camera and apriltag_localizer; the tag must be in view'))
+    text, ok = report(checks)
+    print(text, flush=True)
+    sys.exit(0 if ok else 1)
