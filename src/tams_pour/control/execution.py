@@ -170,28 +170,29 @@ class Execution:
             self.clock.sleep(max(period - (self.clock.now() - now), 0.001))
 
     def _phase(self, t: float) -> str:
-        start, end = self.loop.pour_window
-        t = self.loop.plan(t)
-        if t < start:
+        (start, end), p = self.loop.pour_window, self.loop.plan(t)
+        if p < start:
             return 'approach'
-        if self.loop.cut is None and t < min(end, self.loop.held_until):
-            return 'pour'
-        return 'return'
+        return 'pour' if self.loop.cut is None and p < min(end, self.loop.held_until) else \
+            'return'
 
     def _sensors(self, now: float, t: float, feed: bool, compare: bool = True) -> None:
         """Take what arrived: wrist into the cross-check, the scale into the frozen check, the
         cross-check (``compare``: not after a stall of this process, whose backlog arrives at
-        once) and (``feed``) the controller, whose cycle runs here."""
+        once; nor in the approach, where nothing flows and the force's norm moves with the
+        sensor's turn, its 0.2 N steps: 3.6 g read as leaving) and (``feed``) the controller,
+        whose cycle runs here."""
         loop, seq, guard = self.loop, self.seq, self.guard
         for stamp, force in seq.wrist.readings_after(guard.newest['wrist']):
             guard.wrist(stamp, force)
+        approach = self._phase(t) == 'approach'
         guard.advance(now, t, loop.controller.shadow)
         rows = seq.scale.readings_after(guard.newest['scale'])
         taken = self.t0
         for stamp, value in rows:
             taken = self.scale_taken.taken(stamp)
             fault = guard.scale(stamp, value, self.fault is None and not self.stopping
-                                and compare)
+                                and compare and not approach)
             if fault is not None:
                 self._fault(fault)
         joints = self.arm.latest()
@@ -255,8 +256,7 @@ class Execution:
         return self.guard.driver_gone(now, self.arm.heartbeat())
 
     def _driver_held(self, now: float | None = None) -> bool:
-        """The driver lives but does not let the arm move (a protective stop, the program
-        stopped): nothing is sent until that is cleared (with ``now``: a fault from then)."""
+        """The arm may not move (a protective stop...; with ``now``: a fault from then)."""
         reason = self.arm.stopped()
         if reason and now is not None:
             self._fault(Fault('driver', f'the arm stopped: {reason}', now))

@@ -107,7 +107,8 @@ class SimGripperNode:
     def on_registers(self, msg) -> None:
         """An output register write: activation, or a go-to that moves the fingers."""
         now = rospy.get_time()
-        move = self._registers.write(now, msg)
+        with self._lock:
+            move = self._registers.write(now, msg)
         if move is None:
             return
         try:
@@ -127,9 +128,9 @@ class SimGripperNode:
         with self._lock:
             angle = self.sim.finger_angle(stamp.to_sec())
             parent, pose = self.sim.bottle_parent, self.sim.bottle_pose
-            held = self.sim.held
-        self.input_pub.publish(self._registers.read(stamp.to_sec(), held, angle,
-                                                    self.sim.fingers))
+            registers = self._registers.read(stamp.to_sec(), self.sim.held, angle,
+                                             self.sim.fingers)
+        self.input_pub.publish(registers)
         msg = JointState(name=self.fingers, position=[angle] * len(self.fingers),
                          velocity=[0.0] * len(self.fingers))
         msg.header.stamp = stamp
