@@ -2,14 +2,11 @@
 with the bottle upright within 1.5 s and at most 10 g over the request, and the result names
 the input that failed within 2 s (the ROS rows are in test/fail_safe.test)."""
 import math
-import os
 
 import numpy as np
 import pytest
 
-from tams_pour.cell.config import CONFIG_DIR
 from tams_pour.control.amount import SequenceConfig
-from tams_pour.control.controller import load_control_parameters
 from tams_pour.control.preparation import AmountRequest
 from tams_pour.sim.cell import Injection
 from tams_pour.sim.plant import PlantParameters
@@ -21,11 +18,6 @@ pytestmark = pytest.mark.slow          # make test-fast leaves it out
 NAMED = {'scale_frozen': 'scale', 'scale_silent': 'scale', 'scale_scaled': 'scale',
          'wrist_silent': 'wrist', 'wrist_frozen': 'wrist', 'joints_stalled': 'joint_states',
          'server_stopped': 'server', 'goal_delay': 'goals', 'cancel': 'cancel'}
-
-
-@pytest.fixture(scope='module')
-def control(cell):
-    return load_control_parameters(os.path.join(CONFIG_DIR, 'pouring.yaml'), cell.liquid)
 
 
 def pour(pourer, motions, cell, control, amount, *injections, fill=0.45, **kw):

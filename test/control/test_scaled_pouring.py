@@ -1,23 +1,15 @@
 """Pouring an amount on a speed-scaled arm (the UR's slider, a safeguard slow-down, a pause),
 in process: the loop times its cut on the arm's trajectory time."""
 import math
-import os
 
 import pytest
 
-from tams_pour.cell.config import CONFIG_DIR
-from tams_pour.control.controller import load_control_parameters
 from tams_pour.control.preparation import AmountRequest
 from tams_pour.sim.cell import Injection
 from tams_pour.sim.plant import PlantParameters
 from tams_pour.sim.pour import simulate_amount_pour
 
 pytestmark = pytest.mark.slow          # make test-fast leaves it out
-
-
-@pytest.fixture(scope='module')
-def control(cell):
-    return load_control_parameters(os.path.join(CONFIG_DIR, 'pouring.yaml'), cell.liquid)
 
 
 def pour(pourer, motions, cell, control, amount, *injections):
