@@ -159,3 +159,22 @@ def test_a_goal_stamped_ahead_starts_that_far_ahead_on_the_trajectory_time(arm, 
     arm.execute(cell.joint_names, goal(q0 + [0.2, 0, 0, 0, 0, 0], 2.0), start=10.2, now=10.0)
     # 0.2 s of trajectory time ahead is 0.4 s on the clock at 50 %
     assert np.allclose(arm.state(10.39).q, q0) and not np.allclose(arm.state(10.45).q, q0)
+
+
+def test_a_goal_decoded_late_starts_where_its_arrival_maps_its_stamp(arm, cell):
+    """At 50 % a goal stamped 0.2 s ahead of its arrival at 10.0 s starts 0.2 s of trajectory
+    time after 10.0 s even when the node takes it 0.05 s later: at the callback it would start
+    (1 - f) 0.05 s of trajectory time later, a jump on the plan at every renewal."""
+    q0 = cell.named_states['pour_default']
+    arm.set_speed_scaling(0.0, 0.5)
+    on_time = SimulatedArm(cell.joint_names, cell.limits, q0)
+    on_time.set_speed_scaling(0.0, 0.5)
+    target = goal(q0 + [0.2, 0, 0, 0, 0, 0], 2.0)
+    on_time.execute(cell.joint_names, target, start=10.2, now=10.0)
+    arm.execute(cell.joint_names, target, start=10.2, now=10.05, arrived=10.0)
+    for t in (10.3, 10.5, 11.0, 13.0):
+        assert np.allclose(arm.state(t).q, on_time.state(t).q, atol=1e-9), t
+    at_callback = SimulatedArm(cell.joint_names, cell.limits, q0)
+    at_callback.set_speed_scaling(0.0, 0.5)
+    at_callback.execute(cell.joint_names, target, start=10.2, now=10.05)
+    assert not np.allclose(at_callback.state(11.0).q, on_time.state(11.0).q, atol=1e-6)

@@ -75,9 +75,12 @@ class Arm(Protocol):
         ``start_state`` (q, qd, qdd (6,)) through ``trajectory`` breaks a limit."""
         ...
 
-    def send(self, trajectory: JointTrajectory, start: float) -> None:
+    def send(self, trajectory: JointTrajectory, start: float, at: float | None = None) -> None:
         """Send a checked goal whose points start at ``start`` s (it replaces the running goal
-        from there; 0: at once)."""
+        from there; 0: at once), stamped for its arrival at ``at`` s (None: now). A scaled
+        controller takes a stamp's lead at the goal's arrival, so an adapter that hands the
+        goal over later than ``at`` (its message built first) stamps it ``(1 - f)`` of that
+        delay later."""
         ...
 
     def cancel(self) -> None:

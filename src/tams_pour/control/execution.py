@@ -85,7 +85,7 @@ class Execution:
             self.seq._progress(f'a {kind} for {goal.start:.3f} s was ready {ahead:.3f} s before '
                                f'its start, too late to send; deciding again')
             return False
-        self.arm.send(trajectory, start)
+        self.arm.send(trajectory, start, now)
         self._sent = (kind, goal, now + ahead if math.isfinite(ahead) else math.inf)
         if isinstance(goal, Lease):
             self.loop.commit_lease(goal)
@@ -119,7 +119,7 @@ class Execution:
         arm.recorded()                                  # the executed motion from here
         # only readings from now on (the buffers hold older ones: a glass emptied since)
         self.guard.newest['scale'] = self.guard.newest['wrist'] = self.clock.now()
-        arm.send(first.trajectory.joint_trajectory(), sent + self.config.start_delay)
+        arm.send(first.trajectory.joint_trajectory(), sent + self.config.start_delay, sent)
         self._sent = ('lease', first, self.t0)
         loop.commit_lease(first)
         last_cycle = self.clock.now()

@@ -14,7 +14,14 @@ latched), ``robot_program_running`` (std_msgs/Bool, latched), ``/speed_scaling_f
 trajectory time as the scaled controller does. When the program stops (dashboard stop,
 a protective stop, the trajectory controller switched off) the arm brakes and the running
 goal is preempted without a reason, as the real controller's is; goals are then refused
-("Controller is not running"). The simulated cell's own controls: ``~protective_stop``
+("Controller is not running"). A goal counts as arrived when its client sent it (its goal id's
+stamp), unless that was over :data:`ARRIVAL_SLACK` before the callback (then: at the callback):
+the real driver reads a goal into its next 8 ms control cycle, within a millisecond of its
+sending on the robot PC, and maps its stamp from there; this stand-in decodes a goal of some
+hundred points in Python first, tens of ms on a loaded host, and on a scaled clock that delay
+would shift the goal by ``(1 - f)`` of it (a jump at the join no real driver shows). A delay
+on the way (a relay, the network) beyond the slack is still the driver's to see. The
+simulated cell's own controls: ``~protective_stop``
 (Trigger) and ``~set_slow_down`` (ur_msgs/SetSpeedSliderFraction: the safety system's
 slow-down).
 
@@ -69,6 +76,10 @@ from ..ros.conversions import joint_trajectory_from_msg
 from ..ros.params import load_cell_from_params, param
 from ..sim.arm import ErrorCode, GoalRejected, SimulatedArm
 from ..sim.ur_robot import Answer, URRobot
+
+#: s: a goal's decoding and scheduling in this node up to this long is not the driver's
+#: (module docstring)
+ARRIVAL_SLACK = 0.2
 
 
 def _point(q, qd, qdd) -> JointTrajectoryPoint:
@@ -238,6 +249,8 @@ class SimArmNode:
     def on_goal(self, gh: actionlib.ServerGoalHandle) -> None:
         goal = gh.get_goal()
         now = rospy.get_time()
+        sent = gh.get_goal_id().stamp.to_sec()
+        arrived = sent if 0.0 < now - sent <= ARRIVAL_SLACK else now
         stamp = goal.trajectory.header.stamp.to_sec()
         if not self.robot.controller_running():
             self._reject(gh, ErrorCode.INVALID_GOAL,
@@ -248,7 +261,7 @@ class SimArmNode:
             names, traj = joint_trajectory_from_msg(goal.trajectory)
             with self._lock:
                 self.arm.execute(names, traj, stamp if stamp > 0 else now, now,
-                                 clock=rospy.get_time)
+                                 clock=rospy.get_time, arrived=arrived)
                 previous, self._active, self._stopping = self._active, gh, False
         except GoalRejected as err:
             late = now - stamp if stamp > 0 else 0.0

@@ -106,7 +106,7 @@ class RosArm:
     def check(self, trajectory: JointTrajectory, start_state) -> None:
         self.client.check(trajectory, start_state=start_state)
 
-    def send(self, trajectory: JointTrajectory, start: float) -> None:
+    def send(self, trajectory: JointTrajectory, start: float, at: float | None = None) -> None:
         self._count += 1
         count = self._count
         self._sent, self._accepted = rospy.get_time(), math.nan
@@ -114,7 +114,7 @@ class RosArm:
         def accepted() -> None:
             if count == self._count:
                 self._accepted = rospy.get_time()
-        self.client.send(trajectory, start, checked=True, active_cb=accepted)
+        self.client.send(trajectory, start, checked=True, active_cb=accepted, stamped_at=at)
 
     def cancel(self) -> None:
         self.client.cancel_all()
@@ -137,9 +137,10 @@ class RosArm:
         return self.client.driver.stopped()
 
     def transit(self) -> float:
-        # through ROS a goal reaches the driver's callback within a few ms, whose (1 - f)
-        # share the join absorbs; the only stamp of it (the acceptance's status) comes after
-        # the driver's own check, which can take longer than the transit (sim_arm's)
+        # the client moves the stamp by (1 - f) of the time it spent handing the goal over
+        # (stamped_at) and stamps the goal id then; the rest, the wire to the driver, is some
+        # 0.1-1 ms on the robot PC and no stamp says it (the acceptance's status comes after
+        # the driver's own check)
         return 0.0
 
     def speed_scaling(self) -> float:

@@ -55,6 +55,28 @@ class ExecutionResult:
         return _STATE_NAMES.get(self.state, str(self.state))
 
 
+
+def _stamp_goal_ids(client: actionlib.SimpleActionClient, when) -> None:
+    """Stamp the goal ids ``client`` sends with ``when()`` (the time the goal's own stamp was
+    fixed; None: the time of sending, actionlib's own). A goal id's stamp is its time of
+    sending; here it is the time its trajectory's stamp was made for, not some milliseconds
+    later (another thread may run in between): the simulated driver takes it as the arrival
+    (:mod:`tams_pour.nodes.sim_arm`), as the real one takes the goal's arrival in its next
+    control cycle. Where actionlib has no ``_generate_id`` (another version) nothing
+    changes."""
+    manager = getattr(getattr(client, 'action_client', None), 'manager', None)
+    original = getattr(manager, '_generate_id', None)
+    if original is None:
+        return
+
+    def generate():
+        goal_id = original()
+        stamp = when()
+        if stamp is not None:
+            goal_id.stamp = stamp
+        return goal_id
+    manager._generate_id = generate                 # type: ignore[union-attr]
+
 class ArmClient:
     """FollowJointTrajectory client with a limit check and the latest /joint_states."""
 
@@ -79,6 +101,8 @@ class ArmClient:
         self.client = actionlib.SimpleActionClient(action_ns, FollowJointTrajectoryAction)
         self.action_ns = action_ns
         self._set_aside = False
+        self._goal_time: rospy.Time | None = None
+        _stamp_goal_ids(self.client, lambda: self._goal_time)
 
     def _on_status(self, msg: GoalStatusArray) -> None:
         self._last_status = time.monotonic()
@@ -157,17 +181,25 @@ class ArmClient:
 
     def send(self, traj: JointTrajectory, stamp: float = 0.0,
              start_state: tuple[Array, Array, Array] | None = None,
-             checked: bool = False, active_cb=None) -> None:
+             checked: bool = False, active_cb=None, stamped_at: float | None = None) -> None:
         """Check and send without waiting. ``stamp`` (s, ROS time; 0: now) starts the points'
         times; with ``start_state`` (the arm's state at ``stamp``) the goal *replaces* the
         running one, which goes on until ``stamp`` (joint_trajectory_controller's rule).
         ``checked``: the caller has just run :meth:`check` on it with that state;
-        ``active_cb()`` is called when the driver accepts it."""
+        ``active_cb()`` is called when the driver accepts it. ``stamped_at`` (s, ROS time):
+        when ``stamp`` was computed for the goal's arrival; the scaled controller takes the
+        stamp's lead at arrival, so on a slowed arm the stamp moves ``(1 - f)`` of the time
+        spent since (the message of some hundred points takes milliseconds to build in
+        Python, tens of them on a loaded host: a jump on the plan at the join)."""
         if not checked:
             self.check(traj, start_state=start_state)
         message = msg_from_joint_trajectory(self.joint_names, traj)
+        now = rospy.get_time()
         if stamp > 0:
+            if stamped_at is not None:
+                stamp += (1.0 - self.driver.speed_scaling()) * max(now - stamped_at, 0.0)
             message.header.stamp = rospy.Time.from_sec(stamp)
+        self._goal_time = rospy.Time.from_sec(now)
         self._set_aside = False
         self.client.send_goal(FollowJointTrajectoryGoal(trajectory=message),
                               active_cb=active_cb)

@@ -208,7 +208,8 @@ class SimulatedArm:
         return np.array([names.index(n) for n in self.joint_names])
 
     def execute(self, names: Sequence[str], traj: JointTrajectory, start: float,
-                now: float, clock: Callable[[], float] | None = None) -> Spline:
+                now: float, clock: Callable[[], float] | None = None,
+                arrived: float | None = None) -> Spline:
         """Replace the current motion by ``traj`` starting at clock time ``start``.
 
         Points whose time lies before ``now`` are dropped, as JTC does; a start after ``now``
@@ -217,12 +218,16 @@ class SimulatedArm:
         :class:`GoalRejected` and leaves the arm unchanged when the goal is not admissible.
         With ``clock``, a goal that was to start at once starts when its check is done (a real
         controller accepts within a cycle; the check here takes longer, and the arm must not
-        jump ahead by that time).
+        jump ahead by that time). ``arrived`` (default ``now``): the clock time the goal
+        counts as arrived at, where its stamp's lead is taken onto the trajectory time (a
+        speed-scaled one runs ``f`` of the clock's since).
         """
         order = self.reorder(names)
         with self._lock:                     # the goal on the trajectory time (module docstring)
             tau_now = self.scaling.tau(now)
-        start, now = tau_now + (start - now), tau_now
+            arrived = now if arrived is None else min(arrived, now)
+            start = self.scaling.tau(arrived) + (start - arrived)
+        now = tau_now
         traj = JointTrajectory(traj.time, traj.q[:, order],
                                None if traj.qd is None else traj.qd[:, order],
                                None if traj.qdd is None else traj.qdd[:, order])

@@ -150,8 +150,8 @@ class _ArmPort(_Port):
         cell = self.cell
         check_goal(trajectory, start_state, cell.arm.limits, cell.arm.joint_names)
 
-    def send(self, trajectory: JointTrajectory, start: float) -> None:
-        self.cell._send(('goal', trajectory, start))
+    def send(self, trajectory: JointTrajectory, start: float, at: float | None = None) -> None:
+        self.cell._send(('goal', trajectory, start))     # handed over at once: at is now
 
     def cancel(self) -> None:
         self.cell._send(('cancel', None, 0.0))
