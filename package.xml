@@ -23,6 +23,7 @@
   <exec_depend>ur_msgs</exec_depend>
   <exec_depend>controller_manager_msgs</exec_depend>
   <exec_depend>robotiq_3f_gripper_articulated_msgs</exec_depend>
+  <exec_depend>robotiq_ft_sensor</exec_depend>
 
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rospy</exec_depend>

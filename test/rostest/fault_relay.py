@@ -36,7 +36,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
 ARM = '/scaled_pos_joint_traj_controller/follow_joint_trajectory'
-WRIST = '/ft_sensor/wrench'
+WRIST = '/robotiq_ft_wrench'
 RELAY = '/relay'
 PASSING = {'scale': 'pass', 'wrist': 'pass', 'joints': 'pass', 'delay': 0.0, 'factor': 0.5}
 MODES = {'scale': ('pass', 'frozen', 'scaled', 'silent'), 'wrist': ('pass', 'silent'),

@@ -39,7 +39,7 @@ from tams_pour.planning.pourer import Pourer
 from tams_pour.srv import SetLiquid
 
 ARM = '/scaled_pos_joint_traj_controller/follow_joint_trajectory'
-WRIST = '/ft_sensor/wrench'
+WRIST = '/robotiq_ft_wrench'
 RELAY = '/relay'
 ROWS = []
 #: FAIL_SAFE_FULL=1: every row at 80 and 150 g (the table of docs/results.md); else the short

@@ -259,3 +259,44 @@ def test_at_half_speed_the_loop_cuts_on_the_arms_trajectory_time(cell_and_server
     t, q, qd = world['states'].between(t0)
     assert within_limits(world, t, q, qd)
     assert np.all(np.abs(qd) <= 0.5 * world['cell'].limits.velocity + 1e-6)
+
+
+def test_the_wrist_is_zeroed_only_with_the_gripper_empty(cell_and_server):
+    """/tams_pour/zero_wrist refuses while the bottle is held (the zero would weigh it as
+    nothing); with the gripper open it zeroes through the FT driver's accessor, and the bottle
+    grasped again weighs what the cell says it holds."""
+    import tf2_ros
+    from cell_moves import ARM_ACTION, bottle_in, grasp_again
+    from control_msgs.msg import FollowJointTrajectoryAction
+    from geometry_msgs.msg import WrenchStamped
+    from std_srvs.srv import Trigger
+
+    from tams_pour.liquid.model import GRAVITY
+    from tams_pour.srv import GripperControl
+    world = cell_and_server
+    cell = world['cell']
+    zero = rospy.ServiceProxy('/tams_pour/zero_wrist', Trigger)
+    gripper = rospy.ServiceProxy('/gripper/control', GripperControl)
+    wrench = Messages('/robotiq_ft_wrench', WrenchStamped, 100)
+    arm = actionlib.SimpleActionClient(ARM_ACTION, FollowJointTrajectoryAction)
+    assert arm.wait_for_server(rospy.Duration(10))
+    buffer = tf2_ros.Buffer()
+    tf2_ros.TransformListener(buffer)
+    refused = zero()
+    assert not refused.success and 'holds the bottle' in refused.message, refused.message
+    assert gripper(False).success
+    assert world['liquid'].wait(lambda m: not m.held, 10, rospy.get_time())
+    put_down = bottle_in(buffer, 'table_top')
+    answer = zero()
+    assert answer.success and 'zeroed' in answer.message, answer.message
+    grasp_again(cell, arm, world['states'], buffer, gripper, put_down)
+    assert world['liquid'].wait(lambda m: m.held, 10, rospy.get_time())
+    since, deadline = rospy.get_time(), time.monotonic() + 5
+    while len(wrench.since(since)) < 20:
+        assert time.monotonic() < deadline, 'no wrist readings'
+        time.sleep(0.02)
+    forces = [[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]
+              for m in wrench.since(since)]
+    weighed = np.linalg.norm(np.mean(forces, axis=0)) / GRAVITY
+    held = cell.bottle.empty_mass + world['liquid'].last().bottle / 1000
+    assert weighed == pytest.approx(held, abs=0.01)       # 10 g: the 0.2 N steps

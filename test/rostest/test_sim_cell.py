@@ -5,10 +5,9 @@ import pytest
 import rospy
 import tf2_ros
 from actionlib_msgs.msg import GoalStatus
-from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryGoal
-from recorder import JointStates
-from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
-from trajectory_msgs.msg import JointTrajectoryPoint
+from cell_moves import bottle_in, grasp_again, make_goal, wait_until
+from control_msgs.msg import FollowJointTrajectoryAction
+from recorder import JointStates, Messages
 
 from tams_pour.arm.kinematics import UR5Kinematics
 from tams_pour.cell.config import load_cell
@@ -33,24 +32,6 @@ def ros():
     while not recorder.rows and rospy.get_time() < deadline:
         rospy.sleep(0.05)
     return cell, client, recorder, buffer
-
-
-def make_goal(names, points, velocities=None):
-    msg = JointTrajectoryMsg(joint_names=list(names))
-    for k, (t, q) in enumerate(points):
-        p = JointTrajectoryPoint(positions=list(q), time_from_start=rospy.Duration(t))
-        if velocities is not None:
-            p.velocities = list(velocities[k])
-        msg.points.append(p)
-    return FollowJointTrajectoryGoal(trajectory=msg)
-
-
-def wait_until(condition, timeout=20.0, what='the condition'):
-    """Poll ``condition()`` until true; fails after ``timeout`` s (a limit, not a window)."""
-    deadline = rospy.get_time() + timeout
-    while not condition():
-        assert rospy.get_time() < deadline, f'{what} not reached within {timeout} s'
-        rospy.sleep(0.02)
 
 
 def test_joint_states_at_125_hz(ros):
@@ -161,47 +142,26 @@ def test_gripper_releases_the_bottle_and_grasps_it_again_where_it_stands(ros):
     cell, client, recorder, buffer = ros
     rospy.wait_for_service('/gripper/control', 10)
     control = rospy.ServiceProxy('/gripper/control', GripperControl)
-    tree = cell_tree(cell)
-    kin = UR5Kinematics.from_cell(cell, tree)
 
-    def bottle_in(frame):
-        msg = buffer.lookup_transform(frame, 'bottle', rospy.Time(0), rospy.Duration(2))
-        return transform_from_transform_msg(msg.transform)
-
-    assert np.allclose(bottle_in('s_model_tool0')[:3, 3], [0, 0, cell.bottle.height / 2],
-                       atol=1e-6)
+    assert np.allclose(bottle_in(buffer, 's_model_tool0')[:3, 3],
+                       [0, 0, cell.bottle.height / 2], atol=1e-6)
     assert control(False).success
-    wait_until(lambda: bottle_in('table_top')[2, 3] == pytest.approx(cell.bottle.height, abs=1e-6),
-               what='the bottle on the table on tf')
-    put_down = bottle_in('table_top')
+    wait_until(lambda: bottle_in(buffer, 'table_top')[2, 3] == pytest.approx(
+        cell.bottle.height, abs=1e-6), what='the bottle on the table on tf')
+    put_down = bottle_in(buffer, 'table_top')
     assert put_down[2, 3] == pytest.approx(cell.bottle.height, abs=1e-6)
     assert put_down[2, 2] == pytest.approx(1.0)                       # upright
     # closing in the air, away from it, grasps nothing
     assert control(True).success
     rospy.sleep(0.2)
-    assert np.allclose(bottle_in('table_top'), put_down, atol=1e-9)
+    assert np.allclose(bottle_in(buffer, 'table_top'), put_down, atol=1e-9)
     assert control(False).success
-    # drive the gripper down to the bottle (IK of the grasp pose), close, lift
-    tool2bottle = np.eye(4)
-    tool2bottle[2, 3] = cell.bottle.height / 2
-    base2table = tree.fixed_transform(cell.base_frame, 'table_top')
-    grasp = base2table @ put_down @ np.linalg.inv(tool2bottle)
-    q0 = recorder.latest()
-    q_grasp = kin.ik_nearest(grasp, q0)
-    assert q_grasp is not None
-    client.send_goal(make_goal(cell.joint_names, [(4.0, q_grasp)]))
-    assert client.wait_for_result(rospy.Duration(10))
-    assert client.get_state() == GoalStatus.SUCCEEDED
-    # close once tf has the tool at the grasp pose (the gripper looks it up there)
-    wait_until(lambda: np.abs(bottle_in('s_model_tool0')[:3, 3] - [0, 0, cell.bottle.height / 2]
-                              ).max() < 1e-4, what='the tool at the grasp pose on tf')
-    assert control(True).success
-    held = bottle_in('s_model_tool0')
+    grasp_again(*ros, control, put_down)
+    held = bottle_in(buffer, 's_model_tool0')
     assert np.allclose(held[:3, 3], [0, 0, cell.bottle.height / 2], atol=1e-6)
-    client.send_goal(make_goal(cell.joint_names, [(4.0, q0)]))
-    assert client.wait_for_result(rospy.Duration(10))
     # it came along: lifted with the tool
-    wait_until(lambda: bottle_in('table_top')[2, 3] > put_down[2, 3] + 0.1, what='the lift')
+    wait_until(lambda: bottle_in(buffer, 'table_top')[2, 3] > put_down[2, 3] + 0.1,
+               what='the lift')
 
 
 def test_a_driver_that_dies_mid_motion_is_noticed_within_the_driver_timeout(ros):
@@ -407,3 +367,50 @@ def test_the_register_adapter_activates_the_gripper_and_closes_it_on_the_bottle(
     finally:
         adapter.terminate()
         adapter.wait(10)
+
+
+def test_the_wrist_sensor_zeroed_empty_weighs_the_bottle_without_its_bias(ros):
+    """sim_cell.test gives the FT150 a bias of (0.4, -0.3, 0.8) N (drift since its last zero):
+    the driver's SET_ZERO with the gripper empty takes it out, and the bottle grasped again
+    weighs what it holds; the identity commands answer too."""
+    from geometry_msgs.msg import WrenchStamped
+    from robotiq_ft_sensor.srv import sensor_accessor, sensor_accessorRequest
+
+    from tams_pour.liquid.model import GRAVITY
+    from tams_pour.msg import LiquidState
+    cell, client, recorder, buffer = ros
+    wrench = Messages('/robotiq_ft_wrench', WrenchStamped, 200)
+    liquid = Messages('/sim_cell/liquid', LiquidState, 20)
+    rospy.wait_for_service('/robotiq_ft_sensor_acc', 10)
+    accessor = rospy.ServiceProxy('/robotiq_ft_sensor_acc', sensor_accessor)
+    control = rospy.ServiceProxy('/gripper/control', GripperControl)
+
+    def force_error():
+        """The mean of 20 readings less the held bottle's weight in the sensor frame (N)."""
+        since = rospy.get_time()
+        wait_until(lambda: len(wrench.since(since)) >= 22, 5, 'wrist readings')
+        force = np.mean([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]
+                         for m in wrench.since(since)[2:22]], axis=0)
+        msg = buffer.lookup_transform(cell.world_frame, cell.frame('ft150'), rospy.Time(0),
+                                      rospy.Duration(2))
+        world2sensor = transform_from_transform_msg(msg.transform)
+        mass = cell.bottle.empty_mass + liquid.last().bottle / 1000
+        return force - world2sensor[:3, :3].T @ [0.0, 0.0, -mass * GRAVITY]
+
+    if not liquid.wait(lambda m: m.held, 2):     # left on the table by the test before
+        assert control(False).success
+        grasp_again(*ros, control, bottle_in(buffer, 'table_top'))
+    assert liquid.wait(lambda m: m.held, 10, rospy.get_time())
+    assert np.linalg.norm(force_error() - [0.4, -0.3, 0.8]) < 0.15    # the bias as it is
+    serial = accessor(command_id=sensor_accessorRequest.COMMAND_GET_SERIAL_NUMBER)
+    assert serial.success and serial.res
+    assert control(False).success
+    assert liquid.wait(lambda m: not m.held, 10, rospy.get_time())
+    put_down = bottle_in(buffer, 'table_top')
+    answer = accessor(command_id=sensor_accessorRequest.COMMAND_SET_ZERO)
+    assert answer.success, answer.res
+    assert accessor(command='SET_ZRO').success         # the old string form zeroes too
+    grasp_again(*ros, control, put_down)
+    assert liquid.wait(lambda m: m.held, 10, rospy.get_time())
+    assert np.linalg.norm(force_error()) < 0.15                       # the bottle alone
+    assert not accessor(command_id=3).success

@@ -137,7 +137,8 @@ def main() -> None:
         wrong = _type_check(topics, listened)
         if wrong is not None:
             checks.append(wrong)
-    named = [n for names in joints.values[-1:] for n in names]
+    # the arm's and the gripper's drivers both publish /joint_states: every name heard counts
+    named = sorted({n for names in joints.values for n in names})
     checks.append(rate_check('/joint_states', [t for t, names in zip(joints.times, joints.values)
                                                if cell.joint_names[0] in names], 100.0,
                              args.window, 'the arm driver (ur_robot_driver or sim_arm)'))

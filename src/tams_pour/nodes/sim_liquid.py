@@ -11,8 +11,12 @@ the whole core it took before was OpenBLAS spinning, see :mod:`tams_pour.nodes`.
 
 - ``~scale_topic`` (``/glass_scale/weight``, ``std_msgs/Float64``, kg): the scale under the
   glass, at its rate (10 Hz), lagged, rounded to 0.1 g;
-- ``~wrench_topic`` (``/ft_sensor/wrench``, ``geometry_msgs/WrenchStamped`` in the sensor's
-  frame): the FT150's reading of the held bottle and liquid (the gripper calibrated out);
+- ``~wrench_topic`` (``/robotiq_ft_wrench``, ``geometry_msgs/WrenchStamped`` in the sensor's
+  frame, as robotiq_ft_sensor's ``rq_sensor`` names it): the FT150's reading of the held
+  bottle and liquid (the gripper calibrated out: zeroed empty before the session);
+- ``~ft_accessor`` (``/robotiq_ft_sensor_acc``, ``robotiq_ft_sensor/sensor_accessor``, the
+  driver's service): ``COMMAND_SET_ZERO`` (or the old string ``SET ZRO``/``SET_ZRO``) zeroes
+  the sensor at its present load; the serial number, firmware and production year answer too;
 - ``/sim_cell/liquid`` (``tams_pour/LiquidState``, 25 Hz): the ground truth, for tests and
   tables only.
 
@@ -20,7 +24,7 @@ Service ``/sim_cell/set_liquid`` (``tams_pour/SetLiquid``): set the bottle's fil
 glass, put the pour spout on or off (tests and tuning only).
 
 Parameters (private; the plant's physics, independent of what the controller believes):
-rate (Hz, 125), scale_topic, wrench_topic, initial_fill (g, 500), spout (false),
+rate (Hz, 125), scale_topic, wrench_topic, ft_accessor, initial_fill (g, 500), spout (false),
 plant/discharge_coefficient, plant/glug_coefficient, plant/viscosity_factor,
 plant/bottle_empty_mass, plant/glass_empty_mass (kg; defaults the database's),
 plant/scale_lag (s, 0.25), plant/scale_noise (kg), plant/ft_noise (N), plant/ft_bias (3 N),
@@ -36,6 +40,11 @@ import threading
 import numpy as np
 import rospy
 from geometry_msgs.msg import WrenchStamped
+from robotiq_ft_sensor.srv import (
+    sensor_accessor,
+    sensor_accessorRequest,
+    sensor_accessorResponse,
+)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -51,6 +60,15 @@ from ..liquid.model import GlassGeometry
 from ..planning.safety import bottle_held
 from ..ros.params import load_cell_from_params, param
 from ..sim.plant import LiquidPlant, PlantParameters
+
+Accessor = sensor_accessorRequest
+#: the driver's answers to its identity commands (a simulated sensor's)
+IDENTITY = {Accessor.COMMAND_GET_SERIAL_NUMBER: 'SIMFT150', Accessor.COMMAND_GET_FIRMWARE_VERSION:
+            'sim_liquid', Accessor.COMMAND_GET_PRODUCTION_YEAR: '2018'}
+#: the old string commands (rq_sensor's ``command`` field)
+COMMANDS = {'SET ZRO': Accessor.COMMAND_SET_ZERO, 'GET SNU': Accessor.COMMAND_GET_SERIAL_NUMBER,
+            'GET FWV': Accessor.COMMAND_GET_FIRMWARE_VERSION,
+            'GET PYE': Accessor.COMMAND_GET_PRODUCTION_YEAR}
 
 
 def read_plant_parameters(cell: Cell) -> PlantParameters:
@@ -104,12 +122,14 @@ class SimLiquidNode:
         self._next_scale = self._next_wrench = self._next_state = 0.0
         self.scale_pub = rospy.Publisher(param('scale_topic', '/glass_scale/weight'), Float64,
                                          queue_size=10)
-        self.wrench_pub = rospy.Publisher(param('wrench_topic', '/ft_sensor/wrench'),
+        self.wrench_pub = rospy.Publisher(param('wrench_topic', '/robotiq_ft_wrench'),
                                           WrenchStamped, queue_size=10)
         self.state_pub = rospy.Publisher('/sim_cell/liquid', LiquidState, queue_size=10)
         self.joint_sub = rospy.Subscriber('/joint_states', JointState, self._on_joints,
                                           queue_size=20)
         self.service = rospy.Service('/sim_cell/set_liquid', SetLiquid, self.on_set)
+        self.accessor = rospy.Service(param('ft_accessor', '/robotiq_ft_sensor_acc'),
+                                      sensor_accessor, self.on_accessor)
         self.timer = rospy.Timer(rospy.Duration(1.0 / param('rate', 125.0)), self.on_tick)
         rospy.loginfo('sim_liquid: %.0f g in the bottle, glass at %s', self.plant.fill * 1000,
                       world2glass[:3, 3].round(3).tolist())
@@ -145,6 +165,24 @@ class SimLiquidNode:
             return SetLiquidResponse(success=True, message='set',
                                      bottle_fill=self.plant.fill * 1000,
                                      glass=self.plant.landed * 1000)
+
+    def on_accessor(self, request) -> sensor_accessorResponse:
+        """The FT150 driver's accessor: zero, or say who the sensor is."""
+        command = request.command_id or COMMANDS.get(
+            request.command.strip().upper().replace('_', ' '), 0)
+        if command == Accessor.COMMAND_SET_ZERO:
+            with self._lock:
+                try:
+                    self.plant.force_torque.zero()
+                except ValueError as err:
+                    return sensor_accessorResponse(success=False, res=str(err))
+            rospy.loginfo('sim_liquid: the wrist sensor zeroed at its present load')
+            return sensor_accessorResponse(success=True, res='Done')
+        if command in IDENTITY:
+            return sensor_accessorResponse(success=True, res=IDENTITY[command])
+        return sensor_accessorResponse(
+            success=False, res=f'unknown command (command_id {request.command_id}, command '
+                               f'{request.command!r}): 1, 2, 4 or 8 (SET_ZERO)')
 
     def on_tick(self, event) -> None:
         now = rospy.get_time()

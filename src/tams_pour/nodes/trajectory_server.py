@@ -14,7 +14,9 @@ Loads a bag of ``tams_pour/Trajectory`` (``~trajectories``) once and serves, in 
   ``/gripperControl`` (``tams_pour/GripperControl``): the pourer (6.4, 6.7), see
   :mod:`tams_pour.ros.pour_service`;
 - ``/pourAmount`` (``tams_pour/PourAmount`` action): a requested amount, closed loop on the
-  glass scale (thesis ch. 4), see :mod:`tams_pour.ros.amount_service`.
+  glass scale (thesis ch. 4), see :mod:`tams_pour.ros.amount_service`;
+- ``/tams_pour/zero_wrist`` (std_srvs/Trigger): zero the wrist's FT sensor through its driver,
+  with the gripper empty and the arm still (:mod:`tams_pour.ros.wrist_zero`).
 
 Parameters (private, read once into :class:`tams_pour.ros.server_config.ServerConfig`; the
 service ``~reload`` (std_srvs/Trigger) reads them again, refusing bad values with the reason):
@@ -23,9 +25,10 @@ trajectories (bag path), marker_topic (``/tams_pour/markers``), color_map
 markers of the recordings' lab); action_ns (the arm's
 FollowJointTrajectory), gripper_service (``/gripper/control``), pouring_config (the
 controller's YAML, ``config/pouring.yaml``), scale_topic (``/glass_scale/weight``),
-wrench_topic (``/ft_sensor/wrench``), pour_records (a folder: each ``/pourAmount`` pour's
-scale readings, the controller's cycles and the executed joint states as ``.npz``, for the
-analysis of a pour that missed; '' off), glass_pose_frame (frame of
+wrench_topic (``/robotiq_ft_wrench``), ft_accessor (``/robotiq_ft_sensor_acc``, the FT
+driver's zeroing for ``/tams_pour/zero_wrist``; '' none), pour_records (a folder: each
+``/pourAmount`` pour's scale readings, the controller's cycles and the executed joint states
+as ``.npz``, for the analysis of a pour that missed; '' off), glass_pose_frame (frame of
 PourHumanly's glassPose, ``table_top``), planner/<name> (PourParameters: kernels, angle_step,
 max_distance, min_tilt, min_plan_completion, point_skip, eef_step ...), cell_config,
 bottles_config.

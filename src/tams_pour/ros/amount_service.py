@@ -52,6 +52,7 @@ from .arm_client import ArmClient
 from .conversions import msg_from_joint_trajectory
 from .pour_service import PourService
 from .server_config import ServerConfig
+from .wrist_zero import WristZeroing
 
 __all__ = ['AmountService']
 
@@ -169,6 +170,7 @@ class AmountService:
         self._cancel = threading.Event()
         self._running = False              # a sequence runs (the action's or /pourHumanly's)
         pour.amount = self                  # /pourHumanly pours through this machinery
+        self.zeroing = WristZeroing(pour, self._wrench, lambda: self.config.ft_accessor)
         self.server = actionlib.ActionServer('/pourAmount', PourAmountAction, self.on_goal,
                                              self.on_cancel, auto_start=False)
         self.server.start()

@@ -131,16 +131,25 @@ class PourService:
         if angles:
             self._finger_angles.update(angles)
 
+    def finger_angles(self) -> list[float] | None:
+        """The finger joints' angles (rad) from their joint states; None while one is unknown."""
+        known = [self._finger_angles.get(n) for n in self.finger_joints]
+        angles = [float(a) for a in known if a is not None]
+        return angles if len(angles) == len(known) else None
+
+    def bottle_in_gripper(self, angles: list[float]) -> bool:
+        """Whether fingers at ``angles`` (rad) rest on the bottle."""
+        return bool(bottle_held(np.array(angles), self.fingers, self.cell.bottle.body_radius))
+
     def check_bottle_held(self) -> None:
         """Refuse a pour unless the fingers rest on the bottle (from their joint states)."""
         if not self.safety.check_bottle_held:
             return
-        known = [self._finger_angles.get(n) for n in self.finger_joints]
-        angles = [a for a in known if a is not None]
-        if len(angles) < len(known):
+        angles = self.finger_angles()
+        if angles is None:
             raise RequestRefused(f'no bottle: the finger joints {self.finger_joints} are not on '
                                  f'/joint_states, so the grasp is unknown')
-        if not bottle_held(np.array(angles), self.fingers, self.cell.bottle.body_radius):
+        if not self.bottle_in_gripper(angles):
             raise RequestRefused(f'no bottle in the gripper (finger angles '
                                  f'{np.round(angles, 3).tolist()} rad, on the bottle at '
                                  f'{self.fingers.contact_angle(self.cell.bottle.body_radius):.3f})')

@@ -47,7 +47,8 @@ class ServerConfig:
     pouring_config: str = ''                   # YAML of the controller ('' = the package's)
     control: ControlParameters = ControlParameters()
     scale_topic: str = '/glass_scale/weight'
-    wrench_topic: str = '/ft_sensor/wrench'
+    wrench_topic: str = '/robotiq_ft_wrench'
+    ft_accessor: str = '/robotiq_ft_sensor_acc'  # the FT driver's zeroing ('' none)
     pour_records: str = ''                     # folder for a record of each /pourAmount ('' off)
     sequence: SequenceConfig = SequenceConfig()  # ~fail_safe/*: leases, watchdogs, tolerance
 
@@ -136,6 +137,7 @@ def read_server_config(liquid: Liquid | None = None) -> ServerConfig:
             pouring_config=param('pouring_config', config_path('pouring.yaml')),
             scale_topic=param('scale_topic', d.scale_topic),
             wrench_topic=param('wrench_topic', d.wrench_topic),
+            ft_accessor=param('ft_accessor', d.ft_accessor),
             pour_records=param('pour_records', d.pour_records))
         config = replace(config, control=load_control_parameters(config.pouring_config,
                                                                   liquid),

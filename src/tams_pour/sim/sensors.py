@@ -6,8 +6,11 @@
 - :class:`ForceTorqueSensor`: the Robotiq FT150 on the wrist. It measures the static weight of
   the payload below it (bottle and liquid) in its own frame, plus a bias and noise, in steps of
   ``resolution`` N and N m. The gripper's own weight is calibrated out at rest, as the FT150's
-  driver does after zeroing with the empty gripper; what remains is the payload. Forces of
-  acceleration are left out (the fill is measured at rest).
+  driver does after zeroing with the empty gripper; what remains is the payload and the bias
+  (the drift since that zero). :meth:`ForceTorqueSensor.zero` is the driver's ``SET_ZERO``:
+  the reading then becomes the zero of those after (with the gripper empty, the bias goes; with
+  the bottle held, its weight too). Forces of acceleration are left out (the fill is measured
+  at rest).
 
 Both are deterministic for a given ``seed``. Masses in kg, forces in N, torques in N m, times
 in seconds.
@@ -65,6 +68,8 @@ class ForceTorqueSensor:
     def __init__(self, parameters: ForceTorqueParameters, seed: int = 0) -> None:
         self.parameters = parameters
         self._rng = np.random.default_rng(seed)
+        self._zero = (np.zeros(3), np.zeros(3))        # subtracted from the raw readings
+        self._raw: tuple[Array, Array] | None = None   # the last raw reading
 
     def reading(self, world2sensor: Array, mass: float,
                 sensor2centre: Array) -> tuple[Array, Array]:
@@ -73,4 +78,13 @@ class ForceTorqueSensor:
         force, torque = payload_wrench(world2sensor, mass, sensor2centre)
         force = force + np.asarray(p.bias) + self._rng.normal(0.0, p.noise, 3)
         torque = torque + self._rng.normal(0.0, p.noise * 0.05, 3)
-        return quantise(force, p.resolution), quantise(torque, p.torque_resolution)
+        self._raw = (force, torque)
+        return (quantise(force - self._zero[0], p.resolution),
+                quantise(torque - self._zero[1], p.torque_resolution))
+
+    def zero(self) -> None:
+        """``SET_ZERO``: the last reading, as it was taken (its noise too), is the zero of the
+        readings after. Raises ValueError before the first reading."""
+        if self._raw is None:
+            raise ValueError('the force-torque sensor has taken no reading to zero on yet')
+        self._zero = self._raw
