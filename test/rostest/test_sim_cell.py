@@ -327,6 +327,31 @@ def test_preflight_passes_on_the_simulated_cell_and_names_a_stopped_program(ros)
     assert done.returncode == 1
     assert '[FAIL] the arm may move: the robot program is not running' in done.stdout
     assert f'{dashboard}play' in done.stdout
+    assert '[ ok ] message definitions:' in done.stdout
+    assert '[ ok ] /robotiq_ft_sensor_acc (the wrist sensor\'s zeroing): serial' in done.stdout
+
+
+def test_preflight_names_a_driver_built_against_another_definition(ros):
+    """A scale driver whose std_msgs/Float64 has another md5 (built against another release):
+    the master lists the right type, the package's subscriber hears nothing, and the
+    preflight names the definition, not only the silence."""
+    import subprocess
+
+    from std_msgs.msg import Float64
+
+    class OtherFloat64(Float64):
+        _md5sum = '0' * 32
+    publisher = rospy.Publisher('/other_scale', OtherFloat64, queue_size=5)
+    timer = rospy.Timer(rospy.Duration(0.1), lambda _: publisher.publish(OtherFloat64(0.2)))
+    try:
+        done = subprocess.run(['rosrun', 'tams_pour', 'preflight', '--scale', '/other_scale'],
+                              capture_output=True, text=True, timeout=60)
+    finally:
+        timer.shutdown()
+        publisher.unregister()
+    assert done.returncode == 1, done.stdout
+    assert (f'[FAIL] /other_scale definition: std_msgs/Float64 md5 {"0" * 32}; this package '
+            f'has std_msgs/Float64 md5 {Float64._md5sum}') in done.stdout, done.stdout
 
 
 def test_the_register_adapter_activates_the_gripper_and_closes_it_on_the_bottle(ros):

@@ -47,3 +47,21 @@ def test_wrist_sensor_rounds_to_a_fifth_of_a_newton():
     sensor = ForceTorqueSensor(ForceTorqueParameters(noise=0.0, bias=(0.05, 0.0, 0.0)))
     force, _ = sensor.reading(np.eye(4), 0.4567, np.zeros(3))
     assert np.allclose(force, [0.0, 0.0, round(-0.4567 * GRAVITY / 0.2) * 0.2])
+
+
+def test_a_zero_with_the_gripper_empty_takes_the_bias_out_and_one_held_the_bottle_too():
+    bias = (0.4, -0.3, 0.8)
+    sensor = ForceTorqueSensor(ForceTorqueParameters(noise=0.08, bias=bias, resolution=0.0),
+                               seed=3)
+    with pytest.raises(ValueError, match='no reading'):
+        sensor.zero()
+    empty, _ = sensor.reading(np.eye(4), 0.0, np.zeros(3))
+    assert np.allclose(empty, bias, atol=0.3)
+    sensor.zero()
+    held = np.mean([sensor.reading(np.eye(4), 0.6, np.zeros(3))[0] for _ in range(400)], axis=0)
+    # the zero's own noise: a mean of 16 readings, 0.02 N a joint
+    assert np.allclose(held, [0.0, 0.0, -0.6 * GRAVITY], atol=0.07)
+    sensor.zero()                                        # with the bottle held: it is gone
+    again = np.mean([sensor.reading(np.eye(4), 0.6, np.zeros(3))[0] for _ in range(400)],
+                    axis=0)
+    assert np.allclose(again, 0.0, atol=0.07)

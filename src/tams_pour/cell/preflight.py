@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['Check', 'rate_check', 'stable_check', 'holding_check', 'report']
+__all__ = ['Check', 'rate_check', 'stable_check', 'holding_check', 'definition_checks',
+           'report']
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,28 @@ def holding_check(name: str, force: Sequence[float], empty_mass: float,
                            f'{empty_mass * 1000:.0f} g)',
                  '' if ok else 'put the bottle in the gripper (gripper_control close) or zero '
                                'the sensor with the gripper empty first')
+
+
+def definition_checks(wanted: dict[str, tuple[str, str]],
+                      seen: dict[str, dict[str, str]]) -> list[Check]:
+    """Each interface's definition as its publishers or its server state it: ``wanted`` maps
+    a topic or service to (type, md5) of this package's build, ``seen`` to {md5: type} of
+    what answered (empty: nothing did, which the rate checks name). A failing line for each
+    mismatch, or one line saying how many answered, all alike."""
+    checks, same = [], 0
+    for name, (kind, md5) in wanted.items():
+        other = {m: t for m, t in seen.get(name, {}).items() if m != md5}
+        if not other:
+            same += name in seen and bool(seen[name])
+            continue
+        said = ', '.join(f'{t} md5 {m}' for m, t in sorted(other.items()))
+        checks.append(Check(f'{name} definition', False,
+                            f'{said}; this package has {kind} md5 {md5}',
+                            'the driver was built against another definition of the message: '
+                            'build it against the same release (compat/ holds the real ones)'))
+    return checks or [Check('message definitions', True,
+                            f'{same} of {len(wanted)} interfaces answered, md5-identical to '
+                            f'this package\'s')]
 
 
 def report(checks: Sequence[Check]) -> tuple[str, bool]:

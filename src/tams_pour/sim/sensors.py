@@ -8,7 +8,7 @@
   ``resolution`` N and N m. The gripper's own weight is calibrated out at rest, as the FT150's
   driver does after zeroing with the empty gripper; what remains is the payload and the bias
   (the drift since that zero). :meth:`ForceTorqueSensor.zero` is the driver's ``SET_ZERO``:
-  the reading then becomes the zero of those after (with the gripper empty, the bias goes; with
+  the load then becomes the zero of the readings after (with the gripper empty, the bias goes; with
   the bottle held, its weight too). Forces of acceleration are left out (the fill is measured
   at rest).
 
@@ -23,7 +23,10 @@ from ..cell.sensors import ForceTorqueParameters, ScaleParameters, lag_step, qua
 from ..geometry.transforms import Array
 from ..liquid.model import GRAVITY
 
-__all__ = ['KitchenScale', 'ForceTorqueSensor', 'payload_wrench']
+__all__ = ['KitchenScale', 'ForceTorqueSensor', 'payload_wrench', 'ZERO_SAMPLES']
+
+#: readings a zero is the mean of (its noise)
+ZERO_SAMPLES = 16
 
 class KitchenScale:
     """Reading of a load under a first-order lag, sampled at ``rate``.
@@ -69,22 +72,27 @@ class ForceTorqueSensor:
         self.parameters = parameters
         self._rng = np.random.default_rng(seed)
         self._zero = (np.zeros(3), np.zeros(3))        # subtracted from the raw readings
-        self._raw: tuple[Array, Array] | None = None   # the last raw reading
+        self._raw: tuple[Array, Array] | None = None   # the last load read, bias in, no noise
 
     def reading(self, world2sensor: Array, mass: float,
                 sensor2centre: Array) -> tuple[Array, Array]:
         """(force (3,) N, torque (3,) N m) as published."""
         p = self.parameters
         force, torque = payload_wrench(world2sensor, mass, sensor2centre)
-        force = force + np.asarray(p.bias) + self._rng.normal(0.0, p.noise, 3)
-        torque = torque + self._rng.normal(0.0, p.noise * 0.05, 3)
+        force = force + np.asarray(p.bias)
         self._raw = (force, torque)
+        force = force + self._rng.normal(0.0, p.noise, 3)
+        torque = torque + self._rng.normal(0.0, p.noise * 0.05, 3)
         return (quantise(force - self._zero[0], p.resolution),
                 quantise(torque - self._zero[1], p.torque_resolution))
 
     def zero(self) -> None:
-        """``SET_ZERO``: the last reading, as it was taken (its noise too), is the zero of the
-        readings after. Raises ValueError before the first reading."""
+        """``SET_ZERO``: the load of the last reading is the zero of the readings after, with
+        the noise of a mean of :data:`ZERO_SAMPLES` readings (the sensor zeroes on several;
+        how many the FT150 takes is not documented: this package's choice). Raises ValueError
+        before the first reading."""
         if self._raw is None:
             raise ValueError('the force-torque sensor has taken no reading to zero on yet')
-        self._zero = self._raw
+        spread = self.parameters.noise / np.sqrt(ZERO_SAMPLES)
+        self._zero = (self._raw[0] + self._rng.normal(0.0, spread, 3),
+                      self._raw[1] + self._rng.normal(0.0, spread * 0.05, 3))
