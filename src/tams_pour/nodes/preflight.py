@@ -161,7 +161,7 @@ def _sensor_checks(args, scale: _Heard, wrench: _Heard, empty_mass: float) -> li
     return checks
 
 
-def main() -> None:
+def _arguments() -> argparse.Namespace:
     d = ServerConfig(trajectories='')
     parser = argparse.ArgumentParser(prog='preflight', description=__doc__.split('\n\n')[0])
     parser.add_argument('--window', type=float, default=2.0, help='s to listen (2)')
@@ -174,7 +174,11 @@ def main() -> None:
     parser.add_argument('--ft-accessor', default=d.ft_accessor,
                         help="the FT driver's zeroing service ('' none)")
     parser.add_argument('--camera-status', default='/apriltag_localizer/status')
-    args = parser.parse_args(rospy.myargv()[1:])
+    return parser.parse_args(rospy.myargv()[1:])
+
+
+def main() -> None:
+    args = _arguments()
     if not rosgraph.is_master_online():
         print('[FAIL] ROS master: not running\n        fix: start the cell (roslaunch '
               'tams_pour sim.launch, or launch/real.launch) or set ROS_MASTER_URI')
