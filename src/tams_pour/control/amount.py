@@ -57,6 +57,9 @@ class SequenceConfig:
     accept_slack: float = 0.2             # s a goal may be accepted after its start
     driver_wait: float = 120.0            # s to wait for a driver that died, for the upright
     paused_wait: float = 5.0              # s a request waits for a paused arm (speed 0)
+    # the speed scaling a falling one is anticipated to reach: the cell's safeguard slow-down
+    # (:mod:`~tams_pour.control.plan_clock`)
+    slowest: float = 0.3
     watch: WatchParameters = field(default_factory=WatchParameters)
 
     def __post_init__(self) -> None:
@@ -65,7 +68,7 @@ class SequenceConfig:
                 and self.start_delay > self.send_ahead and self.settle >= 0
                 and self.settle_timeout > 0 and self.tolerance > 0
                 and 0 <= self.tolerance_share < 1 and self.driver_wait > 0
-                and self.paused_wait >= 0
+                and self.paused_wait >= 0 and 0.02 <= self.slowest <= 1
                 and self.accept_slack >= 0):
             raise ValueError(f'sequence parameters out of range: {self}')
 

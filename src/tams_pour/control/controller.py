@@ -315,7 +315,7 @@ class Controller:
     # -- prediction ---------------------------------------------------------------------------
 
     def predict(self, ahead: Callable[[Array], Array], ahead_duration: float,
-                returning: Array, return_dt: float, keep: bool = True) -> Prediction:
+                returning: Array, return_dt: float | Array, keep: bool = True) -> Prediction:
         """The final amount if the pour ended now.
 
         Parameters
@@ -325,7 +325,8 @@ class Controller:
         ahead_duration : float, s
             How long the current motion goes on before the return starts (the latency).
         returning : array, shape (n, 4, 4)
-            Mouth poses of the return, ``return_dt`` s apart, from where it starts.
+            Mouth poses of the return, ``return_dt`` s apart (or each its own, (n,) s), from
+            where it starts.
         keep : bool
             Add it to :attr:`history` (the next prediction's step is taken from the last
             kept; a caller weighing several returns keeps the one it takes).
@@ -337,9 +338,9 @@ class Controller:
         h = p.prediction_step
         times = np.arange(0.0, ahead_duration, h)
         poses = np.concatenate([ahead(times), returning]) if len(times) else returning
-        durations = np.concatenate([np.minimum(h, ahead_duration - times),
-                                    np.full(len(returning), return_dt)])
-        substeps = np.concatenate([np.full(len(times), h), np.full(len(returning), return_dt)])
+        each = np.broadcast_to(np.asarray(return_dt, dtype=float), (len(returning),))
+        durations = np.concatenate([np.minimum(h, ahead_duration - times), each])
+        substeps = np.concatenate([np.full(len(times), h), each])
         # on the return, the steps end once it is upright enough for what is left
         trial.steps(poses, durations, substeps, upright_from=len(times))
         to_come = k * (trial.in_glass - before)

@@ -37,9 +37,9 @@ a pour is cancelled.
 safeguard slow-down: :mod:`~tams_pour.control.plan_clock`). The controller, its model and the
 scale keep the clock's time ``t``; the plan's times (the commanded pose, the pour part, a
 cut's, a lease's or a stop's start) are :attr:`Loop.clock`'s, ``plan(t)``. A cut is timed one
-latency of the clock ahead, its way upright predicted at the present factor (the liquid runs
-out over the clock's time while the bottle moves over the plan's); while the arm is paused no
-cut is timed. Times in seconds from the start of the sent trajectory; joint states in rad.
+latency of the clock ahead, its way upright predicted at the factor the clock anticipates (the
+present one, or on its ramp while it moves: the liquid runs out over the clock's time while the
+bottle moves over the plan's); while the arm is paused no cut is timed. Times in seconds from the start of the sent trajectory; joint states in rad.
 """
 from __future__ import annotations
 
@@ -252,15 +252,21 @@ class Loop:
     def _predicted(self, t: float, begin: float,
                    forward: bool) -> tuple[TimedPath, Prediction]:
         """The cut from ``begin`` s of the plan and what the controller predicts for it at
-        the controller's ``t`` s (the motion and the cut's way at the present speed)."""
+        the controller's ``t`` s (the motion and the cut's way at the anticipated speed)."""
         cut = self.cut_from(begin, forward)
         step = max(1, int(round(self.return_step / max(cut.t[1] - cut.t[0], 1e-9))))
         poses = self.world2mouth(cut.q[::step])
         now, clock = self.plan(t), self.clock
+        durations: float | Array
+        if clock.rate == 0:
+            durations = clock.seconds(float(cut.t[step] - cut.t[0]))
+        else:          # each step of the way as long as the anticipated factor makes it
+            ends = (begin - now) + np.append(cut.t[::step], cut.t[0] + (
+                len(poses) * (cut.t[step] - cut.t[0]))) - cut.t[0]
+            durations = np.diff(clock.clock_after(ends))
         prediction = self.controller.predict(
-            lambda s: self.world2mouth(self.spline.sample(now + clock.span(s))[0]),
-            clock.seconds(begin - now), poses, clock.seconds(float(cut.t[step] - cut.t[0])),
-            keep=False)
+            lambda s: self.world2mouth(self.spline.sample(now + clock.plan_after(s))[0]),
+            clock.clock_after(begin - now), poses, durations, keep=False)
         return cut, prediction
 
     def best_cut(self, t: float, begin: float) -> tuple[TimedPath, Prediction, bool]:
@@ -308,7 +314,7 @@ class Loop:
         start, end = self.pour_window
         if self.cut is not None or not start <= self.plan(t) < end or self.clock.paused:
             return None
-        begin = self.plan(t) + self.clock.span(self.controller.p.latency)
+        begin = self.plan(t) + self.clock.plan_after(self.controller.p.latency)
         if begin >= end:
             return None                      # the plan brings the bottle back by itself
         cut, prediction, forward = self.best_cut(t, begin)

@@ -294,6 +294,7 @@ class AmountSequence:
         limits = prepared.params.limits(cell.limits)
         loop = Loop.for_plan(prepared.plan, controller, self.mouths, limits,
                                  lambda q: self.pourer.collision.first_collisions([q])[0] < 0)
+        loop.clock.slowest = self.config.slowest
         run = Execution(self, request, loop, q_home, prepared, fill, tare, tolerance, rest_force,
                    wrist_period, scale_period, joint_period)
         try:
