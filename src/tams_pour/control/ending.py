@@ -21,9 +21,11 @@ __all__ = ['wait_until_at_rest', 'back_home', 'upright_from_where_it_stands', 'm
 
 def wait_until_at_rest(host: Host, executed: list, duration: float) -> Array | None:
     """The arm's q (6,) once at rest (None if it never came to rest), for a pour of
-    ``duration`` s."""
+    ``duration`` s of trajectory time (a slowed arm takes ``1 / f`` of it on the clock, at
+    most ten minutes are waited)."""
+    clock = min(duration / max(host.arm.speed_scaling(), 0.1), 600.0)
     try:
-        q, _ = host.wait_at_rest(timeout=max(20.0, duration + 5.0), keep=executed)
+        q, _ = host.wait_at_rest(timeout=max(20.0, clock + 5.0), keep=executed)
         return q
     except ExecutionError:
         return None

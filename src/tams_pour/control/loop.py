@@ -39,7 +39,8 @@ scale keep the clock's time ``t``; the plan's times (the commanded pose, the pou
 cut's, a lease's or a stop's start) are :attr:`Loop.clock`'s, ``plan(t)``. A cut is timed one
 latency of the clock ahead, its way upright predicted at the factor the clock anticipates (the
 present one, or on its ramp while it moves: the liquid runs out over the clock's time while the
-bottle moves over the plan's); while the arm is paused no cut is timed. Times in seconds from the start of the sent trajectory; joint states in rad.
+bottle moves over the plan's); while the arm is paused no cut is timed. Times in seconds from
+the start of the sent trajectory; joint states in rad.
 """
 from __future__ import annotations
 
