@@ -55,7 +55,6 @@ class ExecutionResult:
         return _STATE_NAMES.get(self.state, str(self.state))
 
 
-
 def _stamp_goal_ids(client: actionlib.SimpleActionClient, when) -> None:
     """Stamp the goal ids ``client`` sends with ``when()`` (the time the goal's own stamp was
     fixed; None: the time of sending, actionlib's own). A goal id's stamp is its time of
@@ -76,6 +75,7 @@ def _stamp_goal_ids(client: actionlib.SimpleActionClient, when) -> None:
             goal_id.stamp = stamp
         return goal_id
     manager._generate_id = generate                 # type: ignore[union-attr]
+
 
 class ArmClient:
     """FollowJointTrajectory client with a limit check and the latest /joint_states."""

@@ -8,7 +8,7 @@ and the sensor's drift zeroed out. The FT150's driver zeroes on ``robotiq_ft_sen
 make it weigh nothing: every fill would be read short by the bottle's weight and the request
 refused. So the zero is taken here only when the fingers' joint states say the gripper is
 empty, the arm stands still and no pour runs, and never by the pour itself (its weighing needs
-the bottle in the gripper); the bartender's pick zeroes before each grasp. The answer names
+the bottle in the gripper; a pick from a rack would zero before each grasp). The answer names
 what the sensor read before and after. Forces in N.
 """
 from __future__ import annotations
