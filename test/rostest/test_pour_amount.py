@@ -261,6 +261,31 @@ def test_at_half_speed_the_loop_cuts_on_the_arms_trajectory_time(cell_and_server
     assert np.all(np.abs(qd) <= 0.5 * world['cell'].limits.velocity + 1e-6)
 
 
+def test_at_zero_speed_nothing_is_poured_and_the_goal_says_why(cell_and_server):
+    """The slider at 0 % (the arm paused): the request waits its 5 s for the arm, then is
+    refused with what to do; the arm never moved and nothing left the bottle."""
+    from ur_msgs.srv import SetSpeedSliderFraction
+    world = cell_and_server
+    fresh(world)
+    slider = rospy.ServiceProxy('/ur_hardware_interface/set_speed_slider',
+                                SetSpeedSliderFraction)
+    speed = Messages('/speed_scaling_factor', Float64, 10)
+    assert slider(0.0).success
+    try:
+        assert speed.wait(lambda m: m.data == 0.0, 10)
+        before, t0 = world['states'].latest(), rospy.get_time()
+        state, result, phases = run(world, PourAmountGoal(amount=40.0, type='normal',
+                                                          motion_id=-1))
+    finally:
+        assert slider(1.0).success
+    assert state == GoalStatus.ABORTED and not result.success
+    assert 'the arm is paused' in result.reason and 'set_speed_slider' in result.reason, \
+        result.reason
+    _, q, _ = world['states'].between(t0)
+    assert np.abs(q - before).max() < 1e-12
+    truth = world['liquid'].last()
+    assert truth.glass < 0.05 and abs(truth.bottle - 450.0) < 0.05
+
 def test_the_wrist_is_zeroed_only_with_the_gripper_empty(cell_and_server):
     """/tams_pour/zero_wrist refuses while the bottle is held (the zero would weigh it as
     nothing); with the gripper open it zeroes through the FT driver's accessor, and the bottle

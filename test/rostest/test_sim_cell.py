@@ -385,10 +385,16 @@ def test_the_register_adapter_activates_the_gripper_and_closes_it_on_the_bottle(
         assert control(True).success                               # the bottle is held
         last = registers.wait(lambda m: m.gPRA == 255 and m.gSTA == 2, 5, t1)[-1]
         assert (last.gDTA, last.gDTB, last.gDTC, last.gFLT) == (2, 2, 2, 0)
+        t2 = rospy.get_time()
+        assert control(False).success                              # put down on the table
+        assert registers.wait(lambda m: m.gPRA == 0 and m.gSTA == 3, 5, t2)
+        t3 = rospy.get_time()
+        assert control(True).success                  # in the air: nothing to stop on
+        assert registers.wait(lambda m: m.gPRA == 255 and m.gSTA == 3, 5, t3)
         assert control(False).success
-        assert registers.wait(lambda m: m.gPRA == 0 and m.gSTA == 3, 5, rospy.get_time() - 1)
-        assert control(True).success                               # grasped where it stood
-        assert registers.wait(lambda m: m.gPRA == 255 and m.gSTA == 2, 5, rospy.get_time() - 1)
+        # down at the bottle where it stands: closed on it again, all fingers on an object
+        grasp_again(*ros, control, bottle_in(ros[3], 'table_top'))
+        assert registers.wait(lambda m: m.gPRA == 255 and m.gSTA == 2, 5, rospy.get_time())
     finally:
         adapter.terminate()
         adapter.wait(10)
