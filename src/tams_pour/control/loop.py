@@ -172,6 +172,7 @@ class Loop:
         self._fed: float | None = None          # the time the controller was fed up to
         self.refused = 0                     # cuts not sent because they would collide
         self.clock = PlanClock()             # the plan's time at the controller's
+        self._rate = 0.0                     # the clock's anticipated rate at the last cycle
 
     def plan(self, t):
         """The plan's time (s) at the controller's ``t`` (s, or an array of them)."""
@@ -320,7 +321,13 @@ class Loop:
             return None                      # the plan brings the bottle back by itself
         cut, prediction, forward = self.best_cut(t, begin)
         self.controller.history.append(prediction)
+        rate, self._rate = self._rate, self.clock.rate
         if prediction.reach is None:
+            return None
+        if prediction.reach > 0 and rate != self.clock.rate:
+            # the anticipated speed changed since the last cycle (a ramp began or ended): the
+            # step between the two predictions is that change, not the pour's growth, and an
+            # extrapolation of it would cut early
             return None
         if prediction.reach > 0:                 # the target falls between two cycles
             begin += self.clock.span(prediction.reach)
