@@ -1,4 +1,5 @@
 """/pourAmount and the simulated liquid on the simulated cell (runs under test/pour_amount.test)."""
+import contextlib
 import math
 import signal
 import subprocess
@@ -236,23 +237,31 @@ def test_a_stopped_arm_is_refused_before_planning_naming_what_to_do(cell_and_ser
     assert np.abs(q - before).max() < 1e-12
 
 
-def test_at_half_speed_the_loop_cuts_on_the_arms_trajectory_time(cell_and_server):
-    """The UR's slider at 50 %: the scaled controller runs the trajectory at half speed and
-    the cut is timed on its trajectory time (at 100 % timing it would land late)."""
+@contextlib.contextmanager
+def slider_at(fraction):
+    """The UR's speed slider at ``fraction`` for the block, entered once the arm reports that
+    speed scaling, and back at 1 after it."""
     from ur_msgs.srv import SetSpeedSliderFraction
-    world = cell_and_server
-    fresh(world)
     slider = rospy.ServiceProxy('/ur_hardware_interface/set_speed_slider',
                                 SetSpeedSliderFraction)
     speed = Messages('/speed_scaling_factor', Float64, 10)
-    assert slider(0.5).success
+    assert slider(fraction).success
     try:
-        assert speed.wait(lambda m: abs(m.data - 0.5) < 1e-9, 10)
+        assert speed.wait(lambda m: abs(m.data - fraction) < 1e-9, 10)
+        yield
+    finally:
+        assert slider(1.0).success
+
+
+def test_at_half_speed_the_loop_cuts_on_the_arms_trajectory_time(cell_and_server):
+    """The UR's slider at 50 %: the scaled controller runs the trajectory at half speed and
+    the cut is timed on its trajectory time (at 100 % timing it would land late)."""
+    world = cell_and_server
+    fresh(world)
+    with slider_at(0.5):
         t0 = rospy.get_time()
         state, result, phases = run(world, PourAmountGoal(amount=60.0, type='normal',
                                                           motion_id=-1), timeout=240.0)
-    finally:
-        assert slider(1.0).success
     truth = world['liquid'].last()
     assert abs(truth.glass - 60.0) <= 5.0, result.reason
     assert truth.spilled < 0.5 and math.isfinite(result.predicted)
@@ -264,20 +273,12 @@ def test_at_half_speed_the_loop_cuts_on_the_arms_trajectory_time(cell_and_server
 def test_at_zero_speed_nothing_is_poured_and_the_goal_says_why(cell_and_server):
     """The slider at 0 % (the arm paused): the request waits its 5 s for the arm, then is
     refused with what to do; the arm never moved and nothing left the bottle."""
-    from ur_msgs.srv import SetSpeedSliderFraction
     world = cell_and_server
     fresh(world)
-    slider = rospy.ServiceProxy('/ur_hardware_interface/set_speed_slider',
-                                SetSpeedSliderFraction)
-    speed = Messages('/speed_scaling_factor', Float64, 10)
-    assert slider(0.0).success
-    try:
-        assert speed.wait(lambda m: m.data == 0.0, 10)
+    with slider_at(0.0):
         before, t0 = world['states'].latest(), rospy.get_time()
         state, result, phases = run(world, PourAmountGoal(amount=40.0, type='normal',
                                                           motion_id=-1))
-    finally:
-        assert slider(1.0).success
     assert state == GoalStatus.ABORTED and not result.success
     assert 'the arm is paused' in result.reason and 'set_speed_slider' in result.reason, \
         result.reason
@@ -285,6 +286,7 @@ def test_at_zero_speed_nothing_is_poured_and_the_goal_says_why(cell_and_server):
     assert np.abs(q - before).max() < 1e-12
     truth = world['liquid'].last()
     assert truth.glass < 0.05 and abs(truth.bottle - 450.0) < 0.05
+
 
 def test_the_wrist_is_zeroed_only_with_the_gripper_empty(cell_and_server):
     """/tams_pour/zero_wrist refuses while the bottle is held (the zero would weigh it as
