@@ -99,9 +99,11 @@ class PlanClock:
     def clock_after(self, plan_span):
         """The clock time (s, or an array) a plan span from now takes, the factor anticipated
         on its present ramp (inf where it never comes: paused)."""
-        if self.rate == 0:
-            return (np.vectorize(self.seconds, otypes=[float])(plan_span)
-                    if np.ndim(plan_span) else self.seconds(float(plan_span)))
+        if self.rate == 0:                  # seconds(), for a span or an array of them
+            x = np.asarray(plan_span, dtype=float)
+            ahead = x / self.factor if self.factor >= PAUSED else np.full_like(x, math.inf)
+            held = np.where(x <= 0, 0.0, ahead)
+            return float(held) if held.ndim == 0 else held
         x = np.maximum(np.asarray(plan_span, dtype=float), 0.0)
         bound, until = self._ramp()
         ramped = self.factor * until + 0.5 * self.rate * until ** 2
