@@ -14,7 +14,8 @@ through ROS (the delays drawn as measured on this host, seeded); with
 ``--draw-plant S`` one plant is drawn for all, the one ``pour_amount_batch --draw-plant S
 --seed N`` gives the simulated cell (``--plant-seed N``); with ``--speed F`` the arm runs
 speed-scaled at F throughout (the UR's slider), with ``--drop F`` its speed falls to F 0.5 s
-into the flow for ``--drop-for`` s (a safeguard slow-down) and comes back. Prints one row per
+into the flow for ``--drop-for`` s (a safeguard slow-down) and comes back; with ``--learn``
+every closed-loop pour learns from the ones before (a fresh database). Prints one row per
 request and the median and largest |error| and spill of each column. The acceptance table
 runs through the ROS interfaces; this one runs without a master in a few minutes.
 """
@@ -22,12 +23,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 
 import numpy as np
 
 from tams_pour.cell.config import Cell, load_cell
 from tams_pour.control.adaptation import POUR_TYPES
 from tams_pour.control.controller import load_control_parameters
+from tams_pour.control.learning import LearnedDatabase, Learning
 from tams_pour.control.preparation import AmountRequest
 from tams_pour.motion.motion import Motion
 from tams_pour.planning.pourer import Pourer
@@ -73,6 +76,8 @@ def main() -> None:
     parser.add_argument('--drop', type=float, default=None, metavar='F',
                         help='the speed falls to F 0.5 s into the flow')
     parser.add_argument('--drop-for', type=float, default=1.0, metavar='S')
+    parser.add_argument('--learn', action='store_true',
+                        help='learn from every closed-loop pour (a fresh database)')
     args = parser.parse_args()
     injections = ([Injection('speed_scaled', after_flow=None, at=0.0, factor=args.speed)]
                   if args.speed < 1 else [])
@@ -82,6 +87,9 @@ def main() -> None:
     control = load_control_parameters(args.control, cell.liquid)
     rng = np.random.default_rng(args.seed)
     rows = {False: [], True: []}
+    folder = tempfile.TemporaryDirectory()
+    learning = (Learning(LearnedDatabase(os.path.join(folder.name, 'learned.yaml')),
+                         cell.bottle, cell.liquid.name, control) if args.learn else None)
     print('| request | type | fill | closed: poured | spilled | error | open loop: poured | '
           'spilled | error |')
     print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
@@ -99,7 +107,8 @@ def main() -> None:
                                           AmountRequest(amount, kind, open_loop=open_loop),
                                           fill, cell.named_states['pour_default'], plant,
                                           control, arrival=args.arrival, seed=k,
-                                          injections=injections)
+                                          injections=injections,
+                                          learning=None if open_loop else learning)
             # every pour that ran counts, within its tolerance or not (an open loop misses by
             # design); one a fault ended says which input
             if result.duration > 0:

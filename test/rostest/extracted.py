@@ -13,7 +13,9 @@ def extracted_lab(tmp_path_factory, seed, bags, configs):
     return bag, summary
 
 
-def trajectory_server(bag):
-    """The trajectory_server node over ``bag`` (terminate it when done)."""
+def trajectory_server(bag, learned=''):
+    """The trajectory_server node over ``bag`` (terminate it when done), learning from every
+    pour into the database ``learned`` ('': not learning, so each test's pours start from the
+    package's values, not from what an earlier test or run taught)."""
     return subprocess.Popen(['rosrun', 'tams_pour', 'trajectory_server', f'_trajectories:={bag}',
-                             '__name:=trajectory_server'])
+                             '__name:=trajectory_server', f"_learned:={learned or repr('')}"])

@@ -83,6 +83,7 @@ def start_server(bag):
     relayed = [f'_wrench_topic:={RELAY}{WRIST}', f'/joint_states:={RELAY}/joint_states']
     return subprocess.Popen(['rosrun', 'tams_pour', 'trajectory_server',
                              f'_trajectories:={bag}', '__name:=trajectory_server',
+                             "_learned:=''",            # the fault table without learning
                              f'_scale_topic:={RELAY}/glass_scale/weight',
                              f'_action_ns:={RELAY}{ARM}'] + (relayed if FULL else []))
 

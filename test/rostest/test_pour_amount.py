@@ -1,6 +1,7 @@
 """/pourAmount and the simulated liquid on the simulated cell (runs under test/pour_amount.test)."""
 import contextlib
 import math
+import os
 import signal
 import subprocess
 import threading
@@ -327,3 +328,41 @@ def test_the_wrist_is_zeroed_only_with_the_gripper_empty(cell_and_server):
     weighed = np.linalg.norm(np.mean(forces, axis=0)) / GRAVITY
     held = cell.bottle.empty_mass + world['liquid'].last().bottle / 1000
     assert weighed == pytest.approx(held, abs=0.01)       # 10 g: the 0.2 N steps
+
+
+def test_every_pour_teaches_the_learned_database(cell_and_server, tmp_path):
+    """With ``~learned`` set the server updates the bottle's and liquid's entry after each pour
+    (the result first, the update after it: the next goal is accepted at once and starts from
+    what the last one taught), the old entry kept; the values are the simulated plant's own
+    within their spreads (how far a pour teaches an untuned plant: test/control)."""
+    from tams_pour.control.learning import LEARNED, LearnedDatabase
+    from tams_pour.ros.server_config import set_server_params
+    from tams_pour.sim.plant import PlantParameters
+    world = cell_and_server
+    cell = world['cell']
+    path = str(tmp_path / 'learned.yaml')
+    set_server_params('/trajectory_server', {'learned': path})
+    try:
+        for k, (amount, kind) in enumerate(((60.0, 'normal'), (90.0, 'normal'))):
+            fresh(world)
+            state, result, _ = run(world, PourAmountGoal(amount=amount, type=kind,
+                                                         motion_id=-1))
+            # a clean pour teaches, within its tolerance or not (the grams are the tables')
+            assert result.fault == '' and abs(result.poured - amount) <= 5.0, result.reason
+            deadline = time.monotonic() + 60         # the update runs after the result
+            while True:
+                found = (LearnedDatabase(path).estimate(cell.bottle.name, cell.liquid.name)
+                         if os.path.exists(path) else None)
+                if found is not None and found.pours == k + 1:
+                    break
+                assert time.monotonic() < deadline, 'the pour did not update the database'
+                time.sleep(0.2)
+        database = LearnedDatabase(path)
+        assert [e.pours for e in database.previous(cell.bottle.name, cell.liquid.name)] == [1]
+        plant = PlantParameters.nominal(cell)
+        truth = (plant.liquid.discharge_coefficient * plant.liquid.viscosity_factor,
+                 plant.liquid.glug_coefficient, plant.scale.lag, cell.bottle.empty_mass)
+        for name, mean, std, true in zip(LEARNED, found.mean, found.std, truth):
+            assert abs(mean - true) <= 2.5 * std + 0.01 * true, (name, mean, std, true)
+    finally:
+        set_server_params('/trajectory_server', {'learned': ''})

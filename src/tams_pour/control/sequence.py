@@ -128,6 +128,8 @@ class AmountSequence:
         self.cell = pourer.cell
         self.phase = ''
         self.reported: AmountOutcome | None = None
+        #: the glass as the last pour's controller had it (None: no pour ran)
+        self.glass_in_world: GlassGeometry | None = None
 
     # -- small helpers ----------------------------------------------------------------------
 
@@ -287,9 +289,9 @@ class AmountSequence:
         if self._planned_cb is not None:
             self._planned_cb(prepared.plan)
         base2glass = self.pourer.base2glass
-        controller = Controller(cell.bottle, GlassGeometry.of(self.world2base @ base2glass,
-                                                                  cell.glass),
-                                    self.control, fill, request.amount, request.kind == 'spout')
+        self.glass_in_world = GlassGeometry.of(self.world2base @ base2glass, cell.glass)
+        controller = Controller(cell.bottle, self.glass_in_world, self.control, fill,
+                                request.amount, request.kind == 'spout')
         controller.set_tare(tare)
         limits = prepared.params.limits(cell.limits)
         loop = Loop.for_plan(prepared.plan, controller, self.mouths, limits,

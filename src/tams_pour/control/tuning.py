@@ -103,6 +103,9 @@ class TuningResult:
     rms_before: float                 # kg, scale residual with the believed values
     rms_after: float                  # kg, with the fitted ones
     evaluations: int
+    #: standard deviations of the discharge and glugging coefficients, the lag (s) and the
+    #: fill offset (kg), from the fit's Jacobian and its residual
+    spread: tuple[float, ...] = ()
 
 
 def replay_scale(record: Record, bottle: Bottle, glass: GlassGeometry,
@@ -183,7 +186,18 @@ def fit_pours(records: Sequence[Record], bottle: Bottle, glass: GlassGeometry,
     liquid, lag, offset = unpack(solution.x)
     after = _rms(errors(solution.x))
     factors = tuple(_flow_factor(r, bottle, glass, liquid, lag, offset) for r in records)
-    return TuningResult(liquid, lag, offset, factors, before, after, count[0])
+    units = np.array([start[0], start[1], start[2], _OFFSET_UNIT])
+    return TuningResult(liquid, lag, offset, factors, before, after, count[0],
+                        tuple(float(x) for x in _spread(solution) * units))
+
+
+def _spread(solution) -> Array:
+    """The standard deviations of a least-squares solution's variables: the residual's
+    variance times the inverse of ``J^T J``."""
+    m, n = solution.jac.shape
+    variance = 2.0 * solution.cost / max(m - n, 1)
+    covariance = variance * np.linalg.pinv(solution.jac.T @ solution.jac)
+    return np.sqrt(np.clip(np.diag(covariance), 0.0, None))
 
 
 def _rms(parts: list[Array]) -> float:

@@ -28,7 +28,9 @@ controller's YAML, ``config/pouring.yaml``), scale_topic (``/glass_scale/weight`
 wrench_topic (``/robotiq_ft_wrench``), ft_accessor (``/robotiq_ft_sensor_acc``, the FT
 driver's zeroing for ``/tams_pour/zero_wrist``; '' none), pour_records (a folder: each
 ``/pourAmount`` pour's scale readings, the controller's cycles and the executed joint states
-as ``.npz``, for the analysis of a pour that missed; '' off), glass_pose_frame (frame of
+as ``.npz``, for the analysis of a pour that missed; '' off), learned (the database of
+what every pour taught of the bottle and liquid, ``$ROS_HOME/tams_pour/learned.yaml``:
+:mod:`tams_pour.control.learning`; '' no learning), glass_pose_frame (frame of
 PourHumanly's glassPose, ``table_top``), planner/<name> (PourParameters: kernels, angle_step,
 max_distance, min_tilt, min_plan_completion, point_skip, eef_step ...), cell_config,
 bottles_config.

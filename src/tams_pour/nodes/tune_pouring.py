@@ -12,10 +12,13 @@ through the kinematics and the grasp) and the glass scale; then
 coefficients, the scale's lag and the empty bottle's mass (from where the flow started) that
 make the model reproduce the scale, and the flow factor's remaining spread. The result is
 written to ``--output`` (default: the file the trajectory server reads, its
-``~pouring_config``, by default the package's ``config/pouring.yaml``), the server is told to
-read it (``<server>/reload``), and ``--validate`` further requests (drawn with ``--seed``)
-are poured with it and tabulated. Nothing reads the simulated cell's own parameters: only the
-sensors. ``--records`` saves the recorded pours (``.npz``).
+``~pouring_config``, by default the package's ``config/pouring.yaml``) and, with the fit's
+spreads, as the bottle's and liquid's entry of the database the server learns into from every
+pour (its ``~learned``: :mod:`tams_pour.control.learning`; the server's learning is off during
+the fitting pours, which all run from the file); the server is told to read them
+(``<server>/reload``), and ``--validate`` further requests (drawn with ``--seed``) are poured
+with them and tabulated (and learned from). Nothing reads the simulated cell's own
+parameters: only the sensors. ``--records`` saves the recorded pours (``.npz``).
 
 On a real cell (``--prompt``) there is no ``/sim_cell/set_liquid``: before each pour the tool
 says what to do (fill the bottle to about the fill asked for, on a scale or by the bottle's
@@ -43,11 +46,12 @@ from ..cell.sensors import settled
 from ..cell.tree import cell_tree
 from ..control.controller import load_control_parameters, save_control_parameters
 from ..control.evaluation import batch_requests, mouth_path
+from ..control.learning import LearnedDatabase, tuned_estimate
 from ..control.tuning import Record, fit_pours, tuned_parameters
 from ..errors import ConfigError
 from ..liquid.model import GlassGeometry
 from ..ros.params import config_path, load_cell_from_params
-from ..ros.server_config import set_server_params
+from ..ros.server_config import default_learned_path, set_server_params
 
 #: the fitting pours: (amount g, type, fill g)
 FIT_POURS = ((80.0, 'normal', 600.0), (50.0, 'high', 350.0), (70.0, 'slow', 500.0),
@@ -226,7 +230,16 @@ class TuningSession:
 def run(args: argparse.Namespace) -> None:
     """Pour, fit, write, reload, validate (module docstring)."""
     session = TuningSession(args)
-    records = fitting_pours(session, args.pours)
+    # the fitting pours all run from the controller's file: the server's learning from every
+    # pour would move the values (and the empty mass the fills are weighed against) between
+    # them; it is off until the fit is written to the same database
+    learned = rospy.get_param(f'{args.server}/learned', default_learned_path())
+    set_server_params(args.server, {'learned': ''})
+    try:
+        records = fitting_pours(session, args.pours)
+    finally:
+        if learned:
+            set_server_params(args.server, {'learned': learned})
     if args.records:
         save_records(args.records, records)
     believed, cell = session.believed, session.cell
@@ -236,8 +249,14 @@ def run(args: argparse.Namespace) -> None:
     comment = _comment(believed, tuned, result, args.pours)
     print(comment, flush=True)
     save_control_parameters(session.output, tuned, comment)
+    if learned:
+        LearnedDatabase(learned).store(cell.bottle.name, cell.liquid.name,
+                                       tuned_estimate(tuned, result, cell.bottle, args.pours))
     set_server_params(args.server, {'pouring_config': session.output})
-    print(f'tune_pouring: wrote {session.output}; {args.server} reloaded it', flush=True)
+    print(f'tune_pouring: wrote {session.output}' + (f' and {cell.bottle.name} with '
+                                                       f'{cell.liquid.name} in {learned}'
+                                                       if learned else '')
+          + f'; {args.server} reloaded them', flush=True)
     if args.validate:
         validate(session, args.validate, args.seed)
 

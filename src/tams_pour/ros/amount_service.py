@@ -40,11 +40,13 @@ from tams_pour.msg import PourAmountAction, PourAmountFeedback, PourAmountResult
 
 from ..arm.trajectory import JointTrajectory
 from ..control.amount import AmountOutcome, Feedback
+from ..control.controller import ControlParameters
 from ..control.devices import GoalReport, JointReading
 from ..control.guard import Topics
+from ..control.learning import LearnedDatabase, Learning
 from ..control.preparation import AmountRequest
 from ..control.sequence import AmountSequence
-from ..errors import ExecutionError, RequestRefused
+from ..errors import ConfigError, ExecutionError, RequestRefused
 from ..files import atomic_path
 from ..geometry.transforms import Array
 from ..motion.motion import Motion
@@ -56,6 +58,8 @@ from .wrist_zero import WristZeroing
 
 __all__ = ['AmountService']
 
+#: s a pour waits for the last pour's update of the learned values
+LEARNING_TIMEOUT = 60.0
 _STATES = {GoalStatus.PENDING: 'pending', GoalStatus.ACTIVE: 'active',
            GoalStatus.PREEMPTED: 'canceled', GoalStatus.SUCCEEDED: 'succeeded',
            GoalStatus.ABORTED: 'aborted', GoalStatus.REJECTED: 'rejected',
@@ -160,6 +164,8 @@ class AmountService:
         self.cell = pour.cell
         self.motions = motions
         self.config = config
+        self.learning = self._learning(config)
+        self._learner: threading.Thread | None = None   # the last pour's update, running
         self._scale = _Readings(200)
         self._wrench = _Readings(400)
         self._scale_sub = rospy.Subscriber(config.scale_topic, Float64, self._on_scale,
@@ -176,7 +182,52 @@ class AmountService:
         self.server.start()
 
     def set_config(self, config: ServerConfig) -> None:
+        self._wait_for_learning()
+        self.learning = self._learning(config)
         self.config = config
+
+    # -- learning from every pour (tams_pour.control.learning) ----------------------------------
+
+    def _learning(self, config: ServerConfig) -> Learning | None:
+        """The learning of ``config.learned`` (None: off); a database that cannot be read
+        raises ConfigError naming it."""
+        if not config.learned:
+            return None
+        return Learning(LearnedDatabase(config.learned), self.cell.bottle, self.cell.liquid.name,
+                        config.control)
+
+    def _wait_for_learning(self) -> None:
+        learner = self._learner
+        if learner is not None and learner.is_alive():
+            rospy.loginfo('/pourAmount: waiting for the last pour\'s update of the learned '
+                          'values')
+            learner.join(LEARNING_TIMEOUT)
+            if learner.is_alive():
+                rospy.logwarn('/pourAmount: the learned values\' update is still running after '
+                              '%.0f s; this pour starts from the values before it',
+                              LEARNING_TIMEOUT)
+
+    def _control(self) -> ControlParameters:
+        """What the controller believes for the next pour: the learned values where learning
+        is on (their update from the last pour finished first)."""
+        self._wait_for_learning()
+        return self.learning.control() if self.learning is not None else self.config.control
+
+    def _learn(self, sequence: AmountSequence, request: AmountRequest,
+               outcome: AmountOutcome) -> None:
+        """Update the learned values from the pour just ended, in a thread of its own: the
+        caller has its result at once, and the next pour waits for the update."""
+        learning = self.learning
+        if learning is None:
+            return
+
+        def update() -> None:
+            try:
+                rospy.loginfo('/pourAmount: %s', learning.after_pour(sequence, request, outcome))
+            except (ConfigError, OSError, ValueError) as err:
+                rospy.logwarn('/pourAmount: the learned values were not updated: %s', err)
+        self._learner = threading.Thread(target=update, daemon=True)
+        self._learner.start()
 
     # -- sensors --------------------------------------------------------------------------------
 
@@ -276,7 +327,7 @@ class AmountService:
         arm = RosArm(pour.arm)
         sequence = AmountSequence(
             pour.pourer, self.motions, arm, self._scale, self._wrench, RosClock(),
-            config.control, config.planner, config.sequence, world2base,
+            self._control(), config.planner, config.sequence, world2base,
             Topics(config.scale_topic, config.wrench_topic, '/joint_states', config.action_ns),
             cancelled=self._cancel.is_set, feedback=lambda f: self._feedback(gh, f),
             report=report, progress=lambda text: rospy.loginfo('/pourAmount: %s', text),
@@ -293,6 +344,7 @@ class AmountService:
             gc.enable()
             arm.close()
         self._record(request, outcome)
+        self._learn(sequence, request, outcome)
         return outcome
 
     def _planned(self, plan) -> None:

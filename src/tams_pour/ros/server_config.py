@@ -8,6 +8,7 @@ parameter server and radians in the record.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, fields, replace
 
 import rospy
@@ -23,7 +24,7 @@ from ..planning.safety import SafetyConfig
 from .params import config_path, param
 
 __all__ = ['ServerConfig', 'read_server_config', 'read_planner', 'read_safety',
-           'set_server_params']
+           'set_server_params', 'default_learned_path']
 
 VIEWS = ('line', 'arrows')
 DEGREES = ('min_tilt', 'angle_step')          # ~planner/<name> given in degrees
@@ -50,7 +51,15 @@ class ServerConfig:
     wrench_topic: str = '/robotiq_ft_wrench'
     ft_accessor: str = '/robotiq_ft_sensor_acc'  # the FT driver's zeroing ('' none)
     pour_records: str = ''                     # folder for a record of each /pourAmount ('' off)
+    learned: str = ''                          # the learned values' database ('' no learning)
     sequence: SequenceConfig = SequenceConfig()  # ~fail_safe/*: leases, watchdogs, tolerance
+
+
+def default_learned_path() -> str:
+    """Where the server keeps what the pours taught unless ``~learned`` says otherwise: the ROS
+    home (``~/.ros`` or ``$ROS_HOME``), as a ROS user expects a node's own state."""
+    import rospkg
+    return os.path.join(rospkg.get_ros_home(), 'tams_pour', 'learned.yaml')
 
 
 def read_planner() -> PourParameters:
@@ -138,7 +147,8 @@ def read_server_config(liquid: Liquid | None = None) -> ServerConfig:
             scale_topic=param('scale_topic', d.scale_topic),
             wrench_topic=param('wrench_topic', d.wrench_topic),
             ft_accessor=param('ft_accessor', d.ft_accessor),
-            pour_records=param('pour_records', d.pour_records))
+            pour_records=param('pour_records', d.pour_records),
+            learned=param('learned', default_learned_path()))
         config = replace(config, control=load_control_parameters(config.pouring_config,
                                                                   liquid),
                          sequence=read_fail_safe(config.safety.driver_timeout))

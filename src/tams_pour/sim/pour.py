@@ -19,6 +19,7 @@ import numpy as np
 
 from ..control.amount import AmountOutcome, SequenceConfig
 from ..control.controller import ControlParameters
+from ..control.learning import Learning
 from ..control.preparation import AmountRequest
 from ..control.sequence import AmountSequence
 from ..control.tuning import Record
@@ -69,18 +70,23 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
                          transmission: float = 0.005, settle: float = 2.0,
                          cycle_times: list[float] | None = None,
                          injections=(), config: SequenceConfig | None = None,
-                         progress=None, arrival: float = 0.0, seed: int = 0) -> SimulatedPour:
+                         progress=None, arrival: float = 0.0, seed: int = 0,
+                         learning: Learning | None = None) -> SimulatedPour:
     """Pour ``request`` from a bottle holding ``fill`` kg, the arm at rest at ``q_home`` (6,),
     the glass at ``pourer.base2glass``, the physics of ``plant``, the controller believing
     ``control``, the faults ``injections`` (:class:`~tams_pour.sim.cell.
     Injection`); the cell runs on ``settle`` s after the sequence ends (or is killed) for the
     truth. ``cycle_times`` collects the seconds each control cycle of the pour part took
     (wall clock, for ``bench/pour_loop.py``). ``arrival`` s is the median delay of a reading on
-    its way to the sequence (seeded by ``seed``; :class:`~tams_pour.sim.cell.SimulatedCell`)."""
+    its way to the sequence (seeded by ``seed``; :class:`~tams_pour.sim.cell.SimulatedCell`).
+    With ``learning`` the controller believes its values instead of ``control``, and the pour
+    updates them (:mod:`tams_pour.control.learning`)."""
     config = config or SequenceConfig()
     cell = SimulatedCell(pourer, plant, fill, q_home, request.kind == 'spout', transmission,
                          injections, arrival, seed)
     reports: list[tuple[float, AmountOutcome]] = []
+    if learning is not None:
+        control = learning.control()
     sequence = AmountSequence(pourer, motions, cell.arm_port, cell.scale_port,
                               cell.wrist_port, cell.clock, control, params, config, np.eye(4),
                               cancelled=cell.cancelled,
@@ -91,6 +97,10 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
         outcome = sequence.run(request)
     except ServerKilled:
         killed, outcome = True, None
+    if learning is not None and outcome is not None:
+        line = learning.after_pour(sequence, request, outcome)
+        if progress is not None:
+            progress(line)
     cell.run_until(cell.t + settle if not killed else
                    min(cell.arm.end_time_after(cell.t), cell.t + 60.0) + settle)
     truth = cell.truth
