@@ -13,8 +13,9 @@ config/liquids.yaml with its own physics (its density and viscosity factor; ``--
 the model's coefficients), the controller starting from water's values (the density the
 table's: the bottle's label says what it holds), learning into the liquid's own entry.
 Prints a row per pour and, at the end, the first pours' largest |error| and the later pours'
-median and largest |error|, the largest spill and how many executed within the limits. The acceptance table runs through
-ROS (``pour_amount_batch --learn``); this one runs without a master.
+median and largest |error|, the largest spill and how many executed within the limits. The
+acceptance table runs through ROS (the server learning, ``pour_amount_batch --untuned``);
+this one runs without a master.
 """
 from __future__ import annotations
 
@@ -60,7 +61,7 @@ def main() -> None:
     cell, pourer, motions = in_process_cell(args.trajectories)
     # untuned for this plant, and saying so: the learning's prior and the flow factor's
     base = dataclasses.replace(load_control_parameters(args.control, cell.liquid),
-                               flow_spread=args.prior_spread)
+                               flow_spread=args.prior_spread, tuned_for='')
     nominal = PlantParameters.nominal(cell)
     liquid_name = cell.liquid.name
     if args.liquid is not None:

@@ -25,3 +25,4 @@ cycle: 0.02
 prediction_step: 0.01
 offset: 0.0
 bottle_empty_mass: 0.12760895148693002
+tuned_for: water_075/water

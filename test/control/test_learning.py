@@ -12,6 +12,7 @@ from tams_pour.control.controller import ControlParameters
 from tams_pour.control.learning import (
     KEEP,
     LEARNED,
+    UNTUNED_SPREAD,
     Estimate,
     LearnedDatabase,
     Learning,
@@ -59,10 +60,16 @@ def test_a_bad_database_is_named_with_the_reason(tmp_path):
 
 
 def test_the_uncertainty_reaches_the_flow_factors_prior(cell):
-    control = ControlParameters(liquid=LiquidParameters().of(cell.liquid), flow_spread=0.05)
-    tuned = learned_control(control, prior_estimate(control, cell.bottle))
-    assert tuned.flow_spread == pytest.approx(0.05)     # as certain as its file says
-    untuned = learned_control(control, prior_estimate(control, cell.bottle, 0.3))
+    key = f'{cell.bottle.name}/{cell.liquid.name}'
+    control = ControlParameters(liquid=LiquidParameters().of(cell.liquid), flow_spread=0.05,
+                                tuned_for=key)
+    tuned = learned_control(control, prior_estimate(control, cell.bottle, cell.liquid.name))
+    assert tuned.flow_spread == pytest.approx(0.05)     # as certain as its tuning says
+    # the same values for another liquid: a start, not a tuning
+    other = learned_control(control, prior_estimate(control, cell.bottle, 'olive_oil'))
+    assert other.flow_spread == pytest.approx(UNTUNED_SPREAD) == pytest.approx(0.3)
+    untuned = learned_control(control, prior_estimate(control, cell.bottle, cell.liquid.name,
+                                                      0.3))
     assert untuned.flow_spread == pytest.approx(0.3)
     assert untuned.empty_mass(cell.bottle) == pytest.approx(cell.bottle.empty_mass)
     # a well-known discharge but a glugging no pour has shown yet: the wider one counts
@@ -105,7 +112,7 @@ def test_a_pour_on_an_untuned_plant_teaches_the_next(pourer, recorded_motions, c
     assert taught.pours == 1
     truth = (plant.liquid.discharge_coefficient * plant.liquid.viscosity_factor,
              plant.liquid.glug_coefficient, plant.scale.lag, plant.bottle_empty_mass)
-    prior = prior_estimate(control, cell.bottle)
+    prior = prior_estimate(control, cell.bottle, cell.liquid.name)
     for k, name in enumerate(LEARNED):            # each within its stated spread
         assert abs(taught.mean[k] - truth[k]) <= 2.5 * taught.std[k], name
         assert taught.std[k] < prior.std[k], name

@@ -83,6 +83,9 @@ class ControlParameters:
     # kg: the empty bottle as tune_pouring found it from where the flow starts (None: the
     # bottle table's); the fill is the wrist sensor at rest less it
     bottle_empty_mass: float | None = None
+    # 'bottle/liquid' these values were fitted for (tune_pouring writes it; '' for none): for
+    # another bottle or liquid they are a start, not a tuning (tams_pour.control.learning)
+    tuned_for: str = ''
 
     def empty_mass(self, bottle: Bottle) -> float:
         """The empty mass (kg) the fill is weighed against."""

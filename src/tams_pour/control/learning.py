@@ -26,8 +26,9 @@ follows the scale at once and a learned one holds.
 
 **The database** (:class:`LearnedDatabase`) is a YAML file of one entry per bottle and
 liquid, written atomically after each update, with the previous values kept (newest first, at
-most :data:`KEEP`). An entry the file lacks starts from the controller's values, as certain as
-its file says (:func:`prior_estimate`). Masses in kg, times in s.
+most :data:`KEEP`). An entry the file lacks starts from the controller's values: as certain as
+its file says where ``tune_pouring`` fitted them for this bottle and liquid, 30 % uncertain
+otherwise (:func:`prior_estimate`). Masses in kg, times in s.
 """
 from __future__ import annotations
 
@@ -57,7 +58,7 @@ if TYPE_CHECKING:
     from .sequence import AmountSequence
 
 __all__ = ['LEARNED', 'Estimate', 'LearnedDatabase', 'Learning', 'prior_estimate',
-           'learned_control', 'update_estimate', 'record_of', 'tuned_estimate',
+           'learned_control', 'update_estimate', 'record_of', 'tuned_estimate', 'entry_key',
            'UNTUNED_SPREAD']
 
 #: the learned values, in an estimate's order
@@ -102,15 +103,22 @@ class Estimate:
         return self.std[LEARNED.index(name)]
 
 
-def prior_estimate(control: ControlParameters, bottle: Bottle,
+def prior_estimate(control: ControlParameters, bottle: Bottle, liquid: str,
                    spread: float | None = None) -> Estimate:
-    """The controller's values, each ``spread`` of itself uncertain (None: as certain as the
-    controller's file says its flow is, ``flow_spread``: 0.05 after ``tune_pouring``, 0.3
-    untuned)."""
-    spread = control.flow_spread if spread is None else spread
+    """The controller's values for ``bottle`` with ``liquid``, each ``spread`` of itself
+    uncertain (None: as certain as the controller's file says its flow is, ``flow_spread``,
+    where it was tuned for this bottle and liquid, :data:`UNTUNED_SPREAD` otherwise)."""
+    if spread is None:
+        tuned = control.tuned_for == entry_key(bottle.name, liquid)
+        spread = control.flow_spread if tuned else UNTUNED_SPREAD
     mean = (control.liquid.discharge_coefficient, control.liquid.glug_coefficient,
             max(control.scale_lag, 0.02), control.empty_mass(bottle))
     return Estimate(tuple(float(v) for v in mean), tuple(float(spread * v) for v in mean))
+
+
+def entry_key(bottle: str, liquid: str) -> str:
+    """How a bottle with a liquid is named (``ControlParameters.tuned_for``)."""
+    return f'{bottle}/{liquid}'
 
 
 def tuned_estimate(tuned: ControlParameters, result: TuningResult, bottle: Bottle,
@@ -274,7 +282,8 @@ class Learning:
     @property
     def estimate(self) -> Estimate:
         found = self.database.estimate(self.bottle.name, self.liquid)
-        return found if found is not None else prior_estimate(self.base, self.bottle)
+        return (found if found is not None else
+                prior_estimate(self.base, self.bottle, self.liquid))
 
     def control(self) -> ControlParameters:
         """The controller's values for the next pour."""

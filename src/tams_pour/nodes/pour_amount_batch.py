@@ -10,7 +10,10 @@ for the spout type), sends each as a PourAmount goal closed loop and, with ``--o
 (default on), again replayed open loop (the thesis' behaviour), and tabulates like thesis
 table 7.2: request, type, initial fill, poured (the glass scale, settled, less its tare),
 spilled (the simulated cell's ground truth), error, and whether the executed joint states
-stayed within the limits. Prints the medians and maxima. ``--draw-plant S`` prints the
+stayed within the limits. Prints the medians and maxima. ``--untuned`` first resets the
+server's learned values of its bottle and liquid to never taught (the controller's values, 30 %
+uncertain) and prints the first pour's error and the later pours' median and largest: the
+server learns from every pour (:mod:`tams_pour.control.learning`). ``--draw-plant S`` prints the
 ``plant`` launch argument of a plant drawn S away from the controller's values (seeded) and
 exits: launch the cell with it to measure the robustness.
 """
@@ -35,6 +38,11 @@ def main(argv=None) -> None:
                         help='skip the open-loop baseline')
     parser.add_argument('--draw-plant', type=cli.positive, default=None, metavar='S',
                         help='print the plant launch argument drawn S away, and exit')
+    parser.add_argument('--untuned', action='store_true',
+                        help="start the server's learned values of its bottle and liquid "
+                             "afresh: the controller's values, 30 %% uncertain")
+    parser.add_argument('--server', default='/trajectory_server',
+                        help='the trajectory server node (its ~learned, for --untuned)')
     parser.add_argument('--out', type=cli.output_file, default=None,
                         help='write the rows as JSON')
     parser.add_argument('--timeout', type=cli.positive, default=30.0,
@@ -76,6 +84,8 @@ def run(args: argparse.Namespace) -> None:
                          'running?)')
     set_liquid = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)
     set_liquid.wait_for_service(args.timeout)
+    if args.untuned:
+        print(f'pour_amount_batch: {untuned(args.server)}', flush=True)
     truth: list = []
     rospy.Subscriber('/sim_cell/liquid', LiquidState, lambda m: truth.append(m), queue_size=5)
     rows = []
@@ -117,5 +127,40 @@ def run(args: argparse.Namespace) -> None:
                   f"|error| {np.median(error):.1f} g, max {error.max():.1f} g, max spilled "
                   f"{max(r['spilled_g'] for r in mine):.1f} g, within the limits "
                   f"{sum(r['within_limits'] for r in mine)}/{len(mine)}")
+    closed = [r for r in rows if not r['open_loop'] and r['error_g'] is not None]
+    if args.untuned and len(closed) > 1:
+        later = np.abs([r['error_g'] for r in closed[1:]])
+        print(f"learning: first pour |error| {abs(closed[0]['error_g']):.1f} g; pours 2-"
+              f"{len(closed)} median |error| {np.median(later):.1f} g, max {later.max():.1f} g")
     if args.out:
         write_text_atomic(args.out, json.dumps(rows, indent=1))
+
+
+def untuned(server: str) -> str:
+    """Write the server's bottle and liquid into its learned database as never taught (the
+    controller's values, :data:`~tams_pour.control.learning.UNTUNED_SPREAD` uncertain) and make
+    it read them; returns what it did. Raises SystemExit where the server does not learn."""
+    import dataclasses
+
+    import rospy
+
+    from ..cell.config import load_cell
+    from ..control.controller import load_control_parameters
+    from ..control.learning import UNTUNED_SPREAD, LearnedDatabase, prior_estimate
+    from ..ros.params import config_path
+    from ..ros.server_config import set_server_params
+    learned = rospy.get_param(f'{server}/learned', None)
+    if not learned:
+        raise SystemExit(f'pour_amount_batch: --untuned: {server} does not learn (its ~learned '
+                         'is empty or unset)')
+    cell = load_cell(rospy.get_param(f'{server}/cell_config', config_path('cell.yaml')),
+                     rospy.get_param(f'{server}/bottles_config', config_path('bottles.yaml')))
+    control = load_control_parameters(rospy.get_param(f'{server}/pouring_config',
+                                                      config_path('pouring.yaml')), cell.liquid)
+    prior = dataclasses.replace(prior_estimate(control, cell.bottle, cell.liquid.name,
+                                               UNTUNED_SPREAD),
+                                by='pour_amount_batch --untuned')
+    LearnedDatabase(learned).store(cell.bottle.name, cell.liquid.name, prior)
+    set_server_params(server, {'learned': learned})
+    return (f'{cell.bottle.name} with {cell.liquid.name} untuned in {learned} (the '
+            f'controller\'s values {UNTUNED_SPREAD:.0%} uncertain)')

@@ -28,6 +28,7 @@ set it back on its scale; hand the bottle to the gripper) and waits for Enter.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import threading
 
 import actionlib
@@ -46,7 +47,7 @@ from ..cell.sensors import settled
 from ..cell.tree import cell_tree
 from ..control.controller import load_control_parameters, save_control_parameters
 from ..control.evaluation import batch_requests, mouth_path
-from ..control.learning import LearnedDatabase, tuned_estimate
+from ..control.learning import LearnedDatabase, entry_key, tuned_estimate
 from ..control.tuning import Record, fit_pours, tuned_parameters
 from ..errors import ConfigError
 from ..liquid.model import GlassGeometry
@@ -245,7 +246,9 @@ def run(args: argparse.Namespace) -> None:
     believed, cell = session.believed, session.cell
     result = fit_pours(records, cell.bottle, session.glass, believed,
                        progress=lambda text: print(f'  {text}', flush=True))
-    tuned = tuned_parameters(believed, result, believed.empty_mass(cell.bottle))
+    tuned = dataclasses.replace(tuned_parameters(believed, result,
+                                                 believed.empty_mass(cell.bottle)),
+                                tuned_for=entry_key(cell.bottle.name, cell.liquid.name))
     comment = _comment(believed, tuned, result, args.pours)
     print(comment, flush=True)
     save_control_parameters(session.output, tuned, comment)
