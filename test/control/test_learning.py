@@ -109,7 +109,7 @@ def test_a_pour_on_an_untuned_plant_teaches_the_next(pourer, recorded_motions, c
                                  q_home, plant, control, learning=learning)
     assert first.outcome.fault == '' and first.spilled < 5e-4, first.reason
     taught = learning.estimate
-    assert taught.pours == 1
+    assert taught.pours in (1, 2)          # untuned: aimed short, perhaps topped up
     truth = (plant.liquid.discharge_coefficient * plant.liquid.viscosity_factor,
              plant.liquid.glug_coefficient, plant.scale.lag, plant.bottle_empty_mass)
     prior = prior_estimate(control, cell.bottle, cell.liquid.name)
@@ -127,4 +127,4 @@ def test_a_pour_on_an_untuned_plant_teaches_the_next(pourer, recorded_motions, c
                                    dataclasses.replace(plant, seed=1), control)
     assert abs(second.poured - 0.1) <= 0.003 and second.spilled < 5e-4, second.reason
     assert abs(untuned.poured - 0.1) > 0.005, untuned.reason
-    assert learning.estimate.pours == 2
+    assert learning.estimate.pours > taught.pours

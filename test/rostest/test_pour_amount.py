@@ -366,3 +366,40 @@ def test_every_pour_teaches_the_learned_database(cell_and_server, tmp_path):
             assert abs(mean - true) <= 2.5 * std + 0.01 * true, (name, mean, std, true)
     finally:
         set_server_params('/trajectory_server', {'learned': ''})
+
+
+def test_an_untuned_bottle_is_poured_short_and_topped_up(cell_and_server, tmp_path):
+    """Where the learned values say the bottle is untuned, the first motion is asked for 80 %
+    of the amount, it teaches the values, and a second motion pours the rest on them: one
+    result for the amount asked for, two motions learned from."""
+    import dataclasses
+
+    from tams_pour.control.controller import load_control_parameters
+    from tams_pour.control.learning import UNTUNED_SPREAD, LearnedDatabase, prior_estimate
+    from tams_pour.ros.params import config_path
+    from tams_pour.ros.server_config import set_server_params
+    world = cell_and_server
+    cell = world['cell']
+    path = str(tmp_path / 'learned.yaml')
+    control = load_control_parameters(config_path('pouring.yaml'), cell.liquid)
+    untuned = dataclasses.replace(prior_estimate(control, cell.bottle, cell.liquid.name,
+                                                 UNTUNED_SPREAD), by='the test: untuned')
+    LearnedDatabase(path).store(cell.bottle.name, cell.liquid.name, untuned)
+    set_server_params('/trajectory_server', {'learned': path})
+    try:
+        fresh(world)
+        t0 = rospy.get_time()
+        state, result, phases = run(world, PourAmountGoal(amount=60.0, type='normal',
+                                                          motion_id=-1), timeout=300.0)
+        assert 'in 2 motions' in result.reason and phases.count('choose') == 2, result.reason
+        assert abs(result.poured - 60.0) <= result.tolerance, result.reason
+        assert state == GoalStatus.SUCCEEDED and result.success
+        assert world['liquid'].last().glass == pytest.approx(result.poured, abs=0.5)
+        t, q, qd = world['states'].between(t0)
+        assert within_limits(world, t, q, qd)
+        deadline = time.monotonic() + 60
+        while LearnedDatabase(path).estimate(cell.bottle.name, cell.liquid.name).pours < 2:
+            assert time.monotonic() < deadline, 'the two motions did not both teach'
+            time.sleep(0.2)
+    finally:
+        set_server_params('/trajectory_server', {'learned': ''})

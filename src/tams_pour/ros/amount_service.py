@@ -46,6 +46,7 @@ from ..control.guard import Topics
 from ..control.learning import LearnedDatabase, Learning
 from ..control.preparation import AmountRequest
 from ..control.sequence import AmountSequence
+from ..control.top_up import combined, first_aim, remainder
 from ..errors import ConfigError, ExecutionError, RequestRefused
 from ..files import atomic_path
 from ..geometry.transforms import Array
@@ -324,10 +325,41 @@ class AmountService:
             world2base = pour.lookup(cell.world_frame, cell.base_frame)
         except (RequestRefused, ExecutionError, tf2_ros.TransformException) as err:
             return AmountOutcome(False, f'refused: {err}')
+        control = self._control()
+        aim = first_aim(request, control) if self.learning is not None else request
+        if aim is request:
+            sequence, outcome = self._motion(gh, request, control, world2base, table2glass,
+                                             report)
+            self._learn(sequence, request, outcome)
+            return outcome
+        # untuned: the first motion short of the amount, the rest on what it taught; a fault
+        # or cancel in either is the request's result at once, a motion's own outcome is not
+
+        def early(o: AmountOutcome) -> None:
+            if report is not None and (o.fault or o.canceled):
+                report(o)
+        sequence, first = self._motion(gh, aim, control, world2base, table2glass, early)
+        outcomes = [first]
+        self._learn(sequence, aim, first)
+        rest = remainder(request, first, config.sequence.tolerance_of(request.amount))
+        if rest is not None and not self._cancel.is_set():
+            control = self._control()            # waits for the first motion's lesson
+            rospy.loginfo('/pourAmount: %.1f g to top up, on the learned values',
+                          rest.amount * 1000)
+            sequence, second = self._motion(gh, rest, control, world2base, table2glass, early)
+            self._learn(sequence, rest, second)
+            outcomes.append(second)
+        return combined(request, outcomes, config.sequence.tolerance_of(request.amount))
+
+    def _motion(self, gh, request: AmountRequest, control: ControlParameters,
+                world2base: Array, table2glass: Array,
+                report) -> tuple[AmountSequence, AmountOutcome]:
+        """One motion of the sequence toward ``request`` with ``control``'s values."""
+        pour, config = self.pour, self.config
         arm = RosArm(pour.arm)
         sequence = AmountSequence(
             pour.pourer, self.motions, arm, self._scale, self._wrench, RosClock(),
-            self._control(), config.planner, config.sequence, world2base,
+            control, config.planner, config.sequence, world2base,
             Topics(config.scale_topic, config.wrench_topic, '/joint_states', config.action_ns),
             cancelled=self._cancel.is_set, feedback=lambda f: self._feedback(gh, f),
             report=report, progress=lambda text: rospy.loginfo('/pourAmount: %s', text),
@@ -344,8 +376,7 @@ class AmountService:
             gc.enable()
             arm.close()
         self._record(request, outcome)
-        self._learn(sequence, request, outcome)
-        return outcome
+        return sequence, outcome
 
     def _planned(self, plan) -> None:
         """The plan on rviz and on its topic, before the arm moves."""

@@ -22,6 +22,7 @@ from ..control.controller import ControlParameters
 from ..control.learning import Learning
 from ..control.preparation import AmountRequest
 from ..control.sequence import AmountSequence
+from ..control.top_up import combined, first_aim, remainder
 from ..control.tuning import Record
 from ..geometry.transforms import Array
 from ..motion.motion import Motion
@@ -85,22 +86,19 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     cell = SimulatedCell(pourer, plant, fill, q_home, request.kind == 'spout', transmission,
                          injections, arrival, seed)
     reports: list[tuple[float, AmountOutcome]] = []
-    if learning is not None:
-        control = learning.control()
-    sequence = AmountSequence(pourer, motions, cell.arm_port, cell.scale_port,
-                              cell.wrist_port, cell.clock, control, params, config, np.eye(4),
+
+    def sequence_of(believed: ControlParameters) -> AmountSequence:
+        return AmountSequence(pourer, motions, cell.arm_port, cell.scale_port,
+                              cell.wrist_port, cell.clock, believed, params, config, np.eye(4),
                               cancelled=cell.cancelled,
                               report=lambda o: reports.append((cell.t, o)),
                               progress=progress)
     killed = False
     try:
-        outcome = sequence.run(request)
+        outcome = (sequence_of(control).run(request) if learning is None else
+                   _learning_pour(sequence_of, learning, request, config, progress))
     except ServerKilled:
         killed, outcome = True, None
-    if learning is not None and outcome is not None:
-        line = learning.after_pour(sequence, request, outcome)
-        if progress is not None:
-            progress(line)
     cell.run_until(cell.t + settle if not killed else
                    min(cell.arm.end_time_after(cell.t), cell.t + 60.0) + settle)
     truth = cell.truth
@@ -127,3 +125,26 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
         within_limits=outcome.within_limits, record=record, outcome=outcome,
         early=reports[0][1] if reports else None,
         reported_at=reports[0][0] if reports else math.nan, truth=truth)
+
+
+def _learning_pour(sequence_of, learning: Learning, request: AmountRequest,
+                   config: SequenceConfig, progress) -> AmountOutcome:
+    """``request`` on the learned values, each motion learned from; an untuned bottle's in
+    two motions (:mod:`tams_pour.control.top_up`)."""
+    aim = first_aim(request, learning.control())
+    outcomes: list[AmountOutcome] = []
+    for wanted in (aim, None):
+        if wanted is None:               # the top-up, on what the first motion taught
+            if aim is request:
+                break
+            wanted = remainder(request, outcomes[0], config.tolerance_of(request.amount))
+            if wanted is None:
+                break
+        sequence = sequence_of(learning.control())
+        outcomes.append(sequence.run(wanted))
+        line = learning.after_pour(sequence, wanted, outcomes[-1])
+        if progress is not None:
+            progress(line)
+    if aim is request:
+        return outcomes[0]
+    return combined(request, outcomes, config.tolerance_of(request.amount))

@@ -1,0 +1,72 @@
+"""A bottle the controller was never tuned for: aim short, learn, pour the rest.
+
+The first pour of a new bottle or liquid runs on values that may be 30 % off: the fill is
+weighed against an empty mass that may be 40 g off, the scale's lag and the discharge are the
+controller's. Its flow factor adapts, but the first grams decide the cut of a fast pour, and
+an empty mass off makes the motion, adapted for the weighed fill, run out before the amount.
+A person pouring from a bottle they do not know pours a little less and tops up; so does the
+server. Where the values are untuned (the learned flow spread at least
+:data:`UNTUNED_FROM`), the first motion is asked for :data:`FIRST_SHARE` of the amount; its
+record teaches the learned values (:mod:`tams_pour.control.learning`), and a second motion, on
+them, pours what is missing when that is more than the tolerance. A pour cannot be undone, so
+the share keeps the first motion short of the amount by more than it misses on such a plant
+(up to 17 % over in the untuned tables). Tuned and learned bottles pour in one motion, as
+before.
+
+The request's outcome is the sum of the two motions, judged against the amount asked for;
+a fault or cancel in either ends the request there.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+from .amount import AmountOutcome
+from .controller import ControlParameters
+from .preparation import AmountRequest
+
+__all__ = ['FIRST_SHARE', 'UNTUNED_FROM', 'first_aim', 'remainder', 'combined']
+
+#: the share of the amount an untuned bottle's first motion is asked for
+FIRST_SHARE = 0.8
+#: a flow spread from which the controller's values count as untuned
+UNTUNED_FROM = 0.15
+
+
+def first_aim(request: AmountRequest, control: ControlParameters) -> AmountRequest:
+    """What the first motion is asked for: :data:`FIRST_SHARE` of the amount where
+    ``control`` is untuned (and the loop closed), else the request itself."""
+    if request.open_loop or control.flow_spread < UNTUNED_FROM:
+        return request
+    return dataclasses.replace(request, amount=request.amount * FIRST_SHARE)
+
+
+def remainder(request: AmountRequest, outcome: AmountOutcome,
+              tolerance: float) -> AmountRequest | None:
+    """The top-up after ``outcome`` (a motion toward ``request``): what is missing, where it
+    is more than ``tolerance`` kg and the motion ended cleanly, weighed on the glass scale."""
+    missing = request.amount - outcome.poured
+    if (outcome.fault or outcome.canceled or outcome.poured_by != 'scale'
+            or not outcome.final or missing <= tolerance):
+        return None
+    return dataclasses.replace(request, amount=missing)
+
+
+def combined(request: AmountRequest, outcomes: list[AmountOutcome],
+             tolerance: float) -> AmountOutcome:
+    """The request's outcome from its motions (one or two, in order), judged against the
+    amount asked for."""
+    last = outcomes[-1]
+    poured = sum(o.poured for o in outcomes)
+    spilled = sum(o.spilled for o in outcomes)
+    error = poured - request.amount
+    clean = not any(o.fault or o.canceled for o in outcomes)
+    success = clean and abs(error) <= tolerance and all(o.within_limits for o in outcomes)
+    head = (f'{"poured" if success else "missed: poured"} {poured * 1000:.1f} g of '
+            f'{request.amount * 1000:.1f} g ({error * 1000:+.1f} g, tolerance '
+            f'{tolerance * 1000:.1f} g) in {len(outcomes)} motion'
+            f'{"s" if len(outcomes) > 1 else ""} (untuned: the first asked for '
+            f'{FIRST_SHARE:.0%})')
+    reason = head + ''.join(f'; motion {k + 1}: {o.reason}' for k, o in enumerate(outcomes))
+    return dataclasses.replace(last, success=success, reason=reason, poured=poured,
+                               spilled=spilled, fill=outcomes[0].fill, tolerance=tolerance,
+                               within_limits=all(o.within_limits for o in outcomes))

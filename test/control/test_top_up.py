@@ -1,0 +1,46 @@
+"""An untuned bottle's request in two motions: aimed short, topped up on what the first taught,
+judged as one request."""
+import dataclasses
+
+import pytest
+
+from tams_pour.control.amount import AmountOutcome
+from tams_pour.control.controller import ControlParameters
+from tams_pour.control.preparation import AmountRequest
+from tams_pour.control.top_up import FIRST_SHARE, combined, first_aim, remainder
+
+REQUEST = AmountRequest(0.1, 'normal')
+
+
+def motion(poured, **extra):
+    return AmountOutcome(False, f'{poured * 1000:.1f} g', poured=poured, poured_by='scale',
+                         fill=0.4, **extra)
+
+
+def test_only_an_untuned_closed_loop_request_is_aimed_short():
+    assert first_aim(REQUEST, ControlParameters(flow_spread=0.3)).amount == \
+        pytest.approx(FIRST_SHARE * 0.1)
+    assert first_aim(REQUEST, ControlParameters(flow_spread=0.05)) is REQUEST
+    open_loop = dataclasses.replace(REQUEST, open_loop=True)
+    assert first_aim(open_loop, ControlParameters(flow_spread=0.3)) is open_loop
+
+
+def test_the_rest_is_poured_only_after_a_clean_motion_that_left_more_than_the_tolerance():
+    assert remainder(REQUEST, motion(0.07), 0.003).amount == pytest.approx(0.03)
+    assert remainder(REQUEST, motion(0.098), 0.003) is None            # close enough
+    assert remainder(REQUEST, motion(0.11), 0.003) is None             # over: nothing to add
+    for bad in (dict(fault='scale'), dict(canceled=True), dict(final=False)):
+        assert remainder(REQUEST, motion(0.05, **bad), 0.003) is None, bad
+    assert remainder(REQUEST, dataclasses.replace(motion(0.05), poured_by='wrist'),
+                     0.003) is None
+
+
+def test_the_motions_are_judged_as_the_request():
+    done = combined(REQUEST, [motion(0.078), motion(0.0215, spilled=1e-5)], 0.003)
+    assert done.success and done.poured == pytest.approx(0.0995)
+    assert done.spilled == pytest.approx(1e-5) and done.fill == 0.4
+    assert 'in 2 motions' in done.reason and 'motion 2: 21.5 g' in done.reason
+    over = combined(REQUEST, [motion(0.106)], 0.003)        # the first alone went over
+    assert not over.success and '+6.0 g' in over.reason
+    faulted = combined(REQUEST, [motion(0.05, fault='scale')], 0.003)
+    assert not faulted.success and faulted.fault == 'scale'
