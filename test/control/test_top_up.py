@@ -7,7 +7,7 @@ import pytest
 from tams_pour.control.amount import AmountOutcome
 from tams_pour.control.controller import ControlParameters
 from tams_pour.control.preparation import AmountRequest
-from tams_pour.control.top_up import FIRST_SHARE, combined, first_aim, remainder
+from tams_pour.control.top_up import FIRST_SHARE, MOST_MOTIONS, combined, first_aim, remainder
 
 REQUEST = AmountRequest(0.1, 'normal')
 
@@ -26,12 +26,15 @@ def test_only_an_untuned_closed_loop_request_is_aimed_short():
 
 
 def test_the_rest_is_poured_only_after_a_clean_motion_that_left_more_than_the_tolerance():
-    assert remainder(REQUEST, motion(0.07), 0.003).amount == pytest.approx(0.03)
-    assert remainder(REQUEST, motion(0.098), 0.003) is None            # close enough
-    assert remainder(REQUEST, motion(0.11), 0.003) is None             # over: nothing to add
+    assert remainder(REQUEST, [motion(0.07)], 0.003).amount == pytest.approx(0.03)
+    assert remainder(REQUEST, [motion(0.05), motion(0.03)], 0.003).amount == \
+        pytest.approx(0.02)                                  # both ran out: a third
+    assert remainder(REQUEST, [motion(0.098)], 0.003) is None            # close enough
+    assert remainder(REQUEST, [motion(0.11)], 0.003) is None             # over: nothing to add
+    assert remainder(REQUEST, [motion(0.01)] * MOST_MOTIONS, 0.003) is None
     for bad in (dict(fault='scale'), dict(canceled=True), dict(final=False)):
-        assert remainder(REQUEST, motion(0.05, **bad), 0.003) is None, bad
-    assert remainder(REQUEST, dataclasses.replace(motion(0.05), poured_by='wrist'),
+        assert remainder(REQUEST, [motion(0.05, **bad)], 0.003) is None, bad
+    assert remainder(REQUEST, [dataclasses.replace(motion(0.05), poured_by='wrist')],
                      0.003) is None
 
 

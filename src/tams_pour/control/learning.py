@@ -70,8 +70,10 @@ DRIFT = 0.02
 #: kg: the rms a pour's scale residual is weighed as (the model's error, not the scale's noise)
 MODEL_RMS = 3e-4
 #: independent residuals a pour counts as (its readings come at 50 Hz, but the model's error
-#: in them is correlated over the scale's lag and the flow's phases: a few seconds of flow)
-INDEPENDENT = 40
+#: in them is correlated over the scale's lag and the flow's phases: a few seconds of flow).
+#: At 40 a fast plant's discharge was 3.4 of its spreads off after two pours, one motion was
+#: trusted and went 9 g over; at 15 the spreads cover it (docs/results.md, 2026-12-24 third)
+INDEPENDENT = 15
 #: previous versions of an entry kept in the database
 KEEP = 10
 _STARTS = (0.0, -0.05, 0.05)    # kg, fill offsets the fit starts at

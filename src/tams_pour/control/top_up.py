@@ -8,7 +8,8 @@ A person pouring from a bottle they do not know pours a little less and tops up;
 server. Where the values are untuned (the learned flow spread at least
 :data:`UNTUNED_FROM`), the first motion is asked for :data:`FIRST_SHARE` of the amount; its
 record teaches the learned values (:mod:`tams_pour.control.learning`), and a second motion, on
-them, pours what is missing when that is more than the tolerance. A pour cannot be undone, so
+them, pours what is missing when that is more than the tolerance (and a third, where the
+second ran out too). A pour cannot be undone, so
 the share keeps the first motion short of the amount by more than it misses on such a plant
 (up to 17 % over in the untuned tables). Tuned and learned bottles pour in one motion, as
 before.
@@ -24,12 +25,16 @@ from .amount import AmountOutcome
 from .controller import ControlParameters
 from .preparation import AmountRequest
 
-__all__ = ['FIRST_SHARE', 'UNTUNED_FROM', 'first_aim', 'remainder', 'combined']
+__all__ = ['FIRST_SHARE', 'UNTUNED_FROM', 'MOST_MOTIONS', 'first_aim', 'remainder',
+           'combined']
 
 #: the share of the amount an untuned bottle's first motion is asked for
 FIRST_SHARE = 0.8
 #: a flow spread from which the controller's values count as untuned
 UNTUNED_FROM = 0.15
+#: motions a request may take (a motion adapted for a fill weighed 40 g off may run out before
+#: its amount; the next, on what it taught, pours on)
+MOST_MOTIONS = 3
 
 
 def first_aim(request: AmountRequest, control: ControlParameters) -> AmountRequest:
@@ -40,13 +45,15 @@ def first_aim(request: AmountRequest, control: ControlParameters) -> AmountReque
     return dataclasses.replace(request, amount=request.amount * FIRST_SHARE)
 
 
-def remainder(request: AmountRequest, outcome: AmountOutcome,
+def remainder(request: AmountRequest, outcomes: list[AmountOutcome],
               tolerance: float) -> AmountRequest | None:
-    """The top-up after ``outcome`` (a motion toward ``request``): what is missing, where it
-    is more than ``tolerance`` kg and the motion ended cleanly, weighed on the glass scale."""
-    missing = request.amount - outcome.poured
-    if (outcome.fault or outcome.canceled or outcome.poured_by != 'scale'
-            or not outcome.final or missing <= tolerance):
+    """The next top-up after ``outcomes`` (the motions toward ``request`` so far): what is
+    missing, where it is more than ``tolerance`` kg, the last motion ended cleanly, weighed on
+    the glass scale, and fewer than :data:`MOST_MOTIONS` have run."""
+    last = outcomes[-1]
+    missing = request.amount - sum(o.poured for o in outcomes)
+    if (last.fault or last.canceled or last.poured_by != 'scale' or not last.final
+            or missing <= tolerance or len(outcomes) >= MOST_MOTIONS):
         return None
     return dataclasses.replace(request, amount=missing)
 

@@ -341,15 +341,17 @@ class AmountService:
         sequence, first = self._motion(gh, aim, control, world2base, table2glass, early)
         outcomes = [first]
         self._learn(sequence, aim, first)
-        rest = remainder(request, first, config.sequence.tolerance_of(request.amount))
-        if rest is not None and not self._cancel.is_set():
-            control = self._control()            # waits for the first motion's lesson
+        tolerance = config.sequence.tolerance_of(request.amount)
+        rest = remainder(request, outcomes, tolerance)
+        while rest is not None and not self._cancel.is_set():
+            control = self._control()            # waits for the last motion's lesson
             rospy.loginfo('/pourAmount: %.1f g to top up, on the learned values',
                           rest.amount * 1000)
-            sequence, second = self._motion(gh, rest, control, world2base, table2glass, early)
-            self._learn(sequence, rest, second)
-            outcomes.append(second)
-        return combined(request, outcomes, config.sequence.tolerance_of(request.amount))
+            sequence, more = self._motion(gh, rest, control, world2base, table2glass, early)
+            self._learn(sequence, rest, more)
+            outcomes.append(more)
+            rest = remainder(request, outcomes, tolerance)
+        return combined(request, outcomes, tolerance)
 
     def _motion(self, gh, request: AmountRequest, control: ControlParameters,
                 world2base: Array, table2glass: Array,

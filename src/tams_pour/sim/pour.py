@@ -129,22 +129,19 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
 
 def _learning_pour(sequence_of, learning: Learning, request: AmountRequest,
                    config: SequenceConfig, progress) -> AmountOutcome:
-    """``request`` on the learned values, each motion learned from; an untuned bottle's in
-    two motions (:mod:`tams_pour.control.top_up`)."""
+    """``request`` on the learned values, each motion learned from; an untuned bottle's aimed
+    short and topped up (:mod:`tams_pour.control.top_up`)."""
     aim = first_aim(request, learning.control())
     outcomes: list[AmountOutcome] = []
-    for wanted in (aim, None):
-        if wanted is None:               # the top-up, on what the first motion taught
-            if aim is request:
-                break
-            wanted = remainder(request, outcomes[0], config.tolerance_of(request.amount))
-            if wanted is None:
-                break
+    wanted: AmountRequest | None = aim
+    while wanted is not None:
         sequence = sequence_of(learning.control())
         outcomes.append(sequence.run(wanted))
         line = learning.after_pour(sequence, wanted, outcomes[-1])
         if progress is not None:
             progress(line)
+        wanted = (None if aim is request else
+                  remainder(request, outcomes, config.tolerance_of(request.amount)))
     if aim is request:
         return outcomes[0]
     return combined(request, outcomes, config.tolerance_of(request.amount))
