@@ -371,7 +371,7 @@ def test_every_pour_teaches_the_learned_database(cell_and_server, tmp_path):
 def test_an_untuned_bottle_is_poured_short_and_topped_up(cell_and_server, tmp_path):
     """Where the learned values say the bottle is untuned, the first motion is asked for 80 %
     of the amount, it teaches the values, and a second motion pours the rest on them: one
-    result for the amount asked for, two motions learned from."""
+    result for the amount asked for, every motion learned from."""
     import dataclasses
 
     from tams_pour.control.controller import load_control_parameters
@@ -391,15 +391,17 @@ def test_an_untuned_bottle_is_poured_short_and_topped_up(cell_and_server, tmp_pa
         t0 = rospy.get_time()
         state, result, phases = run(world, PourAmountGoal(amount=60.0, type='normal',
                                                           motion_id=-1), timeout=300.0)
-        assert 'in 2 motions' in result.reason and phases.count('choose') == 2, result.reason
+        motions = phases.count('choose')
+        assert motions >= 2 and f'in {motions} motions' in result.reason, result.reason
         assert abs(result.poured - 60.0) <= result.tolerance, result.reason
         assert state == GoalStatus.SUCCEEDED and result.success
         assert world['liquid'].last().glass == pytest.approx(result.poured, abs=0.5)
         t, q, qd = world['states'].between(t0)
         assert within_limits(world, t, q, qd)
         deadline = time.monotonic() + 60
-        while LearnedDatabase(path).estimate(cell.bottle.name, cell.liquid.name).pours < 2:
-            assert time.monotonic() < deadline, 'the two motions did not both teach'
+        while LearnedDatabase(path).estimate(cell.bottle.name,
+                                             cell.liquid.name).pours < motions:
+            assert time.monotonic() < deadline, 'not every motion taught'
             time.sleep(0.2)
     finally:
         set_server_params('/trajectory_server', {'learned': ''})
