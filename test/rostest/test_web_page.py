@@ -90,9 +90,15 @@ def test_a_narrow_window_stacks_the_cards_without_sideways_scrolling(browser):
         WebDriverWait(browser, 5, 0.1).until(lambda d: d.execute_script(
             "return document.getElementById('motion-table').getBoundingClientRect().top"
             " > document.getElementById('show-form').getBoundingClientRect().bottom"))
-        width, inner = browser.execute_script(
-            'return [document.documentElement.scrollWidth, window.innerWidth]')
-        assert width <= inner                            # nothing sticks out sideways
+        # nothing sticks out sideways once the resize's layout has settled (measured in the
+        # same frame as the stacking, a fresh clone's run once read 455 px in a 420 px window)
+        sizes = 'return [document.documentElement.scrollWidth, window.innerWidth]'
+        try:
+            WebDriverWait(browser, 5, 0.1).until(
+                lambda d: d.execute_script(sizes)[0] <= d.execute_script(sizes)[1])
+        except TimeoutException:
+            width, inner = browser.execute_script(sizes)
+            raise AssertionError(f'the page is {width} px wide in a {inner} px window') from None
     finally:
         browser.set_window_size(1400, 1300)
 

@@ -77,7 +77,7 @@ INDEPENDENT = 15
 #: previous versions of an entry kept in the database
 KEEP = 10
 _STARTS = (0.0, -0.05, 0.05)    # kg, fill offsets the fit starts at
-_LOWER = np.array([0.3, 0.2, 0.0, -0.2])      # of the mean (the offset: kg)
+_LOWER = np.array([0.3, 0.2, 0.1, -0.2])      # of the mean (the offset: kg); a lag > 0
 _UPPER = np.array([3.0, 4.0, 4.0, 0.2])
 
 

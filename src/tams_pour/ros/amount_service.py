@@ -21,6 +21,7 @@ way upright starts at once.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import gc
 import math
 import os
@@ -325,7 +326,10 @@ class AmountService:
             world2base = pour.lookup(cell.world_frame, cell.base_frame)
         except (RequestRefused, ExecutionError, tf2_ros.TransformException) as err:
             return AmountOutcome(False, f'refused: {err}')
-        control = self._control()
+        try:
+            control = self._control()
+        except ConfigError as err:                # the learned database's entry is bad
+            return AmountOutcome(False, f'refused: {err}')
         aim = first_aim(request, control) if self.learning is not None else request
         if aim is request:
             sequence, outcome = self._motion(gh, request, control, world2base, table2glass,
@@ -333,24 +337,31 @@ class AmountService:
             self._learn(sequence, request, outcome)
             return outcome
         # untuned: the first motion short of the amount, the rest on what it taught; a fault
-        # or cancel in either is the request's result at once, a motion's own outcome is not
+        # or cancel in any motion is the request's result at once (with the grams of all),
+        # a motion's own outcome is not
+        tolerance = config.sequence.tolerance_of(request.amount)
+        outcomes: list[AmountOutcome] = []
 
         def early(o: AmountOutcome) -> None:
             if report is not None and (o.fault or o.canceled):
-                report(o)
-        sequence, first = self._motion(gh, aim, control, world2base, table2glass, early)
-        outcomes = [first]
-        self._learn(sequence, aim, first)
-        tolerance = config.sequence.tolerance_of(request.amount)
-        rest = remainder(request, outcomes, tolerance)
-        while rest is not None and not self._cancel.is_set():
-            control = self._control()            # waits for the last motion's lesson
-            rospy.loginfo('/pourAmount: %.1f g to top up, on the learned values',
-                          rest.amount * 1000)
-            sequence, more = self._motion(gh, rest, control, world2base, table2glass, early)
-            self._learn(sequence, rest, more)
-            outcomes.append(more)
-            rest = remainder(request, outcomes, tolerance)
+                report(combined(request, outcomes + [o], tolerance))
+        wanted: AmountRequest | None = aim
+        while wanted is not None:
+            if outcomes:
+                control = self._control()        # waits for the last motion's lesson
+                rospy.loginfo('/pourAmount: %.1f g to top up, on the learned values',
+                              wanted.amount * 1000)
+            sequence, outcome = self._motion(gh, wanted, control, world2base, table2glass,
+                                             early)
+            self._learn(sequence, wanted, outcome)
+            outcomes.append(outcome)
+            wanted = remainder(request, outcomes, tolerance)
+            if wanted is not None and self._cancel.is_set():
+                done = combined(request, outcomes, tolerance)
+                return dataclasses.replace(
+                    done, success=False, canceled=True,
+                    reason=f'canceled before the top-up (the arm did not move again); '
+                           f'{done.reason}')
         return combined(request, outcomes, tolerance)
 
     def _motion(self, gh, request: AmountRequest, control: ControlParameters,
