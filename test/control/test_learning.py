@@ -128,3 +128,19 @@ def test_a_pour_on_an_untuned_plant_teaches_the_next(pourer, recorded_motions, c
     assert abs(second.poured - 0.1) <= 0.003 and second.spilled < 5e-4, second.reason
     assert abs(untuned.poured - 0.1) > 0.005, untuned.reason
     assert learning.estimate.pours > taught.pours
+
+
+def test_a_tuning_fit_is_stored_as_plain_numbers(cell, tmp_path):
+    """tune_pouring's values come as numpy scalars (its fit's); the database stores them."""
+    from tams_pour.control.learning import tuned_estimate
+    from tams_pour.control.tuning import TuningResult
+    control = ControlParameters(liquid=LiquidParameters().of(cell.liquid),
+                                scale_lag=np.float64(0.25), bottle_empty_mass=np.float64(0.13))
+    result = TuningResult(control.liquid, 0.25, 0.0, (1.0,), 1e-3, 1e-4, 10,
+                          tuple(np.float64(x) for x in (1e-4, 1e-4, 1e-4, 1e-4)))
+    estimate = tuned_estimate(control, result, cell.bottle, 4)
+    database = LearnedDatabase(str(tmp_path / 'learned.yaml'))
+    database.store(cell.bottle.name, cell.liquid.name, estimate)
+    again = LearnedDatabase(str(tmp_path / 'learned.yaml')).estimate(cell.bottle.name,
+                                                                     cell.liquid.name)
+    assert again.pours == 4 and again.std[3] == pytest.approx(0.0013)   # 1 % at least

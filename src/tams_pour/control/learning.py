@@ -131,7 +131,7 @@ def tuned_estimate(tuned: ControlParameters, result: TuningResult, bottle: Bottl
     mean = (tuned.liquid.discharge_coefficient, tuned.liquid.glug_coefficient,
             max(tuned.scale_lag, 0.02), tuned.empty_mass(bottle))
     spread = result.spread or tuple(0.0 for _ in mean)
-    std = tuple(max(float(s), 0.01 * m) for s, m in zip(spread, mean))
+    std = tuple(float(max(s, 0.01 * m)) for s, m in zip(spread, mean))
     return Estimate(tuple(float(m) for m in mean), std, pours, _now(),
                     f'tune_pouring ({pours} pours)')
 
@@ -262,8 +262,10 @@ class LearnedDatabase:
 
 
 def _entry(estimate: Estimate) -> dict:
-    return dict({name: [m, s] for name, m, s in zip(LEARNED, estimate.mean, estimate.std)},
-                pours=estimate.pours, updated=estimate.updated, by=estimate.by)
+    """The YAML of an estimate (plain numbers: numpy's scalars are not YAML's)."""
+    return dict({name: [float(m), float(s)]
+                 for name, m, s in zip(LEARNED, estimate.mean, estimate.std)},
+                pours=int(estimate.pours), updated=str(estimate.updated), by=str(estimate.by))
 
 
 def _estimate(entry: dict) -> Estimate:
