@@ -134,6 +134,23 @@ def test_parameters_change_only_through_reload_and_bad_ones_are_refused(server):
     assert reload().success
 
 
+def test_a_learned_database_that_cannot_be_read_is_refused_on_reload(server, tmp_path):
+    """The server's ~learned is checked like every other parameter: a file that is not a
+    mapping is named, the old values stay, and the server goes on answering."""
+    from std_srvs.srv import Trigger
+    reload = rospy.ServiceProxy('/trajectory_server/reload', Trigger)
+    bad = tmp_path / 'learned.yaml'
+    bad.write_text('- a list, not bottles\n')
+    rospy.set_param('/trajectory_server/learned', str(bad))
+    try:
+        answer = reload()
+        assert not answer.success and str(bad) in answer.message, answer.message
+        assert 'must be a mapping' in answer.message
+    finally:
+        rospy.set_param('/trajectory_server/learned', '')
+    assert reload().success
+
+
 def test_motion_service_gives_the_samples_the_page_plots(server):
     from tams_pour.srv import GetMotion
     _, summary, _ = server

@@ -108,9 +108,13 @@ class TrajectoryServer:
         if fixed:
             return TriggerResponse(success=False, message=f'refused: {fixed} only take effect '
                                                           f'at start; restart the server')
+        try:
+            self.amount.set_config(config)      # first: its learned database may be unreadable
+        except ConfigError as err:
+            rospy.logwarn('trajectory_server: ~reload refused: %s', err)
+            return TriggerResponse(success=False, message=f'refused: {err}')
         self.config = config
         self.pour.set_config(config)
-        self.amount.set_config(config)
         rospy.loginfo('trajectory_server: parameters reloaded')
         return TriggerResponse(success=True, message='reloaded')
 
