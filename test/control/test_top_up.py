@@ -7,7 +7,14 @@ import pytest
 from tams_pour.control.amount import AmountOutcome
 from tams_pour.control.controller import ControlParameters
 from tams_pour.control.preparation import AmountRequest
-from tams_pour.control.top_up import FIRST_SHARE, MOST_MOTIONS, combined, first_aim, remainder
+from tams_pour.control.top_up import (
+    FIRST_SHARE,
+    MOST_MOTIONS,
+    combined,
+    first_aim,
+    remainder,
+    topped_up,
+)
 
 REQUEST = AmountRequest(0.1, 'normal')
 
@@ -47,3 +54,29 @@ def test_the_motions_are_judged_as_the_request():
     assert not over.success and '+6.0 g' in over.reason
     faulted = combined(REQUEST, [motion(0.05, fault='scale')], 0.003)
     assert not faulted.success and faulted.fault == 'scale'
+
+
+def test_an_untuned_request_is_topped_up_on_what_each_motion_taught():
+    calls = []
+
+    def pouring(share):
+        """A motion that pours ``share`` of what it is asked for."""
+        def pour(wanted, believed, before):
+            calls.append((wanted.amount, believed.flow_spread, before))
+            return motion(wanted.amount * share)
+        return pour
+    learned = ControlParameters(flow_spread=0.05)
+    tuned = topped_up(REQUEST, learned, 0.003, pouring(1.0), lambda: learned)
+    assert calls == [(0.1, 0.05, None)] and tuned.poured == pytest.approx(0.1)
+    calls.clear()
+    done = topped_up(REQUEST, ControlParameters(flow_spread=0.3), 0.003, pouring(0.5),
+                     lambda: learned)
+    assert [round(a, 4) for a, _, _ in calls] == [0.08, 0.06, 0.03]       # each runs out
+    assert [s for _, s, _ in calls] == [0.3, 0.05, 0.05]         # the next on what it taught
+    assert [len(b) for _, _, b in calls] == [0, 1, 2]
+    assert len(calls) == MOST_MOTIONS and done.poured == pytest.approx(0.085)
+    calls.clear()
+    stopped = topped_up(REQUEST, ControlParameters(flow_spread=0.3), 0.003, pouring(0.5),
+                        lambda: learned, cancelled=lambda: True)
+    assert len(calls) == 1 and stopped.canceled and not stopped.success
+    assert stopped.reason.startswith('canceled before the top-up')

@@ -20,13 +20,19 @@ a fault or cancel in either ends the request there.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 from .amount import AmountOutcome
 from .controller import ControlParameters
 from .preparation import AmountRequest
 
 __all__ = ['FIRST_SHARE', 'UNTUNED_FROM', 'MOST_MOTIONS', 'first_aim', 'remainder',
-           'combined']
+           'combined', 'topped_up']
+
+#: one motion toward a request: (the request, the values to pour it with, the motions toward
+#: the whole request before it, None where the request is poured alone) -> its outcome
+Motion = Callable[[AmountRequest, ControlParameters, 'list[AmountOutcome] | None'],
+                  AmountOutcome]
 
 #: the share of the amount an untuned bottle's first motion is asked for
 FIRST_SHARE = 0.8
@@ -77,3 +83,29 @@ def combined(request: AmountRequest, outcomes: list[AmountOutcome],
     return dataclasses.replace(last, success=success, reason=reason, poured=poured,
                                spilled=spilled, fill=outcomes[0].fill, tolerance=tolerance,
                                within_limits=all(o.within_limits for o in outcomes))
+
+
+def topped_up(request: AmountRequest, control: ControlParameters, tolerance: float,
+              motion: Motion, next_control: Callable[[], ControlParameters],
+              cancelled: Callable[[], bool] = lambda: False) -> AmountOutcome:
+    """``request`` poured with ``control``'s values: in one ``motion`` where they are tuned,
+    else aimed short and topped up, each further motion with ``next_control()`` (what the
+    motions before taught) until :func:`remainder` says none is due (module docstring). A
+    cancel seen between motions ends the request there, canceled."""
+    aim = first_aim(request, control)
+    if aim is request:
+        return motion(request, control, None)
+    outcomes: list[AmountOutcome] = []
+    wanted: AmountRequest | None = aim
+    while wanted is not None:
+        if outcomes:
+            control = next_control()
+        outcomes.append(motion(wanted, control, list(outcomes)))
+        wanted = remainder(request, outcomes, tolerance)
+        if wanted is not None and cancelled():
+            done = combined(request, outcomes, tolerance)
+            return dataclasses.replace(
+                done, success=False, canceled=True,
+                reason=f'canceled before the top-up (the arm did not move again); '
+                       f'{done.reason}')
+    return combined(request, outcomes, tolerance)

@@ -21,7 +21,6 @@ way upright starts at once.
 from __future__ import annotations
 
 import collections
-import dataclasses
 import gc
 import math
 import os
@@ -47,7 +46,7 @@ from ..control.guard import Topics
 from ..control.learning import LearnedDatabase, Learning
 from ..control.preparation import AmountRequest
 from ..control.sequence import AmountSequence
-from ..control.top_up import combined, first_aim, remainder
+from ..control.top_up import combined, topped_up
 from ..errors import ConfigError, ExecutionError, RequestRefused
 from ..files import atomic_path
 from ..geometry.transforms import Array
@@ -330,39 +329,28 @@ class AmountService:
             control = self._control()
         except ConfigError as err:                # the learned database's entry is bad
             return AmountOutcome(False, f'refused: {err}')
-        aim = first_aim(request, control) if self.learning is not None else request
-        if aim is request:
-            sequence, outcome = self._motion(gh, request, control, world2base, table2glass,
-                                             report)
-            self._learn(sequence, request, outcome)
-            return outcome
-        # untuned: the first motion short of the amount, the rest on what it taught; a fault
-        # or cancel in any motion is the request's result at once (with the grams of all),
-        # a motion's own outcome is not
         tolerance = config.sequence.tolerance_of(request.amount)
-        outcomes: list[AmountOutcome] = []
 
-        def early(o: AmountOutcome) -> None:
-            if report is not None and (o.fault or o.canceled):
-                report(combined(request, outcomes + [o], tolerance))
-        wanted: AmountRequest | None = aim
-        while wanted is not None:
-            if outcomes:
-                control = self._control()        # waits for the last motion's lesson
+        def motion(wanted: AmountRequest, believed: ControlParameters,
+                   before: list[AmountOutcome] | None) -> AmountOutcome:
+            """One motion, learned from; in a top-up (``before``: the motions so far) only
+            a fault or cancel is the request's result at once (with the grams of all)."""
+            def early(o: AmountOutcome) -> None:
+                if report is not None and (o.fault or o.canceled):
+                    report(combined(request, (before or []) + [o], tolerance))
+            if before:
                 rospy.loginfo('/pourAmount: %.1f g to top up, on the learned values',
                               wanted.amount * 1000)
-            sequence, outcome = self._motion(gh, wanted, control, world2base, table2glass,
-                                             early)
+            sequence, outcome = self._motion(gh, wanted, believed, world2base, table2glass,
+                                             report if before is None else early)
             self._learn(sequence, wanted, outcome)
-            outcomes.append(outcome)
-            wanted = remainder(request, outcomes, tolerance)
-            if wanted is not None and self._cancel.is_set():
-                done = combined(request, outcomes, tolerance)
-                return dataclasses.replace(
-                    done, success=False, canceled=True,
-                    reason=f'canceled before the top-up (the arm did not move again); '
-                           f'{done.reason}')
-        return combined(request, outcomes, tolerance)
+            return outcome
+        if self.learning is None:
+            return motion(request, control, None)
+        # untuned: the first motion short of the amount, the rest on what it taught (the next
+        # motion's values wait for the last one's lesson)
+        return topped_up(request, control, tolerance, motion, self._control,
+                         self._cancel.is_set)
 
     def _motion(self, gh, request: AmountRequest, control: ControlParameters,
                 world2base: Array, table2glass: Array,

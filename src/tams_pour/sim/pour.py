@@ -22,7 +22,7 @@ from ..control.controller import ControlParameters
 from ..control.learning import Learning
 from ..control.preparation import AmountRequest
 from ..control.sequence import AmountSequence
-from ..control.top_up import combined, first_aim, remainder
+from ..control.top_up import topped_up
 from ..control.tuning import Record
 from ..geometry.transforms import Array
 from ..motion.motion import Motion
@@ -131,17 +131,12 @@ def _learning_pour(sequence_of, learning: Learning, request: AmountRequest,
                    config: SequenceConfig, progress) -> AmountOutcome:
     """``request`` on the learned values, each motion learned from; an untuned bottle's aimed
     short and topped up (:mod:`tams_pour.control.top_up`)."""
-    aim = first_aim(request, learning.control())
-    outcomes: list[AmountOutcome] = []
-    wanted: AmountRequest | None = aim
-    while wanted is not None:
-        sequence = sequence_of(learning.control())
-        outcomes.append(sequence.run(wanted))
-        line = learning.after_pour(sequence, wanted, outcomes[-1])
+    def motion(wanted: AmountRequest, believed: ControlParameters, _) -> AmountOutcome:
+        sequence = sequence_of(believed)
+        outcome = sequence.run(wanted)
+        line = learning.after_pour(sequence, wanted, outcome)
         if progress is not None:
             progress(line)
-        wanted = (None if aim is request else
-                  remainder(request, outcomes, config.tolerance_of(request.amount)))
-    if aim is request:
-        return outcomes[0]
-    return combined(request, outcomes, config.tolerance_of(request.amount))
+        return outcome
+    return topped_up(request, learning.control(), config.tolerance_of(request.amount), motion,
+                     learning.control)
