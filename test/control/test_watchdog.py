@@ -83,3 +83,54 @@ def test_the_wrist_view_is_as_old_as_its_window_centre():
     # the readings of the last 0.1 s (0.39 or 0.40 ... 0.49 s): their mean stamp, 0.045 s
     # behind the newest
     assert check.view_time == pytest.approx(0.4425, abs=0.003)
+
+
+def turning(bias, flow_from, shown, watch, until=1.2):
+    """The bottle (1 kg) turns 100 deg in 1 s in the sensor's frame, pouring 50 g/s from
+    ``flow_from`` s, the wrist's force biased by ``bias`` (3,) N; the scale shows
+    ``shown(left)`` kg; the model says what truly left. (time s of the first fault or None,
+    the fault, the check)."""
+    def up(angle):                       # gravity's direction in the sensor's frame
+        return np.array([np.sin(angle), 0.0, -np.cos(angle)])
+    mass = 1.0
+    check = FlowCrossCheck(mass * GRAVITY + up(0.0) @ bias, TARE, 0.0, watch)
+    for k in range(int(until * 100)):
+        t = k * 0.01
+        angle = np.radians(100.0) * min(t, 1.0)
+        left = 0.05 * max(t - flow_from, 0.0)
+        check.wrist(t, (mass - left) * GRAVITY * up(angle) + bias)
+        check.advance(t, 0.0, turn=float(np.radians(100.0) * min(check.view_time, 1.0)))
+        if k % 10 == 0:
+            fault = check.scale(t, TARE + shown(left), (left, left))
+            if fault is not None:
+                return t, fault, check
+    return None, None, check
+
+
+#: a bias the way gravity turns, read as outflow: |u0 - u| 1.53 at 100 deg
+WORST = np.array([-np.sin(np.radians(100)), 0.0, np.cos(np.radians(100)) - 1.0])
+WORST /= np.linalg.norm(WORST)
+
+
+def test_a_wrist_bias_turning_with_the_sensor_is_not_a_fault():
+    # 0.06 N the way gravity turns reads 9.4 g leaving by 100 deg with nothing flowing:
+    # beyond 6 g and 15 %, a fault before the turn was allowed for (the rule of 2026-12-23)
+    watch = WatchParameters(wrist_bias=0.06)
+    t, fault, check = turning(0.06 * WORST, 2.0, lambda left: left, watch)
+    assert fault is None, fault.text
+    assert check.widest == pytest.approx(0.06 * 1.53 / GRAVITY, abs=0.001)
+    t, fault, _ = turning(0.06 * WORST, 2.0, lambda left: left,
+                          WatchParameters(wrist_bias=0.0))
+    assert fault is not None and fault.input == 'wrist', t
+
+
+def test_a_stream_beside_the_glass_is_still_named_while_the_sensor_turns():
+    # the flow from 0.3 s and nothing arrives: the turn's allowance (5.9 g at 100 deg) delays
+    # the fault by at most 0.2 s (10 g of the 50 g/s flow)
+    times = []
+    for bias in (0.0, 0.04):
+        t, fault, _ = turning(np.zeros(3), 0.3, lambda left: 0.0,
+                              WatchParameters(wrist_bias=bias))
+        assert fault is not None and fault.input == 'scale', bias
+        times.append(t)
+    assert times[1] - times[0] <= 0.2 + 1e-9, times

@@ -201,6 +201,7 @@ class Host(Protocol):
     control: ControlParameters
     cell: Cell
     pourer: Pourer
+    world2base: Array
     topics: Topics
     phase: str
     reported: AmountOutcome | None

@@ -26,7 +26,7 @@ from .ending import (
     wait_until_at_rest,
 )
 from .evaluation import executed_limits
-from .guard import PourGuard
+from .guard import PourGuard, turn_of_gravity
 from .loop import Cut, Lease, Loop
 from .preparation import AmountRequest
 from .taken import TakenTimes
@@ -48,9 +48,11 @@ class Execution:
         self.arm, self.clock, self.config = seq.arm, seq.clock, seq.config
         self.horizon = seq.config.horizon_for(seq.control)
         self.motion_id = prepared.adaptation.motion.meta.id
-        self.guard = PourGuard(seq.config.watch, seq.topics,
-                               (scale_period, wrist_period, joint_period), rest_force, tare,
-                               seq.control.scale_lag, seq.control.k_min, seq.cell.joint_names)
+        turn = turn_of_gravity(seq.pourer, seq.world2base, q_home)
+        self.guard = PourGuard(seq.config.watch, seq.topics, (scale_period, wrist_period,
+                               joint_period), rest_force, tare, seq.control.scale_lag,
+                               seq.control.k_min, seq.cell.joint_names,
+                               lambda stamp: turn(self.loop.joints_at(stamp - self.t0)))
         self.fed: list[tuple[float, float]] = []
         # the scale's readings are stamped on arrival; the controller needs when they were taken
         self.scale_taken = TakenTimes(scale_period)
@@ -104,11 +106,10 @@ class Execution:
 
     def execute(self) -> AmountOutcome:
         seq, loop, arm = self.seq, self.loop, self.arm
-        rest = np.zeros(6)
         loop.clock.set(0.0, arm.speed_scaling())
         first = loop.lease(0.0, loop.clock.span(self.horizon))
         try:
-            arm.check(first.trajectory.joint_trajectory(), (self.q_home, rest, rest))
+            arm.check(first.trajectory.joint_trajectory(), (self.q_home, *np.zeros((2, 6))))
         except TrajectoryRefused as err:
             return AmountOutcome(False, f'not executed: {err}', motion=self.motion_id,
                                  fill=self.fill, tolerance=self.tolerance)
@@ -179,9 +180,8 @@ class Execution:
     def _sensors(self, now: float, t: float, feed: bool, compare: bool = True) -> None:
         """Take what arrived: wrist into the cross-check, the scale into the frozen check, the
         cross-check (``compare``: not after a stall of this process, whose backlog arrives at
-        once; nor in the approach, where nothing flows and the force's norm moves with the
-        sensor's turn, its 0.2 N steps: 3.6 g read as leaving) and (``feed``) the controller,
-        whose cycle runs here."""
+        once; nor in the approach, where nothing flows and the wrist's noise read 3.6 g as
+        leaving) and (``feed``) the controller, whose cycle runs here."""
         loop, seq, guard = self.loop, self.seq, self.guard
         for stamp, force in seq.wrist.readings_after(guard.newest['wrist']):
             guard.wrist(stamp, force)
@@ -237,7 +237,7 @@ class Execution:
         fault = self.guard.check(
             now, self.arm.heartbeat(),
             reading if reading is not None and reading.stamp > self.t0 else None,
-            lambda stamp: self.loop.spline.sample([self.loop.plan(stamp - self.t0)])[0][0])
+            lambda stamp: self.loop.joints_at(stamp - self.t0))
         if fault is not None:
             self._fault(fault)
 
@@ -391,7 +391,7 @@ class Execution:
                 if self._upright(reading.q):
                     self.upright_at = reading.stamp
             elif (self.arm.heartbeat() > self.guard.newest['joint_states'] + 0.05
-                  and self._upright(self.loop.commanded(self.loop.plan(t))[0])):
+                  and self._upright(self.loop.joints_at(t))):
                 # the driver spoke after its joint states stopped: it lives and executes the
                 # commanded motion (a driver that just died still has a fresh status)
                 self.upright_at, how = now, ' (by its commanded motion: no joint states)'

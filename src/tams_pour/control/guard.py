@@ -16,6 +16,7 @@ import numpy as np
 
 from ..geometry.transforms import Array
 from ..liquid.stream import Stream
+from ..planning.pourer import Pourer
 from .devices import JointReading
 from .watchdog import (
     MODEL_TIMING,
@@ -27,7 +28,7 @@ from .watchdog import (
     WatchParameters,
 )
 
-__all__ = ['Topics', 'PourGuard', 'SENSORS']
+__all__ = ['Topics', 'PourGuard', 'SENSORS', 'turn_of_gravity']
 
 #: the inputs with a reading stamp of their own (the driver's is its heartbeat)
 SENSORS = ('scale', 'wrist', 'joint_states')
@@ -43,6 +44,20 @@ class Topics:
     driver: str = 'the arm driver'
 
 
+def turn_of_gravity(pourer: Pourer, world2base: Array, q_rest: Array) -> Callable[[Array], float]:
+    """A function of the arm's joints ``q`` (6,) rad giving the angle (rad) gravity has turned
+    through in the wrist sensor's frame since the arm stood at ``q_rest`` (6,): taken in the
+    tool's frame, fixed to the sensor's (a fixed rotation keeps angles)."""
+    def up(q: Array) -> Array:
+        world2tool = world2base @ pourer.kin.fk(q, pourer.tool)
+        return world2tool[:3, :3].T @ np.array([0.0, 0.0, -1.0])
+    rest = up(q_rest)
+
+    def turn(q: Array) -> float:
+        return float(np.arccos(np.clip(rest @ up(q), -1.0, 1.0)))
+    return turn
+
+
 class PourGuard:
     """The watchdogs of one pour (module docstring).
 
@@ -55,11 +70,14 @@ class PourGuard:
     tare : kg, the scale before the pour
     scale_lag, k_min : the controller's scale lag (s) and least flow factor
     joint_names : the arm's joints (for the tracking's reason)
+    turned : callable (stamp s) -> rad
+        The angle gravity has turned through in the wrist sensor's frame since the rest
+        weighing, by the commanded motion at ``stamp`` (:func:`turn_of_gravity`).
     """
 
     def __init__(self, watch: WatchParameters, topics: Topics, periods: tuple[float, ...],
                  rest_force: float, tare: float, scale_lag: float, k_min: float,
-                 joint_names) -> None:
+                 joint_names, turned: Callable[[float], float] = lambda stamp: 0.0) -> None:
         w = watch
         floors = (w.scale_floor, w.wrist_floor, w.joints_floor)
         self.watches = {name: InputWatch.of_rate(name, getattr(topics, name), period,
@@ -74,6 +92,7 @@ class PourGuard:
         self.frozen = FrozenScale(topics.scale, w.frozen_change, k_min)
         self.cross = FlowCrossCheck(rest_force, tare, scale_lag, w)
         self.tracking = TrackingCheck(w.tracking, joint_names)
+        self.turned = turned
         self.newest = {name: -math.inf for name in SENSORS}
         self._landed: list[tuple[float, float]] = []     # (s, kg the model says landed)
         self._left: list[tuple[float, float]] = []       # (s, kg it says left the bottle)
@@ -89,7 +108,9 @@ class PourGuard:
     def advance(self, now: float, t: float, shadow: Stream) -> None:
         """To this cycle (``now`` clock s, ``t`` s of the plan) with the model's ``shadow``
         as it stood at the last cycle."""
-        self.cross.advance(t, self._not_landed(shadow))
+        view = self.cross.view_time
+        self.cross.advance(t, self._not_landed(shadow),
+                           0.0 if view is None else self.turned(view))
         at = now - self.scale_lag
         self._seen = (self.model_landed(at - MODEL_TIMING),
                       self.model_landed(min(at + MODEL_TIMING, now)))

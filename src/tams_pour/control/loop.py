@@ -190,6 +190,11 @@ class Loop:
         q, qd, qdd = self.spline.sample([t])
         return q[0], qd[0], qdd[0]
 
+    def joints_at(self, t: float) -> Array:
+        """The joints (6,) rad commanded at ``t`` s of the controller's clock (from the
+        plan's zero, mapped onto the plan's time by :meth:`plan`)."""
+        return self.commanded(self.plan(t))[0]
+
     def stamp(self, start: float, t: float, transit: Callable[[], float]) -> tuple[float, float]:
         """(stamp less the plan's zero on the clock, clock s until then) of a goal for the
         plan's ``start`` s sent at the controller's ``t``: a scaled controller takes a stamp

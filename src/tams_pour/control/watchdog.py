@@ -23,7 +23,9 @@ check here runs on the sequence's own clock, every control cycle
   half as much again beyond the allowance, or that low by ``disagreement``), is a fault
   (flow leaving the bottle and none arriving: a frozen or miscalibrated scale, a stream
   missing the glass, a wrist sensor that stopped); the sensor reading less is named, unless
-  the model holds it and not the other. Its noise: the FT150's 0.08 N over
+  the model holds it and not the other. The allowance grows with the sensor's turn since the
+  bottle was weighed at rest (``wrist_bias``, :meth:`FlowCrossCheck.advance`). Its noise: the
+  FT150's 0.08 N over
   ``wrist_window`` (10 readings) averages to about 2.6 g, the lag and fall time modelled to
   about 10 % of a 40 g/s flow's 0.4 s; 22 healthy pours on the in-process cell stayed within
   5.9 g, and 19 % low once 8 g should show; through ROS the wrist's view reached 6.2 g at
@@ -72,6 +74,7 @@ class WatchParameters:
     low_share: float = 0.35              # a scale showing this share less than the wrist
     low_from: float = 0.012              # kg says, once this much should show, reads low
     wrist_window: float = 0.1            # s of wrist readings averaged
+    wrist_bias: float = 0.04             # N of the wrist's error that turns with the sensor
     tracking: float = 0.05               # rad between joint states and the commanded motion
 
     def __post_init__(self) -> None:
@@ -80,7 +83,7 @@ class WatchParameters:
                 and self.frozen_change > 0 and self.disagreement > 0
                 and 0 <= self.disagreement_share < 1 and 0 < self.low_share < 1
                 and self.low_from > 0 and self.wrist_window > 0
-                and self.tracking > 0):
+                and self.wrist_bias >= 0 and self.tracking > 0):
             raise ValueError(f'watch parameters out of range: {self}')
 
 
@@ -182,12 +185,14 @@ class FlowCrossCheck:
         self._expected = 0.0            # kg, the outflow through the scale's lag
         self._time: float | None = None
         self._outflow = 0.0
+        self._turned = 0.0              # kg the wrist's bias may read at the sensor's turn
         self._strikes = 0
         self.difference = 0.0           # kg, the last comparison (expected - scale)
         # how close the pour came to the rules: the largest |difference| (kg) and the least
         # share the scale showed of what should show once ``low_from`` should
         self.widest = 0.0
         self.lowest_share = math.inf
+        self.most_turned = 0.0          # kg, the largest allowance for the wrist's bias
 
     @property
     def outflow(self) -> float:
@@ -209,11 +214,23 @@ class FlowCrossCheck:
         mean = float(np.mean([f for _, f in self._forces]))
         self._outflow = (self.rest_force - mean) / GRAVITY
 
-    def advance(self, t: float, not_landed: float) -> None:
+    def advance(self, t: float, not_landed: float, turn: float = 0.0) -> None:
         """To ``t`` s; ``not_landed`` kg is what the model says had left the bottle by
         :attr:`view_time` but not landed by ``t`` (its liquid in flight then, less what landed
         since: the wrist's view is older than ``t``, by half its window and the readings'
-        transport, and on a rising flow that age alone read 4 g low through ROS)."""
+        transport, and on a rising flow that age alone read 4 g low through ROS).
+
+        ``turn`` rad is the angle gravity has turned through in the sensor's frame since the
+        bottle was weighed at rest, at :attr:`view_time`. A bias of the force stays in the
+        sensor's frame while the weight turns in it, so the norm the outflow is read from
+        moves by up to ``|bias| 2 sin(turn / 2)``: the FT150 zeroed on 16 readings of 0.08 N
+        keeps about 0.02 N on each axis, which through ROS read 7.4 g leaving before any flow
+        had (docs/results.md, 2026-12-24). The comparison allows ``wrist_bias`` of it. The
+        bias is not estimated from the readings' components across gravity instead: there
+        the payload's 9 N leak 0.009 N per mrad that the sensor's mounting or the wrist's
+        stamp against the joint states' (1 ms at 1 rad/s) is off."""
+        self._turned = self.p.wrist_bias * 2.0 * math.sin(min(abs(turn), math.pi) / 2) / GRAVITY
+        self.most_turned = max(self.most_turned, self._turned)
         arrived = max(self._outflow - not_landed, 0.0)
         if self._time is not None and t > self._time:
             self._expected = lag_step(self._expected, arrived, t - self._time, self.lag)
@@ -230,9 +247,12 @@ class FlowCrossCheck:
         self.widest = max(self.widest, abs(self.difference))
         if self._expected >= self.p.low_from:
             self.lowest_share = min(self.lowest_share, seen / self._expected)
-        allowed = self.p.disagreement + self.p.disagreement_share * max(self._expected, seen)
+        allowed = (self.p.disagreement + self._turned
+                   + self.p.disagreement_share * max(self._expected, seen))
         # low: only once the wrist's view is well above its noise (through ROS it read
-        # 6.2 g at the onset of a healthy pour before the scale showed anything)
+        # 6.2 g at the onset of a healthy pour before the scale showed anything) and above
+        # what its bias may read turned (6 g at 100 deg; not taken off: a scale reading half
+        # was then named 9.7 g over 80 g instead of 5 g)
         low = (self._expected >= self.p.low_from
                and seen < (1.0 - self.p.low_share) * self._expected)
         if abs(self.difference) <= allowed and not low:
@@ -260,7 +280,8 @@ class FlowCrossCheck:
                  f'at least {self.lowest_share:.0%} of it')
         return (f'the wrist and the scale were at most {self.widest * 1000:.1f} g apart '
                 f'(the rule {self.p.disagreement * 1000:.0f} g plus '
-                f'{self.p.disagreement_share:.0%}); once {self.p.low_from * 1000:.0f} g '
+                f'{self.p.disagreement_share:.0%}, and up to {self.most_turned * 1000:.1f} g '
+                f'for the wrist\'s bias as it turned); once {self.p.low_from * 1000:.0f} g '
                 f'should show, the scale showed {share} (the rule: '
                 f'{1 - self.p.low_share:.0%})')
 

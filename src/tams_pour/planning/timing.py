@@ -23,6 +23,7 @@ Transport paths are timed by Ruckig (:mod:`.transport_timing`).
 """
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,6 +39,9 @@ from ..cell.config import ArmLimits
 from ..errors import PlanningError
 from ..geometry.transforms import Array
 from .safety import Deadline
+
+# toppra says at INFO which solver it picked, twice per timing: 2056 lines of a 30-pour log
+logging.getLogger('toppra').setLevel(logging.WARNING)
 
 __all__ = ['TimedPath', 'PlanningTimeError', 'follow_timeline', 'duration_bound',
            'concatenate', 'executed_jerk', 'JERK_SCOPES']
