@@ -91,6 +91,7 @@ class TrajectoryServer:
         self.pour = PourService(cell, self.motions, config)
         self.amount = AmountService(self.pour, self.motions, config)
         self.reload_service = rospy.Service('~reload', Trigger, self.on_reload)
+        self._show_learned()
         rospy.loginfo('trajectory_server: %d motions from %s (%d valid)', len(self.motions),
                       config.trajectories, sum(m.meta.valid for m in self.motions))
 
@@ -115,8 +116,14 @@ class TrajectoryServer:
             return TriggerResponse(success=False, message=f'refused: {err}')
         self.config = config
         self.pour.set_config(config)
+        self._show_learned()
         rospy.loginfo('trajectory_server: parameters reloaded')
         return TriggerResponse(success=True, message='reloaded')
+
+    def _show_learned(self) -> None:
+        """``~learned`` says the database in use, for the tools that reset or read it
+        (tune_pouring, pour_amount_batch --untuned): unset, it is this process's ROS home's."""
+        rospy.set_param('~learned', self.config.learned)
 
     # -- /smooth ---------------------------------------------------------------------------------
 

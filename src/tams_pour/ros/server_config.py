@@ -149,9 +149,6 @@ def read_server_config(liquid: Liquid | None = None) -> ServerConfig:
             ft_accessor=param('ft_accessor', d.ft_accessor),
             pour_records=param('pour_records', d.pour_records),
             learned=param('learned', default_learned_path()))
-        # the database in use, for the tools that reset or read it (tune_pouring,
-        # pour_amount_batch --untuned): the default is this process's ROS home
-        rospy.set_param('~learned', config.learned)
         config = replace(config, control=load_control_parameters(config.pouring_config,
                                                                   liquid),
                          sequence=read_fail_safe(config.safety.driver_timeout))
