@@ -19,3 +19,7 @@ olive_oil:
   density: 911.0
   viscosity: 84.0
   viscosity_factor: 0.7
+simple_syrup:                # a bar's 1:1 sugar syrup
+  density: 1230.0
+  viscosity: 15.0
+  viscosity_factor: 0.82     # between milk's and olive oil's, on the log of the viscosity

@@ -102,3 +102,15 @@ def test_a_late_step_integrates_the_poses_the_bottle_had_not_the_last(cell):
     once.advance(1.0, mouths(1.0)[0])
     once.advance(4.0, mouths(2.0)[0])         # 3 s held at one pose: not what happened
     assert abs(once.fill - steady.fill) > 0.01
+
+
+def test_a_liquids_plant_argument_holds_its_table_values():
+    import yaml
+
+    from tams_pour.cell.config import load_liquids
+    from tams_pour.nodes.pour_amount_batch import liquid_plant_argument
+    syrup = load_liquids()['simple_syrup']
+    assert yaml.safe_load(liquid_plant_argument('simple_syrup')) == {
+        'density': syrup.density, 'viscosity_factor': syrup.viscosity_factor}
+    with pytest.raises(SystemExit, match="no liquid 'syrup'.*simple_syrup"):
+        liquid_plant_argument('syrup')

@@ -3,6 +3,7 @@
     roslaunch tams_pour pour.launch rviz:=false [plant:="{...}"] &
     rosrun tams_pour pour_amount_batch --count 30 [--seed 1] [--out amounts.json]
     rosrun tams_pour pour_amount_batch --draw-plant 0.3 --seed 3     # the plant mapping
+    rosrun tams_pour pour_amount_batch --liquid-plant olive_oil      # another liquid's
 
 Draws ``--count`` requests (20-150 g, initial fills 200-700 g, the four types in turn), sets
 the simulated bottle's fill and empties the glass (``/sim_cell/set_liquid``, with the spout
@@ -15,7 +16,9 @@ server's learned values of its bottle and liquid to never taught (the controller
 uncertain) and prints the first pour's error and the later pours' median and largest: the
 server learns from every pour (:mod:`tams_pour.control.learning`). ``--draw-plant S`` prints the
 ``plant`` launch argument of a plant drawn S away from the controller's values (seeded) and
-exits: launch the cell with it to measure the robustness.
+exits: launch the cell with it to measure the robustness. ``--liquid-plant NAME`` prints the
+one of a bottle holding that liquid of config/liquids.yaml (its density and viscosity factor),
+for a controller that believes the cell's liquid.
 """
 from __future__ import annotations
 
@@ -38,6 +41,9 @@ def main(argv=None) -> None:
                         help='skip the open-loop baseline')
     parser.add_argument('--draw-plant', type=cli.positive, default=None, metavar='S',
                         help='print the plant launch argument drawn S away, and exit')
+    parser.add_argument('--liquid-plant', default=None, metavar='NAME',
+                        help='print the plant launch argument of this liquid of '
+                             'config/liquids.yaml, and exit')
     parser.add_argument('--untuned', action='store_true',
                         help="start the server's learned values of its bottle and liquid "
                              "afresh: the controller's values, 30 %% uncertain")
@@ -50,6 +56,9 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     if args.draw_plant is not None:
         print(plant_argument(args.draw_plant, args.seed))
+        return
+    if args.liquid_plant is not None:
+        print(liquid_plant_argument(args.liquid_plant))
         return
     cli.interruptible('pour_amount_batch', lambda: run(args))
 
@@ -66,6 +75,18 @@ def plant_argument(spread: float, seed: int) -> str:
               'viscosity_factor': plant.liquid.viscosity_factor,
               'bottle_empty_mass': plant.bottle_empty_mass, 'scale_lag': plant.scale.lag}
     return '{' + ', '.join(f'{k}: {v:.6g}' for k, v in values.items()) + '}'
+
+
+def liquid_plant_argument(name: str) -> str:
+    """The ``plant:=`` mapping of sim.launch for a bottle holding liquid ``name`` of the
+    liquid table; exits naming the table's liquids for an unknown one."""
+    from ..cell.config import load_liquids
+    liquids = load_liquids()
+    if name not in liquids:
+        raise SystemExit(f'pour_amount_batch: --liquid-plant: no liquid {name!r} in '
+                         f'config/liquids.yaml (one of {", ".join(sorted(liquids))})')
+    liquid = liquids[name]
+    return f'{{density: {liquid.density:.6g}, viscosity_factor: {liquid.viscosity_factor:.6g}}}'
 
 
 def run(args: argparse.Namespace) -> None:

@@ -26,10 +26,12 @@ glass, put the pour spout on or off (tests and tuning only).
 Parameters (private; the plant's physics, independent of what the controller believes):
 rate (Hz, 125), scale_topic, wrench_topic, ft_accessor, initial_fill (g, 500), spout (false),
 plant/discharge_coefficient, plant/glug_coefficient, plant/viscosity_factor,
-plant/bottle_empty_mass, plant/glass_empty_mass (kg; defaults the database's),
-plant/scale_lag (s, 0.25), plant/scale_noise (kg), plant/ft_noise (N), plant/ft_bias (3 N),
-plant/seed; cell_config, bottles_config. The liquid's density is the liquid table's (the
-cell's ``bottle/liquid``); its viscosity factor the default of plant/viscosity_factor.
+plant/density (kg/m^3), plant/bottle_empty_mass, plant/glass_empty_mass (kg; defaults the
+database's), plant/scale_lag (s, 0.25), plant/scale_noise (kg), plant/ft_noise (N),
+plant/ft_bias (3 N), plant/seed; cell_config, bottles_config. The density and the viscosity
+factor default to the liquid table's for the cell's ``bottle/liquid`` (another liquid's, and
+the bottle holds that liquid while the controller believes the cell's:
+``pour_amount_batch --liquid-plant NAME``).
 """
 from __future__ import annotations
 
@@ -78,7 +80,7 @@ def read_plant_parameters(cell: Cell) -> PlantParameters:
     coefficients = dataclasses.replace(base.liquid, **{
         name: param(f'plant/{name}', getattr(base.liquid, name))
         for name in ('discharge_coefficient', 'glug_coefficient', 'viscosity_factor',
-                     'inclination_gain', 'air_gap_coefficient')})
+                     'density', 'inclination_gain', 'air_gap_coefficient')})
     scale = dataclasses.replace(base.scale, lag=param('plant/scale_lag', base.scale.lag),
                                 noise=param('plant/scale_noise', base.scale.noise))
     bias = [float(x) for x in param('plant/ft_bias', list(base.force_torque.bias))]
