@@ -73,6 +73,7 @@ from ..ros.server_config import ServerConfig, read_server_config
 class TrajectoryServer:
     def __init__(self, cell: Cell, config: ServerConfig) -> None:
         self.config = config
+        self._show_learned()          # before the action servers: a client may ask at once
         self.motions = load_motions(config.trajectories, rospy.logwarn)
         self.lock = threading.Lock()
         self.marker_pub = rospy.Publisher(config.marker_topic, MarkerArray, queue_size=2,
@@ -91,7 +92,6 @@ class TrajectoryServer:
         self.pour = PourService(cell, self.motions, config)
         self.amount = AmountService(self.pour, self.motions, config)
         self.reload_service = rospy.Service('~reload', Trigger, self.on_reload)
-        self._show_learned()
         rospy.loginfo('trajectory_server: %d motions from %s (%d valid)', len(self.motions),
                       config.trajectories, sum(m.meta.valid for m in self.motions))
 
