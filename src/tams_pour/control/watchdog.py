@@ -24,12 +24,12 @@ check here runs on the sequence's own clock, every control cycle
   (flow leaving the bottle and none arriving: a frozen or miscalibrated scale, a stream
   missing the glass, a wrist sensor that stopped); the sensor reading less is named, unless
   the model holds it and not the other. The allowance grows with the sensor's turn since the
-  bottle was weighed at rest (``wrist_bias``, :meth:`FlowCrossCheck.advance`). Its noise: the
-  FT150's 0.08 N over
-  ``wrist_window`` (10 readings) averages to about 2.6 g, the lag and fall time modelled to
-  about 10 % of a 40 g/s flow's 0.4 s; 22 healthy pours on the in-process cell stayed within
-  5.9 g, and 19 % low once 8 g should show; through ROS the wrist's view reached 6.2 g at
-  the onset before the scale showed anything (docs/results.md).
+  bottle was weighed at rest (``wrist_bias``, :meth:`FlowCrossCheck.advance`). Its noise:
+  the FT150's 0.08 N over ``wrist_window`` (10 readings) averages to about 2.6 g, the lag
+  and fall time modelled to about 10 % of a 40 g/s flow's 0.4 s; 22 healthy pours on the
+  in-process cell stayed within 5.9 g, and 19 % low once 8 g should show; through ROS the
+  wrist's view reached 6.2 g at the onset before the scale showed anything
+  (docs/results.md).
 - **Tracking** (:class:`TrackingCheck`). The arm's joint states against the motion the
   sequence believes it commanded at their stamps: a goal that arrived late or not at all, or
   a driver that does something else, shows as a difference beyond ``tracking`` rad.
@@ -224,11 +224,12 @@ class FlowCrossCheck:
         bottle was weighed at rest, at :attr:`view_time`. A bias of the force stays in the
         sensor's frame while the weight turns in it, so the norm the outflow is read from
         moves by up to ``|bias| 2 sin(turn / 2)``: the FT150 zeroed on 16 readings of 0.08 N
-        keeps about 0.02 N on each axis, which through ROS read 7.4 g leaving before any flow
-        had (docs/results.md, 2026-12-24). The comparison allows ``wrist_bias`` of it. The
-        bias is not estimated from the readings' components across gravity instead: there
-        the payload's 9 N leak 0.009 N per mrad that the sensor's mounting or the wrist's
-        stamp against the joint states' (1 ms at 1 rad/s) is off."""
+        keeps about 0.02 N on each axis, and through ROS that made 7.4 g "should show" on the
+        scale before any flow (docs/results.md, 2026-12-24). The comparison allows
+        ``wrist_bias`` of it. The bias is not estimated from the readings' components across
+        gravity instead: each mrad by which the sensor's mounting, or the wrist's stamp
+        against the joint states' (1 ms at 1 rad/s), is off puts 0.009 N of the payload's
+        9 N there."""
         self._turned = self.p.wrist_bias * 2.0 * math.sin(min(abs(turn), math.pi) / 2) / GRAVITY
         self.most_turned = max(self.most_turned, self._turned)
         arrived = max(self._outflow - not_landed, 0.0)
