@@ -99,6 +99,31 @@ def test_a_client_publishes_to_ros_and_ros_publishes_to_the_client(system):
     talker.unadvertise()
 
 
+def test_a_topic_a_client_unadvertised_leaves_the_graph_after_the_linger(system):
+    """The bridge's publisher outlives its last client by ~linger (5 s), no longer, and
+    rosapi stops listing it then: a third-party roslibjs client saw its unadvertised topic
+    still listed 15 s later (rosapi listed the master's topic types, which keep every topic
+    ever published)."""
+    import rosgraph
+    ros, _, _ = system
+    master = rosgraph.Master('/test_bridge_linger')
+    topic = '/tams_pour/test/linger'
+
+    def published():
+        return any(name == topic for name, _ in master.getSystemState()[0])
+    talker = roslibpy.Topic(ros, topic, 'std_msgs/String')
+    talker.advertise()
+    wait_for(published)
+    talker.publish(roslibpy.Message({'data': 'once'}))
+    gone_from = time.time()
+    talker.unadvertise()
+    wait_for(lambda: not published(), timeout=15.0)
+    assert time.time() - gone_from <= 5.0 + 2.0
+    listed = ros.get_topics()
+    assert topic not in listed, listed
+    assert '/showTrajectory/feedback' in listed         # one with a publisher still is
+
+
 def test_smooth_through_the_bridge_equals_the_direct_call(system):
     ros, _, _ = system
     poses = random_poses(60)

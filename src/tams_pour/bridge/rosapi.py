@@ -59,11 +59,17 @@ class Rosapi:
 
     # -- graph -------------------------------------------------------------------------------
 
-    def _topic_types(self) -> list[tuple[str, str]]:
-        return sorted((t, kind) for t, kind in self.master.getTopicTypes()
-                      if self.config.topics.allows(t))
+    def _topic_types(self, published: bool = True) -> list[tuple[str, str]]:
+        """(topic, type) of the topics someone publishes, or (``published`` False) of every
+        topic the master knows a type of: the master keeps a topic's type after its last
+        publisher left, and listing those showed a topic a client had unadvertised for as
+        long as the master ran."""
+        pairs = (self.master.getPublishedTopics('/') if published else
+                 self.master.getTopicTypes())
+        return sorted((t, kind) for t, kind in pairs if self.config.topics.allows(t))
 
     def topics(self, args: dict) -> dict:
+        """The topics being published (rosapi's ``topics``)."""
         pairs = self._topic_types()
         return {'topics': [t for t, _ in pairs], 'types': [k for _, k in pairs]}
 
@@ -71,7 +77,7 @@ class Rosapi:
         topic = _text(args, 'topic')
         if not self.config.topics.allows(topic):
             raise RosapiError(f'topic {topic} is not in the bridge\'s topics_glob')
-        return {'type': dict(self._topic_types()).get(topic, '')}
+        return {'type': dict(self._topic_types(published=False)).get(topic, '')}
 
     def topics_for_type(self, args: dict) -> dict:
         kind = _text(args, 'type')
