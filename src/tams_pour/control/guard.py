@@ -77,7 +77,7 @@ class PourGuard:
 
     def __init__(self, watch: WatchParameters, topics: Topics, periods: tuple[float, ...],
                  rest_force: float, tare: float, scale_lag: float, k_min: float,
-                 joint_names, turned: Callable[[float], float] = lambda stamp: 0.0) -> None:
+                 joint_names, turned: Callable[[float], float]) -> None:
         w = watch
         floors = (w.scale_floor, w.wrist_floor, w.joints_floor)
         self.watches = {name: InputWatch.of_rate(name, getattr(topics, name), period,

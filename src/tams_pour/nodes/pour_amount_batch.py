@@ -74,6 +74,11 @@ def plant_argument(spread: float, seed: int) -> str:
               'glug_coefficient': plant.liquid.glug_coefficient,
               'viscosity_factor': plant.liquid.viscosity_factor,
               'bottle_empty_mass': plant.bottle_empty_mass, 'scale_lag': plant.scale.lag}
+    return _mapping(values)
+
+
+def _mapping(values: dict[str, float | None]) -> str:
+    """``values`` as the YAML flow mapping a ``plant:=`` launch argument takes."""
     return '{' + ', '.join(f'{k}: {v:.6g}' for k, v in values.items()) + '}'
 
 
@@ -86,7 +91,7 @@ def liquid_plant_argument(name: str) -> str:
         raise SystemExit(f'pour_amount_batch: --liquid-plant: no liquid {name!r} in '
                          f'config/liquids.yaml (one of {", ".join(sorted(liquids))})')
     liquid = liquids[name]
-    return f'{{density: {liquid.density:.6g}, viscosity_factor: {liquid.viscosity_factor:.6g}}}'
+    return _mapping({'density': liquid.density, 'viscosity_factor': liquid.viscosity_factor})
 
 
 def run(args: argparse.Namespace) -> None:
