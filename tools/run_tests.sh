@@ -28,7 +28,7 @@ if [ "$what" = all ] || [ "$what" = core ] || [ "$what" = fast ]; then
   echo "== pytest: $suites(no master; one worker per core, pytest-xdist)"
   # shellcheck disable=SC2086
   ./env.sh python3 -m pytest $suites "${marker[@]}" -q -p no:cacheprovider -n "$(nproc)" \
-      --junitxml="$results/pytest.xml" || failed+=("pytest")
+      --junitxml="$results/pytest.xml" 2>&1 | tee "$results/pytest.log" || failed+=("pytest")
 fi
 
 if [ "$what" = all ] || [ "$what" = ros ]; then
@@ -37,8 +37,10 @@ if [ "$what" = all ] || [ "$what" = ros ]; then
     name=$(basename "$suite")
     echo "== rostest: $name"
     out=$results/rostest-${name%.test}.log
+    start=$SECONDS
     ./env.sh rostest tams_pour "$name" >"$out" 2>&1
     rc=$?
+    echo "-- $name: $((SECONDS - start)) s"
     sed -n '/^\[ROSTEST\]/,$p' "$out" | grep -E 'SUMMARY|RESULT|TESTS|ERRORS|FAILURES|passed|failed' | tail -8
     if [ $rc -ne 0 ] || ! grep -q 'RESULT: SUCCESS' "$out"; then
       failed+=("rostest $name")
@@ -49,6 +51,11 @@ if [ "$what" = all ] || [ "$what" = ros ]; then
 fi
 
 if [ ${#failed[@]} -gt 0 ]; then
+  # pytest's one-line summaries of what failed, last: a log's tail is often all one sees
+  for log in "$results"/pytest.log "$results"/rostest-*.log; do
+    [ -e "$log" ] || continue
+    grep -E '^(FAILED|ERROR) |FAILURE!|TimeoutException|timed out|did not generate' "$log" | head -20 | cut -c1-400 | sed "s|^|$(basename "$log" .log): |"
+  done
   echo "== FAILED: ${failed[*]}"
   exit 1
 fi

@@ -38,6 +38,17 @@ class JointStates:
         with self.lock:
             return self.rows[-1][1]
 
+    def wait_past(self, t, timeout=20.0):
+        """Wait for a state stamped after ``t`` (ROS time, s): what the arm did up to ``t``
+        is then all recorded, however late the host delivers it."""
+        deadline = time.monotonic() + timeout
+        while True:
+            with self.lock:
+                if self._stamps and self._stamps[-1] > t:
+                    return
+            assert time.monotonic() < deadline, f'no joint state stamped after {t:.3f} s'
+            time.sleep(0.01)
+
     def between(self, t0, t1=float('inf')):
         """(stamps (k,), positions, velocities (k, 6)) with t0 <= stamp <= t1."""
         with self.lock:

@@ -6,13 +6,16 @@ import time
 import numpy as np
 import pytest
 import rospy
+from cell_moves import wait_until
 from extracted import extracted_lab, trajectory_server
 from geometry_msgs.msg import Pose
 from recorder import JointStates
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from tams_pour.cell.config import load_cell
+from tams_pour.msg import LiquidState
 from tams_pour.srv import GripperControl, Pour, PourHumanly
 
 
@@ -24,10 +27,12 @@ def server(tmp_path_factory):
     cell = load_cell()
     states = JointStates(cell.joint_names)
     results = []
-    rospy.Subscriber('/tams_pour/pour_result', String, lambda m: results.append(json.loads(m.data)))
+    said = rospy.Subscriber('/tams_pour/pour_result', String,
+                            lambda m: results.append(json.loads(m.data)))
     for name in ('/pour', '/pourHumanly', '/gripperControl'):
         rospy.wait_for_service(name, 60)
-    rospy.sleep(1.0)
+    wait_until(lambda: said.get_num_connections() > 0, 30, 'the result topic connected')
+    states.wait_past(rospy.get_time())
     yield cell, states, results, json.loads(summary.read_text())
     process.terminate()
     process.wait(10)
@@ -40,7 +45,7 @@ def test_pour_executes_within_the_limits_and_scores_the_liquid(server):
     t0 = rospy.get_time()
     seen = len(results)
     assert pour(motion, []).success
-    rospy.sleep(0.5)
+    states.wait_past(rospy.get_time())
     t, q, qd = states.between(t0)
     moved = np.abs(q - q[0]).max()
     assert moved > 0.3                                      # the arm really poured
@@ -70,11 +75,32 @@ def result_after(results, seen, service, timeout=10.0):
     raise AssertionError(f'no result of {service} within {timeout} s: {results[seen:]}')
 
 
+def liquid_after(t, test, timeout=20.0):
+    """The simulated liquid's first state stamped after ``t`` that passes ``test``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        msg = rospy.wait_for_message('/sim_cell/liquid', LiquidState, timeout)
+        if msg.header.stamp.to_sec() > t and test(msg):
+            return msg
+    raise AssertionError(f'the liquid never came to the state asked for within {timeout} s')
+
+
+def fingers_after(cell, t, timeout=20.0):
+    """The first finger joint state stamped after ``t``."""
+    deadline = time.monotonic() + timeout
+    fingers = set(cell.gripper.finger.joints)
+    while time.monotonic() < deadline:
+        msg = rospy.wait_for_message('/joint_states', JointState, timeout)
+        if fingers & set(msg.name) and msg.header.stamp.to_sec() > t:
+            return msg
+    raise AssertionError(f'no finger joint state after {t:.3f} s within {timeout} s')
+
+
 def nothing_moves(states, call):
     before = states.latest()
     t0 = rospy.get_time()
     answer = call()
-    rospy.sleep(0.5)
+    states.wait_past(rospy.get_time() + 0.5)      # a motion would have started by then
     _, q, _ = states.between(t0)
     assert np.abs(q - before).max() < 1e-12
     return answer
@@ -166,9 +192,10 @@ def test_pour_humanly_pours_the_amount_through_the_adaptive_pour(server):
     (docs/results.md), with the motions of the lab."""
     from tams_pour.srv import SetLiquid
     cell, states, results, summary = server
+    asked = rospy.get_time()
     answer = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)(450.0, True, 0)
     assert answer.success, answer.message
-    rospy.sleep(1.0)
+    liquid_after(asked, lambda m: abs(m.bottle - 450.0) < 0.5 and m.glass < 0.05)
     humanly = rospy.ServiceProxy('/pourHumanly', PourHumanly)
     glass = Pose()
     glass.position.x, glass.position.y = 0.0, -0.10        # where the cell's glass stands
@@ -212,7 +239,7 @@ def test_the_pages_stop_brakes_a_pour_and_brings_the_arm_back(server):
     assert not caller.is_alive() and not answer['reply'].success
     reason = result_after(results, seen, '/pour')['reason']
     assert reason.startswith('stopped') and 'went back to where it started' in reason, reason
-    rospy.sleep(0.5)
+    states.wait_past(rospy.get_time())
     t, q, qd = states.between(t0)
     acc = np.diff(qd, axis=0) / np.diff(t)[:, None]
     assert np.all(np.abs(acc) <= cell.limits.acceleration * (1 + 1e-6))
@@ -231,7 +258,8 @@ def test_the_gripper_does_not_let_go_in_mid_air_and_no_bottle_means_no_pour(serv
     force = rospy.ServiceProxy('/gripperControl/force_open', Trigger)
     answer = force()
     assert answer.success and answer.message == 'opened'
-    rospy.sleep(0.5)
+    liquid_after(rospy.get_time(), lambda m: not m.held)
+    fingers_after(cell, rospy.get_time())    # one more: the server's copy has the open one too
     pour = rospy.ServiceProxy('/pour', Pour)
     humanly = rospy.ServiceProxy('/pourHumanly', PourHumanly)
     refused(server, lambda: pour(motion, []), 'no bottle in the gripper')
