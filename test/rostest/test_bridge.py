@@ -157,6 +157,113 @@ def test_service_arguments_as_a_list_are_the_request_fields_in_order(system):
     run(check())
 
 
+# -- services a client serves (advertise_service, service_response, unadvertise_service) -----
+
+def provider_of(service):
+    """The node the master names for ``service``, or None."""
+    import rosgraph
+    found = [nodes for name, nodes in rosgraph.Master('/test_bridge').getSystemState()[2]
+             if name == service]
+    return found[0][0] if found else None
+
+
+def test_a_client_serves_a_ros_service_and_a_false_result_fails_the_call(system):
+    """roslibpy's Service.advertise: a ROS caller gets the client's answer; the client's
+    False fails the call with its values; unadvertised, the service leaves the graph."""
+    ros, _, _ = system
+    seen = []
+
+    def serve(request, response):
+        seen.append(request)
+        response['success'] = not request['data']
+        response['message'] = f'roslibpy saw {request["data"]}'
+        return request['data'] is not None and len(seen) != 2     # the second call fails
+    name = '/tams_pour/test/client_served'
+    service = roslibpy.Service(ros, name, 'std_srvs/SetBool')
+    service.advertise(serve)
+    rospy.wait_for_service(name, 10)
+    assert provider_of(name) == '/bridge'
+    proxy = rospy.ServiceProxy(name, SetBool)
+    answer = proxy(True)
+    assert (answer.success, answer.message) == (False, 'roslibpy saw True')
+    assert seen == [{'data': True}]
+    with pytest.raises(rospy.ServiceException, match='failed the call.*roslibpy saw False'):
+        proxy(False)
+    assert proxy(False).message == 'roslibpy saw False'
+    service.unadvertise()
+    wait_for(lambda: provider_of(name) is None)
+    with pytest.raises(rospy.ServiceException):
+        rospy.ServiceProxy(name, SetBool)(True)
+
+
+def test_a_served_call_fails_when_its_client_leaves_or_never_answers(system):
+    """A ROS caller is never left waiting: the client closing fails its call at once, a
+    client that does not answer fails it after ~client_call_timeout (3 s in bridge.test)."""
+    name = '/tams_pour/test/client_silent'
+
+    async def check():
+        for ending in ('leaves', 'silent'):
+            client = await Client.connect()
+            client.send({'op': 'advertise_service', 'service': name, 'type': 'std_srvs/SetBool',
+                         'id': 'a1'})
+            await asyncio.to_thread(rospy.wait_for_service, name, 10)
+            call = asyncio.ensure_future(asyncio.to_thread(
+                rospy.ServiceProxy(name, SetBool), True))
+            request = await client.until(lambda f: f['op'] == 'call_service')
+            assert request['service'] == name and request['args'] == {'data': True}
+            assert request['id'].startswith(f'service_request:{name}:')
+            if ending == 'leaves':
+                client.close()
+                with pytest.raises(rospy.ServiceException, match='went away'):
+                    await call
+            else:
+                with pytest.raises(rospy.ServiceException, match='did not answer .* within 3 s'):
+                    await call
+                late = {'op': 'service_response', 'service': name, 'id': request['id'],
+                        'values': {'success': True, 'message': ''}, 'result': True}
+                client.send(late)
+                status = await client.until(lambda f: f['op'] == 'status')
+                assert 'is waiting for an answer' in status['msg'], status
+                client.close()
+            await asyncio.to_thread(wait_for, lambda: provider_of(name) is None)
+    run(check())
+
+
+def test_a_client_cannot_take_over_a_service_another_serves(system):
+    """A name a ROS node serves, or another client serves, is refused naming who serves it
+    (rosbridge_suite advertises over it)."""
+    mine = rospy.get_name()
+    name = '/tams_pour/test/client_owned'
+
+    async def check():
+        first, second = await Client.connect(), await Client.connect()
+        second.send({'op': 'advertise_service', 'service': '/tams_pour/test/echo',
+                     'type': 'std_srvs/SetBool', 'id': 'x1'})
+        status = await second.until(lambda f: f['op'] == 'status' and f.get('id') == 'x1')
+        assert f'/tams_pour/test/echo is already served by {mine}' in status['msg'], status
+        first.send({'op': 'advertise_service', 'service': name, 'type': 'std_srvs/SetBool'})
+        await asyncio.to_thread(rospy.wait_for_service, name, 10)
+        second.send({'op': 'advertise_service', 'service': name, 'type': 'std_srvs/SetBool',
+                     'id': 'x2'})
+        status = await second.until(lambda f: f['op'] == 'status' and f.get('id') == 'x2')
+        assert 'already served by another client of this bridge' in status['msg'], status
+        second.send({'op': 'unadvertise_service', 'service': name, 'id': 'x3'})
+        status = await second.until(lambda f: f['op'] == 'status' and f.get('id') == 'x3')
+        assert 'is not advertised by this client' in status['msg'], status
+        for bad, reason in (({'type': 'no_pkg/Nothing'}, "unknown service type 'no_pkg/Nothing'"),
+                            ({'service': '/gripperControl/force_open'}, 'services_glob')):
+            request = {'op': 'advertise_service', 'service': '/tams_pour/test/other',
+                       'type': 'std_srvs/SetBool', 'id': 'x4', **bad}
+            second.send(request)
+            status = await second.until(lambda f: f['op'] == 'status' and f.get('id') == 'x4')
+            assert reason in status['msg'], status
+        assert provider_of(name) == '/bridge'             # still the first client's
+        first.close()
+        second.close()
+        await asyncio.to_thread(wait_for, lambda: provider_of(name) is None)
+    run(check())
+
+
 def test_parameters_through_rosapi(system):
     ros, _, _ = system
     ros.set_param('/tams_pour/test/limits', {'velocity': [1.5, 3.0], 'name': 'ur5'})

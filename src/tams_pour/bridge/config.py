@@ -84,6 +84,7 @@ class BridgeConfig:
     service_threads: int = 16          # calls to ROS services run on this many threads
     ping_interval: float = 10.0        # s between WebSocket pings; no pong for 3 of them: closed
     linger: float = 5.0                # s a ROS publisher/subscriber outlives its last client
+    client_call_timeout: float = 30.0  # s a ROS call of a client's service waits for its answer
 
     def origin_refusal(self, origin: str | None) -> str:
         """'' when a WebSocket with the Origin header ``origin`` (None: none sent) may open,
@@ -116,7 +117,7 @@ class BridgeConfig:
                      'max_queue_length', 'max_pending_calls', 'service_threads'):
             if getattr(self, name) < 1:
                 raise ValueError(f'~{name}: expected at least 1, got {getattr(self, name)}')
-        for name in ('max_rate', 'ping_interval'):
+        for name in ('max_rate', 'ping_interval', 'client_call_timeout'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'~{name}: expected a positive number, got {getattr(self, name)}')
         if self.linger < 0:

@@ -22,10 +22,11 @@ import tornado.web
 import tornado.websocket
 from std_msgs.msg import Int32
 
+from .client_services import ClientServices
 from .config import BridgeConfig
 from .graph import ServiceTypes, TopicPublishers, TopicSubscribers
 from .rosapi import Rosapi
-from .session import BridgeContext, Session
+from .session import BridgeContext, Session, message_class
 
 __all__ = ['BridgeServer']
 
@@ -92,7 +93,9 @@ class BridgeServer:
             config, self.loop, ThreadPoolExecutor(config.service_threads, 'bridge-call'),
             TopicSubscribers(self.loop, config.linger),
             TopicPublishers(self.loop, config.linger, name), ServiceTypes(),
-            Rosapi(config, name), rospy.logwarn)
+            Rosapi(config, name),
+            ClientServices(self.loop, config.client_call_timeout, name, message_class),
+            rospy.logwarn)
         self.numbers = itertools.count(1)
         self.count_pub = rospy.Publisher('/client_count', Int32, queue_size=1, latch=True)
         self.count_pub.publish(Int32(0))
@@ -117,6 +120,7 @@ class BridgeServer:
         self.http.stop()
         for session in list(self.context.sessions):
             session.close()
+        self.context.client_services.close()
         self.context.subscribers.close()
         self.context.publishers.close()
         self.context.executor.shutdown(wait=False, cancel_futures=True)

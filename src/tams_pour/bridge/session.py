@@ -5,7 +5,10 @@ frames to send (:meth:`Session.next_frame`); the WebSocket handler of
 :mod:`tams_pour.bridge.server` moves them. Operations (rosbridge v2 protocol): ``advertise``,
 ``unadvertise``, ``publish``, ``subscribe`` (``throttle_rate`` ms, ``queue_length``),
 ``unsubscribe``, ``call_service`` (``args`` as an object or a list of the request's fields in
-order), ``set_level``; the bridge sends ``publish``, ``service_response`` and ``status``.
+order), ``set_level``, and for services the client serves ``advertise_service``,
+``service_response``, ``unadvertise_service`` (:mod:`tams_pour.bridge.client_services`); the
+bridge sends ``publish``, ``service_response``, ``status``, and ``call_service`` to a client
+serving a service.
 
 Robustness, each against a failure rosbridge_suite's users report:
 
@@ -33,12 +36,13 @@ from typing import Any
 import roslib.message
 import rospy
 
+from .client_services import ClientServices
 from .config import BridgeConfig
 from .conversion import ConversionError, json_to_message, message_to_json, populate
 from .graph import GraphError, Loop, ServiceTypes, TopicPublishers, TopicSubscribers
 from .rosapi import ROSAPI_PREFIX, Rosapi, RosapiError
 
-__all__ = ['BridgeContext', 'Session', 'RequestError', 'message_class']
+__all__ = ['BridgeContext', 'Session', 'RequestError', 'message_class', 'service_class']
 
 LEVELS = {'info': 0, 'warning': 1, 'error': 2, 'none': 3}
 CONTROL_QUEUE = 10000          # responses and status messages kept for a client not reading
@@ -63,6 +67,20 @@ def message_class(type_name: Any) -> Any:
     return found
 
 
+def service_class(type_name: Any) -> Any:
+    """The genpy class of the service ``pkg/Type`` (also ``pkg/srv/Type``)."""
+    if not isinstance(type_name, str) or type_name.count('/') not in (1, 2):
+        raise RequestError(f'expected a service type "package/Type", got {type_name!r}')
+    try:
+        found = roslib.message.get_service_class(type_name.replace('/srv/', '/'))
+    except (ValueError, ImportError, AttributeError, TypeError):
+        found = None
+    if found is None:
+        raise RequestError(f'unknown service type {type_name!r} (is its package built and '
+                           f'sourced?)')
+    return found
+
+
 @dataclass
 class BridgeContext:
     """What all sessions share: settings, the ROS side, the loop and the worker threads."""
@@ -74,6 +92,7 @@ class BridgeContext:
     publishers: TopicPublishers
     service_types: ServiceTypes
     rosapi: Rosapi
+    client_services: ClientServices
     log: Callable[[str], None] = print
     sessions: set = field(default_factory=set)
 
@@ -120,7 +139,9 @@ class Session:
             'advertise': self.advertise, 'unadvertise': self.unadvertise,
             'publish': self.publish, 'subscribe': self.subscribe,
             'unsubscribe': self.unsubscribe, 'call_service': self.call_service,
-            'set_level': self.set_level}
+            'set_level': self.set_level, 'advertise_service': self.advertise_service,
+            'unadvertise_service': self.unadvertise_service,
+            'service_response': self.service_response}
 
     # -- in ----------------------------------------------------------------------------------
 
@@ -308,12 +329,16 @@ class Session:
 
     # -- services ----------------------------------------------------------------------------
 
-    def call_service(self, request: dict) -> None:
+    def _service(self, request: dict) -> str:
         service = request.get('service')
-        if not isinstance(service, str) or not service.startswith('/'):
+        if not isinstance(service, str) or not service.startswith('/') or len(service) < 2:
             raise RequestError(f'expected "service" as an absolute name, got {service!r}')
         if not self.config.services.allows(service):
             raise RequestError(f'service {service} is not in the bridge\'s services_glob')
+        return service
+
+    def call_service(self, request: dict) -> None:
+        service = self._service(request)
         args = request.get('args', {})
         if args is None:
             args = {}
@@ -373,6 +398,21 @@ class Session:
         self._send({'op': 'service_response', 'id': request.get('id'),
                     'service': request.get('service'), 'values': reason, 'result': False})
 
+    # -- services the client serves ----------------------------------------------------------
+
+    def advertise_service(self, request: dict) -> None:
+        service = self._service(request)
+        self.context.client_services.advertise(service, service_class(request.get('type')),
+                                               self)
+
+    def unadvertise_service(self, request: dict) -> None:
+        self.context.client_services.unadvertise(self._service(request), self)
+
+    def service_response(self, request: dict) -> None:
+        self.context.client_services.respond(self._service(request), request.get('id'),
+                                             request.get('values'), request.get('result'),
+                                             self)
+
     # -- status and output -------------------------------------------------------------------
 
     def set_level(self, request: dict) -> None:
@@ -392,6 +432,11 @@ class Session:
     def _send(self, message: dict) -> None:
         self.control.append(json.dumps(message, allow_nan=False, default=str))
         self.wake()
+
+    def send(self, message: dict) -> None:
+        """A frame the bridge itself starts (a call of a service this client serves)."""
+        if not self.closed:
+            self._send(message)
 
     def next_frame(self) -> str | None:
         """The next frame to send: answers first, then the subscriptions in turn."""
@@ -422,6 +467,7 @@ class Session:
         for topic in self.advertised:
             self.context.publishers.remove(topic, self)
         self.advertised.clear()
+        self.context.client_services.drop(self)
         self.control.clear()
         self._order.clear()
 

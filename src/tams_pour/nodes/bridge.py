@@ -5,6 +5,7 @@ Private parameters (read once, see :class:`tams_pour.bridge.config.BridgeConfig`
 e.g. ``"[/joint_states, /tams_pour/*]"``; default: this package's interfaces), max_message_size
 (bytes), max_rate (operations/s per client), rate_burst, default_queue_length,
 max_queue_length, max_pending_calls, service_threads, ping_interval (s), linger (s),
+client_call_timeout (s a ROS call of a service a client serves waits for its answer),
 allowed_origins (globs of the Origin headers a WebSocket may bring: the page's own, default
 ``[http://localhost:8000, http://127.0.0.1:8000]``), allow_no_origin (true: clients that send
 none, which browsers always do), read_only_params (``[/trajectory_server/*]``: readable, never
