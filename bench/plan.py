@@ -1,10 +1,12 @@
-"""Planning time: one complete pour and a full 360 deg scan, against a per-pose IK baseline.
+"""Planning time: one complete pour and a full 360 deg scan, against baselines in the same run.
 
     ./env.sh python3 bench/plan.py [--motions 10] [--step 1] [--repeat 3] [--profile 25]
 
 Prints the median time to plan one complete pour (rotation choice, IK, Cartesian path,
 collision checks, TOPP-RA timing, approach and return; ``--rotation-choice``, default the
-planner's ``best``) over the first valid motions of the demo data set, the time of a 360 deg
+planner's ``best``) over the first valid motions of the demo data set, with TOPP-RA's passes
+compiled (the planner's default) and by the ``toppra`` library (the baseline), their ratio and
+how far the two sets of plans differ; the time of a 360 deg
 reachability scan of one motion with our compiled IK, and the same scan with the C++
 ``ur-analytic-ik`` called once per pose as the IK (the baseline), with their ratio. Both
 scans run in this process on the same motion and give the same result. ``--profile N`` also
@@ -69,6 +71,41 @@ def profiled(what: str, top: int):
         pstats.Stats(profile).sort_stats('tottime').print_stats(top)
 
 
+def plan_all(pourer: Pourer, motions: list, q0, params: PourParameters) -> dict:
+    """motion id -> (seconds, plan) of every motion that plans."""
+    out = {}
+    for m in motions:
+        t0 = time.perf_counter()
+        try:
+            plan = pourer.plan(m, q0, params)
+        except PlanningError:
+            continue
+        out[m.meta.id] = (time.perf_counter() - t0, plan)
+    return out
+
+
+def median_time(run: dict) -> float:
+    return statistics.median(t for t, _ in run.values())
+
+
+def differences(reference: dict, other: dict) -> str:
+    """How far two runs' plans are apart: the same motions planned, the same rotation, the
+    joint paths and the duration ratios."""
+    common = sorted(set(reference) & set(other))
+    rotation = sum(reference[k][1].rotation == other[k][1].rotation for k in common)
+    joints, ratio = 0.0, 0.0
+    for k in common:
+        a, b = reference[k][1], other[k][1]
+        if len(a.trajectory.q) == len(b.trajectory.q):
+            joints = max(joints, float(np.abs(a.trajectory.q - b.trajectory.q).max()))
+        else:
+            joints = float('inf')
+        ratio = max(ratio, abs(a.fidelity.duration_ratio - b.fidelity.duration_ratio))
+    return (f'planned: {len(reference)} and {len(other)} motions; same rotation {rotation} of '
+            f'{len(common)}; joint paths at most {joints:.2e} rad apart; duration ratios at '
+            f'most {ratio:.2e} apart')
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--trajectories', default=os.path.join(ROOT, '.cache', 'trajectories.bag'))
@@ -84,17 +121,18 @@ def main() -> None:
     q0 = cell.named_states['pour_default']
     valid = [m for m in load_motions(args.trajectories) if m.meta.valid][:args.motions]
     pourer = Pourer(cell)
-    times = []
-    with profiled(f'{len(valid)} complete pour plans', args.profile):
-        for m in valid:
-            t0 = time.perf_counter()
-            try:
-                pourer.plan(m, q0, PourParameters(rotation_choice=args.rotation_choice))
-                times.append(time.perf_counter() - t0)
-            except PlanningError:
-                pass
-    print(f'complete pour plans: {len(times)} of {len(valid)} motions, median '
-          f'{statistics.median(times):.3f} s (min {min(times):.3f}, max {max(times):.3f})')
+    runs = {}
+    for topp in ('toppra', 'compiled'):
+        params = PourParameters(rotation_choice=args.rotation_choice, topp=topp)
+        with profiled(f'{len(valid)} complete pour plans, TOPP-RA {topp}', args.profile):
+            runs[topp] = plan_all(pourer, valid, q0, params)
+        times = [t for t, _ in runs[topp].values()]
+        print(f'complete pour plans, TOPP-RA {topp}: {len(times)} of {len(valid)} motions, '
+              f'median {statistics.median(times):.3f} s (min {min(times):.3f}, '
+              f'max {max(times):.3f})')
+    print(f'ratio toppra / compiled (medians): '
+          f'{median_time(runs["toppra"]) / median_time(runs["compiled"]):.2f}; '
+          f'{differences(runs["toppra"], runs["compiled"])}')
     motion = valid[0]
     scans = []
     with profiled('the 360 deg scan', args.profile):

@@ -1,10 +1,11 @@
 """Compile the numba kernels ahead of use: ``python3 -m tams_pour.warm_up``.
 
-The IK, the branch following, the forward kinematics, the collision scan and the liquid
-model's steps (:mod:`.liquid_kernels`) are compiled with numba on their first call and cached
-next to their modules (numba's ``cache=True``; a user-wide cache where the package directory
-is not writable). Compiling them all takes about half a minute on two cores, which would
-otherwise fall into the first plan (inside its time budget). ``make build`` runs this once;
+The IK, the branch following, the forward kinematics, the collision scan, TOPP-RA's passes
+(:mod:`.planning.topp_kernels`) and the liquid model's steps (:mod:`.liquid.kernels`) are
+compiled with numba on their first call and cached next to their modules (numba's
+``cache=True``; a user-wide cache where the package directory is not writable). Compiling
+them all takes about half a minute on two cores, which would otherwise fall into the first
+plan (inside its time budget). ``make build`` runs this once;
 afterwards a process loads them from the cache in a fraction of a second, until a source file
 of theirs changes.
 
@@ -26,6 +27,7 @@ from .liquid.model import BottleModel, GlassGeometry, PourState
 from .planning.cartesian import follow_branches
 from .planning.pourer import Pourer
 from .planning.rotation_search import _turned
+from .planning.timing import duration_bound, follow_timeline
 
 __all__ = ['warm_up']
 
@@ -47,6 +49,9 @@ def warm_up(cell: Cell | None = None) -> float:
     pourer.collision.first_collisions([line])                    # serial scan
     paths = max(8, -(-PARALLEL_STATES // len(line)))
     pourer.collision.first_collisions([line] * paths)            # parallel scan
+    s = np.linspace(0.0, 1.0, len(line))
+    follow_timeline(s, line, cell.limits)                        # TOPP-RA's passes
+    duration_bound(s, line, cell.limits)                         # the bound's passes
     state = PourState(BottleModel(cell.bottle), GlassGeometry(np.eye(4), 0.03, 0.1), 0.5,
                       jet_speeds=(0.7, 1.3))                     # the liquid model
     state.step(poses[0], 0.01)

@@ -139,3 +139,58 @@ def test_unknown_jerk_scope_is_refused():
     s = np.linspace(0.0, 1.0, 50)
     with pytest.raises(ValueError, match='jerk: expected one of scaling, total'):
         follow_timeline(s, np.zeros((50, 6)), limits(), jerk='none')
+
+
+def _synthetic_paths():
+    """The paths above: a slow line, a too fast one, a jittery one, a fast start and slow
+    middle (behind, then catching up), a whipping wrist."""
+    s = np.linspace(0.0, 3.0, 721)
+    fast_start = np.zeros((721, 6))
+    fast_start[:, 0] = np.where(s < 1.0, 1.5 * s, 1.5 + 0.2 * (s - 1.0))
+    fast_start[:, 0] = np.convolve(np.pad(fast_start[:, 0], 30, mode='edge'), np.ones(61) / 61,
+                                   mode='valid')
+    line = np.linspace(0.0, 2.0, 481)
+    whip = np.zeros((481, 6))
+    whip[:, 5], whip[:, 0] = 0.8 * np.sin(2 * np.pi * line), 0.3 * line
+    jitter = (np.outer(line, [0.3, -0.2, 0.2, 0.4, 0.5, 0.6])
+              + np.random.default_rng(3).normal(0.0, 3e-4, (481, 6)))
+    return [(line, np.outer(line, [0.2, 0, 0, 0, 0, 0]), limits()),
+            (line, np.outer(line, [2.0, 0, 0, 0, 0, 0]), limits()),
+            (line, jitter, limits()), (s, fast_start, limits()),
+            (line, whip, limits(velocity=6.0, acceleration=10.0, jerk=40.0))]
+
+
+def _same_timing(s, q, lim, jerk='scaling'):
+    """follow_timeline with the compiled TOPP-RA passes and with toppra's: the same samples
+    (toppra's LP solver and the compiled lines agree to rounding)."""
+    compiled = follow_timeline(s, q, lim, jerk=jerk, topp='compiled')
+    reference = follow_timeline(s, q, lim, jerk=jerk, topp='toppra')
+    assert len(compiled.t) == len(reference.t), (len(compiled.t), len(reference.t))
+    assert np.abs(compiled.q - reference.q).max() < 1e-6
+    assert np.abs(compiled.qd - reference.qd).max() < 1e-5
+    assert np.abs(compiled.arrival - reference.arrival).max() < 1e-5
+
+
+def test_the_compiled_passes_time_a_path_as_toppra_does():
+    for s, q, lim in _synthetic_paths():
+        _same_timing(s, q, lim)
+    s, q, lim = _synthetic_paths()[-1]
+    _same_timing(s, q, lim, jerk='total')          # the speed-capped re-runs of the ladder
+
+
+def test_the_compiled_passes_time_the_labs_pours_as_toppra_does(recorded_motions, pourer, cell):
+    """On the pour paths of the lab's motions as the planner gives them (the full set of valid
+    motions: bench/plan.py, docs/results.md)."""
+    from tams_pour.planning.parameters import PourParameters
+    q0 = cell.named_states['pour_default']
+    for motion in recorded_motions[:4]:
+        plan = pourer.plan(motion, q0, PourParameters())
+        t_src, q_src, _ = plan.cartesian.at_sources()
+        _same_timing(t_src, q_src, PourParameters().limits(cell.limits))
+
+
+def test_unknown_topp_method_is_refused():
+    import pytest
+    s = np.linspace(0.0, 1.0, 50)
+    with pytest.raises(ValueError, match='topp: expected one of compiled, toppra'):
+        follow_timeline(s, np.zeros((50, 6)), limits(), topp='fast')

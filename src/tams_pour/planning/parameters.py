@@ -14,7 +14,7 @@ import numpy as np
 from ..cell.config import ArmLimits
 from ..geometry.transforms import Array
 from ..motion.motion import Motion
-from .timing import JERK_SCOPES
+from .timing import JERK_SCOPES, TOPP_METHODS
 
 __all__ = ['PourParameters', 'ROTATION_CHOICES', 'pour_segment', 'regrasp']
 
@@ -52,6 +52,8 @@ class PourParameters:
     jerk: str = 'scaling'               # what the jerk limit bounds in the pour: 'scaling',
                                         # the time scaling's own jerk; 'total', all of it
                                         # (timing.follow_timeline)
+    topp: str = 'compiled'              # TOPP-RA's passes: 'compiled' (planning.topp_kernels)
+                                        # or 'toppra' (the library: the reference, 40x slower)
 
     def __post_init__(self) -> None:
         if self.rotation_choice not in ROTATION_CHOICES:
@@ -59,6 +61,8 @@ class PourParameters:
                              f'got {self.rotation_choice!r}')
         if self.jerk not in JERK_SCOPES:
             raise ValueError(f'jerk: expected one of {", ".join(JERK_SCOPES)}, got {self.jerk!r}')
+        if self.topp not in TOPP_METHODS:
+            raise ValueError(f'topp: expected one of {", ".join(TOPP_METHODS)}, got {self.topp!r}')
 
     SERVICE_ORDER = ('max_acceleration', 'max_velocity', 'max_distance', 'min_tilt',
                      'min_plan_completion', 'point_skip')

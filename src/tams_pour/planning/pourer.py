@@ -329,7 +329,7 @@ class Pourer:
         # between them still breaks a limit, it is timed again with a reserve
         for share in (1.0, 0.9, 0.8):
             pour = follow_timeline(t_src, q_src, limits.scaled(share, share, share),
-                                   jerk=params.jerk, deadline=deadline)
+                                   jerk=params.jerk, deadline=deadline, topp=params.topp)
             spline = spline_through(pour.joint_trajectory(), 0.0,
                                     (pour.q[0], np.zeros(6), np.zeros(6)))
             # against the planning limits (a share of the arm's): the margin absorbs what the

@@ -3,10 +3,13 @@ for the transport.
 
 The pour (:func:`follow_timeline`) keeps the geometric path that the Cartesian planner checked
 for collisions, q(s), and times its parameter s, the human's time along the (smoothed)
-motion: the human is at s = t, the robot on schedule moves at path speed s' = 1. The maintained
-``toppra`` (TOPP-RA, reachability analysis) computes the time-optimal s' within the joint
-velocity and acceleration limits rather than hand-written passes; its greedy forward pass
-also keeps the human's clock (:class:`_PacedTOPPRA`), so the arm is never ahead of the human,
+motion: the human is at s = t, the robot on schedule moves at path speed s' = 1. TOPP-RA
+(reachability analysis) computes the time-optimal s' within the joint velocity and
+acceleration limits: the maintained ``toppra`` (``topp='toppra'``, the reference) or the same
+passes compiled for these constraints (``topp='compiled'``, the default:
+:mod:`.topp_kernels`, about 40 times faster, compared with toppra in the tests). Its greedy
+forward pass also keeps the human's clock (:class:`_PacedTOPPRA`), so the arm is never ahead
+of the human,
 falls behind only where the human moved faster than the limits allow, and then catches up (the
 thesis' robot ran ahead of the human in the second half and cut the pour short, fig. 7.16).
 TOPP-RA's path acceleration is bang-bang: a moving average of the profile bounds the jerk
@@ -38,13 +41,17 @@ from ..arm.trajectory import JointTrajectory
 from ..cell.config import ArmLimits
 from ..errors import PlanningError
 from ..geometry.transforms import Array
+from . import topp_kernels
 from .safety import Deadline
 
 # toppra says at INFO which solver it picked, twice per timing: 2056 lines of a 30-pour log
 logging.getLogger('toppra').setLevel(logging.WARNING)
 
 __all__ = ['TimedPath', 'PlanningTimeError', 'follow_timeline', 'duration_bound',
-           'concatenate', 'executed_jerk', 'JERK_SCOPES']
+           'concatenate', 'executed_jerk', 'JERK_SCOPES', 'TOPP_METHODS']
+
+#: who runs TOPP-RA's passes: the compiled ones (:mod:`.topp_kernels`) or toppra's
+TOPP_METHODS = ('compiled', 'toppra')
 
 
 class PlanningTimeError(PlanningError):
@@ -107,62 +114,26 @@ def max_path_speed(d1: Array, d2: Array, limits: ArmLimits) -> Array:
     -------
     (n,) path speed (1 = the human's), the largest admissible at each sample
     """
-    with np.errstate(divide='ignore', invalid='ignore'):
-        x_velocity = np.min((limits.velocity / np.abs(d1)) ** 2, axis=1)
-        x_static = np.min(np.where(np.abs(d1) < 1e-9, limits.acceleration / np.abs(d2), np.inf),
-                          axis=1)
-
-    alpha, beta = _joint_lines(d1, d2, limits.acceleration)
     # the admissible set of (s'', s'^2 = x) is a convex polygon holding (0, 0): its x range is
     # an interval [0, x*]. At fixed x each joint j allows s'' in [-alpha_j + beta_j x,
-    # alpha_j + beta_j x]; the intervals meet while every pair does, and the pair (j, k) with
-    # beta_j > beta_k stops meeting at x = (alpha_j + alpha_k) / (beta_j - beta_k)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        spread = beta[:, :, None] - beta[:, None, :]                       # (n, 6, 6)
-        crossing = np.where(spread > 0, (alpha[:, :, None] + alpha[:, None, :]) / spread,
-                            np.inf)
-    x = np.minimum(np.minimum(x_velocity, x_static), 1e6)
-    return np.sqrt(np.minimum(x, crossing.reshape(len(x), -1).min(axis=1)))
-
-
-def _best_starts(alpha: Array, gamma: Array, step: float) -> Array:
-    """Per grid point (n,), the s'^2 = y >= 0 that maximises one integration step on,
-    g(y) = y + 2 step min_j(alpha_j + gamma_j y) (alpha, gamma (n, 6); inf where g grows
-    without end). g is concave and piecewise linear, so the largest s'^2 one step on from any
-    start in [0, x] is g(min(x, y*)): the passes need no search per step. Taking the best start
-    below x (not x itself) keeps them an upper bound of every admissible profile even where a
-    jittery path makes the s'' bounds fall steeply with the speed.
-    """
-    n = len(alpha)
-    finite = np.isfinite(alpha)
-    a = np.where(finite, alpha, np.inf)
-    g = np.where(finite, gamma, 0.0)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        crossings = ((a[:, None, :] - a[:, :, None]) / (g[:, :, None] - g[:, None, :]))
-    crossings = crossings.reshape(n, -1)
-    crossings = np.where(np.isfinite(crossings) & (crossings > 0), crossings, 0.0)
-    y = np.concatenate([np.zeros((n, 1)), crossings], axis=1)             # (n, 37)
-    with np.errstate(invalid='ignore'):
-        value = y + 2.0 * step * np.min(a[:, None, :] + g[:, None, :] * y[:, :, None], axis=2)
-    best = y[np.arange(n), np.argmax(np.nan_to_num(value, nan=-np.inf), axis=1)]
-    # growing at infinity: the line of least slope is the minimum there
-    slope = 1.0 + 2.0 * step * np.min(np.where(finite, gamma, np.inf), axis=1)
-    return np.where(~finite.any(axis=1) | (slope > 0), np.inf, best)
+    # alpha_j + beta_j x] (:func:`_joint_lines`); the intervals meet while every pair does,
+    # and the pair (j, k) with beta_j > beta_k stops meeting at x = (alpha_j + alpha_k) /
+    # (beta_j - beta_k) (compiled: a loop over the samples and pairs)
+    return np.sqrt(topp_kernels.max_speed_squared(
+        np.ascontiguousarray(d1, dtype=float), np.ascontiguousarray(d2, dtype=float),
+        np.asarray(limits.velocity, dtype=float), np.asarray(limits.acceleration, dtype=float)))
 
 
 def _pass(alpha: Array, gamma: Array, ceiling: Array, step: float) -> Array:
     """s'^2 (n,) of one integration pass from rest at index 0 along the arrays (n, 6), (n,):
-    at each step the largest s'^2 reachable (see :func:`_best_starts`), under the ceiling.
-    A plain Python loop over floats: each step is six multiply-adds, too small for numpy."""
-    starts = _best_starts(alpha, gamma, step).tolist()
-    lines = [list(zip(a, g)) for a, g in zip(alpha.tolist(), gamma.tolist())]
-    top = ceiling.tolist()
-    x = [0.0] * len(top)
-    for i in range(len(top) - 1):
-        y = min(x[i], starts[i])
-        reach = y + 2.0 * step * min(a + g * y for a, g in lines[i])
-        x[i + 1] = min(top[i + 1], max(reach, 0.0))
-    return np.array(x)
+    at each step the largest s'^2 reachable from some start s'^2 = y in [0, x] under the
+    ceiling. One step on from y is g(y) = y + 2 step min_j(alpha_j + gamma_j y), concave and
+    piecewise linear, so its best start is one of its kinks (or 0, or x): taking the best start
+    below x (not x itself) keeps the passes an upper bound of every admissible profile even
+    where a jittery path makes the s'' bounds fall steeply with the speed. Compiled
+    (:func:`~.topp_kernels.integration_pass`): each step is a few dozen multiply-adds."""
+    return topp_kernels.integration_pass(np.ascontiguousarray(alpha), np.ascontiguousarray(gamma),
+                                         np.ascontiguousarray(ceiling), float(step))
 
 
 def duration_bound(s: Array, q: Array, limits: ArmLimits) -> float:
@@ -187,11 +158,11 @@ def duration_bound(s: Array, q: Array, limits: ArmLimits) -> float:
     forward = _pass(alpha, beta, ceiling, step)
     backward = _pass(alpha[::-1], -beta[::-1], ceiling[::-1], step)[::-1]
     speed = np.sqrt(np.minimum(forward, backward))
-    clock = 0.0
-    for k in range(1, len(grid)):
-        mean = 0.5 * (speed[k - 1] + speed[k])
-        clock = max(float(grid[k]), clock + step / max(mean, 1e-9))      # finite for JSON
-    return clock
+    # the clock: clock_k = max(s_k, clock_{k-1} + dt_k) unrolled, the time the speed needs
+    # plus the most it ever had to wait for the human (dt finite for JSON)
+    elapsed = np.concatenate([[0.0], np.cumsum(
+        step / np.maximum(0.5 * (speed[1:] + speed[:-1]), 1e-9))])
+    return float(elapsed[-1] + np.maximum(grid - elapsed, 0.0).max())
 
 
 class _PacedTOPPRA(TOPPRA):
@@ -241,17 +212,40 @@ class _Profile:
 
 
 def _parameterise(path: toppra.SplineInterpolator, grid: Array, limits: ArmLimits,
-                  speed_cap: Array, catch_up: float, gain: float) -> Array:
-    """s' (len(grid),) of the paced time-optimal profile under ``speed_cap`` (len(grid),);
-    raises PlanningTimeError."""
-    d1 = np.abs(path(grid, 1))
+                  speed_cap: Array, catch_up: float, gain: float,
+                  topp: str = 'compiled') -> Array:
+    """s' (len(grid),) of the paced time-optimal profile under ``speed_cap`` (len(grid),),
+    by ``topp`` (:data:`TOPP_METHODS`); raises PlanningTimeError."""
+    d1 = path(grid, 1)
     # the speed cap folded into the joint velocity bounds: |q'| s' <= |q'| cap
-    bound = np.minimum(limits.velocity[None], d1 * np.minimum(speed_cap, 1e6)[:, None] + 1e-9)
-    table = np.stack([-bound, bound], axis=2)
+    bound = np.minimum(limits.velocity[None],
+                       np.abs(d1) * np.minimum(speed_cap, 1e6)[:, None] + 1e-9)
+    # grid point i takes the bounds of row round(s_i / s_N * N): on this non-uniform grid a
+    # neighbour's (as since the ladder was written; the right row changes plans, and with
+    # them the in-process tuning tests' pours: left for its own change, see CHANGES.md)
     last = len(grid) - 1
+    bound = bound[np.minimum(np.rint(grid / grid[-1] * last).astype(int), last)]
+    if topp == 'compiled':
+        P, Q, limit, x_max = topp_kernels.stage_rows(d1, path(grid, 2), grid,
+                                                     limits.acceleration, bound)
+        deltas = np.diff(grid)
+        K = topp_kernels.controllable_sets(P, Q, limit, x_max, deltas, 0.0)
+        sd = np.sqrt(topp_kernels.paced_forward(P, Q, limit, deltas, grid, K, catch_up, gain))
+    else:
+        sd = _toppra_profile(path, grid, limits, bound, catch_up, gain)
+    if sd is None or np.isnan(sd).any():
+        raise PlanningTimeError('TOPP-RA found no time parameterisation of the pour path '
+                                '(not controllable within the limits)')
+    return sd
 
-    def velocity_bounds(s: float) -> Array:
-        return table[min(int(round(s / grid[-1] * last)), last)]
+
+def _toppra_profile(path: toppra.SplineInterpolator, grid: Array, limits: ArmLimits,
+                    bound: Array, catch_up: float, gain: float) -> Array | None:
+    """toppra's s' (len(grid),) under the joint velocity bounds ``bound`` (len(grid), 6)."""
+    table = np.stack([-bound, bound], axis=2)
+
+    def velocity_bounds(s: float) -> Array:          # toppra asks at the grid points
+        return table[min(int(np.searchsorted(grid, s - 1e-12)), len(grid) - 1)]
     constraints = [
         toppra.constraint.JointVelocityConstraintVarying(velocity_bounds),
         toppra.constraint.JointAccelerationConstraint(
@@ -259,9 +253,6 @@ def _parameterise(path: toppra.SplineInterpolator, grid: Array, limits: ArmLimit
             discretization_scheme=toppra.constraint.DiscretizationType.Interpolation)]
     algorithm = _PacedTOPPRA(constraints, path, grid, catch_up, gain)
     _, sd, _ = algorithm.compute_parameterization(0.0, 0.0)
-    if sd is None or np.isnan(sd).any():
-        raise PlanningTimeError('TOPP-RA found no time parameterisation of the pour path '
-                                '(not controllable within the limits)')
     return sd
 
 
@@ -299,12 +290,13 @@ def _moving_average(profile: _Profile, samples: int) -> _Profile:
     if samples <= 1:
         return profile
     h = float(profile.t[1] - profile.t[0])
-    kernel = np.ones(samples) / samples
     end = float(profile.s[-1])
 
     def average(values: Array, after: float) -> Array:
-        padded = np.concatenate([np.zeros(samples - 1), values, np.full(samples - 1, after)])
-        return np.convolve(padded, kernel, mode='valid')
+        # running sums, not a convolution: O(n) whatever the window (up to 300 samples)
+        padded = np.concatenate([np.zeros(samples), values, np.full(samples - 1, after)])
+        sums = np.cumsum(padded)
+        return (sums[samples:] - sums[:-samples]) / samples
     s, sd, sdd = average(profile.s, end), average(profile.sd, 0.0), average(profile.sdd, 0.0)
     return _Profile(np.arange(len(s)) * h, np.minimum(s, end), sd, sdd)
 
@@ -374,7 +366,8 @@ JERK_SCOPES = ('scaling', 'total')
 
 def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
                     catch_up: float = 1.0, gain: float = 4.0, grid_step: float = 0.005,
-                    jerk: str = 'scaling', deadline: Deadline | None = None) -> TimedPath:
+                    jerk: str = 'scaling', deadline: Deadline | None = None,
+                    topp: str = 'compiled') -> TimedPath:
     """Time the path q (n, 6) given at human times s (n,) s (see the module docstring).
 
     1. TOPP-RA (``toppra``: joint velocity and acceleration constraints on a grid every
@@ -399,6 +392,8 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
     """
     if jerk not in JERK_SCOPES:
         raise ValueError(f'jerk: expected one of {", ".join(JERK_SCOPES)}, got {jerk!r}')
+    if topp not in TOPP_METHODS:
+        raise ValueError(f'topp: expected one of {", ".join(TOPP_METHODS)}, got {topp!r}')
     s = np.asarray(s, dtype=float) - float(s[0])
     s, q = increasing(s, q)
     if len(s) < 3 or s[-1] <= 0:
@@ -416,7 +411,7 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
                _jerk_speed_cap(path, grid, jerk_share * float(limits.jerk.min())))
         planning = limits.scaled(velocity_share, acceleration_share, 1.0)
         profile = _sample_profile(grid, _parameterise(path, grid, planning, cap, catch_up,
-                                                      gain), h)
+                                                      gain, topp), h)
         tried = []
         for window in WINDOWS:
             smooth = _moving_average(profile, int(round(window / h)))
