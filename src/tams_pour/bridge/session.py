@@ -52,33 +52,29 @@ class RequestError(ValueError):
     """A client's request that cannot be served: the reason goes back in a status message."""
 
 
-def message_class(type_name: Any) -> Any:
-    """The genpy class of ``pkg/Type`` (also ``pkg/msg/Type``, as ROS 2 clients write it)."""
+def _genpy_class(type_name: Any, kind: str, lookup: Callable[[str], Any]) -> Any:
+    """The genpy class of the ``kind`` ('message' or 'service') ``pkg/Type``, also written
+    ``pkg/msg/Type`` or ``pkg/srv/Type`` (as ROS 2 clients write it)."""
     if not isinstance(type_name, str) or type_name.count('/') not in (1, 2):
-        raise RequestError(f'expected a message type "package/Type", got {type_name!r}')
-    name = type_name.replace('/msg/', '/')
+        raise RequestError(f'expected a {kind} type "package/Type", got {type_name!r}')
     try:
-        found = roslib.message.get_message_class(name)
+        found = lookup(type_name.replace('/msg/', '/').replace('/srv/', '/'))
     except (ValueError, ImportError, AttributeError, TypeError):
         found = None
     if found is None:
-        raise RequestError(f'unknown message type {type_name!r} (is its package built and '
+        raise RequestError(f'unknown {kind} type {type_name!r} (is its package built and '
                            f'sourced?)')
     return found
+
+
+def message_class(type_name: Any) -> Any:
+    """The genpy class of the message ``pkg/Type``."""
+    return _genpy_class(type_name, 'message', roslib.message.get_message_class)
 
 
 def service_class(type_name: Any) -> Any:
-    """The genpy class of the service ``pkg/Type`` (also ``pkg/srv/Type``)."""
-    if not isinstance(type_name, str) or type_name.count('/') not in (1, 2):
-        raise RequestError(f'expected a service type "package/Type", got {type_name!r}')
-    try:
-        found = roslib.message.get_service_class(type_name.replace('/srv/', '/'))
-    except (ValueError, ImportError, AttributeError, TypeError):
-        found = None
-    if found is None:
-        raise RequestError(f'unknown service type {type_name!r} (is its package built and '
-                           f'sourced?)')
-    return found
+    """The genpy class of the service ``pkg/Type``."""
+    return _genpy_class(type_name, 'service', roslib.message.get_service_class)
 
 
 @dataclass
