@@ -53,7 +53,7 @@ class PourParameters:
                                         # the time scaling's own jerk; 'total', all of it
                                         # (timing.follow_timeline)
     topp: str = 'compiled'              # TOPP-RA's passes: 'compiled' (planning.topp_kernels)
-                                        # or 'toppra' (the library: the reference, 40x slower)
+                                        # or 'toppra' (the library: the reference)
 
     def __post_init__(self) -> None:
         if self.rotation_choice not in ROTATION_CHOICES:

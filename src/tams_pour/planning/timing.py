@@ -7,7 +7,8 @@ motion: the human is at s = t, the robot on schedule moves at path speed s' = 1.
 (reachability analysis) computes the time-optimal s' within the joint velocity and
 acceleration limits: the maintained ``toppra`` (``topp='toppra'``, the reference) or the same
 passes compiled for these constraints (``topp='compiled'``, the default:
-:mod:`.topp_kernels`, about 40 times faster, compared with toppra in the tests). Its greedy
+:mod:`.topp_kernels`: the same plans, a requested amount prepared in 0.44 s instead of
+1.20 s at the median, docs/results.md; compared with toppra in the tests). Its greedy
 forward pass also keeps the human's clock (:class:`_PacedTOPPRA`), so the arm is never ahead
 of the human,
 falls behind only where the human moved faster than the limits allow, and then catches up (the
@@ -220,9 +221,10 @@ def _parameterise(path: toppra.SplineInterpolator, grid: Array, limits: ArmLimit
     # the speed cap folded into the joint velocity bounds: |q'| s' <= |q'| cap
     bound = np.minimum(limits.velocity[None],
                        np.abs(d1) * np.minimum(speed_cap, 1e6)[:, None] + 1e-9)
-    # grid point i takes the bounds of row round(s_i / s_N * N): on this non-uniform grid a
-    # neighbour's (as since the ladder was written; the right row changes plans, and with
-    # them the in-process tuning tests' pours: left for its own change, see CHANGES.md)
+    # grid point i takes the bounds of row round(s_i / s_N * N), a neighbour's on this
+    # non-uniform grid. That is how the ladder has always read them: the right row changes
+    # plans, and with them the in-process tuning tests' pours (left for its own change,
+    # CHANGES.md 2026-12-24 fifth)
     last = len(grid) - 1
     bound = bound[np.minimum(np.rint(grid / grid[-1] * last).astype(int), last)]
     if topp == 'compiled':
@@ -370,8 +372,9 @@ def follow_timeline(s: Array, q: Array, limits: ArmLimits, dt: float = 0.008,
                     topp: str = 'compiled') -> TimedPath:
     """Time the path q (n, 6) given at human times s (n,) s (see the module docstring).
 
-    1. TOPP-RA (``toppra``: joint velocity and acceleration constraints on a grid every
-       ``grid_step`` s of human time) with the human's clock in its forward pass
+    1. TOPP-RA (``topp``: the compiled passes or ``toppra``; joint velocity and acceleration
+       constraints on a grid every ``grid_step`` s of human time) with the human's clock in
+       its forward pass
        (:class:`_PacedTOPPRA`): never ahead; behind, it catches up at up to ``1 + catch_up``
        times the human's speed, ``gain`` (1/s) per second of lag;
     2. jerk: TOPP-RA's s'' jumps (bang-bang), so the profile is averaged over the shortest
