@@ -63,7 +63,11 @@ class Messages:
 
     def __init__(self, topic, kind, queue_size=500):
         self.rows, self._times, self.lock = [], [], threading.Lock()
-        rospy.Subscriber(topic, kind, self.add, queue_size=queue_size)
+        self.subscriber = rospy.Subscriber(topic, kind, self.add, queue_size=queue_size)
+
+    def connected(self) -> bool:
+        """Some publisher of the topic is connected (what it publishes now arrives)."""
+        return self.subscriber.get_num_connections() > 0
 
     def add(self, msg):
         with self.lock:

@@ -37,7 +37,14 @@ def cell_and_server(tmp_path_factory):
                  liquid=Messages('/sim_cell/liquid', LiquidState, 100),
                  scale=Messages('/glass_scale/weight', Float64, 100), pourer=Pourer(cell),
                  results=Messages('/tams_pour/pour_result', String, 100))
-    rospy.sleep(1.5)
+    # every recorder connected and hearing its topic before the first goal (no fixed wait)
+    for name in ('liquid', 'scale'):
+        assert world[name].wait(lambda m: True, 30), f'no {name} messages'
+    world['states'].wait_past(rospy.get_time())
+    deadline = time.monotonic() + 30
+    while not world['results'].connected():
+        assert time.monotonic() < deadline, 'the result topic never connected'
+        time.sleep(0.02)
     yield world
     process.terminate()
     process.wait(10)
@@ -101,7 +108,7 @@ def test_a_bad_goal_is_refused_with_the_reason_and_the_arm_does_not_move(cell_an
     fresh(world)
     before, t0 = world['states'].latest(), rospy.get_time()
     state, result, _ = run(world, goal)
-    rospy.sleep(0.3)
+    world['states'].wait_past(rospy.get_time() + 0.3)      # a motion would have begun by then
     _, q, _ = world['states'].between(t0)
     assert state == GoalStatus.ABORTED and not result.success
     assert because in result.reason, result.reason
@@ -112,10 +119,11 @@ def test_the_simulated_liquid_answers_its_service_and_refuses_an_overfull_bottle
     world = cell_and_server
     answer = world['set_liquid'](5000.0, False, -1)
     assert not answer.success and 'capacity' in answer.message
+    asked = rospy.get_time()
     answer = world['set_liquid'](300.0, True, -1)
     assert answer.success and answer.bottle_fill == pytest.approx(300.0)
-    rospy.sleep(0.5)
-    assert world['liquid'].last().bottle == pytest.approx(300.0)
+    assert world['liquid'].wait(lambda m: abs(m.bottle - 300.0) < 0.05, 10, asked), \
+        'the simulated liquid never said 300 g'
 
 
 def test_a_pour_is_ended_by_the_loop_and_measured_on_the_glass_scale(cell_and_server):
@@ -133,8 +141,10 @@ def test_a_pour_is_ended_by_the_loop_and_measured_on_the_glass_scale(cell_and_se
     assert phases == ['choose', 'plan', 'approach', 'pour', 'return']
     assert math.isfinite(result.predicted)                 # ended by the loop, not the plan
     assert result.fill == pytest.approx(450.0, abs=10.0)    # the wrist sensor, 0.2 N steps
-    rospy.sleep(1.0)
-    settled = np.mean([m.data for m in world['scale'].since(rospy.get_time() - 0.5)])
+    # 0.5 s of the scale after the result (the server reported once it had settled)
+    ended = rospy.get_time()
+    assert world['scale'].wait(lambda m: len(world['scale'].since(ended)) >= 5, 10, ended)
+    settled = np.mean([m.data for m in world['scale'].since(ended)])
     assert result.poured == pytest.approx((settled - tare) * 1000, abs=0.5)
     truth = world['liquid'].last()
     assert truth.glass == pytest.approx(result.poured, abs=0.5)
@@ -153,7 +163,7 @@ def test_a_cancel_brings_the_bottle_upright_within_the_limits(cell_and_server, p
                                                       motion_id=-1), cancel_in=phase)
     assert state == GoalStatus.PREEMPTED, (state, result.reason)
     assert f'canceled in {phase}' in result.reason, result.reason
-    rospy.sleep(0.5)
+    world['states'].wait_past(rospy.get_time())
     t, q, qd = world['states'].between(t0)
     assert within_limits(world, t, q, qd)
     assert tilt_of(world, q[-1]) < 5.0
@@ -169,7 +179,10 @@ def test_a_second_goal_while_one_runs_is_rejected_with_the_reason(cell_and_serve
     fresh(world)
     first = world['client']
     first.send_goal(PourAmountGoal(amount=40.0, type='normal', motion_id=-1))
-    rospy.sleep(1.0)
+    deadline = time.monotonic() + 30
+    while first.get_state() != GoalStatus.ACTIVE:             # the first is running
+        assert time.monotonic() < deadline, 'the first goal never became active'
+        time.sleep(0.02)
     second = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
     assert second.wait_for_server(rospy.Duration(10))
     second.send_goal(PourAmountGoal(amount=40.0, type='normal', motion_id=-1))
