@@ -121,8 +121,9 @@ def test_a_cancel_starts_the_way_upright_at_once(pourer, recorded_motions, cell,
     the cancel, not one latency. The bound (1.3 x + 3 g) was set on the plan of rotation 69 deg
     that toppra's passes give (43.2 g after, the fastest 32.2 g); the compiled passes also time
     rotation 189 deg, which toppra's LP solver calls uncontrollable, and the planner takes it:
-    39.7 g after the cancel there against 25.7 g, 1.54 x (open, see CHANGES.md), so the test
-    keeps its plan."""
+    39.7 g after the cancel there against 25.7 g, 1.54 x, with a stop alike in time (the tilt
+    falling 0.25 s after the cancel, below the onset at 0.56 s, against 0.20 and 0.52 s: the
+    tilt was still rising at the cancel there), so the test keeps its plan."""
     from tams_pour.planning.parameters import PourParameters
     result = pour(pourer, recorded_motions, cell, control, 0.15, Injection('cancel'),
                   params=PourParameters(topp='toppra'))
