@@ -90,10 +90,6 @@ class ClientServices:
         self._lock = threading.Lock()
         self._services: dict[str, _Advertised] = {}
 
-    def names(self, owner: Provider) -> list[str]:
-        with self._lock:
-            return sorted(n for n, s in self._services.items() if s.owner is owner)
-
     def advertise(self, name: str, service_class: Any, owner: Provider) -> None:
         with self._lock:
             mine = self._services.get(name)

@@ -70,8 +70,7 @@ def stage_rows(d1: Array, d2: Array, grid: Array, acceleration: Array,
     P = np.concatenate([d1, np.vstack([d1[1:] + 2.0 * deltas * d2[1:], d1[-1:]])], axis=1)
     Q = np.concatenate([d2, np.vstack([d2[1:], d2[-1:]])], axis=1)
     moving = np.abs(d1) > 1e-12
-    with np.errstate(divide='ignore'):
-        speed = np.where(moving, velocity / np.where(moving, np.abs(d1), 1.0), 1e8)
+    speed = np.where(moving, velocity / np.where(moving, np.abs(d1), 1.0), 1e8)
     x_max = np.minimum(speed.min(axis=1), 1e8) ** 2
     return P, Q, np.concatenate([acceleration, acceleration]), x_max
 
@@ -80,7 +79,8 @@ def stage_rows(d1: Array, d2: Array, grid: Array, acceleration: Array,
 def _lines(P, Q, limit, i, delta, k_low, k_high, up_c, up_d, low_c, low_d):
     """The lines u <= c + d x (``up_*``) and u >= c + d x (``low_*``) of stage ``i`` with
     the next x in [k_low, k_high]; returns their counts and the bound on x of rows without
-    u."""
+    u. The next x's upper bound is the last upper line (:func:`paced_forward` lifts its cap
+    there)."""
     n_up, n_low, x_cap = 0, 0, math.inf
     for r in range(P.shape[1]):
         p, q, a = P[i, r], Q[i, r], limit[r]
@@ -177,8 +177,7 @@ def paced_forward(P, Q, limit, deltas, grid, K, catch_up, gain):
         if low - high <= FEASIBLE * max(1.0, abs(high)):
             u = high                                   # the fastest under the cap
         else:                                          # the cap out of reach: brake hardest
-            n_up, n_low, _ = _lines(P, Q, limit, i, deltas[i], k_low, k_high,
-                                    up_c, up_d, low_c, low_d)
+            up_c[n_up - 1] = k_high * (1.0 / (2.0 * deltas[i]))   # the next x uncapped
             low, high = _u_interval(n_up, n_low, up_c, up_d, low_c, low_d, x)
             if low - high <= FEASIBLE * max(1.0, abs(high)):
                 u = low
