@@ -9,7 +9,7 @@ import rospy
 from cell_moves import wait_until
 from extracted import extracted_lab, trajectory_server
 from geometry_msgs.msg import Pose
-from recorder import JointStates
+from recorder import JointStates, Messages
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -73,27 +73,6 @@ def result_after(results, seen, service, timeout=10.0):
             return mine[-1]
         time.sleep(0.02)
     raise AssertionError(f'no result of {service} within {timeout} s: {results[seen:]}')
-
-
-def liquid_after(t, test, timeout=20.0):
-    """The simulated liquid's first state stamped after ``t`` that passes ``test``."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        msg = rospy.wait_for_message('/sim_cell/liquid', LiquidState, timeout)
-        if msg.header.stamp.to_sec() > t and test(msg):
-            return msg
-    raise AssertionError(f'the liquid never came to the state asked for within {timeout} s')
-
-
-def fingers_after(cell, t, timeout=20.0):
-    """The first finger joint state stamped after ``t``."""
-    deadline = time.monotonic() + timeout
-    fingers = set(cell.gripper.finger.joints)
-    while time.monotonic() < deadline:
-        msg = rospy.wait_for_message('/joint_states', JointState, timeout)
-        if fingers & set(msg.name) and msg.header.stamp.to_sec() > t:
-            return msg
-    raise AssertionError(f'no finger joint state after {t:.3f} s within {timeout} s')
 
 
 def nothing_moves(states, call):
@@ -192,10 +171,12 @@ def test_pour_humanly_pours_the_amount_through_the_adaptive_pour(server):
     (docs/results.md), with the motions of the lab."""
     from tams_pour.srv import SetLiquid
     cell, states, results, summary = server
+    liquid = Messages('/sim_cell/liquid', LiquidState, 10)
     asked = rospy.get_time()
     answer = rospy.ServiceProxy('/sim_cell/set_liquid', SetLiquid)(450.0, True, 0)
     assert answer.success, answer.message
-    liquid_after(asked, lambda m: abs(m.bottle - 450.0) < 0.5 and m.glass < 0.05)
+    assert liquid.wait(lambda m: abs(m.bottle - 450.0) < 0.5 and m.glass < 0.05, 20, asked), \
+        'the simulated liquid was not reset'
     humanly = rospy.ServiceProxy('/pourHumanly', PourHumanly)
     glass = Pose()
     glass.position.x, glass.position.y = 0.0, -0.10        # where the cell's glass stands
@@ -256,10 +237,16 @@ def test_the_gripper_does_not_let_go_in_mid_air_and_no_bottle_means_no_pour(serv
     assert gripper(True).success                        # still held: closing changes nothing
     motion = next(i for i, m in enumerate(summary) if m['valid'])
     force = rospy.ServiceProxy('/gripperControl/force_open', Trigger)
+    liquid = Messages('/sim_cell/liquid', LiquidState, 10)
+    fingers = Messages('/joint_states', JointState, 200)
+    asked = rospy.get_time()
     answer = force()
     assert answer.success and answer.message == 'opened'
-    liquid_after(rospy.get_time(), lambda m: not m.held)
-    fingers_after(cell, rospy.get_time())    # one more: the server's copy has the open one too
+    assert liquid.wait(lambda m: not m.held, 20, asked), 'the bottle is still held'
+    # one finger state more: the server's copy has the open one too
+    finger_joints = set(cell.gripper.finger.joints)
+    assert fingers.wait(lambda m: bool(finger_joints & set(m.name)), 20, rospy.get_time()), \
+        'no finger joint state'
     pour = rospy.ServiceProxy('/pour', Pour)
     humanly = rospy.ServiceProxy('/pourHumanly', PourHumanly)
     refused(server, lambda: pour(motion, []), 'no bottle in the gripper')

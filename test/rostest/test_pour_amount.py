@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import rospy
 from actionlib_msgs.msg import GoalStatus
+from cell_moves import wait_until
 from extracted import extracted_lab, trajectory_server
 from recorder import JointStates, Messages
 from std_msgs.msg import Float64, String
@@ -41,10 +42,7 @@ def cell_and_server(tmp_path_factory):
     for name in ('liquid', 'scale'):
         assert world[name].wait(lambda m: True, 30), f'no {name} messages'
     world['states'].wait_past(rospy.get_time())
-    deadline = time.monotonic() + 30
-    while not world['results'].connected():
-        assert time.monotonic() < deadline, 'the result topic never connected'
-        time.sleep(0.02)
+    wait_until(world['results'].connected, 30, 'the result topic connected')
     yield world
     process.terminate()
     process.wait(10)
@@ -143,7 +141,7 @@ def test_a_pour_is_ended_by_the_loop_and_measured_on_the_glass_scale(cell_and_se
     assert result.fill == pytest.approx(450.0, abs=10.0)    # the wrist sensor, 0.2 N steps
     # 0.5 s of the scale after the result (the server reported once it had settled)
     ended = rospy.get_time()
-    assert world['scale'].wait(lambda m: len(world['scale'].since(ended)) >= 5, 10, ended)
+    wait_until(lambda: len(world['scale'].since(ended)) >= 5, 10, '0.5 s of the scale')
     settled = np.mean([m.data for m in world['scale'].since(ended)])
     assert result.poured == pytest.approx((settled - tare) * 1000, abs=0.5)
     truth = world['liquid'].last()
@@ -179,10 +177,7 @@ def test_a_second_goal_while_one_runs_is_rejected_with_the_reason(cell_and_serve
     fresh(world)
     first = world['client']
     first.send_goal(PourAmountGoal(amount=40.0, type='normal', motion_id=-1))
-    deadline = time.monotonic() + 30
-    while first.get_state() != GoalStatus.ACTIVE:             # the first is running
-        assert time.monotonic() < deadline, 'the first goal never became active'
-        time.sleep(0.02)
+    wait_until(lambda: first.get_state() == GoalStatus.ACTIVE, 30, 'the first goal active')
     second = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
     assert second.wait_for_server(rospy.Duration(10))
     second.send_goal(PourAmountGoal(amount=40.0, type='normal', motion_id=-1))
