@@ -204,3 +204,44 @@ def test_a_reading_that_arrives_a_cycle_late_reads_the_same_flow(cell):
                 worst[controller] = max(worst[controller], abs(controller.observer.k - 1.0))
     assert truth.landed > 0.03
     assert worst[on_time] < 0.01 and worst[late] < 0.01, worst
+
+
+def _pour_weighed_wrong(cell, weighed: float, fill_spread: float) -> tuple[Controller, Stream]:
+    """A bottle holding 450 g weighed as ``weighed`` kg (its empty mass off), tilted on from
+    60 deg at 6 deg/s over the glass until 20 g have landed, the scale read at 10 Hz; the plant
+    is the controller's own model but for the fill."""
+    glass = GlassGeometry.of(transform_from(np.eye(3), [0.0, 0.0, 0.8]), cell.glass)
+    params = ControlParameters(scale_lag=0.25, flow_spread=0.3, fill_spread=fill_spread)
+
+    def pose(t):
+        tilt = math.radians(60 + 6 * t)
+        return transform_from(matrix_from_rpy([0, tilt, 0]), [0, 0, 0.95])
+    truth = Stream(cell.bottle, glass, params.liquid, 0.45)
+    scale = KitchenScale(ScaleParameters(lag=0.25), load=0.0, seed=3)
+    controller = Controller(cell.bottle, glass, params, weighed, 0.2)
+    controller.set_tare(scale.reading())
+    dt, k = 0.02, 0
+    while truth.landed < 0.02:
+        k += 1
+        t, middle = k * dt, pose((k - 0.5) * dt)
+        truth.advance(t, middle)
+        scale.advance(truth.landed, dt)
+        controller.advance(t, middle, scale.reading() if k % 5 == 0 else None, t)
+    return controller, truth
+
+
+def test_a_bottle_weighed_40_g_too_full_is_found_by_where_its_flow_starts(cell):
+    """The model expects the flow degrees before it comes. Taken as a weak flow, the late onset
+    sends the flow factor to its floor and the filter then lags the real flow (the old
+    controller, which took the weighed fill as the truth); weighing the fills the empty
+    bottle's spread allows, the readings pick the one 38 g less (the nearest of the grid's,
+    19 g apart) and the flow factor stays near the truth's 1."""
+    taken, truth = _pour_weighed_wrong(cell, 0.49, fill_spread=0.0)
+    weighed, _ = _pour_weighed_wrong(cell, 0.49, fill_spread=0.038)
+    assert weighed.fill_offset == pytest.approx(-0.038)
+    assert abs(weighed.observer.k - 1.0) < 0.06
+    assert weighed.observer.landed == pytest.approx(truth.landed, abs=5e-4)
+    # the fill taken as weighed: the flow factor 0.66, the landed 2.3 g low (at 20 g)
+    assert taken.fill_offset == 0.0
+    assert abs(taken.observer.k - 1.0) > 0.2
+    assert abs(taken.observer.landed - truth.landed) > 1.5e-3

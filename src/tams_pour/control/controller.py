@@ -72,6 +72,9 @@ class ControlParameters:
     # noise, or the first readings of a pour swing the flow factor by 10 %
     reading_jitter: float = 0.005
     tare_spread: float = 5e-5               # kg, error of the tare (its mean reading)
+    # kg, how uncertain the weighed fill is (the empty bottle's spread, which the learning
+    # sets); 0: it is taken as weighed (:data:`FILL_HYPOTHESES`)
+    fill_spread: float = 0.0
     flow_spread: float = 0.3                # prior spread of the flow factor k
     flow_drift: float = 0.05                # 1/sqrt(s), random walk of k while liquid lands
     k_min: float = 0.3
@@ -94,12 +97,21 @@ class ControlParameters:
     def __post_init__(self) -> None:
         if not (self.scale_lag >= 0 and self.scale_noise > 0 and self.flow_spread > 0
                 and self.tare_spread > 0 and self.reading_jitter >= 0
+                and self.fill_spread >= 0
                 and 0 < self.k_min < 1 < self.k_max and self.latency >= 0
                 and self.cycle > 0 and self.prediction_step > 0
                 and math.isfinite(self.offset)
                 and (self.bottle_empty_mass is None or self.bottle_empty_mass > 0)):
             raise ValueError(f'control parameters out of range: {self}')
 
+
+#: the fills the controller weighs, in spreads (``fill_spread``) from the weighed one
+FILL_HYPOTHESES = np.linspace(-2.0, 2.0, 9)
+#: kg: the least fill spread the fills are weighed for. 10 g move the onset by about a
+#: quarter of a degree (a step of the model's onset table); where the learning knows the empty
+#: bottle better, the readings would choose among fills by the model's other errors (in
+#: process it cost later pours up to 8 g), and the fill is taken as weighed
+FILL_WEIGHED_FROM = 0.01
 
 _FROM_TABLE = ('density', 'viscosity_factor')       # the liquid table's, not the controller's
 
@@ -183,16 +195,53 @@ class GlassObserver:
         Q = np.diag([(0.05 * landed_model) ** 2 + 1e-12, 1e-12, drift, 0.0])
         self.P = F @ self.P @ F.T + Q
 
-    def correct(self, reading: float) -> None:
-        """A scale reading (kg above the tare)."""
+    def correct(self, reading: float) -> float:
+        """A scale reading (kg above the tare); returns its log-likelihood before it."""
         H = np.array([0.0, 1.0, 0.0, 1.0])
         p = self.p
         rise = (self.x[0] - self.x[1]) / p.scale_lag if p.scale_lag > 0 else 0.0   # kg/s
         S = float(H @ self.P @ H) + p.scale_noise ** 2 + (rise * p.reading_jitter) ** 2
         gain = self.P @ H / S
-        self.x = self.x + gain * (reading - self.x[1] - self.x[3])
+        innovation = reading - self.x[1] - self.x[3]
+        self.x = self.x + gain * innovation
         self.P = self.P - np.outer(gain, H @ self.P)
         self.x[2] = float(np.clip(self.x[2], self.p.k_min, self.p.k_max))
+        return -0.5 * (innovation ** 2 / S + math.log(2.0 * math.pi * S))
+
+
+class _Hypothesis:
+    """One fill the bottle may hold (``offset`` kg from the weighed one): its shadow, its
+    observer, the recent estimates of its lagged reading and its log-weight."""
+
+    def __init__(self, shadow: Stream, observer: GlassObserver, fill: float, offset: float,
+                 log_weight: float) -> None:
+        self.shadow, self.observer = shadow, observer
+        self.fill, self.offset, self.log_weight = fill, offset, log_weight
+        # (time s, the lagged reading's estimate kg) of the last steps: a reading that arrives
+        # after the state has passed its time is moved to the present by the model's change
+        self.lagged: collections.deque[tuple[float, float]] = collections.deque(maxlen=64)
+
+    def step(self, t: float, dt: float, pose: Array) -> None:
+        """On to ``t`` s, ``dt`` s later, with the mouth at ``pose`` (4, 4)."""
+        # the shadow's bottle holds what the scale says has left it (landed, and in flight by
+        # the flow factor), not the shadow's own outflow nor k times it: near the onset a
+        # small error in the flow grows k, k times the outflow empties the shadow, its flow
+        # stops, and k grows on (a runaway to k_max seen on slow pours)
+        observer, shadow = self.observer, self.shadow
+        left = max(observer.landed, 0.0) + observer.k * shadow.in_flight
+        shadow.state.bottle = max(self.fill - left, 0.0)
+        before_landed = shadow.landed
+        shadow.advance(t, pose)
+        observer.predict(shadow.landed - before_landed, dt)
+        self.lagged.append((t, float(observer.x[1])))
+
+    def lagged_change(self, since: float) -> float:
+        """The model's change (kg) of the lagged reading from ``since`` s to the present."""
+        if not self.lagged:
+            return 0.0
+        times = [t for t, _ in self.lagged]
+        values = [y for _, y in self.lagged]
+        return float(self.observer.x[1] - np.interp(since, times, values))
 
 
 @dataclass(frozen=True)
@@ -210,6 +259,7 @@ class Prediction:
                                      # already; None: not before the next cycle)
     spill: float = 0.0               # what the return would spill, by the model with the
                                      # stream leaving the lip as fast or 30 % off
+    fill_offset: float = 0.0         # kg, the likeliest fill less the weighed one
 
     @property
     def stop(self) -> bool:
@@ -238,16 +288,49 @@ class Controller:
         self.p = parameters
         self.target = float(target)
         self.fill = float(fill)
-        self.shadow = Stream(bottle, glass, parameters.liquid, 0.0, spout)
-        self.shadow.set_fill(min(self.fill, self.shadow.capacity))
-        self.observer = GlassObserver(parameters)
+        first = Stream(bottle, glass, parameters.liquid, 0.0, spout)
+        spread = parameters.fill_spread
+        weighed = spread >= FILL_WEIGHED_FROM
+        offsets = FILL_HYPOTHESES * spread if weighed else np.zeros(1)
+        self._hypotheses = []
+        for offset in offsets:
+            shadow = first if not self._hypotheses else Stream(
+                bottle, glass, parameters.liquid, 0.0, spout, model=first.model)
+            held = float(np.clip(self.fill + offset, 0.0, shadow.capacity))
+            shadow.set_fill(held)
+            prior = -0.5 * (offset / spread) ** 2 if weighed else 0.0
+            self._hypotheses.append(_Hypothesis(shadow, GlassObserver(parameters), held,
+                                                float(offset), prior))
+        self._mode = len(offsets) // 2           # the weighed fill itself
         self.tare: float | None = None
         self._time: float | None = None
         self._pose = np.eye(4)
         self.history: list[Prediction] = []
-        # (time s, the lagged reading's estimate kg) of the last steps: a reading that arrives
-        # after the state has passed its time is moved to the present by the model's change
-        self._lagged: collections.deque[tuple[float, float]] = collections.deque(maxlen=64)
+
+    @property
+    def shadow(self) -> Stream:
+        """The liquid as the likeliest fill (:data:`FILL_HYPOTHESES`) has it."""
+        return self._hypotheses[self._mode].shadow
+
+    @property
+    def shadows(self) -> list[Stream]:
+        """The liquid as each fill weighed (:data:`FILL_HYPOTHESES`) has it."""
+        return [hypothesis.shadow for hypothesis in self._hypotheses]
+
+    @property
+    def likeliest(self) -> int:
+        """Which of :attr:`shadows` the readings make the likeliest."""
+        return self._mode
+
+    @property
+    def observer(self) -> GlassObserver:
+        """The likeliest fill's estimate of the glass."""
+        return self._hypotheses[self._mode].observer
+
+    @property
+    def fill_offset(self) -> float:
+        """How much more (kg) the likeliest fill holds than the weighed one."""
+        return self._hypotheses[self._mode].offset
 
     # -- measurements -------------------------------------------------------------------------
 
@@ -267,9 +350,11 @@ class Controller:
         over its delay, a few tens of ms against the scale's 0.25 s lag)."""
         self._pose = world2mouth
         if self._time is None:
-            self._time, self.shadow.time = t, t
+            self._time = t
+            for hypothesis in self._hypotheses:
+                hypothesis.shadow.time = t
         if reading is not None and reading_time is not None and reading_time <= self._time:
-            self._correct(reading + self._lagged_change(reading_time))
+            self._correct(reading, since=reading_time)
             reading = None
         if reading is not None and reading_time is not None and self._time < reading_time < t:
             self._step(reading_time)
@@ -279,36 +364,28 @@ class Controller:
         if reading is not None:
             self._correct(reading)
 
-    def _lagged_change(self, since: float) -> float:
-        """The model's change (kg) of the lagged reading from ``since`` s to the present."""
-        if not self._lagged:
-            return 0.0
-        times = [t for t, _ in self._lagged]
-        values = [y for _, y in self._lagged]
-        return float(self.observer.x[1] - np.interp(since, times, values))
-
     def _step(self, t: float) -> None:
         assert self._time is not None
         dt = t - self._time
         if dt <= 0:
             return
-        # the shadow's bottle holds what the scale says has left it (landed, and in flight by
-        # the flow factor), not the shadow's own outflow nor k times it: near the onset a
-        # small error in the flow grows k, k times the outflow empties the shadow, its flow
-        # stops, and k grows on (a runaway to k_max seen on slow pours)
-        k = self.observer.k
-        left = max(self.observer.landed, 0.0) + k * self.shadow.in_flight
-        self.shadow.state.bottle = max(self.fill - left, 0.0)
-        before_landed = self.shadow.landed
-        self.shadow.advance(t, self._pose)
-        self.observer.predict(self.shadow.landed - before_landed, dt)
+        for hypothesis in self._hypotheses:
+            hypothesis.step(t, dt, self._pose)
         self._time = t
-        self._lagged.append((t, float(self.observer.x[1])))
 
-    def _correct(self, reading: float) -> None:
+    def _correct(self, reading: float, since: float | None = None) -> None:
+        """Each fill's estimate corrected by a scale ``reading`` (kg, as published) taken at
+        ``since`` s (None: now), and weighed by how likely it made the reading."""
         if self.tare is None:
             raise ValueError('a scale reading before the tare: call set_tare first')
-        self.observer.correct(reading - self.tare)
+        for hypothesis in self._hypotheses:
+            late = 0.0 if since is None else hypothesis.lagged_change(since)
+            hypothesis.log_weight += hypothesis.observer.correct(reading - self.tare + late)
+        weights = [h.log_weight for h in self._hypotheses]
+        best = max(weights)
+        for hypothesis in self._hypotheses:        # kept near 0: only their ratios count
+            hypothesis.log_weight -= best
+        self._mode = int(np.argmax(weights))
 
     def onset(self) -> float:
         """The tilt (rad) at which what the bottle holds now starts to flow, by the model."""
@@ -358,7 +435,8 @@ class Controller:
         # start the cut early by the difference)
         now = float(self._time or 0.0)
         last = self.history[-1] if self.history else None
-        step = final - last.final if last else 0.0
+        # (another fill became the likeliest since: the step is that change, not the pour's)
+        step = final - last.final if last and last.fill_offset == self.fill_offset else 0.0
         interval = now - last.time if last else 0.0
         if final >= self.target:
             reach: float | None = 0.0
@@ -367,7 +445,7 @@ class Controller:
         else:
             reach = None
         prediction = Prediction(now, self.observer.landed, in_flight,
-                                to_come, final, k, rate, reach, spill)
+                                to_come, final, k, rate, reach, spill, self.fill_offset)
         if keep:
             self.history.append(prediction)
         return prediction

@@ -213,7 +213,7 @@ class Execution:
                                       f'{err}', now))
         else:
             loop.advance(t, weight, taken - self.t0)
-        guard.record(now, loop.controller.shadow)
+        guard.record(now, loop.controller.shadows, loop.controller.likeliest)
 
     def _stalled(self, now: float, t: float, gap: float) -> None:
         """This process stalled for ``gap`` s: the inputs' backlog arrives at once (their

@@ -9,7 +9,7 @@ fault; it never stops anything itself. Masses kg, times s of the sequence's cloc
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,8 +94,12 @@ class PourGuard:
         self.tracking = TrackingCheck(w.tracking, joint_names)
         self.turned = turned
         self.newest = {name: -math.inf for name in SENSORS}
-        self._landed: list[tuple[float, float]] = []     # (s, kg the model says landed)
-        self._left: list[tuple[float, float]] = []       # (s, kg it says left the bottle)
+        # per fill the controller weighs (its hypotheses), (s, kg the model says landed) and
+        # (s, kg it says left the bottle); the likeliest's are compared, whole: a history
+        # spliced from two fills would show a jump no scale could follow
+        self._landed: list[list[tuple[float, float]]] = []
+        self._left: list[list[tuple[float, float]]] = []
+        self._likeliest = 0
         # kg the model says the scale shows (k = 1), least and most over its timing
         self._seen = (0.0, 0.0)
 
@@ -130,10 +134,16 @@ class PourGuard:
     def joints(self, stamp: float) -> None:
         self.newest['joint_states'] = stamp
 
-    def record(self, now: float, shadow: Stream) -> None:
-        """The model after this cycle."""
-        self._landed.append((now, shadow.landed))
-        self._left.append((now, shadow.landed + shadow.in_flight))
+    def record(self, now: float, shadows: Sequence[Stream], likeliest: int) -> None:
+        """The model after this cycle: the shadow of each fill the controller weighs, and
+        which of them is the likeliest now."""
+        if not self._landed:
+            self._landed = [[] for _ in shadows]
+            self._left = [[] for _ in shadows]
+        for landed, left, shadow in zip(self._landed, self._left, shadows):
+            landed.append((now, shadow.landed))
+            left.append((now, shadow.landed + shadow.in_flight))
+        self._likeliest = likeliest
 
     # -- the model's history ----------------------------------------------------------------
 
@@ -143,14 +153,14 @@ class PourGuard:
         view = self.cross.view_time
         if view is None or not self._left:
             return shadow.in_flight
-        times, left = zip(*self._left)
+        times, left = zip(*self._left[self._likeliest])
         return float(np.interp(view, times, left)) - shadow.landed
 
     def model_landed(self, at: float) -> float:
         """kg the model said had landed at clock ``at`` s (its last cycle before)."""
-        rows = self._landed
-        if not rows:
+        if not self._landed:
             return 0.0
+        rows = self._landed[self._likeliest]
         times = [r[0] for r in rows]
         k = int(np.searchsorted(times, at, side='right')) - 1
         return rows[max(k, 0)][1] if k >= 0 else 0.0

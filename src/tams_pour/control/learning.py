@@ -148,7 +148,9 @@ def learned_control(control: ControlParameters, estimate: Estimate) -> ControlPa
                    for name in ('discharge_coefficient', 'glug_coefficient'))
     return dataclasses.replace(control, liquid=liquid, scale_lag=estimate.value('scale_lag'),
                                bottle_empty_mass=estimate.value('bottle_empty_mass'),
-                               flow_spread=max(MIN_FLOW_SPREAD, float(relative)))
+                               flow_spread=max(MIN_FLOW_SPREAD, float(relative)),
+                               # the fill is weighed against the empty bottle: as uncertain
+                               fill_spread=estimate.spread('bottle_empty_mass'))
 
 
 def update_estimate(estimate: Estimate, record: Record, bottle: Bottle, glass: GlassGeometry,

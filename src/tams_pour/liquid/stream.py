@@ -38,13 +38,17 @@ class Stream:
         Liquid in the bottle at the start.
     spout : bool
         The bottle wears its pour spout.
+    model : BottleModel, optional
+        Built for ``bottle``, ``spout`` and ``liquid`` already (another stream's).
     """
 
     def __init__(self, bottle: Bottle, glass: GlassGeometry, liquid: LiquidParameters,
-                 fill: float, spout: bool = False) -> None:
+                 fill: float, spout: bool = False, model: BottleModel | None = None) -> None:
         self.bottle = bottle
         self.liquid = liquid
-        self.model = BottleModel(bottle, spout=spout, liquid=liquid)
+        # a model is built in milliseconds (its tables); streams of one bottle share it
+        self.model = model if model is not None else BottleModel(bottle, spout=spout,
+                                                                 liquid=liquid)
         self.glass = glass
         self.state = PourState(self.model, glass, 0.0)
         self.set_fill(fill)
