@@ -292,7 +292,7 @@ class Controller:
         spread = parameters.fill_spread
         weighed = spread >= FILL_WEIGHED_FROM
         offsets = FILL_HYPOTHESES * spread if weighed else np.zeros(1)
-        self._hypotheses = []
+        self._hypotheses: list[_Hypothesis] = []
         for offset in offsets:
             shadow = first if not self._hypotheses else Stream(
                 bottle, glass, parameters.liquid, 0.0, spout, model=first.model)
