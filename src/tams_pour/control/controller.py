@@ -22,6 +22,26 @@ tare's error (a tenth of a gram: the scale's rounding) would read as a flow 20 %
 the first gram lands, and swing the prediction by grams. A reading's noise is the scale's plus
 its rise rate times ``reading_jitter``: how well its time is known.
 
+The fill
+--------
+The fill is the wrist sensor at rest less the empty bottle, and an untuned bottle's empty mass
+is known to 30 % (38 g). A fill weighed too full makes the model expect the flow a degree
+before it comes; read as a weak flow, that sends k to its floor while nothing lands, and the
+filter then lags the real flow (a first motion went 41 % over its aim). Where the fill is
+that uncertain (``fill_spread``, the learned empty mass's spread, at least
+:data:`FILL_WEIGHED_FROM`), the controller runs a shadow and a filter for each of
+:data:`FILL_HYPOTHESES` (fills -2 to +2 spreads from the weighed one), weighs them by how
+likely each made the readings (their innovations' Gaussian likelihood, from the prior on the
+fill), and decides with the likeliest. The fill enters the model through the onset and the
+head over the lip, far from linearly, so it is no state of the one filter (which would
+linearise it exactly where the flow starts); a bank keeps each filter linear in what it
+estimates and lets the readings choose where the flow really began. An earlier bank chose
+one candidate from the first readings at the onset and kept it (docs/amount.md); this one
+weighs every candidate through the whole pour, each with its own flow factor, so a candidate
+that fits the onset only by a flow factor at its floor loses weight as the flow grows. A
+switch of the likeliest fill is not taken as the pour's growth (no cut is extrapolated
+across it).
+
 Prediction and decision
 -----------------------
 At each cycle the controller predicts the final amount if the pour were ended now:
