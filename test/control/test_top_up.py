@@ -1,5 +1,5 @@
 """An untuned bottle's request in two motions: aimed short, topped up on what the first taught,
-judged as one request."""
+judged as one request; a tuned one in one motion, topped up only where it fell short."""
 import dataclasses
 
 import pytest
@@ -68,6 +68,10 @@ def test_an_untuned_request_is_topped_up_on_what_each_motion_taught():
     learned = ControlParameters(flow_spread=0.05)
     tuned = topped_up(REQUEST, learned, 0.003, pouring(1.0), lambda: learned)
     assert calls == [(0.1, 0.05, None)] and tuned.poured == pytest.approx(0.1)
+    assert tuned.reason == '100.0 g'                 # one motion: its own outcome
+    calls.clear()
+    over = topped_up(REQUEST, learned, 0.003, pouring(1.2), lambda: learned)
+    assert len(calls) == 1 and over.poured == pytest.approx(0.12)
     calls.clear()
     done = topped_up(REQUEST, ControlParameters(flow_spread=0.3), 0.003, pouring(0.5),
                      lambda: learned)
@@ -80,3 +84,19 @@ def test_an_untuned_request_is_topped_up_on_what_each_motion_taught():
                         lambda: learned, cancelled=lambda: True)
     assert len(calls) == 1 and stopped.canceled and not stopped.success
     assert stopped.reason.startswith('canceled before the top-up')
+
+
+def test_a_tuned_request_that_fell_short_is_topped_up():
+    """A learned bottle 11 g short (its discharge learned from one pour): the rest is poured,
+    the first motion asked for the whole amount and told it may be the only one (``before``
+    None), the next ones told the motions before them."""
+    calls = []
+    learned = ControlParameters(flow_spread=0.05)
+
+    def pour(wanted, believed, before):
+        calls.append((round(wanted.amount, 5), before and [o.reason for o in before]))
+        return motion(wanted.amount * (0.89 if before is None else 1.0))
+    done = topped_up(REQUEST, learned, 0.003, pour, lambda: learned)
+    assert calls == [(0.1, None), (0.011, ['89.0 g'])]
+    assert done.poured == pytest.approx(0.1) and done.success
+    assert 'in 2 motions (the first, asked for the whole amount, fell short)' in done.reason

@@ -11,11 +11,14 @@ record teaches the learned values (:mod:`tams_pour.control.learning`), and a sec
 them, pours what is missing when that is more than the tolerance (and a third, where the
 second ran out too). A pour cannot be undone, so
 the share keeps the first motion short of the amount by more than it misses on such a plant
-(up to 17 % over in the untuned tables). Tuned and learned bottles pour in one motion, as
-before.
+(up to 17 % over in the untuned tables). Tuned and learned bottles are asked for the whole
+amount in one motion; where that motion ends short by more than the tolerance (a learned
+bottle 11 g short through ROS, its discharge learned from one pour), the rest is topped up in
+the same way, as a person would: a short pour can be mended, an over-pour cannot.
 
-The request's outcome is the sum of the two motions, judged against the amount asked for;
-a fault or cancel in either ends the request there.
+The request's outcome is the sum of its motions, judged against the amount asked for; a
+fault or cancel in any ends the request there. A request in one motion is that motion's
+outcome.
 """
 from __future__ import annotations
 
@@ -65,20 +68,22 @@ def remainder(request: AmountRequest, outcomes: list[AmountOutcome],
 
 
 def combined(request: AmountRequest, outcomes: list[AmountOutcome],
-             tolerance: float) -> AmountOutcome:
-    """The request's outcome from its motions (one or two, in order), judged against the
-    amount asked for."""
+             tolerance: float, aimed_short: bool = True) -> AmountOutcome:
+    """The request's outcome from its motions (in order), judged against the amount asked
+    for; ``aimed_short``: the first was asked for :data:`FIRST_SHARE` of it (else it fell
+    short of the whole amount)."""
     last = outcomes[-1]
     poured = sum(o.poured for o in outcomes)
     spilled = sum(o.spilled for o in outcomes)
     error = poured - request.amount
     clean = not any(o.fault or o.canceled for o in outcomes)
     success = clean and abs(error) <= tolerance and all(o.within_limits for o in outcomes)
+    why = (f'untuned: the first asked for {FIRST_SHARE:.0%}' if aimed_short else
+           'the first, asked for the whole amount, fell short')
     head = (f'{"poured" if success else "missed: poured"} {poured * 1000:.1f} g of '
             f'{request.amount * 1000:.1f} g ({error * 1000:+.1f} g, tolerance '
             f'{tolerance * 1000:.1f} g) in {len(outcomes)} motion'
-            f'{"s" if len(outcomes) > 1 else ""} (untuned: the first asked for '
-            f'{FIRST_SHARE:.0%})')
+            f'{"s" if len(outcomes) > 1 else ""} ({why})')
     reason = head + ''.join(f'; motion {k + 1}: {o.reason}' for k, o in enumerate(outcomes))
     return dataclasses.replace(last, success=success, reason=reason, poured=poured,
                                spilled=spilled, fill=outcomes[0].fill, tolerance=tolerance,
@@ -88,24 +93,28 @@ def combined(request: AmountRequest, outcomes: list[AmountOutcome],
 def topped_up(request: AmountRequest, control: ControlParameters, tolerance: float,
               motion: Motion, next_control: Callable[[], ControlParameters],
               cancelled: Callable[[], bool] = lambda: False) -> AmountOutcome:
-    """``request`` poured with ``control``'s values: in one ``motion`` where they are tuned,
-    else aimed short and topped up, each further motion with ``next_control()`` (what the
-    motions before taught) until :func:`remainder` says none is due (module docstring). A
-    cancel seen between motions ends the request there, canceled."""
+    """``request`` poured with ``control``'s values: aimed short where they are untuned, in one
+    ``motion`` where they are tuned, and topped up while :func:`remainder` says more is due,
+    each further motion with ``next_control()`` (what the motions before taught; module
+    docstring). The first motion of a tuned request gets ``before`` None (it may be the
+    request's only one: its caller reports it unless a top-up is due). A cancel seen between
+    motions ends the request there, canceled."""
     aim = first_aim(request, control)
-    if aim is request:
-        return motion(request, control, None)
+    whole = aim is request
     outcomes: list[AmountOutcome] = []
     wanted: AmountRequest | None = aim
     while wanted is not None:
         if outcomes:
             control = next_control()
-        outcomes.append(motion(wanted, control, list(outcomes)))
+        before = None if whole and not outcomes else list(outcomes)
+        outcomes.append(motion(wanted, control, before))
         wanted = remainder(request, outcomes, tolerance)
         if wanted is not None and cancelled():
-            done = combined(request, outcomes, tolerance)
+            done = combined(request, outcomes, tolerance, not whole)
             return dataclasses.replace(
                 done, success=False, canceled=True,
                 reason=f'canceled before the top-up (the arm did not move again); '
                        f'{done.reason}')
-    return combined(request, outcomes, tolerance)
+    if whole and len(outcomes) == 1:
+        return outcomes[0]
+    return combined(request, outcomes, tolerance, not whole)

@@ -46,7 +46,7 @@ from ..control.guard import Topics
 from ..control.learning import LearnedDatabase, Learning
 from ..control.preparation import AmountRequest
 from ..control.sequence import AmountSequence
-from ..control.top_up import combined, topped_up
+from ..control.top_up import combined, first_aim, remainder, topped_up
 from ..errors import ConfigError, ExecutionError, RequestRefused
 from ..files import atomic_path
 from ..geometry.transforms import Array
@@ -330,25 +330,33 @@ class AmountService:
         except ConfigError as err:                # the learned database's entry is bad
             return AmountOutcome(False, f'refused: {err}')
         tolerance = config.sequence.tolerance_of(request.amount)
+        aimed_short = first_aim(request, control) is not request
 
         def motion(wanted: AmountRequest, believed: ControlParameters,
                    before: list[AmountOutcome] | None) -> AmountOutcome:
-            """One motion, learned from; in a top-up (``before``: the motions so far) only
-            a fault or cancel is the request's result at once (with the grams of all)."""
+            """One motion, learned from. A request's only motion (``before`` None) is
+            reported as soon as it is known, unless it fell short and a top-up follows; in a
+            top-up (``before``: the motions so far) only a fault or cancel is the request's
+            result at once (with the grams of all)."""
             def early(o: AmountOutcome) -> None:
                 if report is not None and (o.fault or o.canceled):
-                    report(combined(request, (before or []) + [o], tolerance))
+                    report(combined(request, (before or []) + [o], tolerance, aimed_short))
+
+            def alone(o: AmountOutcome) -> None:
+                if report is not None and (self.learning is None
+                                           or remainder(request, [o], tolerance) is None):
+                    report(o)
             if before:
                 rospy.loginfo('/pourAmount: %.1f g to top up, on the learned values',
                               wanted.amount * 1000)
             sequence, outcome = self._motion(gh, wanted, believed, world2base, table2glass,
-                                             report if before is None else early)
+                                             alone if before is None else early)
             self._learn(sequence, wanted, outcome)
             return outcome
         if self.learning is None:
             return motion(request, control, None)
-        # untuned: the first motion short of the amount, the rest on what it taught (the next
-        # motion's values wait for the last one's lesson)
+        # aimed short where untuned, topped up where a motion fell short: the next motion's
+        # values wait for the last one's lesson
         return topped_up(request, control, tolerance, motion, self._control,
                          self._cancel.is_set)
 
