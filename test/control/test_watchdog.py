@@ -46,6 +46,44 @@ def test_a_healthy_scale_late_at_the_onset_is_not_a_fault():
     assert check.lowest_share > 0.65 and check.widest == pytest.approx(0.004, abs=0.001)
 
 
+def untuned(lag_spread, share=1.0, flow=0.09, fall=0.2, lag=0.4, rise=1.0, until=1.5):
+    """A flow rising to ``flow`` kg/s over ``rise`` s, falling ``fall`` s into a glass whose scale
+    lags ``lag`` s and shows ``share`` of it, while the check believes a lag of 0.25 s and the
+    model's stream (k = 1) carries 1/1.69 of what is in flight: an untuned plant 30 % off in
+    its discharge, viscosity and lag. (the first fault or None, the check)."""
+    check = FlowCrossCheck(REST, TARE, 0.25, WatchParameters(), lag_spread)
+    dt, steps = 0.01, int(until * 100)
+    left = np.cumsum([flow * min(k * dt / rise, 1.0) * dt for k in range(steps)])
+    seen = 0.0
+    for k in range(steps):
+        t = k * dt
+        landed = left[k - int(round(fall / dt))] if t >= fall else 0.0
+        seen += (1.0 - np.exp(-dt / lag)) * (landed - seen)
+        check.wrist(t, np.array([0.0, 0.0, REST - left[k] * GRAVITY]))
+        check.advance(t, (left[k] - landed) / 1.69)
+        if k % 10 == 0:
+            fault = check.scale(t, TARE + share * seen, (seen, seen))
+            if fault is not None:
+                return fault, check
+    return None, check
+
+
+def test_an_untuned_scale_slower_than_believed_is_within_the_lag_s_spread():
+    """A scale lagging 0.4 s, believed 0.25 s (two of an untuned lag's spreads slower), with
+    more in flight than the model says: by the believed lag it shows 68 % of what should show,
+    3 points above the low rule's 65 % (in process an untuned plant's healthy pour, its lag
+    0.325 s, went under it and was ended 46.5 g short). Told the lag is 30 % uncertain (the
+    learning's spread), the check compares with the slowest lag within two spreads: the scale
+    shows 90 %; a scale showing half is still named."""
+    fault, believed = untuned(lag_spread=0.0)
+    assert fault is None and 0.65 < believed.lowest_share < 0.7
+    fault, spread = untuned(lag_spread=0.075)
+    assert fault is None and 0.85 < spread.lowest_share < 1.0
+    fault, _ = untuned(lag_spread=0.075, share=0.5)
+    assert fault is not None and fault.input == 'scale', fault
+    assert 'the scale\'s lag 0.100-0.400 s' in fault.text
+
+
 def test_the_margins_say_how_close_the_rules_came():
     _, _, check = run(lambda landed, t: 0.9 * landed)
     text = check.margins()

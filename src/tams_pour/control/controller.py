@@ -86,6 +86,7 @@ class ControlParameters:
 
     liquid: LiquidParameters = field(default_factory=LiquidParameters)
     scale_lag: float = 0.25                 # s
+    lag_spread: float = 0.0                 # s, how uncertain it is (the learning's)
     scale_noise: float = 6e-5               # kg, reading noise with the rounding
     # s, how well a reading's time is known (through ROS: its arrival, a few ms after the
     # scale took it); while the reading rises, that is weight: (rise rate * this) adds to the
@@ -117,7 +118,7 @@ class ControlParameters:
     def __post_init__(self) -> None:
         if not (self.scale_lag >= 0 and self.scale_noise > 0 and self.flow_spread > 0
                 and self.tare_spread > 0 and self.reading_jitter >= 0
-                and self.fill_spread >= 0
+                and self.fill_spread >= 0 and self.lag_spread >= 0
                 and 0 < self.k_min < 1 < self.k_max and self.latency >= 0
                 and self.cycle > 0 and self.prediction_step > 0
                 and math.isfinite(self.offset)

@@ -49,10 +49,11 @@ class Execution:
         self.horizon = seq.config.horizon_for(seq.control)
         self.motion_id = prepared.adaptation.motion.meta.id
         turn = turn_of_gravity(seq.pourer, seq.world2base, q_home)
+        c = seq.control
         self.guard = PourGuard(seq.config.watch, seq.topics, (scale_period, wrist_period,
-                               joint_period), rest_force, tare, seq.control.scale_lag,
-                               seq.control.k_min, seq.cell.joint_names,
-                               lambda stamp: turn(self.loop.joints_at(stamp - self.t0)))
+                               joint_period), rest_force, tare, c.scale_lag, c.k_min,
+                               seq.cell.joint_names, lambda stamp: turn(self.loop.joints_at(
+                                   stamp - self.t0)), c.lag_spread)
         self.fed: list[tuple[float, float]] = []
         # the scale's readings are stamped on arrival; the controller needs when they were taken
         self.scale_taken = TakenTimes(scale_period)
@@ -163,9 +164,8 @@ class Execution:
                 last_feedback = now
                 history = loop.controller.history
                 seq._feedback(phase if not self.stopping else 'stopping',
-                              loop.controller.observer.landed,
-                              history[-1].final if history else 0.0,
-                              self.fault.text if self.fault else '')
+                              loop.controller.observer.landed, history[-1].final if history
+                              else 0.0, self.fault.text if self.fault else '')
             if loop.plan(t) > loop.spline.end + loop.clock.span(0.2):
                 return self._finish(now)
             self.clock.sleep(max(period - (self.clock.now() - now), 0.001))

@@ -69,6 +69,7 @@ class PourGuard:
     rest_force : N, the wrist's force with the bottle at rest
     tare : kg, the scale before the pour
     scale_lag, k_min : the controller's scale lag (s) and least flow factor
+    lag_spread : s, how uncertain the scale lag is (:class:`FlowCrossCheck`)
     joint_names : the arm's joints (for the tracking's reason)
     turned : callable (stamp s) -> rad
         The angle gravity has turned through in the wrist sensor's frame since the rest
@@ -77,7 +78,7 @@ class PourGuard:
 
     def __init__(self, watch: WatchParameters, topics: Topics, periods: tuple[float, ...],
                  rest_force: float, tare: float, scale_lag: float, k_min: float,
-                 joint_names, turned: Callable[[float], float]) -> None:
+                 joint_names, turned: Callable[[float], float], lag_spread: float = 0.0) -> None:
         w = watch
         floors = (w.scale_floor, w.wrist_floor, w.joints_floor)
         self.watches = {name: InputWatch.of_rate(name, getattr(topics, name), period,
@@ -90,7 +91,7 @@ class PourGuard:
         self.stall_gap = 0.5 * min(x.deadline for x in self.watches.values())
         self.scale_lag = scale_lag
         self.frozen = FrozenScale(topics.scale, w.frozen_change, k_min)
-        self.cross = FlowCrossCheck(rest_force, tare, scale_lag, w)
+        self.cross = FlowCrossCheck(rest_force, tare, scale_lag, w, lag_spread)
         self.tracking = TrackingCheck(w.tracking, joint_names)
         self.turned = turned
         self.newest = {name: -math.inf for name in SENSORS}

@@ -150,7 +150,8 @@ def learned_control(control: ControlParameters, estimate: Estimate) -> ControlPa
                                bottle_empty_mass=estimate.value('bottle_empty_mass'),
                                flow_spread=max(MIN_FLOW_SPREAD, float(relative)),
                                # the fill is weighed against the empty bottle: as uncertain
-                               fill_spread=estimate.spread('bottle_empty_mass'))
+                               fill_spread=estimate.spread('bottle_empty_mass'),
+                               lag_spread=estimate.spread('scale_lag'))
 
 
 def update_estimate(estimate: Estimate, record: Record, bottle: Bottle, glass: GlassGeometry,

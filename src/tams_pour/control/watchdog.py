@@ -175,14 +175,22 @@ class FlowCrossCheck:
     scale_lag : float, s
         The scale's time constant (the controller's).
     parameters : WatchParameters
+    lag_spread : float, s
+        How uncertain ``scale_lag`` is (the learning's spread; 0: known). The scale may be
+        :data:`LAG_SPREADS` of them slower or faster: what should show is then a range, and
+        a reading is compared with its nearer end (an untuned scale 30 % slower than
+        believed shows 7 g less at 90 g/s, and a healthy pour was ended by the low rule).
     """
 
     def __init__(self, rest_force: float, tare: float, scale_lag: float,
-                 parameters: WatchParameters) -> None:
+                 parameters: WatchParameters, lag_spread: float = 0.0) -> None:
         self.rest_force, self.tare, self.lag = rest_force, tare, scale_lag
+        self.lags = (scale_lag + LAG_SPREADS * lag_spread,
+                     max(scale_lag - LAG_SPREADS * lag_spread, 0.0))     # (slowest, fastest)
         self.p = parameters
         self._forces: collections.deque[tuple[float, float]] = collections.deque()
-        self._expected = 0.0            # kg, the outflow through the scale's lag
+        # kg, the outflow through the slowest and the fastest lag the scale may have
+        self._expected = (0.0, 0.0)
         self._time: float | None = None
         self._outflow = 0.0
         self._turned = 0.0              # kg the wrist's bias may read at the sensor's turn
@@ -234,7 +242,9 @@ class FlowCrossCheck:
         self.most_turned = max(self.most_turned, self._turned)
         arrived = max(self._outflow - not_landed, 0.0)
         if self._time is not None and t > self._time:
-            self._expected = lag_step(self._expected, arrived, t - self._time, self.lag)
+            dt, (slow, fast) = t - self._time, self._expected
+            self._expected = (lag_step(slow, arrived, dt, self.lags[0]),
+                              lag_step(fast, arrived, dt, self.lags[1]))
         self._time = t
 
     def scale(self, stamp: float, reading: float, model: tuple[float, float]) -> Fault | None:
@@ -244,18 +254,19 @@ class FlowCrossCheck:
         is named (a frozen, stalled or miscalibrated sensor and a stream beside the glass all
         read low), unless the model holds it and not the other (:func:`_odd_one`)."""
         seen = reading - self.tare
-        self.difference = self._expected - seen
+        least, most = self._expected
+        # below what the slowest scale shows, or above the fastest's (0 within)
+        self.difference = least - seen if seen < least else min(most - seen, 0.0)
         self.widest = max(self.widest, abs(self.difference))
-        if self._expected >= self.p.low_from:
-            self.lowest_share = min(self.lowest_share, seen / self._expected)
+        if least >= self.p.low_from:
+            self.lowest_share = min(self.lowest_share, seen / least)
         allowed = (self.p.disagreement + self._turned
-                   + self.p.disagreement_share * max(self._expected, seen))
+                   + self.p.disagreement_share * max(least, seen))
         # low: only once the wrist's view is well above its noise (through ROS it read
         # 6.2 g at the onset of a healthy pour before the scale showed anything) and above
         # what its bias may read turned (6 g at 100 deg; not taken off: a scale reading half
         # was then named 9.7 g over 80 g instead of 5 g)
-        low = (self._expected >= self.p.low_from
-               and seen < (1.0 - self.p.low_share) * self._expected)
+        low = least >= self.p.low_from and seen < (1.0 - self.p.low_share) * least
         if abs(self.difference) <= allowed and not low:
             self._strikes = 0
             return None
@@ -263,16 +274,19 @@ class FlowCrossCheck:
         if (self._strikes < 2 and abs(self.difference) <= 1.5 * allowed
                 and not (low and self.difference > self.p.disagreement)):
             return None                   # one reading beyond: again at the next
-        odd = _odd_one(seen, self._expected, model, self.p.disagreement)
+        expected = (least if seen < least else most)
+        odd = _odd_one(seen, expected, model, self.p.disagreement)
         bound = (f'at most {allowed * 1000:.1f} g apart' if abs(self.difference) > allowed
                  else f'it may show at most {self.p.low_share:.0%} less')
+        should = (f'{least * 1000:.1f} g' if most - least < 5e-5 else
+                  f'{least * 1000:.1f}-{most * 1000:.1f} g, the scale\'s lag '
+                  f'{self.lags[1]:.3f}-{self.lags[0]:.3f} s')
         return Fault(odd, f'the wrist sensor and the glass scale disagree: '
                      f'{self._outflow * 1000:.1f} g left the bottle (about '
-                     f'{self._expected * 1000:.1f} g should show on the scale), the scale '
+                     f'{should} should show on the scale), the scale '
                      f'shows {seen * 1000:.1f} g ({bound}; the model says '
                      f'{model[0] * 1000:.1f}-{model[1] * 1000:.1f} g: the {odd} is taken to '
                      f'be wrong)', stamp)
-
 
     def margins(self) -> str:
         """How close the readings came to the rules (a sentence, for the log: what a lab
@@ -304,6 +318,8 @@ def _odd_one(seen: float, expected: float, model: tuple[float, float],
 
 #: s either side of the model's time over which its view of the scale is taken (its span)
 MODEL_TIMING = 0.15
+#: the scale may lag this many of its lag's spreads more or less than believed
+LAG_SPREADS = 2.0
 
 
 class TrackingCheck:
