@@ -66,5 +66,6 @@ def _cycle_times(cell, pourer, motions, pours: int, control: ControlParameters) 
               f'{result.measured * 1000:5.1f} g ({result.reason})', flush=True)
     return times
 
+
 if __name__ == '__main__':
     main()
