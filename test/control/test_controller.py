@@ -231,7 +231,7 @@ def _pour_weighed_wrong(cell, weighed: float, fill_spread: float) -> tuple[Contr
 
 
 def test_a_bottle_weighed_40_g_too_full_is_found_by_where_its_flow_starts(cell):
-    """The model expects the flow degrees before it comes. Taken as a weak flow, the late onset
+    """The model expects the flow about a degree before it comes. Taken as a weak flow, the onset
     sends the flow factor to its floor and the filter then lags the real flow (the old
     controller, which took the weighed fill as the truth); weighing the fills the empty
     bottle's spread allows, the readings pick the one 38 g less (the nearest of the grid's,
