@@ -265,8 +265,11 @@ def ending_spill(pourer: Pourer, plan: Plan, params: PourParameters,
     spread at most 0.25) are where the loop may cut. ``abort(doing)`` is called between its
     steps (it raises to stop)."""
     cell = pourer.cell
+    # no scale reads the dry run, so no other fill could become the likeliest: the weighed
+    # one alone (the other shadows of an untuned bottle would be stepped for nothing)
     controller = Controller(cell.bottle, GlassGeometry.of(pourer.base2glass, cell.glass),
-                                control, fill, amount, spout)
+                            replace(control, fill_spread=0.0), fill, amount,
+                            spout)
     loop = Loop.for_plan(plan, controller, lambda q: mouths_in_base(pourer, q),
                              params.limits(cell.limits), lambda q: True)
     spread = 2.0 * min(control.flow_spread, 0.25)

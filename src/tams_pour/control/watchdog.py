@@ -184,7 +184,7 @@ class FlowCrossCheck:
 
     def __init__(self, rest_force: float, tare: float, scale_lag: float,
                  parameters: WatchParameters, lag_spread: float = 0.0) -> None:
-        self.rest_force, self.tare, self.lag = rest_force, tare, scale_lag
+        self.rest_force, self.tare = rest_force, tare
         self.lags = (scale_lag + LAG_SPREADS * lag_spread,
                      max(scale_lag - LAG_SPREADS * lag_spread, 0.0))     # (slowest, fastest)
         self.p = parameters
