@@ -1,4 +1,5 @@
-"""Planning time: one complete pour and a full 360 deg scan, against baselines in the same run.
+"""Planning time: one complete pour, a pick and a place, and a full 360 deg scan, against
+baselines in the same run.
 
     ./env.sh python3 bench/plan.py [--motions 10] [--step 1] [--repeat 3] [--profile 25]
 
@@ -6,7 +7,10 @@ Prints the median time to plan one complete pour (rotation choice, IK, Cartesian
 collision checks, TOPP-RA timing, approach and return; ``--rotation-choice``, default the
 planner's ``best``) over the first valid motions of the demo data set, with TOPP-RA's passes
 compiled (the planner's default) and by the ``toppra`` library (the baseline), their ratio and
-how far the two sets of plans differ; the time of a 360 deg
+how far the two sets of plans differ; the same plans with the rack's bottles standing (the
+obstacles of a serve); the median time to plan a pick from the rack and a place back
+(``--repeat`` of each slot, :mod:`tams_pour.planning.handling`), straight moves timed by the
+compiled passes and by ``toppra``; the time of a 360 deg
 reachability scan of one motion with our compiled IK, and the same scan with the C++
 ``ur-analytic-ik`` called once per pose as the IK (the baseline), with their ratio. Both
 scans run in this process on the same motion and give the same result. ``--profile N`` also
@@ -29,6 +33,8 @@ from ur_analytic_ik import ur5 as reference
 from tams_pour.arm.ik import arrange_branches
 from tams_pour.arm.kinematics import UR5Kinematics
 from tams_pour.cell.config import load_cell
+from tams_pour.cell.rack import load_rack
+from tams_pour.planning.handling import BottleHandler, HandlingParameters, standing_bottles
 from tams_pour.planning.parameters import PourParameters
 from tams_pour.planning.pourer import PlanningError, Pourer
 from tams_pour.planning.reachability import scan_rotations
@@ -84,6 +90,23 @@ def plan_all(pourer: Pourer, motions: list, q0, params: PourParameters) -> dict:
     return out
 
 
+def handling_times(cell, q0, topp: str, repeat: int) -> tuple[list, list]:
+    """Seconds of every pick (from q0) and place (back, from the pick's end) of each slot."""
+    rack = load_rack(cell)
+    handler = BottleHandler(cell, rack)
+    params = HandlingParameters(topp=topp)
+    picks, places = [], []
+    for slot in rack.slots:
+        for _ in range(repeat):
+            handler.set_occupied([s.name for s in rack.slots])
+            pick = handler.pick(slot.name, q0, params)
+            handler.set_occupied([s.name for s in rack.slots if s is not slot])
+            place = handler.place(slot.name, pick.end_state, params)
+            picks.append(pick.planning_time)
+            places.append(place.planning_time)
+    return picks, places
+
+
 def median_time(run: dict) -> float:
     return statistics.median(t for t, _ in run.values())
 
@@ -133,6 +156,25 @@ def main() -> None:
     print(f'ratio toppra / compiled (medians): '
           f'{median_time(runs["toppra"]) / median_time(runs["compiled"]):.2f}; '
           f'{differences(runs["toppra"], runs["compiled"])}')
+    standing = Pourer(cell)
+    standing.set_standing(standing_bottles(load_rack(cell).slots))
+    runs['rack'] = plan_all(standing, valid, q0, PourParameters(
+        rotation_choice=args.rotation_choice))
+    times = [t for t, _ in runs['rack'].values()]
+    print(f'complete pour plans with the rack\'s bottles standing: {len(times)} of '
+          f'{len(valid)} motions, median {statistics.median(times):.3f} s; ratio to without: '
+          f'{median_time(runs["rack"]) / median_time(runs["compiled"]):.2f}; '
+          f'{differences(runs["compiled"], runs["rack"])}')
+    handling = {topp: handling_times(cell, q0, topp, args.repeat)
+                for topp in ('toppra', 'compiled')}
+    for topp, (picks, places) in handling.items():
+        print(f'pick and place plans, straight moves by TOPP-RA {topp}: pick median '
+              f'{statistics.median(picks):.3f} s (max {max(picks):.3f}), place median '
+              f'{statistics.median(places):.3f} s (max {max(places):.3f}), '
+              f'{len(picks)} of each')
+    ratio = [statistics.median(handling['toppra'][k]) / statistics.median(handling['compiled'][k])
+             for k in (0, 1)]
+    print(f'ratio toppra / compiled (medians): pick {ratio[0]:.2f}, place {ratio[1]:.2f}')
     motion = valid[0]
     scans = []
     with profiled('the 360 deg scan', args.profile):

@@ -125,3 +125,16 @@ bottle:
   frame: bottle
   home_frame: scale                                   # stands upright on the scale when free
   grasp_tolerance: 0.03                               # m, gripper to grasp point for a grasp
+
+# The bottle rack (thesis 6.1: the bartender takes a bottle from the table and puts it back):
+# slots at known places on the table, each the database entry of the bottle standing in it
+# (its type in config/bottles.yaml and its liquid in config/liquids.yaml); slot frames are
+# <frame>_<name>, at the bottom centre of the bottle, z up.
+rack:
+  frame: rack
+  origin: {xyz: [0.0, 0.0, 0.0], rpy: [0, 0, 0]}     # in table_top
+  slots:
+  # behind the pour_default pose, on the side the arm does not sweep when pouring (on the
+  # other side, 17 of 20 demo pours chose another rotation with bottles standing there)
+    - {name: front, xy: [-0.32, 0.12], bottle: water_075, liquid: water}
+    - {name: back, xy: [-0.32, 0.30], bottle: wine_075, liquid: simple_syrup}

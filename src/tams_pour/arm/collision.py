@@ -1,12 +1,13 @@
 """Geometric collision checks of the arm and the bottle (thesis 6.4.4, 6.4.8).
 
 The arm's links, the gripper and the bottle are capsules (a segment and a radius) taken from
-the cell's shapes; the environment is the table top (a plane), the glass and the arm's mounting
-pedestal (vertical cylinders), all from config/cell.yaml. A configuration collides when a
-capsule comes closer than ``margin`` to the table or a cylinder, or closer than ``SELF_MARGIN``
-to another capsule of the robot (self-collision): every pair of body classes is checked except
-the explicit, commented ``SELF_EXCLUDED`` list (neighbours across a joint, the rigid hand, the
-fingers on the bottle they hold).
+the cell's shapes; the environment is the table top (a plane), the glass, the arm's mounting
+pedestal and the bottles standing on the table (vertical cylinders), all from
+config/cell.yaml. The hand holds the cell's bottle, another bottle, or none (``held``). A
+configuration collides when a capsule comes closer than ``margin`` to the table or a
+cylinder, or closer than ``SELF_MARGIN`` to another capsule of the robot (self-collision):
+every pair of body classes is checked except the explicit, commented ``SELF_EXCLUDED`` list
+(neighbours across a joint, the rigid hand, the fingers on the bottle they hold).
 
 :meth:`CollisionModel.clearance` computes every distance of many states at once (numpy: the
 reasons and the tests' reference); :meth:`CollisionModel.first_collisions` and ``colliding``
@@ -15,19 +16,23 @@ computes only the distances a state's capsule moves can make small.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 
-from ..cell.config import Cell
+from ..cell.config import Bottle, Cell
 from ..geometry.robot_model import Shape, Tree
 from ..geometry.transforms import Array, Index, Mask, invert_transform
 from .collision_kernels import HOLLOW, PAIR, SOLID, TABLE, Compiled, scan_parallel, scan_paths
 from .kinematics import UR5Kinematics
 
 __all__ = ['Capsule', 'VerticalCylinder', 'CollisionModel', 'segment_distance', 'body_class',
-           'SELF_EXCLUDED', 'SELF_MARGIN']
+           'standing_bottle', 'SELF_EXCLUDED', 'SELF_MARGIN', 'CELL_BOTTLE']
+
+#: ``held`` of :class:`CollisionModel`: the hand holds the cell's bottle
+CELL_BOTTLE = 'cell'
 
 
 @dataclass(frozen=True)
@@ -43,7 +48,8 @@ class Capsule:
 
 @dataclass(frozen=True)
 class VerticalCylinder:
-    """Upright cylinder in the base frame: axis point (x, y), z from ``bottom`` to ``top``."""
+    """Upright cylinder in the table-top frame: axis point (x, y), z from ``bottom`` to
+    ``top``."""
 
     name: str
     x: float
@@ -94,6 +100,27 @@ def _hollow_distance(a: Array, b: Array, cyl: VerticalCylinder, samples: int = 9
     fz = np.maximum.reduce([cyl.bottom - z, np.zeros_like(z), z - cyl.floor])
     solid = np.hypot(fr, fz)
     return np.minimum(wall, solid).min(axis=-1)
+
+
+def _held_capsules(bottle: Bottle, tool_frame: str) -> tuple[Capsule, Capsule]:
+    """The held bottle in the tool frame: axis along tool z, mouth half its height above; a
+    thin capsule for the neck, a thick one for the body."""
+    h = bottle.height
+    mouth = h / 2
+    shoulder = mouth - bottle.neck_height - bottle.shoulder_height / 2
+    return (Capsule(tool_frame, np.array([0, 0, mouth - bottle.neck_radius]),
+                    np.array([0, 0, shoulder]), bottle.neck_radius, 'bottle'),
+            Capsule(tool_frame, np.array([0, 0, shoulder - bottle.body_radius / 2]),
+                    np.array([0, 0, -h / 2 + bottle.body_radius]), bottle.body_radius, 'bottle'))
+
+
+def standing_bottle(name: str, x: float, y: float, bottle: Bottle,
+                    margin: float = 0.005) -> VerticalCylinder:
+    """A bottle standing upright on the table top at (x, y) m as an obstacle: its body's
+    cylinder up to the mouth (the neck is narrower: conservative by the shoulder's
+    width)."""
+    return VerticalCylinder(f'bottle {name}', x, y, bottle.body_radius, -0.01, bottle.height,
+                            (), margin)
 
 
 def _capsule_of(link: str, shape: Shape, name: str) -> Capsule:
@@ -157,10 +184,13 @@ class CollisionModel:
     base2table : array (4, 4), the table-top frame in the arm base frame
     base2glass : array (4, 4) or None (no glass)
     margin : float, m
+    held : Bottle, None or ``CELL_BOTTLE`` (the default: the cell's bottle), what the hand
+        holds; None: the hand is empty
     """
 
     def __init__(self, kinematics: UR5Kinematics, cell: Cell, tree: Tree, base2table: Array,
-                 base2glass: Array | None = None, margin: float = 0.01) -> None:
+                 base2glass: Array | None = None, margin: float = 0.01,
+                 held: Bottle | None | str = CELL_BOTTLE) -> None:
         self.kin = kinematics
         self.margin = margin
         self.table2base = invert_transform(base2table)
@@ -172,17 +202,9 @@ class CollisionModel:
         for link in [cell.base_frame] + chain_links + finger_links:
             for k, shape in enumerate(tree.link(link).visuals if tree.link(link).collision else ()):
                 capsules.append(_capsule_of(link, shape, f'{link}/{k}'))
-        bottle = cell.bottle
-        # the bottle in the tool frame: axis along tool z, mouth half its height above; a thin
-        # capsule for the neck, a thick one for the body
-        h = bottle.height
-        mouth = h / 2
-        shoulder = mouth - bottle.neck_height - bottle.shoulder_height / 2
-        self.bottle_capsules = (
-            Capsule(cell.tool_frame, np.array([0, 0, mouth - bottle.neck_radius]),
-                    np.array([0, 0, shoulder]), bottle.neck_radius, 'bottle'),
-            Capsule(cell.tool_frame, np.array([0, 0, shoulder - bottle.body_radius / 2]),
-                    np.array([0, 0, -h / 2 + bottle.body_radius]), bottle.body_radius, 'bottle'))
+        bottle = cell.bottle if isinstance(held, str) else held
+        self.held = bottle
+        self.bottle_capsules = () if bottle is None else _held_capsules(bottle, cell.tool_frame)
         capsules += self.bottle_capsules
         self.capsules = capsules
         self.links = sorted({c.link for c in capsules})
@@ -221,6 +243,13 @@ class CollisionModel:
         self.cylinders.append(VerticalCylinder(
             'glass', float(x), float(y), g.outer_radius, bottom, float(z + g.inner_height), (),
             0.003, g.inner_radius, float(z)))
+
+    def set_standing(self, bottles: Sequence[VerticalCylinder]) -> None:
+        """The bottles standing on the table (their cylinders named ``bottle ...``), instead
+        of those set before."""
+        self.cylinders = [c for c in self.cylinders if not c.name.startswith('bottle ')]
+        self.cylinders += list(bottles)
+        self._arrays = None
 
     def segments(self, q: Array) -> tuple[Array, Array, Array]:
         """Capsule end points in the table frame (m, c, 3) twice and radii (c,)."""

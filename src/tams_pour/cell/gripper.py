@@ -13,7 +13,7 @@ import numpy as np
 from ..geometry.transforms import Array, transform_from
 from .config import Bottle, Cell
 
-__all__ = ['FingerGeometry', 'grasp_transform']
+__all__ = ['FingerGeometry', 'grasp_transform', 'palm_gap']
 
 
 @dataclass(frozen=True)
@@ -40,3 +40,11 @@ def grasp_transform(bottle: Bottle) -> Array:
     """tool2bottle (4, 4): the bottle axis along the tool z, its mouth half the bottle height
     above the tool frame origin (thesis 6.4.1: the gripper holds the middle of the bottle)."""
     return transform_from(np.eye(3), [0.0, 0.0, -bottle.grasp_in_mouth])
+
+
+def palm_gap(cell: Cell, bottle: Bottle) -> float:
+    """m between the palm's front face and the body of ``bottle`` held at its grasp: what
+    keeps the palm off a bottle the fingers close on."""
+    tool_in_palm = float(cell.raw['gripper']['tool_origin']['xyz'][2])
+    palm_depth = float(cell.raw['gripper']['palm_size'][2])
+    return tool_in_palm - palm_depth - bottle.body_radius

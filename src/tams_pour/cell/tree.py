@@ -184,9 +184,34 @@ def _environment(cell: Cell) -> tuple[list[Link], list[Joint]]:
     return links, joints
 
 
+#: m, the radius of the disc that marks a rack slot on the table (a mark, not an obstacle: the
+#: bottle standing in it is the obstacle, and it moves)
+SLOT_MARK_RADIUS = 0.05
+
+
+def _rack(cell: Cell) -> tuple[list[Link], list[Joint]]:
+    """The rack's slots (:mod:`.rack`) as frames on the table top, each marked by a disc."""
+    raw = cell.raw.get('rack')
+    if raw is None:
+        return [], []
+    frame, top = str(raw['frame']), cell.raw['table']['frame']
+    origin = Origin.from_dict(raw.get('origin'))
+    links = [Link(frame, collision=False)]
+    joints = [Joint(frame + '_joint', 'fixed', top, frame, origin)]
+    for slot in raw['slots']:
+        name = f'{frame}_{slot["name"]}'
+        links.append(Link(name, (_cyl(SLOT_MARK_RADIUS, 0.001, (0, 0, 0.0005),
+                                      rgba=(0.35, 0.35, 0.38, 1.0), material='slot'),),
+                          collision=False))
+        x, y = (float(v) for v in slot['xy'])
+        joints.append(Joint(name + '_joint', 'fixed', frame, name, Origin((x, y, 0.0))))
+    return links, joints
+
+
 def cell_tree(cell: Cell) -> Tree:
-    """The whole cell: world, table with tag, scale and glass, camera, UR5, FT150, gripper."""
-    parts = [_environment(cell), _ur5(cell), _tool(cell)]
+    """The whole cell: world, table with tag, scale, glass and rack, camera, UR5, FT150,
+    gripper."""
+    parts = [_environment(cell), _rack(cell), _ur5(cell), _tool(cell)]
     links = [link for part in parts for link in part[0]]
     joints = [joint for part in parts for joint in part[1]]
     return Tree('tams_pour_cell', tuple(links), tuple(joints))

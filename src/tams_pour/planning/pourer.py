@@ -87,6 +87,11 @@ class Pourer:
         self.base2glass = np.asarray(base2glass, dtype=float)
         self.collision.set_glass(self.base2glass, self.cell)
 
+    def set_standing(self, bottles: list) -> None:
+        """The bottles standing on the table (:func:`~tams_pour.arm.collision.
+        standing_bottle` cylinders), obstacles of the pour and its transports."""
+        self.collision.set_standing(bottles)
+
     # -- constraints ----------------------------------------------------------------------------
 
     def transport_ok(self, q: Array, tolerance: float, max_height: float) -> bool:
