@@ -7,10 +7,11 @@ find_package(catkin REQUIRED COMPONENTS
 
 catkin_python_setup()
 
-add_message_files(FILES PoseStampedArray.msg Trajectory.msg LiquidState.msg)
+add_message_files(FILES PoseStampedArray.msg Trajectory.msg LiquidState.msg ServeOrder.msg
+  ServeRow.msg)
 add_service_files(FILES GripperControl.srv Smooth.srv Pour.srv PourHumanly.srv GetMotion.srv
   SetLiquid.srv)
-add_action_files(FILES ShowTrajectory.action PourAmount.action)
+add_action_files(FILES ShowTrajectory.action PourAmount.action Serve.action)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs actionlib_msgs)
 
 catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs actionlib_msgs

@@ -137,4 +137,4 @@ rack:
   # behind the pour_default pose, on the side the arm does not sweep when pouring (on the
   # other side, 17 of 20 demo pours chose another rotation with bottles standing there)
     - {name: front, xy: [-0.32, 0.12], bottle: water_075, liquid: water}
-    - {name: back, xy: [-0.32, 0.30], bottle: wine_075, liquid: simple_syrup}
+    - {name: back, xy: [-0.32, 0.30], bottle: water_075, liquid: simple_syrup}

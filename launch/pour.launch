@@ -14,6 +14,8 @@
        required:=false lets any node die without ending the others (fault tests, a real lab
        that restarts one) -->
   <arg name="server" default="true"/>
+  <!-- rack:=true: the bottles stand in the rack, the hand starts empty; /serve takes them -->
+  <arg name="rack" default="false"/>
   <arg name="required" default="true"/>
   <include file="$(find tams_pour)/launch/sim.launch">
     <arg name="sim" value="$(arg sim)"/>
@@ -22,6 +24,7 @@
     <arg name="controller" value="$(arg controller)"/>
     <arg name="plant" value="$(arg plant)"/>
     <arg name="required" value="$(arg required)"/>
+    <arg name="rack" value="$(arg rack)"/>
   </include>
   <node if="$(arg server)" pkg="tams_pour" type="trajectory_server" name="trajectory_server"
         output="screen" required="$(arg required)">

@@ -5,6 +5,9 @@
   <arg name="rviz" default="true"/>
   <arg name="rviz_config" default="$(find tams_pour)/rviz/cell.rviz"/>
   <arg name="bottle_in_gripper" default="true"/>
+  <!-- rack:=true: the bottles are the rack's (config/cell.yaml), standing in their slots, the
+       hand empty (the bartender: /serve takes them) -->
+  <arg name="rack" default="false"/>
   <!-- the simulated liquid: g in the bottle at the start, and the plant's physics as a YAML
        mapping (e.g. "{discharge_coefficient: 0.5, scale_lag: 0.3}"; empty: nominal) -->
   <arg name="initial_fill" default="500"/>
@@ -35,6 +38,7 @@
     </node>
     <node pkg="tams_pour" type="sim_liquid" name="sim_liquid" output="screen" required="$(arg required)">
       <param name="initial_fill" value="$(arg initial_fill)"/>
+      <param name="rack" value="$(arg rack)"/>
       <param name="cell_config" value="$(arg cell_config)"/>
       <param name="bottles_config" value="$(arg bottles_config)"/>
       <rosparam if="$(eval plant != '')" param="plant" subst_value="true">$(arg plant)</rosparam>
@@ -46,6 +50,7 @@
     <node pkg="tams_pour" type="sim_gripper" name="sim_gripper" output="screen" required="$(arg required)">
       <param name="service" value="$(arg gripper_service)"/>
       <param name="start_grasped" value="$(arg bottle_in_gripper)"/>
+      <param name="rack" value="$(arg rack)"/>
       <param name="cell_config" value="$(arg cell_config)"/>
       <param name="bottles_config" value="$(arg bottles_config)"/>
     </node>

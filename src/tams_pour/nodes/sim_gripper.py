@@ -2,7 +2,10 @@
 
 Offers a ``tams_pour/GripperControl`` service (``close: true`` closes, ``false`` opens; the
 answer comes when the fingers have stopped), publishes the finger joints on /joint_states and
-the ``bottle`` frame on tf: below ``s_model_tool0`` while held, on the table otherwise.
+the ``bottle`` frame on tf: below ``s_model_tool0`` while held, on the table otherwise. With
+``~rack`` the bottles are the rack's instead, standing in their slots (frames
+``bottle_<slot>``, drawn as markers on ``/sim_cell/bottles``), the hand empty; which one is
+held is on ``/sim_cell/held_bottle`` (``std_msgs/String``, latched, '' for none).
 
 It also speaks the real gripper's register protocol, as ros-industrial's
 ``robotiq_3f_gripper_control`` driver offers it (:mod:`tams_pour.cell.robotiq_3f`): the output
@@ -17,6 +20,7 @@ Parameters (private)
 service : str, default ``/gripper/control``
 rate : float, Hz, default 50
 start_grasped : bool, default true (the cell starts with the bottle in the gripper)
+rack : bool, default false (the rack's bottles; the hand starts empty)
 cell_config, bottles_config : str
 """
 from __future__ import annotations
@@ -32,11 +36,14 @@ from robotiq_3f_gripper_articulated_msgs.msg import (
     Robotiq3FGripperRobotOutput,
 )
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
 
 from tams_pour.srv import GripperControl, GripperControlResponse
 
 from ..cell.config import Cell
 from ..cell.gripper import FingerGeometry
+from ..cell.rack import load_rack
 from ..cell.tree import cell_tree
 from ..geometry.transforms import transform_from
 from ..ros.conversions import stamped_transform, transform_from_transform_msg
@@ -59,12 +66,24 @@ class SimGripperNode:
         self.fingers = list(cell.gripper.finger.joints)
         self.buffer = tf2_ros.Buffer()
         self.listener = tf2_ros.TransformListener(self.buffer)
-        home_frame = cell.bottle_mount.home_frame
-        table2home = cell_tree(cell).fixed_transform(self.table, cell.frame(home_frame))
-        self.sim = SimulatedGripper(
-            FingerGeometry.from_cell(cell), cell.bottle, self.table, self.tool,
-            _bottle_home(cell, table2home), grasped=param('start_grasped', True),
-            grasp_tolerance=cell.bottle_mount.grasp_tolerance)
+        if param('rack', False):
+            bottles = {f'bottle_{slot.name}': (slot.bottle, slot.table2mouth())
+                       for slot in load_rack(cell).slots}
+            held = None
+        else:
+            home_frame = cell.bottle_mount.home_frame
+            table2home = cell_tree(cell).fixed_transform(self.table, cell.frame(home_frame))
+            bottles = {self.bottle_frame: (cell.bottle, _bottle_home(cell, table2home))}
+            held = self.bottle_frame if param('start_grasped', True) else None
+        self.sim = SimulatedGripper(FingerGeometry.from_cell(cell), bottles, self.table,
+                                    self.tool, held, cell.bottle_mount.grasp_tolerance)
+        self.held_pub = rospy.Publisher('/sim_cell/held_bottle', String, queue_size=1,
+                                        latch=True)
+        self._told: str | None = None
+        self.marker_pub = (rospy.Publisher('/sim_cell/bottles', MarkerArray, queue_size=1,
+                                           latch=True) if param('rack', False) else None)
+        if self.marker_pub is not None:
+            self.marker_pub.publish(_bottle_markers(self.sim.bottles))
         self._lock = threading.Lock()
         self.joint_pub = rospy.Publisher('joint_states', JointState, queue_size=10)
         self.tf_pub = tf2_ros.TransformBroadcaster()
@@ -97,8 +116,8 @@ class SimGripperNode:
             else:
                 released = self.sim.open(now, table2tool)
                 if released is not None:
-                    rospy.loginfo('sim_gripper: opening, bottle put down at %s',
-                                  released[:3, 3].round(3).tolist())
+                    rospy.loginfo('sim_gripper: opening, %s put down at %s', released[0],
+                                  released[1][:3, 3].round(3).tolist())
             end = self.sim.motion_end()
         while rospy.get_time() < end and not rospy.is_shutdown():
             rospy.sleep(0.01)
@@ -127,15 +146,37 @@ class SimGripperNode:
         stamp = rospy.Time.now()
         with self._lock:
             angle = self.sim.finger_angle(stamp.to_sec())
-            parent, pose = self.sim.bottle_parent, self.sim.bottle_pose
-            registers = self._registers.read(stamp.to_sec(), self.sim.held, angle,
+            frames = [(self.sim.parent(name), name, self.sim.pose(name))
+                      for name in self.sim.bottles]
+            held = self.sim.held or ''
+            registers = self._registers.read(stamp.to_sec(), bool(held), angle,
                                              self.sim.fingers)
+        if held != self._told:
+            self.held_pub.publish(String(data=held))
+            self._told = held
         self.input_pub.publish(registers)
         msg = JointState(name=self.fingers, position=[angle] * len(self.fingers),
                          velocity=[0.0] * len(self.fingers))
         msg.header.stamp = stamp
         self.joint_pub.publish(msg)
-        self.tf_pub.sendTransform(stamped_transform(parent, self.bottle_frame, pose, stamp))
+        self.tf_pub.sendTransform([stamped_transform(parent, name, pose, stamp)
+                                   for parent, name, pose in frames])
+
+
+def _bottle_markers(bottles: dict) -> MarkerArray:
+    """A cylinder per bottle (name -> Bottle), locked to its frame (the mouth): the body."""
+    out = MarkerArray()
+    for k, (name, bottle) in enumerate(sorted(bottles.items())):
+        m = Marker(type=Marker.CYLINDER, action=Marker.ADD, ns='sim_bottles', id=k,
+                   frame_locked=True)
+        m.header.frame_id = name
+        m.pose.position.z = -bottle.height / 2
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = 2 * bottle.body_radius
+        m.scale.z = bottle.height
+        m.color.r, m.color.g, m.color.b, m.color.a = bottle.rgba
+        out.markers.append(m)
+    return out
 
 
 class _Registers:

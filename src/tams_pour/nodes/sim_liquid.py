@@ -20,6 +20,11 @@ the whole core it took before was OpenBLAS spinning, see :mod:`tams_pour.nodes`.
 - ``/sim_cell/liquid`` (``tams_pour/LiquidState``, 25 Hz): the ground truth, for tests and
   tables only.
 
+With ``~rack`` (false) the cell's bottles are the rack's (``config/cell.yaml``), each holding
+``initial_fill`` g of its slot's liquid with that liquid's nominal physics: the plant pours
+from the bottle ``/sim_cell/held_bottle`` (``std_msgs/String``, sim_gripper's) names, the glass,
+its scale and the wrist sensor shared.
+
 Service ``/sim_cell/set_liquid`` (``tams_pour/SetLiquid``): set the bottle's fill, empty the
 glass, put the pour spout on or off (tests and tuning only).
 
@@ -48,17 +53,18 @@ from robotiq_ft_sensor.srv import (
     sensor_accessorResponse,
 )
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 
 from tams_pour.msg import LiquidState
 from tams_pour.srv import SetLiquid, SetLiquidResponse
 
 from ..arm.kinematics import UR5Kinematics
-from ..cell.config import Cell
+from ..cell.config import Bottle, Cell
 from ..cell.gripper import FingerGeometry, grasp_transform
+from ..cell.rack import load_rack
 from ..cell.tree import cell_tree
 from ..geometry.transforms import Array, transform_from
-from ..liquid.model import GlassGeometry
+from ..liquid.model import GlassGeometry, LiquidParameters
 from ..planning.safety import bottle_held
 from ..ros.params import load_cell_from_params, param
 from ..sim.plant import LiquidPlant, PlantParameters
@@ -71,6 +77,24 @@ IDENTITY = {Accessor.COMMAND_GET_SERIAL_NUMBER: 'SIMFT150', Accessor.COMMAND_GET
 COMMANDS = {'SET ZRO': Accessor.COMMAND_SET_ZERO, 'GET SNU': Accessor.COMMAND_GET_SERIAL_NUMBER,
             'GET FWV': Accessor.COMMAND_GET_FIRMWARE_VERSION,
             'GET PYE': Accessor.COMMAND_GET_PRODUCTION_YEAR}
+
+
+@dataclasses.dataclass(frozen=True)
+class RackBottle:
+    """A bottle of the rack in the simulated cell: what it is and holds."""
+
+    bottle: Bottle
+    liquid: LiquidParameters
+    liquid_name: str
+    fill: float                   # kg
+
+
+def rack_bottles(cell: Cell, fill: float) -> dict[str, RackBottle]:
+    """The rack's bottles by their frames (``bottle_<slot>``, as sim_gripper names them),
+    each with the nominal physics of its slot's liquid and ``fill`` kg."""
+    return {f'bottle_{slot.name}': RackBottle(slot.bottle, LiquidParameters().of(slot.liquid),
+                                              slot.liquid.name, fill)
+            for slot in load_rack(cell).slots}
 
 
 def read_plant_parameters(cell: Cell) -> PlantParameters:
@@ -115,9 +139,18 @@ class SimLiquidNode:
         # integrates the poses the arm really had, not the last one for the whole gap
         self._history: collections.deque[tuple[float, Array]] = collections.deque(maxlen=4000)
         world2glass = tree.fixed_transform(self.world, cell.frame('glass'))
-        self.plant = LiquidPlant(cell.bottle, GlassGeometry.of(world2glass, cell.glass),
-                                 parameters, param('initial_fill', 500.0) / 1000,
-                                 spout=param('spout', False))
+        fill = param('initial_fill', 500.0) / 1000
+        # the rack's bottles (~rack): each its own liquid and fill, the plant pours from the
+        # one sim_gripper says is held
+        self.rack = rack_bottles(cell, fill) if param('rack', False) else {}
+        self.current = next(iter(self.rack), cell.bottle_mount.frame)
+        bottle = self.rack[self.current].bottle if self.rack else cell.bottle
+        self.plant = LiquidPlant(bottle, GlassGeometry.of(world2glass, cell.glass),
+                                 parameters, fill, spout=param('spout', False))
+        if self.rack:
+            self._take(self.current)
+        self.held_sub = rospy.Subscriber('/sim_cell/held_bottle', String, self._on_held,
+                                         queue_size=5)
         self.plant.time = rospy.get_time()
         self._lock = threading.Lock()
         self._sensor2centre: Array | None = None
@@ -149,7 +182,27 @@ class SimLiquidNode:
     def held(self) -> bool:
         angles = [self._angles.get(n) for n in self.finger_joints]
         return all(a is not None for a in angles) and bottle_held(
-            np.array(angles, dtype=float), self.fingers, self.cell.bottle.body_radius)
+            np.array(angles, dtype=float), self.fingers, self.plant.bottle.body_radius)
+
+    def _on_held(self, msg: String) -> None:
+        """sim_gripper's held bottle: a rack bottle taken is the one the plant pours from."""
+        if msg.data in self.rack and msg.data != self.current:
+            with self._lock:
+                self.rack[self.current] = dataclasses.replace(self.rack[self.current],
+                                                              fill=self.plant.fill)
+                try:
+                    self._take(msg.data)
+                except ValueError as err:
+                    rospy.logerr('sim_liquid: %s took %s: %s', msg.data, self.current, err)
+                    return
+            rospy.loginfo('sim_liquid: pouring from %s (%s, %.0f g)', msg.data,
+                          self.rack[msg.data].liquid_name, self.plant.fill * 1000)
+
+    def _take(self, name: str) -> None:
+        held = self.rack[name]
+        self.plant.take_bottle(held.bottle, held.liquid, held.fill, held.bottle.empty_mass)
+        self.tool2mouth = grasp_transform(held.bottle)
+        self.current = name
 
     def on_set(self, request) -> SetLiquidResponse:
         with self._lock:
@@ -216,7 +269,7 @@ class SimLiquidNode:
                 # the bottle's centre (half its height below the mouth) in the sensor frame
                 sensor2mouth = np.linalg.inv(world2sensor) @ world2mouth
                 centre = sensor2mouth @ transform_from(np.eye(3),
-                                                       [0, 0, -self.cell.bottle.height / 2])
+                                                       [0, 0, -plant.bottle.height / 2])
                 force, torque = plant.wrench(world2sensor, centre[:3, 3], held)
                 msg = WrenchStamped()
                 msg.header.stamp, msg.header.frame_id = stamp, self.sensor_frame

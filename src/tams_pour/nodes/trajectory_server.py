@@ -15,6 +15,8 @@ Loads a bag of ``tams_pour/Trajectory`` (``~trajectories``) once and serves, in 
   :mod:`tams_pour.ros.pour_service`;
 - ``/pourAmount`` (``tams_pour/PourAmount`` action): a requested amount, closed loop on the
   glass scale (thesis ch. 4), see :mod:`tams_pour.ros.amount_service`;
+- ``/serve`` (``tams_pour/Serve`` action): orders from the bottle rack, each taken, poured
+  and put back, see :mod:`tams_pour.ros.serve_service`;
 - ``/tams_pour/zero_wrist`` (std_srvs/Trigger): zero the wrist's FT sensor through its driver,
   with the gripper empty and the arm still (:mod:`tams_pour.ros.wrist_zero`).
 
@@ -56,6 +58,7 @@ from tams_pour.msg import ShowTrajectoryAction, ShowTrajectoryFeedback, ShowTraj
 from tams_pour.srv import GetMotion, GetMotionResponse, Smooth, SmoothResponse
 
 from ..cell.config import Cell
+from ..cell.rack import load_rack
 from ..errors import ConfigError
 from ..lab.config import load_lab_setup
 from ..motion import analysis
@@ -67,6 +70,7 @@ from ..ros.markers import arrow_markers, motion_markers, scene_markers
 from ..ros.motion_msgs import load_motions, motion_from_poses, poses_from_motion
 from ..ros.params import load_cell_from_params
 from ..ros.pour_service import PourService
+from ..ros.serve_service import ServeService
 from ..ros.server_config import ServerConfig, read_server_config
 
 
@@ -91,6 +95,9 @@ class TrajectoryServer:
         self.show.start()
         self.pour = PourService(cell, self.motions, config)
         self.amount = AmountService(self.pour, self.motions, config)
+        # the bartender's /serve where the cell has a rack
+        self.serve = (ServeService(self.pour, self.amount, config)
+                      if load_rack(cell).slots else None)
         self.reload_service = rospy.Service('~reload', Trigger, self.on_reload)
         rospy.loginfo('trajectory_server: %d motions from %s (%d valid)', len(self.motions),
                       config.trajectories, sum(m.meta.valid for m in self.motions))

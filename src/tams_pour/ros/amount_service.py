@@ -21,6 +21,7 @@ way upright starts at once.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import gc
 import math
 import os
@@ -162,7 +163,6 @@ class RosArm:
 class AmountService:
     def __init__(self, pour: PourService, motions: list[Motion], config: ServerConfig) -> None:
         self.pour = pour
-        self.cell = pour.cell
         self.motions = motions
         self.config = config
         self.learning = self._learning(config)
@@ -176,16 +176,44 @@ class AmountService:
         self._active: actionlib.ServerGoalHandle | None = None
         self._cancel = threading.Event()
         self._running = False              # a sequence runs (the action's or /pourHumanly's)
+        self._side_feedback = None          # a serve's pour: its feedback
         pour.amount = self                  # /pourHumanly pours through this machinery
         self.zeroing = WristZeroing(pour, self._wrench, lambda: self.config.ft_accessor)
         self.server = actionlib.ActionServer('/pourAmount', PourAmountAction, self.on_goal,
                                              self.on_cancel, auto_start=False)
         self.server.start()
 
+    @property
+    def cell(self):
+        """The cell with the bottle in the hand (:meth:`PourService.hold`)."""
+        return self.pour.cell
+
     def set_config(self, config: ServerConfig) -> None:
         self._wait_for_learning()
         self.learning = self._learning(config)
         self.config = config
+
+    def hold(self, control: ControlParameters) -> None:
+        """The controller's values for the liquid of the bottle now held (a serve's), and its
+        learned entry; the pour service holds the bottle's cell already."""
+        self._wait_for_learning()
+        config = dataclasses.replace(self.config, control=control)
+        self.learning = self._learning(config)
+        self.config = config
+
+    def pour_held(self, goal, feedback) -> AmountOutcome:
+        """A pour of ``goal`` (a PourAmount goal's fields) for a serve, whose caller holds the
+        pour lock: the action's sequence, synchronously, its feedback to ``feedback``
+        (:class:`~tams_pour.control.amount.Feedback`), ended by :meth:`cancel`."""
+        self._side_feedback = feedback
+        try:
+            return self._pour(None, goal)
+        finally:
+            self._side_feedback = None
+
+    def cancel(self) -> None:
+        """End the pour running now (the way upright at once) or the next one at its start."""
+        self._cancel.set()
 
     # -- learning from every pour (tams_pour.control.learning) ----------------------------------
 
@@ -394,6 +422,8 @@ class AmountService:
             self.cell.joint_names, plan.trajectory.joint_trajectory()))
 
     def _feedback(self, gh, feedback: Feedback) -> None:
+        if gh is None and self._side_feedback is not None:
+            self._side_feedback(feedback)
         # after an early result the goal is done: its way back is not its feedback
         if gh is not None and gh.get_goal_status().status in (GoalStatus.ACTIVE,
                                                                GoalStatus.PREEMPTING):

@@ -115,6 +115,11 @@ class PourService:
     def safety(self) -> SafetyConfig:
         return self.config.safety
 
+    def hold(self, cell: Cell, pourer: Pourer) -> None:
+        """Pour from another bottle from now on (a serve's, taken from the rack): ``cell`` with
+        that bottle and its liquid, and its ``pourer``."""
+        self.cell, self.pourer = cell, pourer
+
     def set_config(self, config: ServerConfig) -> None:
         """New parameters (from ``~reload``) for the requests from now on."""
         self.config = config

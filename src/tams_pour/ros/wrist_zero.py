@@ -39,11 +39,13 @@ class WristZeroing:
         (rospy.loginfo if ok else rospy.logwarn)('/tams_pour/zero_wrist: %s', text)
         return TriggerResponse(success=ok, message=text)
 
-    def zero(self) -> tuple[bool, str]:
+    def zero(self, locked: bool = False) -> tuple[bool, str]:
+        """Zero the sensor (see the module docstring); ``locked``: the caller holds the pour
+        lock (a serve zeroes before each pick)."""
         name = self.accessor()
         if not name:
             return False, 'refused: no force-torque driver to zero (~ft_accessor is empty)'
-        if not self.pour.lock.acquire(blocking=False):
+        if not locked and not self.pour.lock.acquire(blocking=False):
             return False, 'refused: a pour is running'
         try:
             why = self._why_not()
@@ -62,7 +64,8 @@ class WristZeroing:
         except RuntimeError as err:
             return False, str(err)
         finally:
-            self.pour.lock.release()
+            if not locked:
+                self.pour.lock.release()
         if np.linalg.norm(after) > ZERO_TOLERANCE:
             return False, (f'the wrist sensor reads {np.linalg.norm(after):.2f} N after its '
                            f'zero (at most {ZERO_TOLERANCE} N): did the arm or the gripper '

@@ -1,9 +1,11 @@
-"""A simulated 3-finger gripper holding (or not) the bottle, without ROS.
+"""A simulated 3-finger gripper and the bottles it can hold, without ROS.
 
-Fingers turn at constant speed between ``open`` and ``closed``. Closing with the bottle's grasp
-point within ``grasp_tolerance`` of the tool frame grasps it: the fingers stop where they touch
-the bottle body and the bottle then moves rigidly with the tool frame. Opening releases it; a
-released bottle stands upright on the table below where it was let go.
+Fingers turn at constant speed between ``open`` and ``closed``. Closing with a free bottle's
+grasp point within ``grasp_tolerance`` of the tool frame grasps it (the nearest, when several
+are): the fingers stop where they touch its body and the bottle then moves rigidly with the
+tool frame. Opening releases it; a released bottle stands upright on the table below where it
+was let go. The bottles are named (their tf frames); one, none or the cell's only bottle may be
+held at the start.
 """
 from __future__ import annotations
 
@@ -19,34 +21,48 @@ __all__ = ['SimulatedGripper']
 
 
 class SimulatedGripper:
-    """Finger angle and bottle state on an external clock (s).
+    """Finger angle and bottle states on an external clock (s).
 
-    ``bottle_pose`` is parent2bottle in the frame named by ``bottle_parent``: the tool frame
-    while held, the table frame while free.
+    Parameters
+    ----------
+    fingers : FingerGeometry
+    bottles : dict, name -> (Bottle, table2bottle (4, 4)), where each stands when free
+    table_frame, tool_frame : str
+    held : str or None, the bottle in the gripper at the start
+    grasp_tolerance : float, m
     """
 
-    def __init__(self, fingers: FingerGeometry, bottle: Bottle, table_frame: str,
-                 tool_frame: str, table2bottle: Array, grasped: bool = False,
+    def __init__(self, fingers: FingerGeometry, bottles: dict[str, tuple[Bottle, Array]],
+                 table_frame: str, tool_frame: str, held: str | None = None,
                  grasp_tolerance: float = 0.03) -> None:
+        if held is not None and held not in bottles:
+            raise ValueError(f'held bottle {held!r} is not one of {sorted(bottles)}')
         self.fingers = fingers
-        self.bottle = bottle
+        self.bottles = {name: bottle for name, (bottle, _) in bottles.items()}
         self.table_frame = table_frame
         self.tool_frame = tool_frame
         self.grasp_tolerance = grasp_tolerance
-        self.tool2bottle = grasp_transform(bottle)
-        self._contact = fingers.contact_angle(bottle.body_radius)
-        self.held = grasped
-        self._pose = self.tool2bottle if grasped else np.array(table2bottle, dtype=float)
-        self._from = self._to = self._contact if grasped else fingers.open
+        self._poses = {name: (grasp_transform(bottle) if name == held
+                              else np.array(pose, dtype=float))
+                       for name, (bottle, pose) in bottles.items()}
+        self.held = held
+        self._from = self._to = (self._contact(held) if held is not None else fingers.open)
         self._t0 = 0.0
 
-    @property
-    def bottle_parent(self) -> str:
-        return self.tool_frame if self.held else self.table_frame
+    def _contact(self, name: str) -> float:
+        return self.fingers.contact_angle(self.bottles[name].body_radius)
 
     @property
-    def bottle_pose(self) -> Array:
-        return self._pose
+    def held_bottle(self) -> Bottle | None:
+        return None if self.held is None else self.bottles[self.held]
+
+    def parent(self, name: str) -> str:
+        """The frame bottle ``name``'s pose is in: the tool frame while held, else the table."""
+        return self.tool_frame if name == self.held else self.table_frame
+
+    def pose(self, name: str) -> Array:
+        """parent2bottle (4, 4) of bottle ``name``."""
+        return self._poses[name]
 
     def finger_angle(self, t: float) -> float:
         span = self._to - self._from
@@ -59,33 +75,40 @@ class SimulatedGripper:
         return self._t0 + abs(self._to - self._from) / self.fingers.velocity
 
     def close(self, t: float, table2tool: Array) -> bool:
-        """Start closing at ``t``; returns whether the bottle is grasped.
+        """Start closing at ``t``; returns whether a bottle is grasped.
 
         ``table2tool`` (4, 4) is the tool frame in the table frame now.
         """
-        if not self.held:
-            grasp_point = self._pose @ invert_transform(self.tool2bottle)
-            distance = float(np.linalg.norm(grasp_point[:3, 3] - table2tool[:3, 3]))
-            if distance <= self.grasp_tolerance:
-                self.held = True
-                self._pose = self.tool2bottle
-        target = self._contact if self.held else self.fingers.closed
+        if self.held is None:
+            reach = []
+            for name, bottle in self.bottles.items():
+                grasp_point = self._poses[name] @ invert_transform(grasp_transform(bottle))
+                distance = float(np.linalg.norm(grasp_point[:3, 3] - table2tool[:3, 3]))
+                if distance <= self.grasp_tolerance:
+                    reach.append((distance, name))
+            if reach:
+                self.held = min(reach)[1]
+                self._poses[self.held] = grasp_transform(self.bottles[self.held])
+        target = self._contact(self.held) if self.held is not None else self.fingers.closed
         self._from, self._to, self._t0 = self.finger_angle(t), target, t
-        return self.held
+        return self.held is not None
 
-    def open(self, t: float, table2tool: Array) -> Array | None:
-        """Start opening at ``t``; returns table2bottle where a held bottle was put down."""
+    def open(self, t: float, table2tool: Array) -> tuple[str, Array] | None:
+        """Start opening at ``t``; returns (name, table2bottle) of a held bottle put down."""
         released = None
-        if self.held:
-            released = self._standing_below(table2tool @ self.tool2bottle)
-            self._pose = released
-            self.held = False
+        if self.held is not None:
+            name = self.held
+            pose = self._standing_below(table2tool @ self._poses[name], self.bottles[name])
+            self._poses[name] = pose
+            self.held = None
+            released = (name, pose)
         self._from, self._to, self._t0 = self.finger_angle(t), self.fingers.open, t
         return released
 
-    def _standing_below(self, table2bottle: Array) -> Array:
+    @staticmethod
+    def _standing_below(table2bottle: Array, bottle: Bottle) -> Array:
         """Upright on the table under ``table2bottle``, keeping its heading (yaw)."""
         axis = table2bottle[:3, 0]
         yaw = math.atan2(axis[1], axis[0]) if math.hypot(axis[0], axis[1]) > 1e-6 else 0.0
         x, y = table2bottle[0, 3], table2bottle[1, 3]
-        return transform_from(rotation_z(yaw)[:3, :3], [x, y, self.bottle.height])
+        return transform_from(rotation_z(yaw)[:3, :3], [x, y, bottle.height])

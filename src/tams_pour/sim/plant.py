@@ -18,7 +18,7 @@ import numpy as np
 from ..cell.config import Bottle, Cell
 from ..cell.sensors import ForceTorqueParameters, ScaleParameters
 from ..geometry.transforms import Array
-from ..liquid.model import GlassGeometry, LiquidParameters
+from ..liquid.model import BottleModel, GlassGeometry, LiquidParameters, PourState
 from ..liquid.stream import Stream
 from .sensors import ForceTorqueSensor, KitchenScale
 
@@ -101,6 +101,22 @@ class LiquidPlant(Stream):
                            is not None else bottle.empty_mass)
         self.scale = KitchenScale(parameters.scale, self.glass_load, parameters.seed)
         self.force_torque = ForceTorqueSensor(parameters.force_torque, parameters.seed + 1)
+
+    def take_bottle(self, bottle: Bottle, liquid: LiquidParameters, fill: float,
+                    empty_mass: float) -> None:
+        """Pour from another bottle from now on (a bartender's next bottle): its geometry,
+        liquid and ``fill`` kg; the glass with what landed and spilled, its scale and the
+        wrist sensor stay. Refused (ValueError) while liquid is still in flight."""
+        if self.in_flight > 0:
+            raise ValueError(f'{self.in_flight * 1000:.1f} g still in flight: the bottle '
+                             f'cannot change')
+        in_glass, spilled = self.state.in_glass, self.state.spilled
+        self.bottle, self.liquid = bottle, liquid
+        self.model = BottleModel(bottle, liquid=liquid)
+        self.state = PourState(self.model, self.glass, 0.0, in_glass)
+        self.state.spilled = spilled
+        self.set_fill(fill)
+        self.empty_mass = empty_mass
 
     @property
     def glass_load(self) -> float:
