@@ -46,6 +46,14 @@ def test_a_bad_order_refuses_the_serve_naming_it(rack, glasses, order, reason):
         resolve_orders([Order('', 'front', '', 0.05, 'normal'), order], rack, glasses)
 
 
+def test_an_order_of_a_type_no_recorded_motion_pours_is_refused(rack, glasses):
+    orders = [Order('', 'front', '', 0.05, 'normal'), Order('', 'back', '', 0.03, 'slow')]
+    resolve_orders(orders, rack, glasses, {'normal', 'slow'})
+    with pytest.raises(RequestRefused, match="order 1: there is no valid motion of type 'slow' "
+                                             r"\(recorded: high, normal\)"):
+        resolve_orders(orders, rack, glasses, {'normal', 'high'})
+
+
 def test_orders_into_one_glass_may_not_overflow_it(rack, glasses, cell):
     capacity = cell.glass.capacity * 998.0            # kg of water to the rim
     half = capacity / 2 * 0.9

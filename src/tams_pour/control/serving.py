@@ -3,7 +3,8 @@ bartender, thesis 6.1, 6.9; the ``/serve`` action is :mod:`tams_pour.ros.serve_s
 
 :func:`resolve_orders` turns every order into the slot whose bottle serves it and refuses the
 whole serve, naming the order and the reason, when one cannot be served: an unknown slot or
-liquid, a slot holding another liquid than asked, a bad amount or type, more than the bottle
+liquid, a slot holding another liquid than asked, a bad amount or type (or one no recorded
+motion pours), more than the bottle
 holds, or more into a glass than the glass holds. :func:`weighed_fill` checks by the wrist
 sensor's weight that the hand holds the slot's bottle and says how full it is. Masses in kg.
 """
@@ -40,10 +41,11 @@ class Order:
     kind: str
 
 
-def resolve_orders(orders: list[Order], rack: Rack, glasses: dict[str, GlassConfig]
-                   ) -> list[RackSlot]:
+def resolve_orders(orders: list[Order], rack: Rack, glasses: dict[str, GlassConfig],
+                   kinds: set[str] | None = None) -> list[RackSlot]:
     """The slot serving each order, in order; raises RequestRefused naming the first order
-    that cannot be served and why. ``glasses``: the glasses that can be served, by frame."""
+    that cannot be served and why. ``glasses``: the glasses that can be served, by frame;
+    ``kinds``: the pour types with a valid recorded motion (None: every type)."""
     if not orders:
         raise RequestRefused('no orders')
     slots = []
@@ -56,6 +58,9 @@ def resolve_orders(orders: list[Order], rack: Rack, glasses: dict[str, GlassConf
         if order.kind not in POUR_TYPES:
             raise RequestRefused(f'{where}: type {order.kind!r} is not one of '
                                  f'{", ".join(POUR_TYPES)}')
+        if kinds is not None and order.kind not in kinds:
+            raise RequestRefused(f'{where}: there is no valid motion of type {order.kind!r} '
+                                 f'(recorded: {", ".join(sorted(kinds)) or "none"})')
         if order.glass_frame not in glasses:
             raise RequestRefused(f'{where}: glass {order.glass_frame!r} cannot be served (the '
                                  f'glasses on a scale: {", ".join(sorted(glasses))})')

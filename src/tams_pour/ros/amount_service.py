@@ -211,9 +211,13 @@ class AmountService:
         finally:
             self._side_feedback = None
 
-    def cancel(self) -> None:
-        """End the pour running now (the way upright at once) or the next one at its start."""
-        self._cancel.set()
+    def cancel(self, on: bool = True) -> None:
+        """End the pour running now (the way upright at once) or the next one at its start;
+        ``on`` False: forget such a cancel (a new serve starts)."""
+        if on:
+            self._cancel.set()
+        else:
+            self._cancel.clear()
 
     # -- learning from every pour (tams_pour.control.learning) ----------------------------------
 

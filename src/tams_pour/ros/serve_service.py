@@ -39,6 +39,7 @@ import rospy
 from tams_pour.msg import PourAmountGoal, ServeAction, ServeFeedback, ServeResult, ServeRow
 
 from ..cell.rack import RackSlot, load_rack
+from ..control.adaptation import pour_type
 from ..control.amount import AmountOutcome, Feedback
 from ..control.controller import ControlParameters, load_control_parameters
 from ..control.serving import Order, resolve_orders, weighed_fill
@@ -78,7 +79,7 @@ class ServeService:
         self._pourers: dict[str, Pourer] = {}
         self.held: RackSlot | None = None
         self._cancel = threading.Event()
-        self._placing = False
+        self._moving = False              # a cancellable move of the serve's own runs
         self.server = actionlib.SimpleActionServer('/serve', ServeAction, self.on_serve,
                                                    auto_start=False)
         self.server.register_preempt_callback(self._on_preempt)
@@ -87,11 +88,13 @@ class ServeService:
     # -- the action -----------------------------------------------------------------------------
 
     def _on_preempt(self) -> None:
+        """A cancel: the pour running ends by its own cancel (the way upright, then back); a
+        move of the serve's own brakes, unless it is a place's (finished: the bottle is
+        upright and almost down)."""
         self._cancel.set()
         self.amount.cancel()
-        if self.held is None or self._placing:
-            return
-        self.pour.arm.cancel_all()
+        if self._moving:
+            self.pour.arm.cancel_all()
 
     def on_serve(self, goal) -> None:
         started = rospy.get_time()
@@ -104,7 +107,7 @@ class ServeService:
                                          for r in rows], started)
             return
         self._cancel.clear()
-        self._placing = False
+        self.amount.cancel(False)
         try:
             self._serve(orders, rows, started)
         except Exception as err:   # a bug: the caller still gets an answer, the log the trace
@@ -116,7 +119,9 @@ class ServeService:
 
     def _serve(self, orders: list[Order], rows: list, started: float) -> None:
         try:
-            slots = resolve_orders(orders, self.rack, self.glasses)
+            slots = resolve_orders(orders, self.rack, self.glasses,
+                                   {pour_type(m.meta) for m in self.amount.motions
+                                    if m.meta.valid})
             angles = self.pour.finger_angles()
             if angles is None:
                 raise RequestRefused('the finger joints are not on /joint_states: whether the '
@@ -205,20 +210,16 @@ class ServeService:
     def _place(self, k: int, slot: RackSlot) -> None:
         """Put the held bottle back in ``slot``."""
         self._feedback(k, 'place')
-        self._placing = True
-        try:
-            q = self.pour.arm.wait_at_rest()
-            self.handler.set_occupied(self._standing())
-            place = self.handler.place(slot.name, q)
-            self._show(place)
-            self._move(place.before, 'the way to the slot', cancellable=False)
-            ok, text = self.pour._call_gripper(False)
-            if not ok:
-                raise ExecutionError(f'opening in the slot: {text}')
-            self.held = None
-            self._move(place.outward, 'the retreat', cancellable=False)
-        finally:
-            self._placing = False
+        q = self.pour.arm.wait_at_rest()
+        self.handler.set_occupied(self._standing())
+        place = self.handler.place(slot.name, q)
+        self._show(place)
+        self._move(place.before, 'the way to the slot', cancellable=False)
+        ok, text = self.pour._call_gripper(False)
+        if not ok:
+            raise ExecutionError(f'opening in the slot: {text}')
+        self.held = None
+        self._move(place.outward, 'the retreat', cancellable=False)
 
     def _after_trouble(self, what: str) -> str:
         """After a failed or cancelled pick: a bottle in the hand is put back (or held still
@@ -254,7 +255,11 @@ class ServeService:
         """Run ``timed`` on the arm (checked against the limits by the client first)."""
         if cancellable and self._cancel.is_set():
             raise _Canceled(what)
-        result = self.pour.arm.execute(timed.joint_trajectory())
+        self._moving = cancellable
+        try:
+            result = self.pour.arm.execute(timed.joint_trajectory())
+        finally:
+            self._moving = False
         if cancellable and self._cancel.is_set():
             raise _Canceled(what)
         if not result.succeeded:
