@@ -24,7 +24,7 @@ def glasses(cell):
 def test_orders_name_a_slot_or_a_liquid(rack, glasses):
     slots = resolve_orders([Order('', 'front', '', 0.06, 'normal'),
                             Order('glass', '', 'simple_syrup', 0.04, 'slow'),
-                            Order('', 'back', 'simple_syrup', 0.02, 'spout')], rack, glasses)
+                            Order('', 'back', 'simple_syrup', 0.02, 'high')], rack, glasses)
     assert [s.name for s in slots] == ['front', 'back', 'back']
 
 
@@ -38,6 +38,7 @@ def test_orders_name_a_slot_or_a_liquid(rack, glasses):
     (Order('', 'front', '', 0.05, 'fast'), "order 1: type 'fast' is not one of normal, high"),
     (Order('glass_7', 'front', '', 0.05, 'normal'), "order 1: glass 'glass_7' cannot be served"),
     (Order('', '', '', 0.05, 'normal'), 'order 1: name a bottle'),
+    (Order('', 'back', '', 0.05, 'spout'), "order 1: slot 'back''s bottle has no pour spout"),
     (Order('', 'front', '', 0.9, 'normal'), 'order 1: 900 g is more than a full water_075 '
                                             r'bottle holds \(748 g of water\)'),
 ])

@@ -5,8 +5,9 @@ The slots are fixed to the table like the scale, so their places come from
 ``config/cell.yaml`` (the ``rack`` entry) and not from the camera: a bottle is put back where it
 was taken, so nothing moves them between serves, and a slot that holds no bottle is found by
 the wrist sensor's weight after the grasp rather than by a tag the bottle would have to wear.
-Each slot names its bottle (a type of ``bottles.yaml``) and the liquid in it (``liquids.yaml``):
-the slot is the bottle's entry in the database. Lengths in m, in the table-top frame.
+Each slot names its bottle (a type of ``bottles.yaml``), the liquid in it (``liquids.yaml``)
+and whether it wears its pour spout: the slot is the bottle's entry in the database. Lengths
+in m, in the table-top frame.
 """
 from __future__ import annotations
 
@@ -40,6 +41,7 @@ class RackSlot:
     table2slot: Array
     bottle: Bottle
     liquid: Liquid
+    spout: bool = False           # the bottle wears its pour spout (then it pours type spout)
 
     @property
     def xy(self) -> Array:
@@ -100,9 +102,13 @@ def load_rack(cell: Cell, bottles_path: str | None = None) -> Rack:
             if liquid not in liquids:
                 raise ConfigError(f'rack slot {name!r}: liquid {liquid!r} is not in the liquid '
                                   f'table ({", ".join(sorted(liquids))})')
+            spout = bool(entry.get('spout', False))
+            if spout and bottles[bottle].spout_length <= 0:
+                raise ConfigError(f'rack slot {name!r}: bottle {bottle!r} has no pour spout in '
+                                  f'the bottle table')
             slots.append(RackSlot(name, f'{frame}_{name}',
                                   table2rack @ transform_from(np.eye(3), [x, y, 0.0]),
-                                  bottles[bottle], liquids[liquid]))
+                                  bottles[bottle], liquids[liquid], spout))
     except (KeyError, TypeError, ValueError) as err:
         raise ConfigError(f'rack: missing or bad entry {err}') from err
     _check_spacing(slots)

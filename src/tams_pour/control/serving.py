@@ -65,6 +65,10 @@ def resolve_orders(orders: list[Order], rack: Rack, glasses: dict[str, GlassConf
             raise RequestRefused(f'{where}: glass {order.glass_frame!r} cannot be served (the '
                                  f'glasses on a scale: {", ".join(sorted(glasses))})')
         slot = _slot_of(order, rack, where)
+        if slot.spout != (order.kind == 'spout'):
+            raise RequestRefused(f'{where}: slot {slot.name!r}\'s bottle '
+                                 + ('wears a pour spout: it pours type spout only'
+                                    if slot.spout else 'has no pour spout for type spout'))
         full = slot.bottle.capacity * slot.liquid.density
         if order.amount > full:
             raise RequestRefused(f'{where}: {order.amount * 1000:.0f} g is more than a full '

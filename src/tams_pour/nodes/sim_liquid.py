@@ -87,13 +87,14 @@ class RackBottle:
     liquid: LiquidParameters
     liquid_name: str
     fill: float                   # kg
+    spout: bool = False
 
 
 def rack_bottles(cell: Cell, fill: float) -> dict[str, RackBottle]:
     """The rack's bottles by their frames (``bottle_<slot>``, as sim_gripper names them),
     each with the nominal physics of its slot's liquid and ``fill`` kg."""
     return {f'bottle_{slot.name}': RackBottle(slot.bottle, LiquidParameters().of(slot.liquid),
-                                              slot.liquid.name, fill)
+                                              slot.liquid.name, fill, slot.spout)
             for slot in load_rack(cell).slots}
 
 
@@ -200,7 +201,8 @@ class SimLiquidNode:
 
     def _take(self, name: str) -> None:
         held = self.rack[name]
-        self.plant.take_bottle(held.bottle, held.liquid, held.fill, held.bottle.empty_mass)
+        self.plant.take_bottle(held.bottle, held.liquid, held.fill, held.bottle.empty_mass,
+                               held.spout)
         self.tool2mouth = grasp_transform(held.bottle)
         self.current = name
 

@@ -103,16 +103,16 @@ class LiquidPlant(Stream):
         self.force_torque = ForceTorqueSensor(parameters.force_torque, parameters.seed + 1)
 
     def take_bottle(self, bottle: Bottle, liquid: LiquidParameters, fill: float,
-                    empty_mass: float) -> None:
+                    empty_mass: float, spout: bool = False) -> None:
         """Pour from another bottle from now on (a bartender's next bottle): its geometry,
-        liquid and ``fill`` kg; the glass with what landed and spilled, its scale and the
+        liquid, spout and ``fill`` kg; the glass with what landed and spilled, its scale and the
         wrist sensor stay. Refused (ValueError) while liquid is still in flight."""
         if self.in_flight > 0:
             raise ValueError(f'{self.in_flight * 1000:.1f} g still in flight: the bottle '
                              f'cannot change')
         in_glass, spilled = self.state.in_glass, self.state.spilled
         self.bottle, self.liquid = bottle, liquid
-        self.model = BottleModel(bottle, liquid=liquid)
+        self.model = BottleModel(bottle, spout=spout, liquid=liquid)
         self.state = PourState(self.model, self.glass, 0.0, in_glass)
         self.state.spilled = spilled
         self.set_fill(fill)
