@@ -16,6 +16,7 @@
   <arg name="server" default="true"/>
   <!-- rack:=true: the bottles stand in the rack, the hand starts empty; /serve takes them -->
   <arg name="rack" default="false"/>
+  <arg name="initial_fill" default="500"/>
   <arg name="required" default="true"/>
   <include file="$(find tams_pour)/launch/sim.launch">
     <arg name="sim" value="$(arg sim)"/>
@@ -25,6 +26,7 @@
     <arg name="plant" value="$(arg plant)"/>
     <arg name="required" value="$(arg required)"/>
     <arg name="rack" value="$(arg rack)"/>
+    <arg name="initial_fill" value="$(arg initial_fill)"/>
   </include>
   <node if="$(arg server)" pkg="tams_pour" type="trajectory_server" name="trajectory_server"
         output="screen" required="$(arg required)">

@@ -8,6 +8,8 @@
   <!-- rack:=true: the bottles are the rack's (config/cell.yaml), standing in their slots, the
        hand empty (the bartender: /serve takes them) -->
   <arg name="rack" default="false"/>
+  <!-- camera:=false: no camera and no tag localizer (a cell that locates nothing by it) -->
+  <arg name="camera" default="true"/>
   <!-- the simulated liquid: g in the bottle at the start, and the plant's physics as a YAML
        mapping (e.g. "{discharge_coefficient: 0.5, scale_lag: 0.3}"; empty: nominal) -->
   <arg name="initial_fill" default="500"/>
@@ -43,7 +45,7 @@
       <param name="bottles_config" value="$(arg bottles_config)"/>
       <rosparam if="$(eval plant != '')" param="plant" subst_value="true">$(arg plant)</rosparam>
     </node>
-    <node pkg="tams_pour" type="sim_camera" name="sim_camera" output="screen">
+    <node if="$(arg camera)" pkg="tams_pour" type="sim_camera" name="sim_camera" output="screen">
       <param name="cell_config" value="$(arg cell_config)"/>
       <param name="bottles_config" value="$(arg bottles_config)"/>
     </node>
@@ -57,7 +59,7 @@
   </group>
 
   <!-- the camera located by the table's AprilTag (the real camera's images, or the simulated) -->
-  <node pkg="tams_pour" type="apriltag_localizer" name="apriltag_localizer" output="screen">
+  <node if="$(arg camera)" pkg="tams_pour" type="apriltag_localizer" name="apriltag_localizer" output="screen">
     <param name="cell_config" value="$(arg cell_config)"/>
     <param name="bottles_config" value="$(arg bottles_config)"/>
   </node>

@@ -13,9 +13,11 @@ def extracted_lab(tmp_path_factory, seed, bags, configs):
     return bag, summary
 
 
-def trajectory_server(bag, learned=''):
+def trajectory_server(bag, learned='', params=()):
     """The trajectory_server node over ``bag`` (terminate it when done), learning from every
     pour into the database ``learned`` ('': not learning, so each test's pours start from the
-    package's values, not from what an earlier test or run taught)."""
+    package's values, not from what an earlier test or run taught); ``params``: more private
+    parameters as ``_name:=value``."""
     return subprocess.Popen(['rosrun', 'tams_pour', 'trajectory_server', f'_trajectories:={bag}',
-                             '__name:=trajectory_server', f"_learned:={learned or repr('')}"])
+                             '__name:=trajectory_server', f"_learned:={learned or repr('')}",
+                             *params])

@@ -13,15 +13,13 @@ import subprocess
 import pytest
 import rospy
 from extracted import extracted_lab, trajectory_server
-from selenium import webdriver
+from page_driver import fill, open_page, page_errors, press, text_of, wait_text
 from selenium.common.exceptions import TimeoutException
-from selenium.webdriver.chrome.service import Service
 from selenium.webdriver.common.by import By
 from selenium.webdriver.common.keys import Keys
 from selenium.webdriver.support.ui import WebDriverWait
 from std_msgs.msg import String
 
-PAGE = 'http://127.0.0.1:8000/'
 SCREENSHOT = os.environ.get('WEB_SCREENSHOT', '')
 
 
@@ -31,52 +29,13 @@ def browser(tmp_path_factory):
     server = trajectory_server(bag)
     rospy.init_node('test_web_page', anonymous=True, disable_signals=True)
     rospy.wait_for_service('/pour', 120)
-    options = webdriver.ChromeOptions()
-    options.binary_location = '/usr/bin/chromium'
-    for flag in ('--headless=new', '--no-sandbox', '--disable-dev-shm-usage', '--disable-gpu',
-                 '--window-size=1400,1300'):
-        options.add_argument(flag)
-    driver = webdriver.Chrome(service=Service('/usr/bin/chromedriver'), options=options)
-    driver.get(PAGE)
+    driver = open_page()
     yield driver
-    logs = driver.get_log('browser')
-    # the refused WebSocket while the bridge restarts is expected; nothing else
-    errors = [e for e in logs if e['level'] == 'SEVERE'
-              and 'ERR_CONNECTION_REFUSED' not in e['message']]
+    errors = page_errors(driver)
     driver.quit()
     server.terminate()
     server.wait(10)
     assert not errors, errors                        # no script errors on the page
-
-
-def text_of(driver, element_id):
-    return driver.find_element(By.ID, element_id).text
-
-
-def wait_text(driver, element_id, pattern, timeout=30):
-    """Until the element's text matches ``pattern``; its text."""
-    try:
-        WebDriverWait(driver, timeout, 0.1).until(
-            lambda d: re.search(pattern, text_of(d, element_id)))
-    except TimeoutException:
-        raise AssertionError(f'#{element_id} is {text_of(driver, element_id)!r}, never '
-                             f'matched {pattern!r} in {timeout} s') from None
-    return text_of(driver, element_id)
-
-
-def fill(driver, element_id, value):
-    field = driver.find_element(By.ID, element_id)
-    field.clear()
-    field.send_keys(str(value))
-
-
-def press(driver, element_id):
-    """The button, scrolled into view, clicked as a user would."""
-    button = driver.find_element(By.ID, element_id)
-    driver.execute_script('arguments[0].scrollIntoView({block: "center", behavior: "instant"})',
-                          button)
-    WebDriverWait(driver, 10, 0.1).until(lambda d: button.is_enabled())
-    button.click()
 
 
 def test_the_page_connects_through_the_bridge(browser):

@@ -1,5 +1,5 @@
 /* The amount card (/pourAmount: phase, live scale and prediction plot, the result and its
- * reason) and Stop, for /pourAmount and /pour alike (/tams_pour/stop). */
+ * reason) and Stop, for /pourAmount, /serve and /pour alike (/tams_pour/stop). */
 import {$, setButtons, setStatus} from './dom.js';
 import {amountGrams, amountOutcome} from './parse.js';
 import {charts} from './plots.js';
@@ -52,6 +52,7 @@ export function stopAll() {
   const wired = state.wired;
   if (!wired) return;
   if (state.amountGoal) state.amountGoal.cancel();
+  if (state.serveGoal) state.serveGoal.cancel();
   wired.stop.callService(new ROSLIB.ServiceRequest({}), (r) => {
     setStatus(`stop: ${r.message}`, r.success ? 'success' : '');
   }, (err) => setStatus(`stop: ${err}`, 'failure'));

@@ -2,6 +2,7 @@
  * scratch after every close; `state.wired` holds its topics, services and action clients. */
 import {$, setButtons, setConnection, setStatus} from './dom.js';
 import {onPourResult} from './results.js';
+import {onRack} from './serve.js';
 import {state} from './state.js';
 
 const params = new URLSearchParams(window.location.search);
@@ -49,12 +50,16 @@ function wire(connection) {
     stop: service('/tams_pour/stop', 'std_srvs/Trigger'),
     show: action('/showTrajectory', 'tams_pour/ShowTrajectoryAction'),
     amount: action('/pourAmount', 'tams_pour/PourAmountAction'),
+    serve: action('/serve', 'tams_pour/ServeAction'),
+    rack: new ROSLIB.Topic({ros: connection, name: '/tams_pour/rack',
+                            messageType: 'std_msgs/String'}),
     results: new ROSLIB.Topic({ros: connection, name: '/tams_pour/pour_result',
                                messageType: 'std_msgs/String'}),
     scale: new ROSLIB.Topic({ros: connection, name: '/glass_scale/weight',
                              messageType: 'std_msgs/Float64', throttle_rate: 100}),
   };
   w.results.subscribe((message) => onPourResult(message.data));
+  w.rack.subscribe((message) => onRack(message.data));
   w.scale.subscribe((message) => {
     $('amount-scale').textContent = (message.data * 1000).toFixed(1);
   });

@@ -30,6 +30,9 @@ export function setButtons() {
   $('pour-btn').disabled = !wired || state.selected === null;
   $('smooth-btn').disabled = !wired || !state.poses;
   $('amount-btn').disabled = !wired || state.amountGoal !== null;
+  $('serve-add').disabled = !$('serve-bottle').options.length || state.serveGoal !== null;
+  $('serve-btn').disabled = !wired || !state.serveOrders.length || state.serveGoal !== null;
+  $('serve-clear').disabled = state.serveGoal !== null;
   for (const id of ['show-btn', 'humanly-btn', 'gripper-open', 'gripper-close', 'stop-btn']) {
     $(id).disabled = !wired;
   }

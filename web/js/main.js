@@ -7,7 +7,7 @@
  * /tams_pour/pour_result (JSON), which it publishes for every outcome before it answers.
  *
  * The modules: parse (forms and messages, no DOM: tested by node), state, dom, plots,
- * results, connection, and one per card: motions, pourer, amount.
+ * results, connection, and one per card: motions, pourer, amount, serve.
  */
 import {pourAmount, stopAll} from './amount.js';
 import {connect} from './connection.js';
@@ -15,6 +15,7 @@ import {$, setButtons} from './dom.js';
 import {showTrajectories} from './motions.js';
 import {initPlots} from './plots.js';
 import {gripper, pourHumanly, pourSelected, smoothSelected} from './pourer.js';
+import {addOrder, clearOrders, serve} from './serve.js';
 
 initPlots();
 $('show-form').addEventListener('submit', showTrajectories);
@@ -24,6 +25,9 @@ $('smooth-btn').addEventListener('click', smoothSelected);
 $('gripper-open').addEventListener('click', () => gripper(false));
 $('gripper-close').addEventListener('click', () => gripper(true));
 $('amount-form').addEventListener('submit', pourAmount);
+$('serve-form').addEventListener('submit', serve);
+$('serve-add').addEventListener('click', addOrder);
+$('serve-clear').addEventListener('click', clearOrders);
 $('stop-btn').addEventListener('click', stopAll);
 setButtons();
 connect();

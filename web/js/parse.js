@@ -41,6 +41,15 @@ export function amountOutcome(result) {
   return {text, line: text + (result.final ? '' : ' (the arm is on its way back)')};
 }
 
+/* The line of a /serve result: its success or reason, and each order's grams. */
+export function serveOutcome(result) {
+  const grams = (x) => (x === null || !Number.isFinite(x) ? '-' : x.toFixed(1));
+  const rows = (result.rows || []).map(
+    (r) => `#${r.order} ${r.slot || '-'} ${r.status} ${grams(r.poured)} of ${grams(r.amount)} g`);
+  const text = result.success ? 'served' : `not served: ${result.reason}`;
+  return {text, line: [text, ...rows].join('; ')};
+}
+
 /* Tilt (deg) of a pose's z axis from the vertical. */
 export function tiltDegrees(orientation) {
   const q = orientation;

@@ -2,8 +2,8 @@
 import assert from 'node:assert/strict';
 import {test} from 'node:test';
 
-import {amountGrams, amountOutcome, describe, fieldNumber, ResultLog, speeds, tiltDegrees,
-  wholeNumbers} from '../js/parse.js';
+import {amountGrams, amountOutcome, describe, fieldNumber, ResultLog, serveOutcome, speeds,
+  tiltDegrees, wholeNumbers} from '../js/parse.js';
 
 test('whole numbers: spaces and commas; the bad ones are named', () => {
   assert.deepEqual(wholeNumbers(' 3, 12 7 ', 'ids'), [3, 12, 7]);
@@ -60,4 +60,14 @@ test('the result of a call is the first of its service after it began', async ()
   assert.equal((await waiting).reason, 'new');
   assert.equal(await log.wait('/smooth', 0), null);          // none came within 50 ms
   assert.throws(() => log.add('{not json', 300), SyntaxError);
+});
+
+test('a serve result: its reason and each order, a missing gram count as a dash', () => {
+  const {text, line} = serveOutcome({success: false, reason: "order 1 failed: pick: no plan",
+    rows: [{order: 0, slot: 'front', status: 'served', poured: 59.54, amount: 60},
+           {order: 1, slot: 'back', status: 'failed', poured: null, amount: 40}]});
+  assert.equal(text, 'not served: order 1 failed: pick: no plan');
+  assert.equal(line, 'not served: order 1 failed: pick: no plan; #0 front served 59.5 of ' +
+                     '60.0 g; #1 back failed - of 40.0 g');
+  assert.equal(serveOutcome({success: true, reason: '', rows: []}).line, 'served');
 });

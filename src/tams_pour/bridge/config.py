@@ -18,7 +18,7 @@ __all__ = ['Whitelist', 'BridgeConfig', 'DEFAULT_TOPICS', 'DEFAULT_SERVICES', 'D
 # What the page uses: the cell's state, the pourer's and the trajectory server's interfaces
 # and their actions' topics (roslibjs's ActionClient goes through goal/cancel/status/...).
 DEFAULT_TOPICS = ('/joint_states', '/tf', '/tf_static', '/client_count', '/tams_pour/*',
-                  '/showTrajectory/*', '/pourAmount/*', '/glass_scale/weight',
+                  '/showTrajectory/*', '/pourAmount/*', '/serve/*', '/glass_scale/weight',
                   '/robotiq_ft_wrench')
 # /gripperControl/force_open is left out on purpose: letting go in mid-air stays a ROS-side act.
 # ~reload is left out too: it makes the server take its (possibly changed) limits and safety

@@ -70,7 +70,7 @@ class HandlingParameters:
     upright_tolerance: float = math.radians(5.0)   # the held bottle's axis while carried
     min_height: float = 0.02        # the tool frame above the table while moving freely
     max_height: float = 0.75        # ... and below
-    speed: float = 0.5              # share of the arm's velocity/acceleration limits, moving
+    speed: float = 0.7              # share of the arm's velocity/acceleration limits, moving
     straight_speed: float = 0.1     # m/s of the tool in the straight moves beside the bottles
     time_budget: float = 2.0        # s of planning
     seed: int = 0

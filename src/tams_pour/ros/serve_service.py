@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 import math
 import threading
 import traceback
@@ -35,6 +36,7 @@ import traceback
 import actionlib
 import numpy as np
 import rospy
+from std_msgs.msg import String
 
 from tams_pour.msg import PourAmountGoal, ServeAction, ServeFeedback, ServeResult, ServeRow
 
@@ -80,6 +82,11 @@ class ServeService:
         self.held: RackSlot | None = None
         self._cancel = threading.Event()
         self._moving = False              # a cancellable move of the serve's own runs
+        # the rack for the page's bottle choice (latched)
+        self.rack_pub = rospy.Publisher('/tams_pour/rack', String, queue_size=1, latch=True)
+        self.rack_pub.publish(String(data=json.dumps({'slots': [
+            {'name': s.name, 'bottle': s.bottle.name, 'liquid': s.liquid.name,
+             'spout': s.spout} for s in self.rack.slots]})))
         self.server = actionlib.SimpleActionServer('/serve', ServeAction, self.on_serve,
                                                    auto_start=False)
         self.server.register_preempt_callback(self._on_preempt)
