@@ -126,7 +126,8 @@ def test_a_bad_order_refuses_the_serve_before_anything_moves(world):
     assert state == GoalStatus.ABORTED and seen == []
     assert "order 0: there is no valid motion of type 'slow' (recorded: normal, spout)" \
         in result.reason
-    assert np.abs(arm_state(world['cell'].joint_names) - before).max() < 1e-6, 'the arm moved for a refused serve'
+    after = arm_state(world['cell'].joint_names)
+    assert np.abs(after - before).max() < 1e-6, 'the arm moved for a refused serve'
 
 
 def queue(page, orders):
