@@ -35,12 +35,12 @@ from tams_pour.ros.conversions import transform_from_transform_msg
 def world(tmp_path_factory):
     bag, _ = extracted_lab(tmp_path_factory, 6, 2, '2,8')
     # The browser, the bridge and the cell share the two cores here, and the inputs come
-    # late at times: with the watchdogs' defaults about one pour in five of these suites'
-    # trials was ended by a fault of lateness (joint states 0.27 s apart; a goal accepted
-    # 0.25 s after its start; the scale 7 g behind the wrist at 70 g/s, its readings
-    # stamped on arrival). Python-driven serves with the same cell (no browser, no bridge)
-    # had none in 17 pours. This suite tests the serve and the page; test/fail_safe.test
-    # tests the watchdogs at their defaults.
+    # late at times: with the watchdogs' defaults 3 of 13 pours of these trials were ended by
+    # a fault of lateness (joint states 0.27 s apart; the scale 7 g behind the wrist at
+    # 70 g/s, its readings stamped on arrival), with the browser in the idle class.
+    # Python-driven serves on the same cell (no browser, no bridge) had none in 19 pours.
+    # This suite tests the serve and the page; test/fail_safe.test tests the watchdogs at
+    # their defaults (docs/results.md, 2026-12-24 seventh).
     process = trajectory_server(bag, params=(
         '_fail_safe/watch/joints_floor:=0.5', '_fail_safe/watch/wrist_floor:=0.5',
         '_fail_safe/accept_slack:=0.4', '_fail_safe/watch/disagreement:=0.012',

@@ -107,7 +107,7 @@ class ServeService:
         started = rospy.get_time()
         orders = [Order(o.glass_frame, o.bottle, o.liquid, o.amount / 1000, o.type)
                   for o in goal.orders]
-        rows = [_row(k, o, '', 'not reached', '') for k, o in enumerate(orders)]
+        rows = [_row(k, o, '', o.liquid, 'not reached', '') for k, o in enumerate(orders)]
         if not self.pour.lock.acquire(blocking=False):
             reason = 'refused: another pour is running (goals are not queued)'
             self._finish(False, reason, [_with(r, status='refused', reason=reason)
@@ -154,6 +154,8 @@ class ServeService:
                                     if ended is not None else
                                     '; '.join(f'order {r.order} missed: {r.reason}'
                                               for r in rows if r.status == 'missed'))
+        if not served and not reason:
+            reason = 'cancelled: the orders not reached were not served'
         self._finish(served, reason, rows, started)
 
     def _finish(self, success: bool, reason: str, rows: list, started: float) -> None:
@@ -172,7 +174,7 @@ class ServeService:
 
     def _order(self, k: int, order: Order, slot: RackSlot) -> ServeRow:
         t0 = rospy.get_time()
-        row = _row(k, order, slot.name, 'failed', '')
+        row = _row(k, order, slot.name, slot.liquid.name, 'failed', '')
         try:
             fill = self._pick(k, slot)
         except _Canceled:
@@ -235,7 +237,6 @@ class ServeService:
             return f'{what}; the hand is empty'
         slot = self.held
         try:
-            self._cancel.clear()
             self._place(-1, slot)
         except (PlanningError, ExecutionError, RequestRefused, _Canceled) as err:
             return f'{what}; the bottle could not be put back ({err}): the arm holds it still'
@@ -322,8 +323,8 @@ def _with(row: ServeRow, **fields) -> ServeRow:
     return out
 
 
-def _row(k: int, order: Order, slot: str, status: str, reason: str) -> ServeRow:
-    return ServeRow(order=k, slot=slot, liquid=order.liquid, status=status,
+def _row(k: int, order: Order, slot: str, liquid: str, status: str, reason: str) -> ServeRow:
+    return ServeRow(order=k, slot=slot, liquid=liquid, status=status,
                     amount=order.amount * 1000, poured=math.nan, spilled=math.nan,
                     error=math.nan, poured_by='', fill=math.nan, duration=0.0, reason=reason)
 
