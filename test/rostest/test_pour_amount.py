@@ -223,7 +223,10 @@ def test_ctrl_c_on_a_tool_cancels_its_pour_and_waits_for_the_bottle_upright(cell
         time.sleep(0.05)
     at_end = [m.bottle for m in world['liquid'].since(ended)]
     assert at_end[0] - at_end[-1] < 0.5, f'{at_end[0] - at_end[-1]:.2f} g left the bottle after'
-    assert world['results'].wait(lambda m: '"/pourAmount"' in m.data, 60, since)
+    # this pour's measured outcome: the server publishes it once the arm is back and its lock
+    # free (any /pourAmount message let the next test stop the arm while this one returned)
+    assert world['results'].wait(lambda m: '"/pourAmount"' in m.data and 'canceled in pour'
+                                 in m.data, 60, since)
 
 
 def test_a_stopped_arm_is_refused_before_planning_naming_what_to_do(cell_and_server):
