@@ -33,5 +33,6 @@
     <param name="trajectories" value="$(arg trajectories)"/>
     <param name="action_ns" value="/$(arg controller)/follow_joint_trajectory"/>
     <param name="planner/kernels" value="$(arg kernels)"/>
+    <param name="serve" value="$(arg rack)"/>
   </node>
 </launch>

@@ -42,7 +42,7 @@ def world(tmp_path_factory):
     # This suite tests the serve and the page; test/fail_safe.test tests the watchdogs at
     # their defaults (docs/results.md, 2026-12-24 seventh).
     process = trajectory_server(bag, params=(
-        '_fail_safe/watch/joints_floor:=0.5', '_fail_safe/watch/wrist_floor:=0.5',
+        '_serve:=true', '_fail_safe/watch/joints_floor:=0.5', '_fail_safe/watch/wrist_floor:=0.5',
         '_fail_safe/accept_slack:=0.4', '_fail_safe/watch/disagreement:=0.012',
         '_fail_safe/watch/low_share:=0.5'))
     rospy.init_node('test_serve', anonymous=True, disable_signals=True)

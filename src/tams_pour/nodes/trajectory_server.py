@@ -15,8 +15,9 @@ Loads a bag of ``tams_pour/Trajectory`` (``~trajectories``) once and serves, in 
   :mod:`tams_pour.ros.pour_service`;
 - ``/pourAmount`` (``tams_pour/PourAmount`` action): a requested amount, closed loop on the
   glass scale (thesis ch. 4), see :mod:`tams_pour.ros.amount_service`;
-- ``/serve`` (``tams_pour/Serve`` action): orders from the bottle rack, each taken, poured
-  and put back, see :mod:`tams_pour.ros.serve_service`;
+- ``/serve`` (``tams_pour/Serve`` action, with ``~serve`` true: the cell's bottles stand in
+  its rack): orders from the rack, each taken, poured and put back, see
+  :mod:`tams_pour.ros.serve_service`;
 - ``/tams_pour/zero_wrist`` (std_srvs/Trigger): zero the wrist's FT sensor through its driver,
   with the gripper empty and the arm still (:mod:`tams_pour.ros.wrist_zero`).
 
@@ -95,9 +96,9 @@ class TrajectoryServer:
         self.show.start()
         self.pour = PourService(cell, self.motions, config)
         self.amount = AmountService(self.pour, self.motions, config)
-        # the bartender's /serve where the cell has a rack
+        # the bartender's /serve where the cell's bottles stand in its rack (~serve)
         self.serve = (ServeService(self.pour, self.amount, config)
-                      if load_rack(cell).slots else None)
+                      if rospy.get_param('~serve', False) and load_rack(cell).slots else None)
         self.reload_service = rospy.Service('~reload', Trigger, self.on_reload)
         rospy.loginfo('trajectory_server: %d motions from %s (%d valid)', len(self.motions),
                       config.trajectories, sum(m.meta.valid for m in self.motions))
