@@ -94,7 +94,7 @@ def bottle_offsets(world):
     the table), from tf."""
     out = {}
     for slot in world['rack'].slots:
-        msg = world['buffer'].lookup_transform(slot.frame, f'bottle_{slot.name}', rospy.Time(0),
+        msg = world['buffer'].lookup_transform(slot.frame, slot.bottle_frame, rospy.Time(0),
                                                rospy.Duration(3))
         slot2mouth = transform_from_transform_msg(msg.transform)
         out[slot.name] = (float(np.hypot(*slot2mouth[:2, 3])) * 1e3,

@@ -246,9 +246,12 @@ class CollisionModel:
 
     def set_standing(self, bottles: Sequence[VerticalCylinder]) -> None:
         """The bottles standing on the table (their cylinders named ``bottle ...``), instead
-        of those set before."""
-        self.cylinders = [c for c in self.cylinders if not c.name.startswith('bottle ')]
-        self.cylinders += list(bottles)
+        of those set before. The same set again keeps the compiled arrays (a planner sets
+        it before each check)."""
+        others = [c for c in self.cylinders if not c.name.startswith('bottle ')]
+        if others + list(bottles) == self.cylinders:
+            return
+        self.cylinders = others + list(bottles)
         self._arrays = None
 
     def segments(self, q: Array) -> tuple[Array, Array, Array]:

@@ -44,6 +44,12 @@ class RackSlot:
     spout: bool = False           # the bottle wears its pour spout (then it pours type spout)
 
     @property
+    def bottle_frame(self) -> str:
+        """The tf frame of the bottle that belongs in this slot (its mouth), as the simulated
+        cell names it."""
+        return f'bottle_{self.name}'
+
+    @property
     def xy(self) -> Array:
         """The slot's centre (2,) in the table-top frame, m."""
         return self.table2slot[:2, 3]

@@ -67,7 +67,7 @@ class SimGripperNode:
         self.buffer = tf2_ros.Buffer()
         self.listener = tf2_ros.TransformListener(self.buffer)
         if param('rack', False):
-            bottles = {f'bottle_{slot.name}': (slot.bottle, slot.table2mouth())
+            bottles = {slot.bottle_frame: (slot.bottle, slot.table2mouth())
                        for slot in load_rack(cell).slots}
             held = None
         else:

@@ -91,9 +91,9 @@ class RackBottle:
 
 
 def rack_bottles(cell: Cell, fill: float) -> dict[str, RackBottle]:
-    """The rack's bottles by their frames (``bottle_<slot>``, as sim_gripper names them),
+    """The rack's bottles by their frames (:attr:`~tams_pour.cell.rack.RackSlot.bottle_frame`),
     each with the nominal physics of its slot's liquid and ``fill`` kg."""
-    return {f'bottle_{slot.name}': RackBottle(slot.bottle, LiquidParameters().of(slot.liquid),
+    return {slot.bottle_frame: RackBottle(slot.bottle, LiquidParameters().of(slot.liquid),
                                               slot.liquid.name, fill, slot.spout)
             for slot in load_rack(cell).slots}
 
