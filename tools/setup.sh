@@ -19,13 +19,22 @@ if [ ${#missing[@]} -eq 0 ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" 
   exit 0
 fi
 
+npm_pid=
+if [ -f "$root/web/package.json" ]; then     # node and npm come with the machine: beside apt
+  echo "setup: installing the web page's npm packages (web/package-lock.json)"
+  (cd "$root/web" && npm ci --no-audit --no-fund --silent) &
+  npm_pid=$!
+fi
+
 if [ ${#missing[@]} -gt 0 ]; then
   echo "setup: installing ${#missing[@]} Debian packages: ${missing[*]}"
   sudo=""
   [ "$(id -u)" -eq 0 ] || sudo=sudo
   export DEBIAN_FRONTEND=noninteractive
   $sudo apt-get update -qq
-  $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  # unsafe-io: dpkg skips its fsync after each file (a crash meanwhile: set up again)
+  $sudo apt-get install -y -qq --no-install-recommends -o Dpkg::Options::=--force-unsafe-io \
+    "${missing[@]}" >/dev/null
 fi
 
 if [ ! -x "$venv/bin/python3" ]; then
@@ -41,9 +50,8 @@ import numpy, sys
 if not numpy.__file__.startswith('/usr/lib/python3/dist-packages'):
     sys.exit(f'setup: numpy comes from {numpy.__file__}, not from Debian')
 PY
-if [ -f "$root/web/package.json" ]; then
-  echo "setup: installing the web page's npm packages (web/package-lock.json)"
-  (cd "$root/web" && npm ci --no-audit --no-fund --silent)
+if [ -n "$npm_pid" ]; then
+  wait "$npm_pid" || { echo "setup: npm ci failed (web/package-lock.json)"; exit 1; }
 fi
 echo "$want" > "$stamp"
 echo "setup: done"

@@ -24,6 +24,14 @@ def make_goal(names, points, velocities=None):
     return FollowJointTrajectoryGoal(trajectory=msg)
 
 
+def within_limits(limits, t, q, qd):
+    """Joint states ``t`` (k,) s, ``q``, ``qd`` (k, 6) within the arm's ``limits``: the
+    velocities, and the accelerations between states (a hair over for the stamps' rounding)."""
+    acc = np.diff(qd, axis=0) / np.diff(t)[:, None]
+    return bool(np.all(np.abs(acc) <= limits.acceleration * (1 + 1e-6))
+                and np.all(np.abs(qd) <= limits.velocity * (1 + 1e-9)))
+
+
 def wait_until(condition, timeout=20.0, what='the condition'):
     """Poll ``condition()`` until true; fails after ``timeout`` s (a limit, not a window)."""
     deadline = rospy.get_time() + timeout

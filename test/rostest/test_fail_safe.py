@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 import rospy
 from actionlib_msgs.msg import GoalStatus
+from cell_moves import within_limits
 from control_msgs.msg import (
     FollowJointTrajectoryActionGoal,
 )
@@ -265,11 +266,18 @@ def test_a_stopped_server_leaves_the_arm_a_goal_that_ends_upright(world, amount)
 
 @pytest.mark.parametrize('amount', (80.0, 150.0) if FULL else (150.0,))
 def test_a_cancel_in_the_flow_starts_the_way_upright_at_once(world, amount):
+    """... and brings the arm back where it started within the limits, nothing spilled."""
+    t0 = rospy.get_time()
     over, upright, told, result, state = pour_with_fault(
         world, lambda: world['client'].cancel_goal(), amount)
     row('cancel', amount, over, upright, told, result)
     assert state == GoalStatus.PREEMPTED and result.fault == 'cancel'
+    assert 'canceled in pour' in result.reason, result.reason
     assert upright <= 1.5 and told <= 2.0, (upright, told)
+    t, q, qd = world['states'].between(t0)
+    assert within_limits(world['cell'].limits, t, q, qd)
+    assert np.abs(q[-1] - q[0]).max() < 1e-3               # back where it started
+    assert world['liquid'].last().spilled < 0.5
     assert result.stop_minimum > 0 and math.isfinite(result.after_stop)
     # what landed after the cancel, against the fastest stop the arm's limits allow
     ROWS[-1] = ROWS[-1][:5] + (f'after the cancel {result.after_stop:.1f} g, the fastest '

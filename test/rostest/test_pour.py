@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 import rospy
-from cell_moves import wait_until
+from cell_moves import wait_until, within_limits
 from extracted import extracted_lab, trajectory_server
 from geometry_msgs.msg import Pose
 from recorder import JointStates, Messages
@@ -49,9 +49,7 @@ def test_pour_executes_within_the_limits_and_scores_the_liquid(server):
     t, q, qd = states.between(t0)
     moved = np.abs(q - q[0]).max()
     assert moved > 0.3                                      # the arm really poured
-    acc = np.diff(qd, axis=0) / np.diff(t)[:, None]
-    assert np.all(np.abs(acc) <= cell.limits.acceleration * (1 + 1e-6))
-    assert np.all(np.abs(qd) <= cell.limits.velocity * (1 + 1e-9))
+    assert within_limits(cell.limits, t, q, qd)
     assert np.abs(q[-1] - q[0]).max() < 1e-6               # back where it started
     report = result_after(results, seen, '/pour')
     assert report['motion'] == motion and report['executed_within_limits']
@@ -222,9 +220,7 @@ def test_the_pages_stop_brakes_a_pour_and_brings_the_arm_back(server):
     assert reason.startswith('stopped') and 'went back to where it started' in reason, reason
     states.wait_past(rospy.get_time())
     t, q, qd = states.between(t0)
-    acc = np.diff(qd, axis=0) / np.diff(t)[:, None]
-    assert np.all(np.abs(acc) <= cell.limits.acceleration * (1 + 1e-6))
-    assert np.all(np.abs(qd) <= cell.limits.velocity * (1 + 1e-9))
+    assert within_limits(cell.limits, t, q, qd)
     assert np.abs(q[-1] - start).max() < 1e-3
     assert not stop().success                   # nothing runs any more
 

@@ -1,7 +1,6 @@
 """/pourAmount and the simulated liquid on the simulated cell (runs under test/pour_amount.test)."""
 import contextlib
 import math
-import os
 import signal
 import subprocess
 import threading
@@ -12,7 +11,7 @@ import numpy as np
 import pytest
 import rospy
 from actionlib_msgs.msg import GoalStatus
-from cell_moves import wait_until
+from cell_moves import wait_until, within_limits
 from extracted import extracted_lab, trajectory_server
 from recorder import JointStates, Messages
 from std_msgs.msg import Float64, String
@@ -84,13 +83,6 @@ def tilt_of(world, q):
     return math.degrees(math.acos(np.clip(T[2, 2], -1, 1)))
 
 
-def within_limits(world, t, q, qd):
-    limits = world['cell'].limits
-    acc = np.diff(qd, axis=0) / np.diff(t)[:, None]
-    return (np.all(np.abs(acc) <= limits.acceleration * (1 + 1e-6))
-            and np.all(np.abs(qd) <= limits.velocity * (1 + 1e-9)))
-
-
 @pytest.mark.parametrize('goal, because', [
     (PourAmountGoal(amount=0.0, type='normal', motion_id=-1), 'positive number of grams'),
     (PourAmountGoal(amount=float('nan'), type='normal', motion_id=-1), 'positive number'),
@@ -124,15 +116,32 @@ def test_the_simulated_liquid_answers_its_service_and_refuses_an_overfull_bottle
         'the simulated liquid never said 300 g'
 
 
-def test_a_pour_is_ended_by_the_loop_and_measured_on_the_glass_scale(cell_and_server):
+def test_a_pour_is_ended_by_the_loop_measured_on_the_glass_scale_and_a_second_is_rejected(
+        cell_and_server):
+    """One 50 g pour; a second goal sent while it runs is rejected with the reason, and the
+    first runs to its end untouched by it (poured, measured, no fault)."""
     world = cell_and_server
     fresh(world)
     tare = np.mean([m.data for m in world['scale'].since(rospy.get_time() - 0.5)])
+    second = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
+    assert second.wait_for_server(rospy.Duration(10))
+
+    def send_second():
+        wait_until(lambda: world['client'].get_state() == GoalStatus.ACTIVE, 30,
+                   'the first goal active')
+        second.send_goal(PourAmountGoal(amount=40.0, type='normal', motion_id=-1))
+    sender = threading.Thread(target=send_second, daemon=True)
+    sender.start()
     t0 = rospy.get_time()
     state, result, phases = run(world, PourAmountGoal(amount=50.0, type='normal',
                                                       motion_id=-1))
+    sender.join(10)
+    assert second.wait_for_result(rospy.Duration(10))
+    assert second.get_state() == GoalStatus.REJECTED
+    assert 'another pour is running' in second.get_result().reason
     # success is within max(2 g, 3 %), and a miss is honest; this checks the path and the
     # measurement, the grams only to 10 g (accuracy is the nominal table's, docs/results.md)
+    assert not result.fault and result.poured_by == 'scale', result.reason
     assert abs(result.poured - 50.0) <= 10.0, result.reason
     assert result.success == (abs(result.poured - 50.0) <= result.tolerance), result.reason
     assert state == (GoalStatus.SUCCEEDED if result.success else GoalStatus.ABORTED)
@@ -148,11 +157,12 @@ def test_a_pour_is_ended_by_the_loop_and_measured_on_the_glass_scale(cell_and_se
     assert truth.glass == pytest.approx(result.poured, abs=0.5)
     assert truth.spilled < 0.5
     t, q, qd = world['states'].between(t0)
-    assert within_limits(world, t, q, qd)
+    assert within_limits(world['cell'].limits, t, q, qd)
     assert np.abs(q[-1] - q[0]).max() < 1e-3 and tilt_of(world, q[-1]) < 5.0
 
 
-@pytest.mark.parametrize('phase', ['plan', 'approach', 'pour'])
+# (a cancel in the pour: test/fail_safe.test)
+@pytest.mark.parametrize('phase', ['plan', 'approach'])
 def test_a_cancel_brings_the_bottle_upright_within_the_limits(cell_and_server, phase):
     world = cell_and_server
     fresh(world)
@@ -163,35 +173,13 @@ def test_a_cancel_brings_the_bottle_upright_within_the_limits(cell_and_server, p
     assert f'canceled in {phase}' in result.reason, result.reason
     world['states'].wait_past(rospy.get_time())
     t, q, qd = world['states'].between(t0)
-    assert within_limits(world, t, q, qd)
+    assert within_limits(world['cell'].limits, t, q, qd)
     assert tilt_of(world, q[-1]) < 5.0
     assert np.abs(q[-1] - q[0]).max() < 1e-3               # back where it started
     if phase == 'plan':
         assert np.abs(q - q[0]).max() < 1e-12               # it never moved
         assert result.poured == 0.0
     assert world['liquid'].last().spilled < 0.5
-
-
-def test_a_second_goal_while_one_runs_is_rejected_with_the_reason(cell_and_server):
-    world = cell_and_server
-    fresh(world)
-    first = world['client']
-    first.send_goal(PourAmountGoal(amount=40.0, type='normal', motion_id=-1))
-    wait_until(lambda: first.get_state() == GoalStatus.ACTIVE, 30, 'the first goal active')
-    second = actionlib.SimpleActionClient('/pourAmount', PourAmountAction)
-    assert second.wait_for_server(rospy.Duration(10))
-    second.send_goal(PourAmountGoal(amount=40.0, type='normal', motion_id=-1))
-    assert second.wait_for_result(rospy.Duration(10))
-    assert second.get_state() == GoalStatus.REJECTED
-    assert 'another pour is running' in second.get_result().reason
-    assert first.wait_for_result(rospy.Duration(150))
-    # the first ran to its end untouched by the second: poured and measured, no fault (a
-    # miss beyond max(2 g, 3 %) is an honest 'missed', as the nominal table's accuracy is
-    # measured elsewhere)
-    result = first.get_result()
-    assert first.get_state() in (GoalStatus.SUCCEEDED, GoalStatus.ABORTED), result.reason
-    assert not result.fault and result.poured_by == 'scale', result.reason
-    assert abs(result.poured - 40.0) <= 10.0, result.reason
 
 
 def test_ctrl_c_on_a_tool_cancels_its_pour_and_waits_for_the_bottle_upright(cell_and_server):
@@ -278,7 +266,7 @@ def test_at_half_speed_the_loop_cuts_on_the_arms_trajectory_time(cell_and_server
     assert abs(truth.glass - 60.0) <= 5.0, result.reason
     assert truth.spilled < 0.5 and math.isfinite(result.predicted)
     t, q, qd = world['states'].between(t0)
-    assert within_limits(world, t, q, qd)
+    assert within_limits(world['cell'].limits, t, q, qd)
     assert np.all(np.abs(qd) <= 0.5 * world['cell'].limits.velocity + 1e-6)
 
 
@@ -300,58 +288,30 @@ def test_at_zero_speed_nothing_is_poured_and_the_goal_says_why(cell_and_server):
     assert truth.glass < 0.05 and abs(truth.bottle - 450.0) < 0.05
 
 
-# the learning's pours run before the wrist's zeroing, which puts the bottle down and grasps it
+# the learning's pour runs before the wrist's zeroing, which puts the bottle down and grasps it
 # again: after that regrasp the next pours on this cell were ended by the wrist-scale
 # cross-check in their first grams (not traced; docs/results.md, 2026-12-24 third)
 
-def test_every_pour_teaches_the_learned_database(cell_and_server, tmp_path):
-    """With ``~learned`` set the server updates the bottle's and liquid's entry after each pour
-    (the result first, the update after it: the next goal is accepted at once and starts from
-    what the last one taught), the old entry kept; the values are the simulated plant's own
-    within their spreads (how far a pour teaches an untuned plant: test/control)."""
-    from tams_pour.control.learning import LEARNED, LearnedDatabase
-    from tams_pour.ros.server_config import set_server_params
-    from tams_pour.sim.plant import PlantParameters
-    world = cell_and_server
-    cell = world['cell']
-    path = str(tmp_path / 'learned.yaml')
-    set_server_params('/trajectory_server', {'learned': path})
-    try:
-        for k, (amount, kind) in enumerate(((60.0, 'normal'), (90.0, 'normal'))):
-            fresh(world)
-            state, result, _ = run(world, PourAmountGoal(amount=amount, type=kind,
-                                                         motion_id=-1))
-            # a clean pour teaches, within its tolerance or not (the grams are the tables')
-            assert result.fault == '' and abs(result.poured - amount) <= 5.0, result.reason
-            deadline = time.monotonic() + 60         # the update runs after the result
-            while True:
-                found = (LearnedDatabase(path).estimate(cell.bottle.name, cell.liquid.name)
-                         if os.path.exists(path) else None)
-                if found is not None and found.pours == k + 1:
-                    break
-                assert time.monotonic() < deadline, 'the pour did not update the database'
-                time.sleep(0.2)
-        database = LearnedDatabase(path)
-        assert [e.pours for e in database.previous(cell.bottle.name, cell.liquid.name)] == [1]
-        plant = PlantParameters.nominal(cell)
-        truth = (plant.liquid.discharge_coefficient * plant.liquid.viscosity_factor,
-                 plant.liquid.glug_coefficient, plant.scale.lag, cell.bottle.empty_mass)
-        for name, mean, std, true in zip(LEARNED, found.mean, found.std, truth):
-            assert abs(mean - true) <= 2.5 * std + 0.01 * true, (name, mean, std, true)
-    finally:
-        set_server_params('/trajectory_server', {'learned': ''})
-
-
-def test_an_untuned_bottle_is_poured_short_and_topped_up(cell_and_server, tmp_path):
-    """Where the learned values say the bottle is untuned, the first motion is asked for 80 %
-    of the amount, it teaches the values, and a second motion pours the rest on them: one
-    result for the amount asked for, every motion learned from."""
+def test_an_untuned_bottle_is_poured_short_topped_up_and_every_motion_teaches(cell_and_server,
+                                                                              tmp_path):
+    """With ``~learned`` set the server updates the bottle's and liquid's entry after each
+    motion (the result first, the update after it), the old entries kept. Where the learned
+    values say the bottle is untuned, the first motion is asked for 80 % of the amount, it
+    teaches the values, and a second motion pours the rest on them: one result for the amount
+    asked for. The values taught are the simulated plant's own within their spreads (how far
+    a pour teaches an untuned plant: test/control)."""
     import dataclasses
 
     from tams_pour.control.controller import load_control_parameters
-    from tams_pour.control.learning import UNTUNED_SPREAD, LearnedDatabase, prior_estimate
+    from tams_pour.control.learning import (
+        LEARNED,
+        UNTUNED_SPREAD,
+        LearnedDatabase,
+        prior_estimate,
+    )
     from tams_pour.ros.params import config_path
     from tams_pour.ros.server_config import set_server_params
+    from tams_pour.sim.plant import PlantParameters
     world = cell_and_server
     cell = world['cell']
     path = str(tmp_path / 'learned.yaml')
@@ -371,12 +331,22 @@ def test_an_untuned_bottle_is_poured_short_and_topped_up(cell_and_server, tmp_pa
         assert state == GoalStatus.SUCCEEDED and result.success
         assert world['liquid'].last().glass == pytest.approx(result.poured, abs=0.5)
         t, q, qd = world['states'].between(t0)
-        assert within_limits(world, t, q, qd)
-        deadline = time.monotonic() + 60
+        assert within_limits(world['cell'].limits, t, q, qd)
+        deadline = time.monotonic() + 60         # the update runs after the result
         while LearnedDatabase(path).estimate(cell.bottle.name,
                                              cell.liquid.name).pours < motions:
             assert time.monotonic() < deadline, 'not every motion taught'
             time.sleep(0.2)
+        database = LearnedDatabase(path)
+        found = database.estimate(cell.bottle.name, cell.liquid.name)
+        previous = database.previous(cell.bottle.name, cell.liquid.name)
+        assert [e.pours for e in previous] == list(range(motions - 1, -1, -1))
+        assert previous[-1].by == 'the test: untuned'          # the first entry kept
+        plant = PlantParameters.nominal(cell)
+        truth = (plant.liquid.discharge_coefficient * plant.liquid.viscosity_factor,
+                 plant.liquid.glug_coefficient, plant.scale.lag, cell.bottle.empty_mass)
+        for name, mean, std, true in zip(LEARNED, found.mean, found.std, truth):
+            assert abs(mean - true) <= 2.5 * std + 0.01 * true, (name, mean, std, true)
     finally:
         set_server_params('/trajectory_server', {'learned': ''})
 

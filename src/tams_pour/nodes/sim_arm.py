@@ -73,6 +73,7 @@ from ur_msgs.srv import SetSpeedSliderFraction, SetSpeedSliderFractionResponse
 
 from ..files import atomic_path
 from ..ros.conversions import joint_trajectory_from_msg
+from ..ros.hardware_priority import run_as_hardware
 from ..ros.params import load_cell_from_params, param
 from ..sim.arm import ErrorCode, GoalRejected, SimulatedArm
 from ..sim.ur_robot import Answer, URRobot
@@ -356,6 +357,7 @@ def _resumed(path: str, within: float, limits, run_id: str):
 
 
 def main() -> None:
+    run_as_hardware('sim_arm')
     rospy.init_node('sim_arm')
     try:
         SimArmNode()

@@ -47,6 +47,7 @@ from ..cell.rack import load_rack
 from ..cell.tree import cell_tree
 from ..geometry.transforms import transform_from
 from ..ros.conversions import stamped_transform, transform_from_transform_msg
+from ..ros.hardware_priority import run_as_hardware
 from ..ros.params import load_cell_from_params, param
 from ..sim.gripper import SimulatedGripper
 
@@ -231,6 +232,7 @@ class _Registers:
 
 
 def main() -> None:
+    run_as_hardware('sim_gripper')
     rospy.init_node('sim_gripper')
     try:
         SimGripperNode()

@@ -66,6 +66,7 @@ from ..cell.tree import cell_tree
 from ..geometry.transforms import Array, transform_from
 from ..liquid.model import GlassGeometry, LiquidParameters
 from ..planning.safety import bottle_held
+from ..ros.hardware_priority import run_as_hardware
 from ..ros.params import load_cell_from_params, param
 from ..sim.plant import LiquidPlant, PlantParameters
 
@@ -310,6 +311,7 @@ class SimLiquidNode:
 
 
 def main() -> None:
+    run_as_hardware('sim_liquid')
     rospy.init_node('sim_liquid')
     try:
         cell = load_cell_from_params()
