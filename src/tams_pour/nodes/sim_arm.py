@@ -43,6 +43,7 @@ cell_config, bottles_config : str, paths of the cell description
 """
 from __future__ import annotations
 
+import gc
 import json
 import os
 import threading
@@ -107,7 +108,7 @@ class SimArmNode:
             rospy.logwarn('sim_arm: restarted; the arm stands where it was left %s',
                           resumed.round(4).tolist())
             q0 = resumed
-        self._saved = 0.0
+        self._where: np.ndarray = q0         # the newest q, written by the state file's thread
         self.arm = SimulatedArm(cell.joint_names, cell.limits, q0,
                                 start_tolerance=param('start_tolerance', 1e-3))
         self.names = list(cell.joint_names)
@@ -125,7 +126,10 @@ class SimArmNode:
         self._robot_interfaces(param('action_ns', '/scaled_pos_joint_traj_controller/'
                                      'follow_joint_trajectory').strip('/').split('/')[0])
         self.timer = rospy.Timer(rospy.Duration(1.0 / param('rate', 125.0)), self.on_tick)
+        threading.Thread(target=self._keep_state_file, name='sim_arm state file',
+                         daemon=True).start()
         rospy.loginfo('sim_arm: ready at %s, joints %s', q0.round(4).tolist(), self.names)
+        gc.freeze()          # what the start made lives on: no full collection walks it again
 
     # -- the control box (ur_robot_driver's node) ----------------------------------------------
 
@@ -275,6 +279,10 @@ class SimArmNode:
         except ValueError as err:
             self._reject(gh, ErrorCode.INVALID_GOAL, str(err))
             return
+        # the message's points are spent: actionlib keeps every goal for 5 s after it ends, and
+        # at 8 leases a second their ~3000 Python objects each made the collector's full
+        # passes stop this process (its 125 Hz tick with it) for 0.10-0.19 s
+        goal.trajectory.points = []
         if previous is not None:
             previous.set_canceled(FollowJointTrajectoryResult(
                 error_code=ErrorCode.SUCCESSFUL, error_string='preempted by a new goal'))
@@ -306,9 +314,7 @@ class SimArmNode:
         msg.header.stamp = rospy.Time.from_sec(now)
         self.pub.publish(msg)
         self.speed_pub.publish(Float64(data=self.arm.speed_scaling(now)))
-        if now - self._saved >= 0.1:
-            self._saved = now
-            _save(self.state_file, state.q, self.run_id)
+        self._where = state.q
         with self._lock:
             gh = self._active
             if gh is None:
@@ -329,6 +335,16 @@ class SimArmNode:
             feedback.actual = _point(state.q, state.qd, state.qdd)
             feedback.error = _point(np.zeros(6), np.zeros(6), np.zeros(6))
             gh.publish_feedback(feedback)
+
+
+    def _keep_state_file(self) -> None:
+        """Where the arm stands, written every 0.1 s by a thread of its own: the 125 Hz cycle
+        never waits on the disk (a file's create and rename may wait on the file system's
+        journal while other processes write; not seen here to take over 9 ms, 200 writes
+        beside a writer syncing 1 MB at a time)."""
+        while not rospy.is_shutdown():
+            _save(self.state_file, self._where, self.run_id)
+            time.sleep(0.1)
 
 
 def _save(path: str, q, run_id: str) -> None:
