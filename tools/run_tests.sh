@@ -83,7 +83,7 @@ if [ ${#failed[@]} -gt 0 ]; then
   # pytest's one-line summaries of what failed, last: a log's tail is often all one sees
   for log in "$results"/pytest.log "$results"/rostest-*.log; do
     [ -e "$log" ] || continue
-    grep -E '^(FAILED|ERROR) |\]\[FAILURE\]|^E  +[A-Za-z]*Error|TimeoutException|timed out|did not generate' "$log" | head -20 | cut -c1-400 | sed "s|^|$(basename "$log" .log): |"
+    grep -E '^(FAILED|ERROR) |\]\[(FAILURE|ERROR)\]|^E  +[A-Za-z]*Error|TimeoutException|timed out|did not generate' "$log" | head -20 | cut -c1-400 | sed "s|^|$(basename "$log" .log): |"
   done
   echo "== FAILED: ${failed[*]}"
   exit 1

@@ -133,7 +133,7 @@ class Execution:
             loop.clock.set(t, arm.speed_scaling())
             gap, last_cycle = now - last_cycle, now
             phase = self._phase(t)
-            stalled = gap > self.guard.stall_gap
+            stalled = self.guard.cycle(now, gap)
             if stalled and not self.stopping and self.fault is None:
                 self._stalled(now, t, gap)
             self._sensors(now, t, feed=not self.request.open_loop and not self.stopping,

@@ -8,6 +8,7 @@ fault; it never stops anything itself. Masses kg, times s of the sequence's cloc
 """
 from __future__ import annotations
 
+import collections
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -29,6 +30,9 @@ from .watchdog import (
 )
 
 __all__ = ['Topics', 'PourGuard', 'SENSORS', 'turn_of_gravity']
+
+#: s of this process's stalls kept (older ones are past every input's deadline)
+STALLS_KEPT = 10.0
 
 #: the inputs with a reading stamp of their own (the driver's is its heartbeat)
 SENSORS = ('scale', 'wrist', 'joint_states')
@@ -87,8 +91,9 @@ class PourGuard:
         self.watches['driver'] = InputWatch('driver', f'{topics.driver} (its action status)',
                                             w.driver_timeout)
         # a cycle this much later than the last is a stall of this process (the inputs'
-        # backlog arrives at once)
+        # backlog arrives at once); the stalls (start, end) of the last STALLS_KEPT s
         self.stall_gap = 0.5 * min(x.deadline for x in self.watches.values())
+        self._stalls: collections.deque[tuple[float, float]] = collections.deque()
         self.scale_lag = scale_lag
         self.frozen = FrozenScale(topics.scale, w.frozen_change, k_min)
         self.cross = FlowCrossCheck(rest_force, tare, scale_lag, w, lag_spread)
@@ -103,6 +108,28 @@ class PourGuard:
         self._likeliest = 0
         # kg the model says the scale shows (k = 1), least and most over its timing
         self._seen = (0.0, 0.0)
+
+    # -- this process ------------------------------------------------------------------------
+
+    def cycle(self, now: float, gap: float) -> bool:
+        """A control cycle at ``now``, ``gap`` s after the last: True if that was a stall of
+        this process (``stall_gap``). A stall's time does not count against any input's
+        deadline: its readings waited in the sockets meanwhile, and their backlog is read
+        only after the cycle that noticed the stall (an input that stopped before or during
+        it is late once it has been silent for its deadline of the time this process ran)."""
+        if gap <= self.stall_gap:
+            return False
+        self._stalls.append((now - gap, now))
+        while self._stalls[0][1] < now - STALLS_KEPT:
+            self._stalls.popleft()
+        return True
+
+    def _stalled_since(self, stamp: float) -> float:
+        """s this process stalled after ``stamp`` (clock s)."""
+        return sum(max(0.0, end - max(start, stamp)) for start, end in self._stalls)
+
+    def _late(self, name: str, now: float, newest: float) -> Fault | None:
+        return self.watches[name].check(now, newest, self._stalled_since(newest))
 
     # -- what arrived -----------------------------------------------------------------------
 
@@ -178,10 +205,10 @@ class PourGuard:
         state (None before any of the pour); ``commanded(stamp)``: q (6,) the sequence
         believes it commanded then."""
         for name in SENSORS:
-            fault = self.watches[name].check(now, self.newest[name])
+            fault = self._late(name, now, self.newest[name])
             if fault is not None:
                 return fault
-        fault = self.watches['driver'].check(now, heartbeat)
+        fault = self._late('driver', now, heartbeat)
         if fault is not None:
             return fault
         fault = self.frozen.check(now, self._model_shown)
@@ -195,11 +222,11 @@ class PourGuard:
         """The inputs past their deadlines now (while stopping: they decide what can be
         measured)."""
         late = [name for name in SENSORS
-                if self.watches[name].check(now, self.newest[name]) is not None]
+                if self._late(name, now, self.newest[name]) is not None]
         return late + (['driver'] if self.driver_gone(now, heartbeat) else [])
 
     def driver_gone(self, now: float, heartbeat: float) -> bool:
-        return self.watches['driver'].check(now, heartbeat) is not None
+        return self._late('driver', now, heartbeat) is not None
 
     def driver_fault(self, now: float, heartbeat: float) -> Fault | None:
-        return self.watches['driver'].check(now, heartbeat)
+        return self._late('driver', now, heartbeat)

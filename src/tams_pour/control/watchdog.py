@@ -117,12 +117,15 @@ class InputWatch:
                 floor: float) -> InputWatch:
         return cls(name, what, max(periods * period, floor))
 
-    def check(self, now: float, newest: float) -> Fault | None:
-        """``newest`` the stamp (s) of the newest reading (-inf: none)."""
+    def check(self, now: float, newest: float, excused: float = 0.0) -> Fault | None:
+        """``newest`` the stamp (s) of the newest reading (-inf: none); ``excused`` s of its
+        age that do not count (the receiver itself stalled meanwhile)."""
         age = now - newest
-        if age <= self.deadline:
+        if age - excused <= self.deadline:
             return None
         seen = 'no reading at all' if math.isinf(age) else f'no reading for {age:.2f} s'
+        if excused > 0 and not math.isinf(age):
+            seen += f' ({excused:.2f} s of it this server stalled)'
         return Fault(self.name, f'{self.what}: {seen} (deadline {self.deadline:.2f} s)', now)
 
 
