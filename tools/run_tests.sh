@@ -53,9 +53,12 @@ case $what in
     background=$! ;;
 esac
 
-if [ "$what" = all ] || [ "$what" = ros ]; then
-  for suite in test/*.test; do
-    [ -e "$suite" ] || continue
+# the suites that pour run last, alone: with `all` they wait for the gate and pytest first (a
+# fresh clone's pytest in the idle class once ran on into pour_amount.test, whose server then
+# planned in 6.4 s and cut late)
+pouring=" fail_safe.test pour.test pour_amount.test serve.test web_page.test "
+run_suite() {
+    local suite=$1 name
     name=$(basename "$suite")
     echo "== rostest: $name"
     out=$results/rostest-${name%.test}.log
@@ -69,14 +72,25 @@ if [ "$what" = all ] || [ "$what" = ros ]; then
       echo "-- $name failed; its output (also in $out):"
       tail -60 "$out"
     fi
+}
+join_background() {
+  [ -n "$background" ] || return 0
+  wait "$background" || true
+  background=
+  echo "== lint and pytest (run beside the rostests that do not pour)"
+  cat "$results/background.log"
+}
+
+if [ "$what" = all ] || [ "$what" = ros ]; then
+  for suite in test/*.test; do
+    [ -e "$suite" ] && [[ $pouring != *" $(basename "$suite") "* ]] && run_suite "$suite"
+  done
+  join_background
+  for suite in test/*.test; do
+    [ -e "$suite" ] && [[ $pouring == *" $(basename "$suite") "* ]] && run_suite "$suite"
   done
 fi
-
-if [ -n "$background" ]; then
-  wait "$background" || true
-  echo "== lint and pytest (run beside the rostests)"
-  cat "$results/background.log"
-fi
+join_background
 [ -s "$failures" ] && mapfile -t -O "${#failed[@]}" failed < "$failures"
 
 if [ ${#failed[@]} -gt 0 ]; then

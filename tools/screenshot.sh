@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Screenshot of rviz under a virtual screen.
 #   tools/screenshot.sh OUT.png LAUNCH [launch args...]   e.g. sim.launch, analysis.launch
-# Env: SCREENSHOT_WAIT (s before grabbing, 12), SCREENSHOT_THEN (command run once the launch is
+# Env: SCREENSHOT_WAIT (s before the first grab, 12), SCREENSHOT_TIMEOUT (s more to wait for
+# the 3D view to show the scene: its colours, as test/ros/test_rviz.py counts them; 0), SCREENSHOT_THEN (command run once the launch is
 # up, e.g. an analyzer selection; the grab waits for it).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -36,5 +37,14 @@ if [ -n "${SCREENSHOT_THEN:-}" ]; then
     || echo "screenshot: '$SCREENSHOT_THEN' failed" | tee -a "$log" >&2
 fi
 sleep "${SCREENSHOT_WAIT:-12}"
-import -display "$display" -window root "$out"
+# then grab until rviz's 3D view (its 1200x800 window at the screen's corner) shows the scene
+# (over 200 colours), at most SCREENSHOT_TIMEOUT s more: a loaded host renders late (in the
+# idle class beside the rostests, the cell's view was still blank after 12 s once)
+deadline=$(( SECONDS + ${SCREENSHOT_TIMEOUT:-0} ))
+while :; do
+  import -display "$display" -window root "$out"
+  colours=$(convert "$out" -crop 810x680+370+80 +repage -format %k info: 2>/dev/null || echo 0)
+  [ "$colours" -gt 200 ] || [ $SECONDS -ge $deadline ] && break
+  sleep 2
+done
 echo "screenshot: $out"

@@ -30,7 +30,8 @@ def screenshot(tmp_path, out, *launch, env):
 
 def test_cell_rviz_renders_the_cell(tmp_path):
     out = tmp_path / 'cell.png'
-    env = dict(os.environ, SCREENSHOT_WAIT='12', TMPDIR=str(tmp_path))
+    env = dict(os.environ, SCREENSHOT_WAIT='12', SCREENSHOT_TIMEOUT='90',
+               TMPDIR=str(tmp_path))
     log = screenshot(tmp_path, out, 'sim.launch', env=env)
     assert 'process has died' not in log, log
     rgb = (image.imread(str(out))[..., :3] * 255).astype(int)
