@@ -45,7 +45,7 @@ case $what in
   lint) run_gate ;;
   core|fast) run_pytest ;;
   all)
-    echo "== lint and pytest: beside the rostests, in the idle class (their output after them)"
+    echo "== lint and pytest: in the idle class beside the rostests that do not pour (output later)"
     ( exec >"$results/background.log" 2>&1
       chrt --idle -p 0 $BASHPID && ionice -c 3 -p $BASHPID \
         || echo "run_tests: the idle class was refused; running at the normal priority"
