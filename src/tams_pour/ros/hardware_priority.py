@@ -3,9 +3,9 @@
 What the simulated cell stands in for keeps its own clock: the UR's controller and the
 sensors' and gripper's electronics are computers of their own, and ur_robot_driver runs its
 RTDE thread in a real-time class where it may. On one host the simulated nodes share the
-cores with the trajectory server, the tools and the tests, and there a loaded 2-core host held
-the simulated arm's 125 Hz joint states back by 0.25-0.27 s at times: the server then rightly
-named a silent driver (the CI runs of 2026-12-24). So each simulated device asks for a lower
+cores with the trajectory server, the tools and the tests (the joint states' gaps of 0.25 s
+that failed CI runs were the arm node's own garbage collector, docs/results.md; the share of
+the cores is the other half of keeping time). So each simulated device asks for a lower
 nice value (a larger share of a contended core; not a real-time class, which a Python process
 that is ever busy would turn into a stall of everything else). Where that is not permitted
 (neither root nor CAP_SYS_NICE) it says so and runs as it is.
