@@ -336,7 +336,6 @@ class SimArmNode:
             feedback.error = _point(np.zeros(6), np.zeros(6), np.zeros(6))
             gh.publish_feedback(feedback)
 
-
     def _keep_state_file(self) -> None:
         """Where the arm stands, written every 0.1 s by a thread of its own: the 125 Hz cycle
         never waits on the disk (a file's create and rename may wait on the file system's
