@@ -15,7 +15,9 @@ through ROS (the delays drawn as measured on this host, seeded); with
 --seed N`` gives the simulated cell (``--plant-seed N``); with ``--speed F`` the arm runs
 speed-scaled at F throughout (the UR's slider), with ``--drop F`` its speed falls to F 0.5 s
 into the flow for ``--drop-for`` s (a safeguard slow-down) and comes back; with ``--learn``
-every closed-loop pour learns from the ones before (a fresh database). Prints one row per
+every closed-loop pour learns from the ones before (a fresh database); with ``--sensors
+scale,wrist`` each request is also closed on the wrist sensor (a glass on no scale; the
+scale only measures the result). Prints one row per
 request and the median and largest |error| and spill of each column. The acceptance table
 runs through the ROS interfaces; this one runs without a master in a few minutes.
 """
@@ -78,7 +80,14 @@ def main() -> None:
     parser.add_argument('--drop-for', type=float, default=1.0, metavar='S')
     parser.add_argument('--learn', action='store_true',
                         help='learn from every closed-loop pour (a fresh database)')
+    parser.add_argument('--sensors', default='scale',
+                        help='what the closed loop closes on, comma-separated: scale, wrist '
+                             '(each request poured once per sensor)')
     args = parser.parse_args()
+    sensors = [s.strip() for s in args.sensors.split(',') if s.strip()]
+    modes = [(f'closed on the {s}', s, False) for s in sensors]
+    if not args.no_open_loop:
+        modes.append(('open loop', 'scale', True))
     injections = ([Injection('speed_scaled', after_flow=None, at=0.0, factor=args.speed)]
                   if args.speed < 1 else [])
     if args.drop is not None:
@@ -86,13 +95,13 @@ def main() -> None:
     cell, pourer, motions = in_process_cell(args.trajectories)
     control = load_control_parameters(args.control, cell.liquid)
     rng = np.random.default_rng(args.seed)
-    rows = {False: [], True: []}
+    rows: dict[str, list] = {name: [] for name, _, _ in modes}
     folder = tempfile.TemporaryDirectory()
     learning = (Learning(LearnedDatabase(os.path.join(folder.name, 'learned.yaml')),
                          cell.bottle, cell.liquid.name, control) if args.learn else None)
-    print('| request | type | fill | closed: poured | spilled | error | open loop: poured | '
-          'spilled | error |')
-    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+    print('| request | type | fill | ' + ' | '.join(f'{name}: poured | spilled | error'
+                                                  for name, _, _ in modes) + ' |')
+    print('| --- | --- | --- |' + ' --- | --- | --- |' * len(modes))
     for k in range(args.count):
         amount, fill, kind = rng.uniform(0.02, 0.15), rng.uniform(0.2, 0.7), TYPES[k % 4]
         plant = PlantParameters.nominal(cell, seed=k)
@@ -102,9 +111,9 @@ def main() -> None:
         elif args.spread:
             plant = drawn_parameters(plant, cell.bottle, args.spread, rng)
         cells = []
-        for open_loop in (False,) if args.no_open_loop else (False, True):
-            result = simulate_amount_pour(pourer, motions,
-                                          AmountRequest(amount, kind, open_loop=open_loop),
+        for name, sensor, open_loop in modes:
+            request = AmountRequest(amount, kind, open_loop=open_loop, sensor=sensor)
+            result = simulate_amount_pour(pourer, motions, request,
                                           fill, cell.named_states['pour_default'], plant,
                                           control, arrival=args.arrival, seed=k,
                                           injections=injections,
@@ -112,7 +121,7 @@ def main() -> None:
             # every pour that ran counts, within its tolerance or not (an open loop misses by
             # design); one a fault ended says which input
             if result.duration > 0:
-                rows[open_loop].append((result.error, result.spilled))
+                rows[name].append((result.error, result.spilled))
                 fault = result.outcome.fault if result.outcome is not None else ''
                 cells.append(f'{result.measured * 1000:.1f} g | {result.spilled * 1000:.1f} g '
                              f'| {result.error * 1000:+.1f} g' + (f' ({fault} fault)' if fault
@@ -121,10 +130,10 @@ def main() -> None:
                 cells.append(f'refused: {result.reason[:60]} | | ')
         print(f'| {amount * 1000:.1f} g | {kind} | {fill * 1000:.0f} g | ' + ' | '.join(cells)
               + ' |', flush=True)
-    for open_loop, name in ((False, 'closed loop'), (True, 'open loop')):
-        if rows[open_loop]:
-            error = np.abs([e for e, _ in rows[open_loop]]) * 1000
-            spill = np.array([s for _, s in rows[open_loop]]) * 1000
+    for name, _, _ in modes:
+        if rows[name]:
+            error = np.abs([e for e, _ in rows[name]]) * 1000
+            spill = np.array([s for _, s in rows[name]]) * 1000
             print(f'{name}: {len(error)} pours, median |error| {np.median(error):.2f} g, max '
                   f'{error.max():.2f} g, max spilled {spill.max():.2f} g')
 

@@ -21,7 +21,7 @@ def run(shown, flow=0.06, lag=0.0, until=1.5):
     for k in range(int(until * 100)):
         t = k * 0.01
         left = flow * t
-        check.wrist(t, np.array([0.0, 0.0, REST - left * GRAVITY]))
+        check.wrist(t, REST - left * GRAVITY)
         check.advance(t, 0.0)
         if k % 10 == 0:
             fault = check.scale(t, TARE + shown(left, t), (left, left))
@@ -59,7 +59,7 @@ def untuned(lag_spread, share=1.0, flow=0.09, fall=0.2, lag=0.4, rise=1.0, until
         t = k * dt
         landed = left[k - int(round(fall / dt))] if t >= fall else 0.0
         seen += (1.0 - np.exp(-dt / lag)) * (landed - seen)
-        check.wrist(t, np.array([0.0, 0.0, REST - left[k] * GRAVITY]))
+        check.wrist(t, REST - left[k] * GRAVITY)
         check.advance(t, (left[k] - landed) / 1.69)
         if k % 10 == 0:
             fault = check.scale(t, TARE + share * seen, (seen, seen))
@@ -101,7 +101,7 @@ def test_the_sensor_reading_less_is_named_unless_the_model_holds_it():
         check = FlowCrossCheck(REST, TARE, 0.0, WatchParameters())
         for k in range(150):
             t, left = k * 0.01, 0.05 * k * 0.01
-            check.wrist(t, np.array([0.0, 0.0, REST - left * GRAVITY]))
+            check.wrist(t, REST - left * GRAVITY)
             check.advance(t, 0.0)
             if k % 10 == 0:
                 fault = check.scale(t, TARE + 0.5 * left, (shown(left), shown(left)))
@@ -117,7 +117,7 @@ def test_the_wrist_view_is_as_old_as_its_window_centre():
     check = FlowCrossCheck(REST, TARE, 0.0, WatchParameters())
     assert check.view_time is None
     for k in range(50):
-        check.wrist(k * 0.01, np.array([0.0, 0.0, REST]))
+        check.wrist(k * 0.01, REST)
     # the readings of the last 0.1 s (0.39 or 0.40 ... 0.49 s): their mean stamp, 0.045 s
     # behind the newest
     assert check.view_time == pytest.approx(0.4425, abs=0.003)
@@ -136,7 +136,7 @@ def turning(bias, flow_from, shown, watch, until=1.2):
         t = k * 0.01
         angle = np.radians(100.0) * min(t, 1.0)
         left = 0.05 * max(t - flow_from, 0.0)
-        check.wrist(t, (mass - left) * GRAVITY * up(angle) + bias)
+        check.wrist(t, float(np.linalg.norm((mass - left) * GRAVITY * up(angle) + bias)))
         check.advance(t, 0.0, turn=float(np.radians(100.0) * min(check.view_time, 1.0)))
         if k % 10 == 0:
             fault = check.scale(t, TARE + shown(left), (left, left))

@@ -43,6 +43,16 @@ def test_payload_weight_in_a_tilted_sensor_frame():
     assert np.allclose(torque, np.cross([0, 0, 0.1], force))
 
 
+def test_an_accelerating_payload_reads_its_weight_less_what_accelerates_it():
+    # the same sensor turned 90 deg about x; the bottle's centre accelerating 0.4 m/s² up and
+    # 0.3 m/s² along world x: m (g - a) in the sensor frame, 2 % heavier than at rest
+    world2sensor = transform_from(matrix_from_rpy([math.pi / 2, 0, 0]), [0.3, 0.1, 1.0])
+    force, _ = payload_wrench(world2sensor, 0.5, np.zeros(3), np.array([0.3, 0.0, 0.4]))
+    expected_world = 0.5 * np.array([-0.3, 0.0, -GRAVITY - 0.4])
+    assert np.allclose(force, world2sensor[:3, :3].T @ expected_world, atol=1e-12)
+    assert np.linalg.norm(force) - 0.5 * GRAVITY == pytest.approx(0.2022, abs=1e-3)
+
+
 def test_wrist_sensor_rounds_to_a_fifth_of_a_newton():
     sensor = ForceTorqueSensor(ForceTorqueParameters(noise=0.0, bias=(0.05, 0.0, 0.0)))
     force, _ = sensor.reading(np.eye(4), 0.4567, np.zeros(3))

@@ -216,14 +216,16 @@ class GlassObserver:
         Q = np.diag([(0.05 * landed_model) ** 2 + 1e-12, 1e-12, drift, 0.0])
         self.P = F @ self.P @ F.T + Q
 
-    def correct(self, reading: float) -> float:
-        """A scale reading (kg above the tare); returns its log-likelihood before it."""
-        H = np.array([0.0, 1.0, 0.0, 1.0])
+    def correct(self, reading: float, unlanded: float = 0.0) -> float:
+        """A reading (kg above the tare) of what landed and, by the wrist, ``unlanded`` kg
+        more by the model (in flight and spilled, times k: the wrist weighs what left the
+        bottle); returns its log-likelihood before it."""
+        H = np.array([0.0, 1.0, unlanded, 1.0])
         p = self.p
         rise = (self.x[0] - self.x[1]) / p.scale_lag if p.scale_lag > 0 else 0.0   # kg/s
         S = float(H @ self.P @ H) + p.scale_noise ** 2 + (rise * p.reading_jitter) ** 2
         gain = self.P @ H / S
-        innovation = reading - self.x[1] - self.x[3]
+        innovation = reading - self.x[1] - self.x[3] - self.x[2] * unlanded
         self.x = self.x + gain * innovation
         self.P = self.P - np.outer(gain, H @ self.P)
         self.x[2] = float(np.clip(self.x[2], self.p.k_min, self.p.k_max))
@@ -235,9 +237,10 @@ class _Hypothesis:
     observer, the recent estimates of its lagged reading and its log-weight."""
 
     def __init__(self, shadow: Stream, observer: GlassObserver, fill: float, offset: float,
-                 log_weight: float) -> None:
+                 log_weight: float, by_wrist: bool = False) -> None:
         self.shadow, self.observer = shadow, observer
         self.fill, self.offset, self.log_weight = fill, offset, log_weight
+        self.by_wrist = by_wrist
         # (time s, the lagged reading's estimate kg) of the last steps: a reading that arrives
         # after the state has passed its time is moved to the present by the model's change
         self.lagged: collections.deque[tuple[float, float]] = collections.deque(maxlen=64)
@@ -254,15 +257,26 @@ class _Hypothesis:
         before_landed = shadow.landed
         shadow.advance(t, pose)
         observer.predict(shadow.landed - before_landed, dt)
-        self.lagged.append((t, float(observer.x[1])))
+        self.lagged.append((t, self.measured()))
+
+    def unlanded(self) -> float:
+        """kg the readings see beyond the landed estimate, per unit of k: by the wrist, the
+        shadow's liquid in flight and spilled (it weighs what left the bottle); by the scale,
+        none."""
+        return self.shadow.in_flight + self.shadow.spilled if self.by_wrist else 0.0
+
+    def measured(self) -> float:
+        """kg the readings should show now (less the tare's error), by this estimate."""
+        return float(self.observer.x[1] + self.observer.x[2] * self.unlanded())
 
     def lagged_change(self, since: float) -> float:
-        """The model's change (kg) of the lagged reading from ``since`` s to the present."""
+        """The model's change (kg) of what the readings show from ``since`` s to the
+        present."""
         if not self.lagged:
             return 0.0
         times = [t for t, _ in self.lagged]
         values = [y for _, y in self.lagged]
-        return float(self.observer.x[1] - np.interp(since, times, values))
+        return float(self.measured() - np.interp(since, times, values))
 
 
 @dataclass(frozen=True)
@@ -302,10 +316,14 @@ class Controller:
     target : float, kg
         The amount asked for.
     spout : bool
+    by_wrist : bool
+        The readings are the wrist's (kg that left the bottle, :mod:`.wrist_weight`), not
+        the scale's; ``parameters`` then describe the wrist (:func:`wrist_parameters`).
     """
 
     def __init__(self, bottle: Bottle, glass: GlassGeometry, parameters: ControlParameters,
-                 fill: float, target: float, spout: bool = False) -> None:
+                 fill: float, target: float, spout: bool = False,
+                 by_wrist: bool = False) -> None:
         self.p = parameters
         self.target = float(target)
         self.fill = float(fill)
@@ -321,7 +339,7 @@ class Controller:
             shadow.set_fill(held)
             prior = -0.5 * (offset / spread) ** 2 if weighed else 0.0
             self._hypotheses.append(_Hypothesis(shadow, GlassObserver(parameters), held,
-                                                float(offset), prior))
+                                                float(offset), prior, by_wrist))
         self._mode = len(offsets) // 2           # the weighed fill itself
         self.tare: float | None = None
         self._time: float | None = None
@@ -401,7 +419,8 @@ class Controller:
             raise ValueError('a scale reading before the tare: call set_tare first')
         for hypothesis in self._hypotheses:
             late = 0.0 if since is None else hypothesis.lagged_change(since)
-            hypothesis.log_weight += hypothesis.observer.correct(reading - self.tare + late)
+            hypothesis.log_weight += hypothesis.observer.correct(reading - self.tare + late,
+                                                                 hypothesis.unlanded())
         weights = [h.log_weight for h in self._hypotheses]
         best = max(weights)
         for hypothesis in self._hypotheses:        # kept near 0: only their ratios count

@@ -26,10 +26,10 @@ from .ending import (
     wait_until_at_rest,
 )
 from .evaluation import executed_limits
-from .guard import PourGuard, turn_of_gravity
+from .feed import SensorFeed
+from .guard import SENSORS, PourGuard, turn_of_gravity
 from .loop import Cut, Lease, Loop
 from .preparation import AmountRequest
-from .taken import TakenTimes
 from .watchdog import Fault
 
 __all__ = ['Execution']
@@ -50,13 +50,15 @@ class Execution:
         self.motion_id = prepared.adaptation.motion.meta.id
         turn = turn_of_gravity(seq.pourer, seq.world2base, q_home)
         c = seq.control
+        self.by_wrist = request.sensor == 'wrist'
         self.guard = PourGuard(seq.config.watch, seq.topics, (scale_period, wrist_period,
                                joint_period), rest_force, tare, c.scale_lag, c.k_min,
                                seq.cell.joint_names, lambda stamp: turn(self.loop.joints_at(
-                                   stamp - self.t0)), c.lag_spread)
-        self.fed: list[tuple[float, float]] = []
-        # the scale's readings are stamped on arrival; the controller needs when they were taken
-        self.scale_taken = TakenTimes(scale_period)
+                                   stamp - self.t0)), c.lag_spread,
+                               [s for s in SENSORS if not (self.by_wrist and s == 'scale')])
+        self.executed: list = []           # (t, q, qd) of the recorded joint states
+        self.feed = SensorFeed(seq, self.guard, self.by_wrist, scale_period, tare, rest_force,
+                               self.executed)
         self.t0 = math.nan
         self.fault: Fault | None = None
         self.faults: list[Fault] = []
@@ -72,7 +74,6 @@ class Execution:
         self.failed_inputs: set[str] = set()
         self.refusals = 0
         self.stopped_in = ''               # the phase the stop came in
-        self.executed: list = []           # (t, q, qd) of the recorded joint states
 
     # -- sending ----------------------------------------------------------------------------
 
@@ -178,32 +179,18 @@ class Execution:
             'return'
 
     def _sensors(self, now: float, t: float, feed: bool, compare: bool = True) -> None:
-        """Take what arrived: wrist into the cross-check, the scale into the frozen check, the
-        cross-check (``compare``: not after a stall of this process, whose backlog arrives at
-        once; nor in the approach, where nothing flows and the wrist's noise read 3.6 g as
+        """Take what arrived (:class:`~tams_pour.control.feed.SensorFeed`): the scale compared
+        with the wrist (``compare``: not after a stall of this process, whose backlog arrives
+        at once; nor in the approach, where nothing flows and the wrist's noise read 3.6 g as
         leaving) and (``feed``) the controller, whose cycle runs here."""
-        loop, seq, guard = self.loop, self.seq, self.guard
-        for stamp, force in seq.wrist.readings_after(guard.newest['wrist']):
-            guard.wrist(stamp, force)
-        approach = self._phase(t) == 'approach'
-        guard.advance(now, t, loop.controller.shadow)
-        rows = seq.scale.readings_after(guard.newest['scale'])
-        taken = self.t0
-        for stamp, value in rows:
-            taken = self.scale_taken.taken(stamp)
-            fault = guard.scale(stamp, value, self.fault is None and not self.stopping
-                                and compare and not approach)
-            if fault is not None:
-                self._fault(fault)
-        joints = self.arm.latest()
-        if joints is not None:
-            guard.joints(joints.stamp)
-        value = rows[-1][1] if rows else math.nan
-        if not math.isnan(value):
-            self.fed.append((taken - self.t0, value - self.tare))
-        weight = None if math.isnan(value) else value
+        loop = self.loop
+        compare = (self.fault is None and not self.stopping and compare
+                   and self._phase(t) != 'approach')
+        faults, reading, taken = self.feed.take(now, self.t0, loop.controller.shadow, compare)
+        for fault in faults:
+            self._fault(fault)
         if feed and self.fault is None:
-            cut = loop.cycle(t, weight, taken - self.t0)
+            cut = loop.cycle(t, reading, taken)
             if cut is not None:
                 try:
                     self._send('cut', cut, (cut.trajectory.q[0], cut.trajectory.qd[0],
@@ -212,8 +199,8 @@ class Execution:
                     self._fault(Fault('goals', f'the cut was refused by the limit check: '
                                       f'{err}', now))
         else:
-            loop.advance(t, weight, taken - self.t0)
-        guard.record(now, loop.controller.shadows, loop.controller.likeliest)
+            loop.advance(t, reading, taken)
+        self.guard.record(now, loop.controller.shadows, loop.controller.likeliest)
 
     def _stalled(self, now: float, t: float, gap: float) -> None:
         """This process stalled for ``gap`` s: the inputs' backlog arrives at once (their
@@ -413,9 +400,10 @@ class Execution:
         self.seq._report(self._outcome(False, reason, poured, by, math.nan, final=False))
 
     def _moving_estimate(self) -> tuple[float, str]:
-        if 'scale' not in self.failed_inputs:
+        measured_by = 'wrist' if self.by_wrist else 'scale'
+        if measured_by not in self.failed_inputs:
             c = self.loop.controller
-            return c.observer.landed + c.observer.k * c.shadow.in_flight, 'scale'
+            return c.observer.landed + c.observer.k * c.shadow.in_flight, measured_by
         if 'wrist' not in self.failed_inputs:
             return max(self.guard.cross.outflow, 0.0), 'wrist'
         return math.nan, ''
@@ -465,7 +453,7 @@ class Execution:
             cut_time=cut.start if cut is not None else math.nan,
             duration=float(self.loop.spline.end), final=final, t0=self.t0,
             pour_window=self.loop.pour_window,
-            readings=np.array(self.fed, dtype=float).reshape(-1, 2),
+            readings=np.array(self.feed.fed, dtype=float).reshape(-1, 2),
             cycles=np.array([(p.time, p.landed, p.in_flight, p.to_come, p.final, p.k)
                              for p in h], dtype=float).reshape(-1, 6), **extra)
 

@@ -78,12 +78,16 @@ class PourGuard:
     turned : callable (stamp s) -> rad
         The angle gravity has turned through in the wrist sensor's frame since the rest
         weighing, by the commanded motion at ``stamp`` (:func:`turn_of_gravity`).
+    watched : the inputs whose deadlines end the pour (of :data:`SENSORS`); the frozen
+        scale is checked only if the scale is one (a pour closed on the wrist does without)
     """
 
     def __init__(self, watch: WatchParameters, topics: Topics, periods: tuple[float, ...],
                  rest_force: float, tare: float, scale_lag: float, k_min: float,
-                 joint_names, turned: Callable[[float], float], lag_spread: float = 0.0) -> None:
+                 joint_names, turned: Callable[[float], float], lag_spread: float = 0.0,
+                 watched: Sequence[str] = SENSORS) -> None:
         w = watch
+        self.watched = tuple(watched)
         floors = (w.scale_floor, w.wrist_floor, w.joints_floor)
         self.watches = {name: InputWatch.of_rate(name, getattr(topics, name), period,
                                                  w.periods, floor)
@@ -133,9 +137,14 @@ class PourGuard:
 
     # -- what arrived -----------------------------------------------------------------------
 
-    def wrist(self, stamp: float, force: Array) -> None:
-        self.newest['wrist'] = stamp
-        self.cross.wrist(stamp, force)
+    def wrist(self, stamp: float) -> None:
+        """A wrist reading arrived (its deadline; it is compared once weighed)."""
+        self.newest['wrist'] = max(self.newest['wrist'], stamp)
+
+    def weighed(self, stamp: float, weight: float) -> None:
+        """A wrist reading weighed: the payload's weight (N at rest) stamped ``stamp`` s
+        (:class:`~tams_pour.control.wrist_weight.WristWeigher`)."""
+        self.cross.wrist(stamp, weight)
 
     def advance(self, now: float, t: float, shadow: Stream) -> None:
         """To this cycle (``now`` clock s, ``t`` s of the plan) with the model's ``shadow``
@@ -204,14 +213,14 @@ class PourGuard:
         ``heartbeat``: the driver's newest status (clock s); ``joints`` the newest joint
         state (None before any of the pour); ``commanded(stamp)``: q (6,) the sequence
         believes it commanded then."""
-        for name in SENSORS:
+        for name in self.watched:
             fault = self._late(name, now, self.newest[name])
             if fault is not None:
                 return fault
         fault = self._late('driver', now, heartbeat)
         if fault is not None:
             return fault
-        fault = self.frozen.check(now, self._model_shown)
+        fault = self.frozen.check(now, self._model_shown) if 'scale' in self.watched else None
         if fault is not None:
             return fault
         if joints is not None:

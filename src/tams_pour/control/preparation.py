@@ -60,16 +60,22 @@ MAX_PLANNED_SPILL = 1e-4
 MAX_ENDING_SPILL = SPILL_TOLERANCE
 
 
+#: what a pour's amount may be closed on: the scale under the glass, the wrist sensor
+MEASURED_BY = ('scale', 'wrist')
+
+
 @dataclass(frozen=True)
 class AmountRequest:
     """A PourAmount goal in SI units: ``amount`` kg, ``kind`` one of :data:`POUR_TYPES`,
     ``motion_id`` -1 to choose, ``open_loop`` to replay the chosen motion as the thesis did
-    (no adaptation, no feedback: the baseline)."""
+    (no adaptation, no feedback: the baseline), ``sensor`` what the amount is closed on, one
+    of :data:`MEASURED_BY` (the wrist for a glass on no scale: :mod:`.feed`)."""
 
     amount: float
     kind: str = 'normal'
     motion_id: int = -1
     open_loop: bool = False
+    sensor: str = 'scale'
 
 
 def check_amount(amount: float, in_bottle: float, glass_room: float, *,
@@ -105,6 +111,9 @@ def check_form(request: AmountRequest, motions: dict[int, Motion]) -> None:
     if request.kind not in POUR_TYPES:
         raise RequestRefused(f'unknown pouring type {request.kind!r} (one of '
                              f'{", ".join(POUR_TYPES)})')
+    if request.sensor not in MEASURED_BY:
+        raise RequestRefused(f'unknown sensor {request.sensor!r} to close the amount on (one '
+                             f'of {", ".join(MEASURED_BY)})')
     _check_positive(request.amount)
     if request.motion_id >= 0:
         motion = motions.get(request.motion_id)

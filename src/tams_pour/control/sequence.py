@@ -42,7 +42,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ..cell.sensors import settled
+from ..cell.sensors import ScaleParameters, settled
 from ..errors import Canceled, ExecutionError, PlanningError, RequestRefused
 from ..geometry.transforms import Array
 from ..liquid.model import GRAVITY, BottleModel, GlassGeometry
@@ -55,6 +55,7 @@ from .controller import Controller, ControlParameters
 from .devices import Arm, Clock, Scale, Wrist
 from .evaluation import mouth_path
 from .execution import Execution
+from .feed import wrist_parameters
 from .guard import Topics
 from .loop import Loop
 from .plan_clock import wait_while_paused
@@ -203,11 +204,13 @@ class AmountSequence:
         forces = np.array([f for _, f in rows])
         return fill_from_wrench(forces, self.control.empty_mass(self.cell.bottle)), forces, rows
 
-    def weigh(self) -> tuple[float, float, float]:
-        """The fill (kg), the norm of the wrist's mean force at rest (N) and its period (s)."""
+    def weigh(self) -> tuple[float, float, float, float]:
+        """The fill (kg), the norm of the wrist's mean force at rest (N), its period (s) and
+        one reading's noise (kg, the spread of the norms)."""
         fill, forces, rows = self._weighed(WEIGH_TIME)
         return (fill, float(np.linalg.norm(forces.mean(axis=0))),
-                period_of([s for s, _ in rows], self.topics.wrist))
+                period_of([s for s, _ in rows], self.topics.wrist),
+                float(np.std(np.linalg.norm(forces, axis=1)) / GRAVITY))
 
     def weigh_noise(self, seconds: float = WEIGH_TIME) -> tuple[float, float]:
         """The fill (kg) weighed again and the standard error of one such weighing (kg)."""
@@ -231,6 +234,17 @@ class AmountSequence:
                                      f'{(max(values) - min(values)) * 1000:.1f} g over 0.5 s '
                                      f'after {self.config.settle_timeout:.0f} s')
 
+    def _glass_scale(self, request: AmountRequest) -> tuple[float, float]:
+        """The scale's tare (kg) and period (s) before the pour. A pour closed on the wrist
+        goes on without a scale (a glass standing on none): nan and its nominal period."""
+        try:
+            return self.read_scale()
+        except RequestRefused as err:
+            if request.sensor != 'wrist':
+                raise
+            self._progress(f'no glass scale ({err}): the wrist alone weighs this pour')
+            return math.nan, 1.0 / ScaleParameters().rate   # unwatched: for counting only
+
     # -- the sequence -----------------------------------------------------------------------
 
     def _wait_while_paused(self) -> None:
@@ -252,9 +266,9 @@ class AmountSequence:
             q_home, joint_period = self.wait_at_rest()
             if base2glass is not None:
                 self.pourer.set_glass(base2glass)
-            fill, rest_force, wrist_period = self.weigh()
-            tare, scale_period = self.read_scale()
-            in_glass = max(tare - cell.glass.empty_mass, 0.0)
+            fill, rest_force, wrist_period, wrist_noise = self.weigh()
+            tare, scale_period = self._glass_scale(request)
+            in_glass = max(tare - cell.glass.empty_mass, 0.0) if math.isfinite(tare) else 0.0
             model = BottleModel(cell.bottle, spout=request.kind == 'spout',
                                 liquid=self.control.liquid)
             room = cell.glass.capacity * model.liquid.density - in_glass
@@ -290,15 +304,20 @@ class AmountSequence:
             self._planned_cb(prepared.plan)
         base2glass = self.pourer.base2glass
         self.glass_in_world = GlassGeometry.of(self.world2base @ base2glass, cell.glass)
-        controller = Controller(cell.bottle, self.glass_in_world, self.control, fill,
-                                request.amount, request.kind == 'spout')
-        controller.set_tare(tare)
+        by_wrist = request.sensor == 'wrist'
+        control = (wrist_parameters(self.control, wrist_noise,
+                                    wrist_noise * math.sqrt(wrist_period / WEIGH_TIME),
+                                    self.control.cycle / wrist_period)
+                   if by_wrist else self.control)
+        controller = Controller(cell.bottle, self.glass_in_world, control, fill,
+                                request.amount, request.kind == 'spout', by_wrist)
+        controller.set_tare(0.0 if by_wrist else tare)   # the wrist's: kg that left the bottle
         limits = prepared.params.limits(cell.limits)
         loop = Loop.for_plan(prepared.plan, controller, self.mouths, limits,
-                                 lambda q: self.pourer.collision.first_collisions([q])[0] < 0)
+                             lambda q: self.pourer.collision.first_collisions([q])[0] < 0)
         loop.clock.slowest = self.config.slowest
         run = Execution(self, request, loop, q_home, prepared, fill, tare, tolerance, rest_force,
-                   wrist_period, scale_period, joint_period)
+                        wrist_period, scale_period, joint_period)
         try:
             self._wait_while_paused()            # again: it may have paused while planning
         except RequestRefused as err:

@@ -218,8 +218,10 @@ class FlowCrossCheck:
             return None
         return float(np.mean([s for s, _ in self._forces]))
 
-    def wrist(self, stamp: float, force: Array) -> None:
-        self._forces.append((stamp, float(np.linalg.norm(force))))
+    def wrist(self, stamp: float, weight: float) -> None:
+        """A wrist reading as the payload's weight (N at rest: the force's norm, less what
+        accelerated it, :mod:`.wrist_weight`) stamped ``stamp`` s."""
+        self._forces.append((stamp, float(weight)))
         while self._forces and self._forces[0][0] < stamp - self.p.wrist_window:
             self._forces.popleft()
         mean = float(np.mean([f for _, f in self._forces]))

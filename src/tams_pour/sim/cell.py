@@ -34,6 +34,7 @@ from ..arm.trajectory import JointTrajectory, check_goal
 from ..control.amount import UPRIGHT_MARGIN
 from ..control.devices import GoalReport, JointReading
 from ..control.driver_state import SafetyMode, why_stopped
+from ..control.payload import centre_acceleration
 from ..control.preparation import mouths_in_base
 from ..geometry.transforms import Array, pose_tilt, transform_from
 from ..liquid.model import GlassGeometry
@@ -443,13 +444,19 @@ class SimulatedCell:
         if frozen is not None and self._frozen_force is not None:
             self._wrist.append((stamp, self._frozen_force))
             return
-        q = self.arm.state(self.t).q
-        world2tool = self.pourer.kin.fk(q, self.pourer.tool)
-        force = self.liquid.wrench(world2tool, self.sensor2centre, True)[0]
+        state = self.arm.state(self.t)
+        world2tool = self.pourer.kin.fk(state.q, self.pourer.tool)
+        acceleration = centre_acceleration(self._centres, state.q, state.qd, state.qdd)
+        force = self.liquid.wrench(world2tool, self.sensor2centre, True, acceleration)[0]
         if frozen is not None:
             self._frozen_force = force
         self._wrist.append((stamp, force))
         del self._wrist[:-400]
+
+    def _centres(self, q: Array) -> Array:
+        """The bottle's centre (k, 3) m in the base frame at joint positions ``q`` (k, 6)."""
+        base2tool = self.pourer.kin.fk(q, self.pourer.tool)
+        return base2tool[:, :3, :3] @ self.sensor2centre + base2tool[:, :3, 3]
 
     def _scale_reading(self, stamp: float, filtered: float) -> None:
         value = float(self.liquid.scale.reading(filtered))

@@ -136,8 +136,9 @@ class LiquidPlant(Stream):
         super().advance(t, world2mouth)
         self.scale.advance(self.glass_load, dt)
 
-    def wrench(self, world2sensor: Array, sensor2centre: Array,
-               held: bool) -> tuple[Array, Array]:
-        """The wrist sensor's reading (force (3,) N, torque (3,) N m)."""
+    def wrench(self, world2sensor: Array, sensor2centre: Array, held: bool,
+               acceleration: Array | None = None) -> tuple[Array, Array]:
+        """The wrist sensor's reading (force (3,) N, torque (3,) N m), the bottle's centre
+        accelerating by ``acceleration`` (3,) m/s² in the world frame (None: at rest)."""
         return self.force_torque.reading(world2sensor, self.payload if held else 0.0,
-                                         sensor2centre)
+                                         sensor2centre, acceleration)

@@ -9,8 +9,8 @@
   driver does after zeroing with the empty gripper; what remains is the payload and the bias
   (the drift since that zero). :meth:`ForceTorqueSensor.zero` is the driver's ``SET_ZERO``:
   the load then becomes the zero of the readings after (with the gripper empty, the bias goes; with
-  the bottle held, its weight too). Forces of acceleration are left out (the fill is measured
-  at rest).
+  the bottle held, its weight too). On a motion the payload's centre accelerates, and the
+  sensor reads m (g - a) (:mod:`tams_pour.control.payload`); the caller passes a.
 
 Both are deterministic for a given ``seed``. Masses in kg, forces in N, torques in N m, times
 in seconds.
@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..cell.sensors import ForceTorqueParameters, ScaleParameters, lag_step, quantise
+from ..control.payload import payload_force
 from ..geometry.transforms import Array
-from ..liquid.model import GRAVITY
 
 __all__ = ['KitchenScale', 'ForceTorqueSensor', 'payload_wrench', 'ZERO_SAMPLES']
 
@@ -56,12 +56,14 @@ class KitchenScale:
         return float(quantise(value + self._rng.normal(0.0, p.noise), p.resolution))
 
 
-def payload_wrench(world2sensor: Array, mass: float, sensor2centre: Array) -> tuple[Array, Array]:
-    """Static force (3,) N and torque (3,) N m of a payload of ``mass`` kg with its centre of
-    mass at ``sensor2centre`` (3,) m, both in the sensor frame posed at ``world2sensor``
-    (4, 4); gravity is -z of the world."""
-    weight = np.array([0.0, 0.0, -mass * GRAVITY])
-    force = world2sensor[:3, :3].T @ weight
+def payload_wrench(world2sensor: Array, mass: float, sensor2centre: Array,
+                   acceleration: Array | None = None) -> tuple[Array, Array]:
+    """Force (3,) N and torque (3,) N m of a payload of ``mass`` kg with its centre of mass at
+    ``sensor2centre`` (3,) m, both in the sensor frame posed at ``world2sensor`` (4, 4), its
+    centre accelerating by ``acceleration`` (3,) m/s² in the world frame (None: at rest);
+    gravity is -z of the world (:func:`~tams_pour.control.payload.payload_force`)."""
+    world_force = payload_force(mass, np.zeros(3) if acceleration is None else acceleration)
+    force = world2sensor[:3, :3].T @ world_force
     return force, np.cross(np.asarray(sensor2centre, dtype=float), force)
 
 
@@ -74,11 +76,12 @@ class ForceTorqueSensor:
         self._zero = (np.zeros(3), np.zeros(3))        # subtracted from the raw readings
         self._raw: tuple[Array, Array] | None = None   # the last load read, bias in, no noise
 
-    def reading(self, world2sensor: Array, mass: float,
-                sensor2centre: Array) -> tuple[Array, Array]:
-        """(force (3,) N, torque (3,) N m) as published."""
+    def reading(self, world2sensor: Array, mass: float, sensor2centre: Array,
+                acceleration: Array | None = None) -> tuple[Array, Array]:
+        """(force (3,) N, torque (3,) N m) as published, the payload's centre accelerating by
+        ``acceleration`` (3,) m/s² in the world frame (None: at rest)."""
         p = self.parameters
-        force, torque = payload_wrench(world2sensor, mass, sensor2centre)
+        force, torque = payload_wrench(world2sensor, mass, sensor2centre, acceleration)
         force = force + np.asarray(p.bias)
         self._raw = (force, torque)
         force = force + self._rng.normal(0.0, p.noise, 3)
