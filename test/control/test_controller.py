@@ -31,6 +31,44 @@ def test_the_observer_finds_the_true_flow_and_undoes_the_scale_lag():
     assert abs(scale.filtered - landed) > 3 * abs(observer.landed - landed)
 
 
+def test_by_the_wrist_the_observer_reads_what_left_the_bottle():
+    # the wrist weighs what left: landed and what is still in flight (here a steady 30 % of
+    # what landed in the last 0.3 s); no lag, 10 g of noise a reading, 50 Hz
+    params = ControlParameters(scale_lag=0.0, scale_noise=0.01 / math.sqrt(2))
+    wrist, scale_like = GlassObserver(params), GlassObserver(params)
+    rng = np.random.default_rng(4)
+    true_factor, dt, landed = 1.2, 0.02, 0.0
+    for k in range(200):                                  # 4 s of a swelling, ebbing flow
+        model_rate = 0.03 * math.sin(math.pi * k / 200)
+        in_flight_model = model_rate * 0.3
+        landed += true_factor * model_rate * dt
+        left = landed + true_factor * in_flight_model + rng.normal(0.0, 0.01 / math.sqrt(2))
+        for observer in (wrist, scale_like):
+            observer.predict(model_rate * dt, dt)
+        wrist.correct(left, in_flight_model)
+        scale_like.correct(left)
+        if k == 120:
+            at_peak = (wrist.landed - landed, scale_like.landed - landed)
+    assert wrist.k == pytest.approx(true_factor, abs=0.1)
+    assert abs(at_peak[0]) < 0.002                        # kg, while the stream is in the air
+    assert at_peak[1] > 0.004                             # read as landed, it is grams ahead
+
+
+def test_a_fill_reweighed_before_the_flow_moves_the_onset_and_not_after(cell):
+    glass = GlassGeometry.of(transform_from(np.eye(3), [0.0, 0.0, 0.8]), cell.glass)
+    controller = Controller(cell.bottle, glass, ControlParameters(), fill=0.5, target=0.05)
+    controller.set_tare(0.21)
+    onset = controller.onset()
+    controller.reweigh(0.49)
+    assert controller.fill == 0.49 and controller.shadow.fill == pytest.approx(0.49)
+    assert controller.onset() > onset                     # less liquid: it flows later
+    tilted = transform_from(matrix_from_rpy([0, math.radians(110), 0]), [0, 0, 0.95])
+    for k in range(1, 20):
+        controller.advance(0.02 * k, tilted, None)
+    with pytest.raises(ValueError, match='only before the flow'):
+        controller.reweigh(0.5)
+
+
 def test_prediction_counts_what_runs_out_while_the_bottle_comes_upright(cell):
     glass = GlassGeometry.of(transform_from(np.eye(3), [0.0, 0.0, 0.8]), cell.glass)
     controller = Controller(cell.bottle, glass, ControlParameters(), fill=0.5,

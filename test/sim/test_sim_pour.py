@@ -14,6 +14,7 @@ from tams_pour.control.preparation import AmountRequest, ending_spill, prepare_p
 from tams_pour.errors import RequestRefused
 from tams_pour.liquid.model import BottleModel, GlassGeometry, jet_variants, simulate_pour
 from tams_pour.planning.parameters import PourParameters
+from tams_pour.sim.cell import Injection
 from tams_pour.sim.plant import PlantParameters, drawn_parameters
 from tams_pour.sim.pour import simulate_amount_pour
 
@@ -96,6 +97,26 @@ def test_closed_loop_pours_the_amount_where_open_loop_misses(pourer, motions, ce
     assert closed.within_limits and opened.within_limits
     assert not math.isnan(closed.cut_time)              # ended by the loop, not the plan
     assert abs(opened.error) > 2 * abs(closed.error) + 0.002, opened
+
+
+def test_a_glass_on_no_scale_is_poured_closed_on_the_wrist(pourer, motions, cell):
+    """The bartender's other glasses stand on no scale: closed on the wrist sensor (its
+    readings less the bottle's acceleration), the glass gets the amount within the goal's
+    5 g, and the wrist's measure of it is within 2 g of the truth."""
+    plant = PlantParameters(seed=1)
+    control = load_control_parameters(os.path.join(CONFIG_DIR, 'pouring.yaml'), cell.liquid)
+    lines = []
+    result = simulate_amount_pour(pourer, motions, AmountRequest(0.06, 'normal', sensor='wrist'),
+                                  0.45, cell.named_states['pour_default'], plant, control,
+                                  injections=[Injection('scale_silent', after_flow=None,
+                                                        at=0.0)], progress=lines.append)
+    assert result.success, result.reason
+    assert result.outcome.poured_by == 'wrist' and 'by the wrist sensor' in result.reason
+    assert any(line.startswith('no glass scale') for line in lines)
+    assert abs(result.poured - 0.06) <= 0.005, result       # the truth in the glass
+    assert abs(result.measured - result.poured) <= 0.002
+    assert result.spilled < 0.0005 and result.within_limits
+    assert not math.isnan(result.cut_time)                  # ended by the loop
 
 
 def test_a_plant_thirty_percent_off_is_still_poured_without_spilling(pourer, motions, cell):

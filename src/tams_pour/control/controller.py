@@ -373,6 +373,19 @@ class Controller:
 
     # -- measurements -------------------------------------------------------------------------
 
+    def reweigh(self, fill: float) -> None:
+        """The bottle weighed again before any liquid left it (kg; the wrist's fit over the
+        approach, :mod:`.wrist_weight`): each fill weighed moves with it. Raises ValueError
+        once the model has poured."""
+        if any(h.shadow.landed + h.shadow.in_flight + h.shadow.spilled > 0
+               for h in self._hypotheses):
+            raise ValueError('the fill is reweighed only before the flow')
+        self.fill = float(fill)
+        for hypothesis in self._hypotheses:
+            shadow = hypothesis.shadow
+            hypothesis.fill = float(np.clip(self.fill + hypothesis.offset, 0.0, shadow.capacity))
+            shadow.set_fill(hypothesis.fill)
+
     def set_tare(self, reading: float) -> None:
         """The scale's reading (kg) with the glass before the pour."""
         self.tare = float(reading)

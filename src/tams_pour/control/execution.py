@@ -31,6 +31,7 @@ from .guard import SENSORS, PourGuard, turn_of_gravity
 from .loop import Cut, Lease, Loop
 from .preparation import AmountRequest
 from .watchdog import Fault
+from .wrist_weight import RestWeighing
 
 __all__ = ['Execution']
 
@@ -39,26 +40,25 @@ class Execution:
     """The execution of one planned pour (module docstring)."""
 
     def __init__(self, seq: Host, request: AmountRequest, loop: Loop,
-                 q_home: Array, prepared, fill: float, tare: float, tolerance: float,
-                 rest_force: float, wrist_period: float, scale_period: float,
-                 joint_period: float) -> None:
+                 q_home: Array, prepared, tare: float, tolerance: float,
+                 rest: RestWeighing, scale_period: float, joint_period: float) -> None:
         self.seq, self.request, self.loop = seq, request, loop
         self.q_home, self.prepared = q_home, prepared
-        self.fill, self.tare, self.tolerance = fill, tare, tolerance
+        self.fill, self.tare, self.tolerance = rest.fill, tare, tolerance
         self.arm, self.clock, self.config = seq.arm, seq.clock, seq.config
         self.horizon = seq.config.horizon_for(seq.control)
         self.motion_id = prepared.adaptation.motion.meta.id
         turn = turn_of_gravity(seq.pourer, seq.world2base, q_home)
         c = seq.control
         self.by_wrist = request.sensor == 'wrist'
-        self.guard = PourGuard(seq.config.watch, seq.topics, (scale_period, wrist_period,
-                               joint_period), rest_force, tare, c.scale_lag, c.k_min,
+        self.guard = PourGuard(seq.config.watch, seq.topics, (scale_period, rest.period,
+                               joint_period), rest.weight, tare, c.scale_lag, c.k_min,
                                seq.cell.joint_names, lambda stamp: turn(self.loop.joints_at(
                                    stamp - self.t0)), c.lag_spread,
                                [s for s in SENSORS if not (self.by_wrist and s == 'scale')])
         self.executed: list = []           # (t, q, qd) of the recorded joint states
-        self.feed = SensorFeed(seq, self.guard, self.by_wrist, scale_period, tare, rest_force,
-                               self.executed)
+        self.feed = SensorFeed(seq, self.guard, self.by_wrist, scale_period, tare, rest,
+                               q_home, self.executed)
         self.t0 = math.nan
         self.fault: Fault | None = None
         self.faults: list[Fault] = []
@@ -74,6 +74,7 @@ class Execution:
         self.failed_inputs: set[str] = set()
         self.refusals = 0
         self.stopped_in = ''               # the phase the stop came in
+        self.reweighed = False             # the controller has the fill of the approach's fit
 
     # -- sending ----------------------------------------------------------------------------
 
@@ -186,9 +187,14 @@ class Execution:
         loop = self.loop
         compare = (self.fault is None and not self.stopping and compare
                    and self._phase(t) != 'approach')
-        faults, reading, taken = self.feed.take(now, self.t0, loop.controller.shadow, compare)
+        faults, reading, taken = self.feed.take(now, self.t0, loop.controller.shadow, compare,
+                                                full=self._upright(loop.joints_at(t)))
         for fault in faults:
             self._fault(fault)
+        if self.feed.reweighed is not None and not self.reweighed:
+            # before the flow: the model's fill from the fit over the approach
+            self.reweighed = True
+            loop.controller.reweigh(self.fill + self.feed.reweighed)
         if feed and self.fault is None:
             cut = loop.cycle(t, reading, taken)
             if cut is not None:
@@ -421,7 +427,8 @@ class Execution:
             wait_until_at_rest(seq, self.executed, self.loop.spline.end)
         t, q, qd = self._collect()
         within = len(t) >= 3 and executed_limits(t, q, qd, seq.cell.limits).within
-        seq._progress(f'cross-check: {self.guard.cross.margins()}')
+        seq._progress('cross-check: none (closed on the wrist, the scale only measures)'
+                      if self.by_wrist else f'cross-check: {self.guard.cross.margins()}')
         self.clock.sleep(self.config.settle)
         poured, by, spilled, weigh_notes = measure(seq, self.failed_inputs, self.fill, self.tare)
         cut = self.loop.cut

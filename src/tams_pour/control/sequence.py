@@ -68,6 +68,7 @@ from .preparation import (
     prepare_pour,
 )
 from .watchdog import period_of
+from .wrist_weight import RestWeighing
 
 __all__ = ['AmountSequence', 'check_arm_may_pour']
 
@@ -204,13 +205,13 @@ class AmountSequence:
         forces = np.array([f for _, f in rows])
         return fill_from_wrench(forces, self.control.empty_mass(self.cell.bottle)), forces, rows
 
-    def weigh(self) -> tuple[float, float, float, float]:
-        """The fill (kg), the norm of the wrist's mean force at rest (N), its period (s) and
-        one reading's noise (kg, the spread of the norms)."""
+    def weigh(self) -> RestWeighing:
+        """The bottle at rest on the wrist: the fill, the mean force, the readings' period
+        and noise."""
         fill, forces, rows = self._weighed(WEIGH_TIME)
-        return (fill, float(np.linalg.norm(forces.mean(axis=0))),
-                period_of([s for s, _ in rows], self.topics.wrist),
-                float(np.std(np.linalg.norm(forces, axis=1)) / GRAVITY))
+        return RestWeighing(fill, forces.mean(axis=0), len(forces),
+                            period_of([s for s, _ in rows], self.topics.wrist),
+                            float(np.std(np.linalg.norm(forces, axis=1)) / GRAVITY))
 
     def weigh_noise(self, seconds: float = WEIGH_TIME) -> tuple[float, float]:
         """The fill (kg) weighed again and the standard error of one such weighing (kg)."""
@@ -266,7 +267,8 @@ class AmountSequence:
             q_home, joint_period = self.wait_at_rest()
             if base2glass is not None:
                 self.pourer.set_glass(base2glass)
-            fill, rest_force, wrist_period, wrist_noise = self.weigh()
+            rest = self.weigh()
+            fill = rest.fill
             tare, scale_period = self._glass_scale(request)
             in_glass = max(tare - cell.glass.empty_mass, 0.0) if math.isfinite(tare) else 0.0
             model = BottleModel(cell.bottle, spout=request.kind == 'spout',
@@ -305,9 +307,8 @@ class AmountSequence:
         base2glass = self.pourer.base2glass
         self.glass_in_world = GlassGeometry.of(self.world2base @ base2glass, cell.glass)
         by_wrist = request.sensor == 'wrist'
-        control = (wrist_parameters(self.control, wrist_noise,
-                                    wrist_noise * math.sqrt(wrist_period / WEIGH_TIME),
-                                    self.control.cycle / wrist_period)
+        control = (wrist_parameters(self.control, rest.noise, rest.error,
+                                    self.control.cycle / rest.period)
                    if by_wrist else self.control)
         controller = Controller(cell.bottle, self.glass_in_world, control, fill,
                                 request.amount, request.kind == 'spout', by_wrist)
@@ -316,8 +317,8 @@ class AmountSequence:
         loop = Loop.for_plan(prepared.plan, controller, self.mouths, limits,
                              lambda q: self.pourer.collision.first_collisions([q])[0] < 0)
         loop.clock.slowest = self.config.slowest
-        run = Execution(self, request, loop, q_home, prepared, fill, tare, tolerance, rest_force,
-                        wrist_period, scale_period, joint_period)
+        run = Execution(self, request, loop, q_home, prepared, tare, tolerance, rest,
+                        scale_period, joint_period)
         try:
             self._wait_while_paused()            # again: it may have paused while planning
         except RequestRefused as err:

@@ -18,7 +18,9 @@ server learns from every pour (:mod:`tams_pour.control.learning`). ``--draw-plan
 ``plant`` launch argument of a plant drawn S away from the controller's values (seeded) and
 exits: launch the cell with it to measure the robustness. ``--liquid-plant NAME`` prints the
 one of a bottle holding that liquid of config/liquids.yaml (its density and viscosity factor),
-for a controller that believes the cell's liquid.
+for a controller that believes the cell's liquid. ``--sensors scale,wrist`` pours each request
+closed on the scale and again closed on the wrist sensor (the glass stays on the scale, which
+then only measures: both sensors' accuracy on the same requests).
 """
 from __future__ import annotations
 
@@ -39,6 +41,9 @@ def main(argv=None) -> None:
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--no-open-loop', dest='open_loop', action='store_false',
                         help='skip the open-loop baseline')
+    parser.add_argument('--sensors', type=sensors_list, default=('scale',),
+                        help='what the closed loop closes on, comma-separated: scale, wrist '
+                             '(each request poured once per sensor; measured on the scale)')
     parser.add_argument('--draw-plant', type=cli.positive, default=None, metavar='S',
                         help='print the plant launch argument drawn S away, and exit')
     parser.add_argument('--liquid-plant', default=None, metavar='NAME',
@@ -118,20 +123,23 @@ def run(args: argparse.Namespace) -> None:
     print('| request | type | initial | loop | poured | spilled | error | within limits | '
           'motion |')
     print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+    modes = [(sensor, False) for sensor in args.sensors] + (
+        [('scale', True)] if args.open_loop else [])
     for amount, kind, fill in batch_requests(args.count, args.seed):
-        for open_loop in ((False, True) if args.open_loop else (False,)):
+        for sensor, open_loop in modes:
             answer = set_liquid(fill, True, 1 if kind == 'spout' else 0)
             if not answer.success:
                 raise SystemExit(f'pour_amount_batch: /sim_cell/set_liquid: {answer.message}')
             rospy.sleep(1.0)
             spilled_before = truth[-1].spilled if truth else 0.0
             result = cli.pour_goal('pour_amount_batch', client, PourAmountGoal(
-                amount=amount, type=kind, motion_id=-1, open_loop=open_loop))
+                amount=amount, type=kind, motion_id=-1, open_loop=open_loop, sensor=sensor))
             rospy.sleep(0.5)
             spilled = (truth[-1].spilled - spilled_before) if truth else float('nan')
             row: dict[str, Any] = {
                 'request_g': round(amount, 1), 'type': kind, 'initial_g': round(fill, 1),
-                   'open_loop': open_loop, 'success': bool(result and result.success),
+                   'open_loop': open_loop, 'sensor': sensor,
+                   'success': bool(result and result.success),
                    'poured_g': round(result.poured, 1) if result else None,
                    'spilled_g': round(spilled, 1), 'motion': result.motion_id if result else -1,
                    'reason': result.reason if result else 'no result'}
@@ -140,26 +148,40 @@ def run(args: argparse.Namespace) -> None:
             row['within_limits'] = 'within the limits: True' in row['reason']
             rows.append(row)
             print(f"| {amount:.1f} g | {kind} | {fill:.0f} g | "
-                  f"{'open' if open_loop else 'closed'} | {row['poured_g']} g | "
+                  f"{'open' if open_loop else 'closed on the ' + sensor} | {row['poured_g']} g | "
                   f"{row['spilled_g']} g | {row['error_g']:+} g | {row['within_limits']} | "
                   f"{row['motion']} |" if row['error_g'] is not None else
                   f"| {amount:.1f} g | {kind} | {fill:.0f} g | failed: {row['reason']} |",
                   flush=True)
-    for open_loop in (False, True):
-        mine = [r for r in rows if r['open_loop'] == open_loop and r['error_g'] is not None]
+    for sensor, open_loop in modes:
+        mine = [r for r in rows if r['open_loop'] == open_loop and r['sensor'] == sensor
+                and r['error_g'] is not None]
         if mine:
             error = np.abs([r['error_g'] for r in mine])
-            print(f"{'open' if open_loop else 'closed'} loop: {len(mine)} pours, median "
+            print(f"{'open loop' if open_loop else 'closed on the ' + sensor}: {len(mine)} "
+                  f"pours, median "
                   f"|error| {np.median(error):.1f} g, max {error.max():.1f} g, max spilled "
                   f"{max(r['spilled_g'] for r in mine):.1f} g, within the limits "
                   f"{sum(r['within_limits'] for r in mine)}/{len(mine)}")
-    closed = [r for r in rows if not r['open_loop'] and r['error_g'] is not None]
+    closed = [r for r in rows if not r['open_loop'] and r['sensor'] == args.sensors[0]
+              and r['error_g'] is not None]
     if args.untuned and len(closed) > 1:
         later = np.abs([r['error_g'] for r in closed[1:]])
         print(f"learning: first pour |error| {abs(closed[0]['error_g']):.1f} g; pours 2-"
               f"{len(closed)} median |error| {np.median(later):.1f} g, max {later.max():.1f} g")
     if args.out:
         write_text_atomic(args.out, json.dumps(rows, indent=1))
+
+
+def sensors_list(text: str) -> tuple[str, ...]:
+    """``--sensors``: names of :data:`~tams_pour.control.preparation.MEASURED_BY`."""
+    from ..control.preparation import MEASURED_BY
+    names = tuple(s.strip() for s in text.split(',') if s.strip())
+    wrong = [s for s in names if s not in MEASURED_BY]
+    if not names or wrong:
+        raise argparse.ArgumentTypeError(f'{text!r}: sensors are {", ".join(MEASURED_BY)}, '
+                                         'comma-separated')
+    return names
 
 
 def untuned(server: str) -> str:

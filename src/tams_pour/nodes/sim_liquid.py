@@ -13,7 +13,8 @@ the whole core it took before was OpenBLAS spinning, see :mod:`tams_pour.nodes`.
   glass, at its rate (10 Hz), lagged, rounded to 0.1 g;
 - ``~wrench_topic`` (``/robotiq_ft_wrench``, ``geometry_msgs/WrenchStamped`` in the sensor's
   frame, as robotiq_ft_sensor's ``rq_sensor`` names it): the FT150's reading of the held
-  bottle and liquid (the gripper calibrated out: zeroed empty before the session);
+  bottle and liquid (the gripper calibrated out: zeroed empty before the session), m (g - a)
+  with a the bottle's centre's acceleration by the last two joint states' velocities;
 - ``~ft_accessor`` (``/robotiq_ft_sensor_acc``, ``robotiq_ft_sensor/sensor_accessor``, the
   driver's service): ``COMMAND_SET_ZERO`` (or the old string ``SET ZRO``/``SET_ZRO``) zeroes
   the sensor at its present load; the serial number, firmware and production year answer too;
@@ -63,6 +64,7 @@ from ..cell.config import Bottle, Cell
 from ..cell.gripper import FingerGeometry, grasp_transform
 from ..cell.rack import load_rack
 from ..cell.tree import cell_tree
+from ..control.payload import centre_acceleration
 from ..geometry.transforms import Array, transform_from
 from ..liquid.model import GlassGeometry, LiquidParameters
 from ..planning.safety import bottle_held
@@ -140,6 +142,8 @@ class SimLiquidNode:
         # the arm's stamped states, so that a tick that comes late (a loaded machine, a stall)
         # integrates the poses the arm really had, not the last one for the whole gap
         self._history: collections.deque[tuple[float, Array]] = collections.deque(maxlen=4000)
+        # the last two (stamp, q, q') with velocities: the bottle's acceleration on the wrist
+        self._motion: collections.deque[tuple[float, Array, Array]] = collections.deque(maxlen=2)
         world2glass = tree.fixed_transform(self.world, cell.frame('glass'))
         fill = param('initial_fill', 500.0) / 1000
         # the rack's bottles (~rack): each its own liquid and fill, the plant pours from the
@@ -178,8 +182,12 @@ class SimLiquidNode:
         index = {n: i for i, n in enumerate(msg.name)}
         if all(n in index for n in self.arm_joints):
             self._q = np.array([msg.position[index[n]] for n in self.arm_joints])
+            stamp = msg.header.stamp.to_sec()
             with self._lock:
-                self._history.append((msg.header.stamp.to_sec(), self._q))
+                self._history.append((stamp, self._q))
+                if len(msg.velocity) == len(msg.name):
+                    self._motion.append((stamp, self._q, np.array(
+                        [msg.velocity[index[n]] for n in self.arm_joints])))
 
     def held(self) -> bool:
         angles = [self._angles.get(n) for n in self.finger_joints]
@@ -273,7 +281,8 @@ class SimLiquidNode:
                 sensor2mouth = np.linalg.inv(world2sensor) @ world2mouth
                 centre = sensor2mouth @ transform_from(np.eye(3),
                                                        [0, 0, -plant.bottle.height / 2])
-                force, torque = plant.wrench(world2sensor, centre[:3, 3], held)
+                force, torque = plant.wrench(world2sensor, centre[:3, 3], held,
+                                             self._acceleration(centre[:3, 3]))
                 msg = WrenchStamped()
                 msg.header.stamp, msg.header.frame_id = stamp, self.sensor_frame
                 (msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z) = force
@@ -288,6 +297,20 @@ class SimLiquidNode:
                 state.header.stamp = stamp
                 self.state_pub.publish(state)
 
+    def _acceleration(self, sensor2centre: Array) -> Array:
+        """The bottle's centre's acceleration (3,) m/s² in the world frame by the last two
+        joint states (their velocities' change), zero before there are two."""
+        if len(self._motion) < 2:
+            return np.zeros(3)
+        (t0, _, qd0), (t1, q1, qd1) = self._motion
+        if t1 <= t0:
+            return np.zeros(3)
+
+        def centres(q: Array) -> Array:
+            world2sensor = (self.world2base @ self.kin.fk(q, self.cell.tool_frame)
+                            @ self.tool2sensor)
+            return world2sensor[:, :3, :3] @ sensor2centre + world2sensor[:, :3, 3]
+        return centre_acceleration(centres, q1, qd1, (qd1 - qd0) / (t1 - t0))
 
     def _integrate(self, now: float, held: bool) -> None:
         """Advance the plant to ``now`` along the arm's stamped states (interpolated; past the

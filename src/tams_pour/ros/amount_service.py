@@ -345,7 +345,8 @@ class AmountService:
         glass (None: the goal's frame on tf), ``report`` the early result's callback."""
         pour, cell, config = self.pour, self.cell, self.config
         request = AmountRequest(goal.amount / 1000 if math.isfinite(goal.amount) else goal.amount,
-                                goal.type, goal.motion_id, goal.open_loop)
+                                goal.type, goal.motion_id, goal.open_loop,
+                                goal.sensor or 'scale')
         self._feedback(gh, Feedback('choose'))
         try:
             pour.arm.wait(5.0)

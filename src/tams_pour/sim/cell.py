@@ -99,8 +99,8 @@ class Injection:
 @dataclass
 class Truth:
     """What really happened (the cell's log): per arm step ``t`` s, ``q`` (6,) rad, the
-    mouth's tilt rad and the onset of what the bottle holds (rad), the glass's kg; the fault's
-    clock time (nan before it) and the first flow's."""
+    mouth's tilt rad and the onset of what the bottle holds (rad), the glass's and the
+    bottle's kg; the fault's clock time (nan before it) and the first flow's."""
 
     t: list = field(default_factory=list)
     q: list = field(default_factory=list)
@@ -109,6 +109,7 @@ class Truth:
     tilt: list = field(default_factory=list)
     onset: list = field(default_factory=list)
     landed: list = field(default_factory=list)
+    bottle: list = field(default_factory=list)      # kg the bottle holds
     fault_time: float = math.nan
     flow_start: float = math.nan
     goals_received: int = 0              # goals that reached a live driver
@@ -229,8 +230,16 @@ class SimulatedCell:
         self.arm = SimulatedArm(cell.joint_names, cell.limits, q_home)
         self.liquid = LiquidPlant(cell.bottle, GlassGeometry.of(pourer.base2glass, cell.glass),
                                   plant, fill, spout)
-        self.sensor2centre = (pourer.tool2mouth @ transform_from(
+        # the wrist sensor reads in its own frame, as the FT150's driver publishes
+        self.sensor_frame = cell.frame('ft150')
+        tool2sensor = (np.linalg.inv(pourer.kin.fk(q_home, pourer.tool))
+                       @ pourer.kin.fk(q_home, self.sensor_frame))
+        self.sensor2centre = (np.linalg.inv(tool2sensor) @ pourer.tool2mouth @ transform_from(
             np.eye(3), [0, 0, -cell.bottle.height / 2]))[:3, 3]
+        # zeroed with the gripper empty before the session, as the lab does: the zero's noise
+        # stays as a bias (about 0.02 N an axis)
+        self.liquid.wrench(pourer.kin.fk(q_home, self.sensor_frame), self.sensor2centre, False)
+        self.liquid.force_torque.zero()
         self.transmission = transmission
         self.arrival = arrival
         self._delays = np.random.default_rng(seed)
@@ -445,9 +454,9 @@ class SimulatedCell:
             self._wrist.append((stamp, self._frozen_force))
             return
         state = self.arm.state(self.t)
-        world2tool = self.pourer.kin.fk(state.q, self.pourer.tool)
+        world2sensor = self.pourer.kin.fk(state.q, self.sensor_frame)
         acceleration = centre_acceleration(self._centres, state.q, state.qd, state.qdd)
-        force = self.liquid.wrench(world2tool, self.sensor2centre, True, acceleration)[0]
+        force = self.liquid.wrench(world2sensor, self.sensor2centre, True, acceleration)[0]
         if frozen is not None:
             self._frozen_force = force
         self._wrist.append((stamp, force))
@@ -455,8 +464,8 @@ class SimulatedCell:
 
     def _centres(self, q: Array) -> Array:
         """The bottle's centre (k, 3) m in the base frame at joint positions ``q`` (k, 6)."""
-        base2tool = self.pourer.kin.fk(q, self.pourer.tool)
-        return base2tool[:, :3, :3] @ self.sensor2centre + base2tool[:, :3, 3]
+        base2sensor = self.pourer.kin.fk(q, self.sensor_frame)
+        return base2sensor[:, :3, :3] @ self.sensor2centre + base2sensor[:, :3, 3]
 
     def _scale_reading(self, stamp: float, filtered: float) -> None:
         value = float(self.liquid.scale.reading(filtered))
@@ -482,5 +491,6 @@ class SimulatedCell:
         model = liquid.model
         truth.onset.append(model.onset_tilt(liquid.fill / model.liquid.density))
         truth.landed.append(liquid.landed)
+        truth.bottle.append(liquid.fill)
         if math.isnan(truth.fault_time):
             truth.fault_time = self.fault_time()
