@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from tams_pour.cell.sensors import ScaleParameters
-from tams_pour.control.controller import Controller, ControlParameters, GlassObserver
+from tams_pour.control.controller import Controller, ControlParameters
+from tams_pour.control.observer import GlassObserver
 from tams_pour.geometry.transforms import matrix_from_rpy, transform_from
 from tams_pour.liquid.model import GlassGeometry
 from tams_pour.liquid.stream import Stream

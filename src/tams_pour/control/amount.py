@@ -117,6 +117,9 @@ class AmountOutcome:
     spilled: float = 0.0
     motion: int = -1
     fill: float = 0.0
+    # kg, the fill the model poured from: the rest weighing, or the wrist's fit over the
+    # approach (:mod:`.feed`; nan: no pour)
+    model_fill: float = math.nan
     tare: float = math.nan
     predicted: float = math.nan
     predicted_spill: float = math.nan

@@ -69,14 +69,14 @@ import numpy as np
 import yaml
 
 from ..cell.config import Bottle, Liquid
-from ..cell.sensors import lag_share
 from ..errors import ConfigError
 from ..files import write_text_atomic
 from ..geometry.transforms import Array
 from ..liquid.model import JET_SPEEDS, GlassGeometry, LiquidParameters, PourState
 from ..liquid.stream import Stream
+from .observer import GlassObserver
 
-__all__ = ['ControlParameters', 'GlassObserver', 'Prediction', 'Controller',
+__all__ = ['ControlParameters', 'Prediction', 'Controller',
            'load_control_parameters', 'save_control_parameters']
 
 
@@ -177,59 +177,6 @@ def _plain(value):
     if isinstance(value, dict):
         return {k: _plain(v) for k, v in value.items()}
     return value.item() if isinstance(value, np.generic) else value
-
-
-class GlassObserver:
-    """Kalman filter of [landed mass, lagged reading, flow factor, tare error] (module
-    docstring)."""
-
-    def __init__(self, parameters: ControlParameters) -> None:
-        self.p = parameters
-        self.x = np.array([0.0, 0.0, 1.0, 0.0])
-        self.P = np.diag([1e-8, 1e-8, parameters.flow_spread ** 2, parameters.tare_spread ** 2])
-
-    @property
-    def landed(self) -> float:
-        return float(self.x[0])
-
-    @property
-    def k(self) -> float:
-        return float(self.x[2])
-
-    def predict(self, landed_model: float, dt: float) -> None:
-        """Over ``dt`` s in which the shadow landed ``landed_model`` kg."""
-        if dt <= 0:
-            return
-        p = self.p
-        alpha = lag_share(dt, p.scale_lag)
-        m, y, k, b = self.x
-        m_new = m + k * landed_model
-        self.x = np.array([m_new, y + alpha * (m_new - y), k, b])
-        F = np.array([[1.0, 0.0, landed_model, 0.0],
-                      [alpha, 1.0 - alpha, alpha * landed_model, 0.0],
-                      [0.0, 0.0, 1.0, 0.0],
-                      [0.0, 0.0, 0.0, 1.0]])
-        # k drifts only while liquid lands: before the flow the scale says nothing of k, and a
-        # drift over the approach (seconds) would widen the tuned prior threefold by the
-        # onset, where a tenth of a gram then swings k by 10 %
-        drift = p.flow_drift ** 2 * dt if landed_model > 0 else 0.0
-        Q = np.diag([(0.05 * landed_model) ** 2 + 1e-12, 1e-12, drift, 0.0])
-        self.P = F @ self.P @ F.T + Q
-
-    def correct(self, reading: float, unlanded: float = 0.0) -> float:
-        """A reading (kg above the tare) of what landed and, by the wrist, ``unlanded`` kg
-        more by the model (in flight and spilled, times k: the wrist weighs what left the
-        bottle); returns its log-likelihood before it."""
-        H = np.array([0.0, 1.0, unlanded, 1.0])
-        p = self.p
-        rise = (self.x[0] - self.x[1]) / p.scale_lag if p.scale_lag > 0 else 0.0   # kg/s
-        S = float(H @ self.P @ H) + p.scale_noise ** 2 + (rise * p.reading_jitter) ** 2
-        gain = self.P @ H / S
-        innovation = reading - self.x[1] - self.x[3] - self.x[2] * unlanded
-        self.x = self.x + gain * innovation
-        self.P = self.P - np.outer(gain, H @ self.P)
-        self.x[2] = float(np.clip(self.x[2], self.p.k_min, self.p.k_max))
-        return -0.5 * (innovation ** 2 / S + math.log(2.0 * math.pi * S))
 
 
 class _Hypothesis:

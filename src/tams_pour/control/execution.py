@@ -452,7 +452,8 @@ class Execution:
         return AmountOutcome(
             success, reason, canceled=bool(self.canceled_in),
             fault=self.fault.input if self.fault else '', poured=poured, poured_by=by,
-            spilled=spilled, motion=self.motion_id, fill=self.fill, tare=self.tare,
+            spilled=spilled, motion=self.motion_id, fill=self.fill,
+            model_fill=self.loop.controller.fill, tare=self.tare,
             tolerance=self.tolerance,
             after_stop=after, stop_minimum=self.stop_minimum,
             upright_after=(self.upright_at - self.stop_time if not math.isnan(self.upright_at)

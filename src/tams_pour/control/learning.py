@@ -206,7 +206,8 @@ def record_of(outcome: AmountOutcome, mouths: Callable[[Array], Array],
     if keep.sum() < 2:
         return None
     return Record(t[keep], mouths(np.asarray(q)[keep]), readings[:, 0], readings[:, 1],
-                  float(outcome.fill), spout)
+                  float(outcome.model_fill if math.isfinite(outcome.model_fill)
+                        else outcome.fill), spout)
 
 
 def _now() -> str:

@@ -115,8 +115,9 @@ def simulate_amount_pour(pourer: Pourer, motions: list[Motion], request: AmountR
     if len(readings) >= 3 and math.isfinite(outcome.t0):
         keep = times >= outcome.t0 - config.start_delay
         record = Record(times[keep] - outcome.t0, np.asarray(truth.mouths)[keep],
-                            readings[:, 0], readings[:, 1], outcome.fill,
-                            request.kind == 'spout')
+                        readings[:, 0], readings[:, 1],
+                        outcome.model_fill if math.isfinite(outcome.model_fill)
+                        else outcome.fill, request.kind == 'spout')
     return SimulatedPour(
         request, fill, outcome.fill, outcome.success, outcome.reason, outcome.motion,
         poured=cell.liquid.landed, measured=outcome.poured, spilled=cell.liquid.spilled,
