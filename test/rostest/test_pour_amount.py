@@ -89,6 +89,8 @@ def tilt_of(world, q):
     (PourAmountGoal(amount=50.0, type='sideways', motion_id=-1), "unknown pouring type"),
     (PourAmountGoal(amount=600.0, type='normal', motion_id=-1), 'more than the bottle holds'),
     (PourAmountGoal(amount=50.0, type='normal', motion_id=99999), 'unknown motion id'),
+    (PourAmountGoal(amount=50.0, type='normal', motion_id=-1, sensor='thermometer'),
+     "unknown sensor 'thermometer'"),
     (PourAmountGoal(amount=50.0, type='normal', motion_id=-1, glass_frame='nowhere'),
      'nowhere'),
 ])

@@ -214,7 +214,8 @@ class ServeService:
         self._wait_held()
         self._move(pick.outward, 'the lift')
         self.pour.arm.wait_at_rest()
-        return weighed_fill(np.array(self._forces()), slot)
+        # half a second: the FT150's 0.08 N (8 g) a reading, 0.2 N steps, to about 1.5 g
+        return weighed_fill(np.array(self._forces(50)), slot)
 
     def _place(self, k: int, slot: RackSlot) -> None:
         """Put the held bottle back in ``slot``."""
