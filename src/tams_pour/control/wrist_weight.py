@@ -132,7 +132,7 @@ class WristWeigher:
         self._rows = 0
         self.bias = np.zeros(3)             # N, the zero's bias once taken
         self.full_mass: float | None = None    # kg, the payload the fit found
-        self.bias_error = math.inf          # N, the fit's largest standard error on an axis
+        self.bias_error = math.inf          # N, the last fit's largest standard error on an axis
 
     def joints(self, t: Array, q: Array, qd: Array) -> None:
         """Executed joint states: stamps (n,) s, positions (n, 6) rad, velocities (n, 6)
@@ -170,8 +170,11 @@ class WristWeigher:
     def learn(self, readings: list[Weighed], count: int = 1) -> None:
         """Readings of the payload at its full mass (nothing has left it), each the mean of
         ``count`` (the rest weighing's: its weight in the fit), into the fit of the mass and
-        the bias (module docstring)."""
+        the bias (module docstring). Readings weighed as at rest without joint states that
+        cover them are left out: their pull is a guess."""
         for r in readings:
+            if not r.compensated:
+                continue
             rows = np.hstack([r.pull[:, None], np.eye(3)])          # (3, 4)
             self._normal += count * rows.T @ rows
             self._moment += count * rows.T @ r.force
@@ -184,10 +187,9 @@ class WristWeigher:
         solution = inverse @ self._moment
         residual = self._square - float(solution @ self._moment)     # |F - A x|²
         variance = max(residual / (self._rows - 4), LEAST_NOISE ** 2)
-        error = float(np.sqrt(variance * np.diag(inverse)[1:]).max())
-        if error <= BIAS_TAKEN:
+        self.bias_error = float(np.sqrt(variance * np.diag(inverse)[1:]).max())
+        if self.bias_error <= BIAS_TAKEN:
             self.full_mass, self.bias = float(solution[0]), solution[1:]
-            self.bias_error = error
 
     def mass(self, reading: Weighed) -> float:
         """kg of the payload at ``reading``, less the bias once taken: |F - b| / |g - a|."""

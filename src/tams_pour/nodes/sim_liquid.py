@@ -281,8 +281,13 @@ class SimLiquidNode:
                 sensor2mouth = np.linalg.inv(world2sensor) @ world2mouth
                 centre = sensor2mouth @ transform_from(np.eye(3),
                                                        [0, 0, -plant.bottle.height / 2])
-                force, torque = plant.wrench(world2sensor, centre[:3, 3], held,
-                                             self._acceleration(centre[:3, 3]))
+                q_now, acceleration = self._motion_at(now, centre[:3, 3])
+                if q_now is not None:
+                    # the sensor reads where the arm is at its stamp, not where the last joint
+                    # state had it (10 ms at 0.5 rad/s turns the weight by 5 mrad: 0.045 N)
+                    world2sensor = (self.world2base @ self.kin.fk(q_now, self.cell.tool_frame)
+                                    @ self.tool2sensor)
+                force, torque = plant.wrench(world2sensor, centre[:3, 3], held, acceleration)
                 msg = WrenchStamped()
                 msg.header.stamp, msg.header.frame_id = stamp, self.sensor_frame
                 (msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z) = force
@@ -297,20 +302,24 @@ class SimLiquidNode:
                 state.header.stamp = stamp
                 self.state_pub.publish(state)
 
-    def _acceleration(self, sensor2centre: Array) -> Array:
-        """The bottle's centre's acceleration (3,) m/s² in the world frame by the last two
-        joint states (their velocities' change), zero before there are two."""
+    def _motion_at(self, now: float, sensor2centre: Array) -> tuple[Array | None, Array]:
+        """The joints (6,) rad at ``now`` and the bottle's centre's acceleration (3,) m/s² in
+        the world frame, from the last two joint states: q, q' and the change of q' carried
+        on from the last one (None and zero before there are two)."""
         if len(self._motion) < 2:
-            return np.zeros(3)
+            return None, np.zeros(3)
         (t0, _, qd0), (t1, q1, qd1) = self._motion
         if t1 <= t0:
-            return np.zeros(3)
+            return None, np.zeros(3)
+        qdd = (qd1 - qd0) / (t1 - t0)
+        ahead = min(max(now - t1, 0.0), 0.05)       # a stopped stream is not carried far
+        q, qd = q1 + qd1 * ahead + 0.5 * qdd * ahead ** 2, qd1 + qdd * ahead
 
         def centres(q: Array) -> Array:
             world2sensor = (self.world2base @ self.kin.fk(q, self.cell.tool_frame)
                             @ self.tool2sensor)
             return world2sensor[:, :3, :3] @ sensor2centre + world2sensor[:, :3, 3]
-        return centre_acceleration(centres, q1, qd1, (qd1 - qd0) / (t1 - t0))
+        return q, centre_acceleration(centres, q, qd, qdd)
 
     def _integrate(self, now: float, held: bool) -> None:
         """Advance the plant to ``now`` along the arm's stamped states (interpolated; past the
