@@ -194,7 +194,10 @@ class Execution:
         if self.feed.reweighed is not None and not self.reweighed:
             # before the flow: the model's fill from the fit over the approach
             self.reweighed = True
-            loop.controller.reweigh(self.fill + self.feed.reweighed)
+            try:
+                loop.controller.reweigh(self.fill + self.feed.reweighed)
+            except ValueError as err:
+                self.seq._progress(f'the rest weighing is kept as the fill: {err}')
         if feed and self.fault is None:
             cut = loop.cycle(t, reading, taken)
             if cut is not None:
