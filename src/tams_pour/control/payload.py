@@ -7,8 +7,9 @@ less the force that accelerates it. The acceleration of a point fixed to the too
 the joint state (q, q̇, q̈) by the chain rule, a = J q̈ + J̇ q̇; rather than the Jacobian and its
 derivative, :func:`centre_acceleration` takes the point along the joint-space parabola
 q(s) = q + q̇ s + q̈ s²/2 at s = -h, 0, +h and its central second difference, which is that
-same a up to O(h²) (h = 10 ms: below a micrometre per second squared on the UR5's motions)
-with the compiled forward kinematics and no second derivative code of its own.
+same a up to O(h²) (h = 10 ms: within 1e-4 m/s² of h = 1 ms on all six joints swinging at up
+to 1.9 rad/s, a hundredth of a gram on the bottle) with the compiled forward kinematics and
+no second derivative code of its own.
 
 Liquid moving inside the bottle (its centre shifting, sloshing) and the jet's reaction on the
 bottle are left out: the payload is taken as rigid. Units: m, s, kg, N; frames named A2B.
