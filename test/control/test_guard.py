@@ -12,7 +12,7 @@ JOINTS = [f'joint{k}' for k in range(6)]
 def guard():
     """Deadlines at the shipped floors: scale 0.4 s (10 Hz), wrist and joint states 0.25 s,
     the driver 1 s; every input fresh at 0 s."""
-    g = PourGuard(WatchParameters(), Topics(), (0.1, 0.01, 0.008), rest_force=10.0, tare=0.0,
+    g = PourGuard(WatchParameters(), Topics(), (0.1, 0.01, 0.008), tare=0.0,
                   scale_lag=0.25, k_min=0.5, joint_names=JOINTS, turned=lambda stamp: 0.0)
     for name in ('scale', 'wrist', 'joint_states'):
         g.newest[name] = 0.0

@@ -10,18 +10,17 @@ import pytest
 from tams_pour.control.watchdog import FlowCrossCheck, WatchParameters
 from tams_pour.liquid.model import GRAVITY
 
-REST = 10.0                      # N, the bottle at rest
 TARE = 0.2                       # kg, the glass
 
 
 def run(shown, flow=0.06, lag=0.0, until=1.5):
     """Pour ``flow`` kg/s from 0 s; the scale at 10 Hz shows ``shown(landed)`` kg of the
     ``landed`` kg; (time s of the first fault or None, the fault, the check)."""
-    check = FlowCrossCheck(REST, TARE, lag, WatchParameters())
+    check = FlowCrossCheck(TARE, lag, WatchParameters())
     for k in range(int(until * 100)):
         t = k * 0.01
         left = flow * t
-        check.wrist(t, REST - left * GRAVITY)
+        check.wrist(t, left)
         check.advance(t, 0.0)
         if k % 10 == 0:
             fault = check.scale(t, TARE + shown(left, t), (left, left))
@@ -51,7 +50,7 @@ def untuned(lag_spread, share=1.0, flow=0.09, fall=0.2, lag=0.4, rise=1.0, until
     lags ``lag`` s and shows ``share`` of it, while the check believes a lag of 0.25 s and the
     model's stream (k = 1) carries 1/1.69 of what is in flight: an untuned plant 30 % off in
     its discharge, viscosity and lag. (the first fault or None, the check)."""
-    check = FlowCrossCheck(REST, TARE, 0.25, WatchParameters(), lag_spread)
+    check = FlowCrossCheck(TARE, 0.25, WatchParameters(), lag_spread)
     dt, steps = 0.01, int(until * 100)
     left = np.cumsum([flow * min(k * dt / rise, 1.0) * dt for k in range(steps)])
     seen = 0.0
@@ -59,7 +58,7 @@ def untuned(lag_spread, share=1.0, flow=0.09, fall=0.2, lag=0.4, rise=1.0, until
         t = k * dt
         landed = left[k - int(round(fall / dt))] if t >= fall else 0.0
         seen += (1.0 - np.exp(-dt / lag)) * (landed - seen)
-        check.wrist(t, REST - left[k] * GRAVITY)
+        check.wrist(t, left[k])
         check.advance(t, (left[k] - landed) / 1.69)
         if k % 10 == 0:
             fault = check.scale(t, TARE + share * seen, (seen, seen))
@@ -98,10 +97,10 @@ def test_the_sensor_reading_less_is_named_unless_the_model_holds_it():
     assert fault.input == 'scale', fault.text
 
     def narrow(shown):                  # a model sure of what the scale shows
-        check = FlowCrossCheck(REST, TARE, 0.0, WatchParameters())
+        check = FlowCrossCheck(TARE, 0.0, WatchParameters())
         for k in range(150):
             t, left = k * 0.01, 0.05 * k * 0.01
-            check.wrist(t, REST - left * GRAVITY)
+            check.wrist(t, left)
             check.advance(t, 0.0)
             if k % 10 == 0:
                 fault = check.scale(t, TARE + 0.5 * left, (shown(left), shown(left)))
@@ -114,10 +113,10 @@ def test_the_sensor_reading_less_is_named_unless_the_model_holds_it():
 
 
 def test_the_wrist_view_is_as_old_as_its_window_centre():
-    check = FlowCrossCheck(REST, TARE, 0.0, WatchParameters())
+    check = FlowCrossCheck(TARE, 0.0, WatchParameters())
     assert check.view_time is None
     for k in range(50):
-        check.wrist(k * 0.01, REST)
+        check.wrist(k * 0.01, 0.0)
     # the readings of the last 0.1 s (0.39 or 0.40 ... 0.49 s): their mean stamp, 0.045 s
     # behind the newest
     assert check.view_time == pytest.approx(0.4425, abs=0.003)
@@ -131,12 +130,14 @@ def turning(bias, flow_from, shown, watch, until=1.2):
     def up(angle):                       # gravity's direction in the sensor's frame
         return np.array([np.sin(angle), 0.0, -np.cos(angle)])
     mass = 1.0
-    check = FlowCrossCheck(mass * GRAVITY + up(0.0) @ bias, TARE, 0.0, watch)
+    rest = mass * GRAVITY + up(0.0) @ bias        # N, the norm of the force at rest
+    check = FlowCrossCheck(TARE, 0.0, watch)
     for k in range(int(until * 100)):
         t = k * 0.01
         angle = np.radians(100.0) * min(t, 1.0)
         left = 0.05 * max(t - flow_from, 0.0)
-        check.wrist(t, float(np.linalg.norm((mass - left) * GRAVITY * up(angle) + bias)))
+        weight = float(np.linalg.norm((mass - left) * GRAVITY * up(angle) + bias))
+        check.wrist(t, (rest - weight) / GRAVITY)
         check.advance(t, 0.0, turn=float(np.radians(100.0) * min(check.view_time, 1.0)))
         if k % 10 == 0:
             fault = check.scale(t, TARE + shown(left), (left, left))

@@ -105,8 +105,10 @@ def test_the_zeros_bias_is_learnt_while_the_full_bottle_turns(kin):
         far = [r for r, angle in zip(weighed, turn) if angle > 75.0]
         assert len(far) > 30
         fitted.append(w.full_mass - np.mean([w.mass(r) for r in far]))
-        left_in.append((np.linalg.norm(rest) - np.mean([r.weight for r in far]))
-                       / np.linalg.norm(GRAVITY_VECTOR))
+        # the mass with the bias left in: the force's norm over the pull's
+        left_in.append(np.linalg.norm(rest) / np.linalg.norm(GRAVITY_VECTOR)
+                       - np.mean([np.linalg.norm(r.force) / np.linalg.norm(r.pull)
+                                  for r in far]))
     assert np.abs(fitted).max() < 1.5e-3                          # kg
     assert np.sqrt(np.mean(np.square(fitted))) < 0.8e-3
     assert np.sqrt(np.mean(np.square(left_in))) > 2e-3

@@ -52,7 +52,7 @@ class Execution:
         c = seq.control
         self.by_wrist = request.sensor == 'wrist'
         self.guard = PourGuard(seq.config.watch, seq.topics, (scale_period, rest.period,
-                               joint_period), rest.weight, tare, c.scale_lag, c.k_min,
+                               joint_period), tare, c.scale_lag, c.k_min,
                                seq.cell.joint_names, lambda stamp: turn(self.loop.joints_at(
                                    stamp - self.t0)), c.lag_spread,
                                [s for s in SENSORS if not (self.by_wrist and s == 'scale')])

@@ -95,7 +95,6 @@ class SensorFeed:
         self.seq, self.guard, self.by_wrist = seq, guard, by_wrist
         self.scale_taken = TakenTimes(scale_period)
         self.tare = tare
-        self.rest_weight = rest.weight
         self.rest_mass = rest.weight / GRAVITY
         self.weigher = WristWeigher(lambda q: bottle_centres(seq, q),
                                     lambda q: sensor_rotations(seq, q))
@@ -163,8 +162,7 @@ class SensorFeed:
         self._full = self._full and full
         lefts = [self._left(reading) for reading in weighed]
         for reading, left in zip(weighed, lefts):
-            # the cross-check weighs against the rest force: what left, as a weight below it
-            guard.weighed(reading.stamp, self.rest_weight - left * GRAVITY)
+            guard.weighed(reading.stamp, left)
         guard.advance(now, now - t0, shadow)
         faults = []
         rows = seq.scale.readings_after(guard.newest['scale'])

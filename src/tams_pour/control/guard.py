@@ -70,7 +70,6 @@ class PourGuard:
     watch : WatchParameters
     topics : Topics
     periods : (3,) s, the scale's, the wrist's and the joint states' periods before the pour
-    rest_force : N, the wrist's force with the bottle at rest
     tare : kg, the scale before the pour
     scale_lag, k_min : the controller's scale lag (s) and least flow factor
     lag_spread : s, how uncertain the scale lag is (:class:`FlowCrossCheck`)
@@ -83,7 +82,7 @@ class PourGuard:
     """
 
     def __init__(self, watch: WatchParameters, topics: Topics, periods: tuple[float, ...],
-                 rest_force: float, tare: float, scale_lag: float, k_min: float,
+                 tare: float, scale_lag: float, k_min: float,
                  joint_names, turned: Callable[[float], float], lag_spread: float = 0.0,
                  watched: Sequence[str] = SENSORS) -> None:
         w = watch
@@ -100,7 +99,7 @@ class PourGuard:
         self._stalls: collections.deque[tuple[float, float]] = collections.deque()
         self.scale_lag = scale_lag
         self.frozen = FrozenScale(topics.scale, w.frozen_change, k_min)
-        self.cross = FlowCrossCheck(rest_force, tare, scale_lag, w, lag_spread)
+        self.cross = FlowCrossCheck(tare, scale_lag, w, lag_spread)
         self.tracking = TrackingCheck(w.tracking, joint_names)
         self.turned = turned
         self.newest = {name: -math.inf for name in SENSORS}
@@ -141,10 +140,10 @@ class PourGuard:
         """A wrist reading arrived (its deadline; it is compared once weighed)."""
         self.newest['wrist'] = max(self.newest['wrist'], stamp)
 
-    def weighed(self, stamp: float, weight: float) -> None:
-        """A wrist reading weighed: the payload's weight (N at rest) stamped ``stamp`` s
-        (:class:`~tams_pour.control.wrist_weight.WristWeigher`)."""
-        self.cross.wrist(stamp, weight)
+    def weighed(self, stamp: float, left: float) -> None:
+        """A wrist reading weighed: kg that had left the bottle at ``stamp`` s
+        (:class:`~tams_pour.control.feed.SensorFeed`)."""
+        self.cross.wrist(stamp, left)
 
     def advance(self, now: float, t: float, shadow: Stream) -> None:
         """To this cycle (``now`` clock s, ``t`` s of the plan) with the model's ``shadow``

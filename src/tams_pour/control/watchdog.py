@@ -171,8 +171,6 @@ class FlowCrossCheck:
 
     Parameters
     ----------
-    rest_force : float, N
-        The norm of the wrist's mean force with the bottle at rest before the pour.
     tare : float, kg
         The scale's reading before the pour.
     scale_lag : float, s
@@ -185,13 +183,13 @@ class FlowCrossCheck:
         believed shows 7 g less at 90 g/s, and a healthy pour was ended by the low rule).
     """
 
-    def __init__(self, rest_force: float, tare: float, scale_lag: float,
-                 parameters: WatchParameters, lag_spread: float = 0.0) -> None:
-        self.rest_force, self.tare = rest_force, tare
+    def __init__(self, tare: float, scale_lag: float, parameters: WatchParameters,
+                 lag_spread: float = 0.0) -> None:
+        self.tare = tare
         self.lags = (scale_lag + LAG_SPREADS * lag_spread,
                      max(scale_lag - LAG_SPREADS * lag_spread, 0.0))     # (slowest, fastest)
         self.p = parameters
-        self._forces: collections.deque[tuple[float, float]] = collections.deque()
+        self._left: collections.deque[tuple[float, float]] = collections.deque()
         # kg, the outflow through the slowest and the fastest lag the scale may have
         self._expected = (0.0, 0.0)
         self._time: float | None = None
@@ -214,18 +212,17 @@ class FlowCrossCheck:
     def view_time(self) -> float | None:
         """s, the time :attr:`outflow` describes: the mean stamp of the wrist's window (a
         window's mean trails its newest reading by half the window), None before any."""
-        if not self._forces:
+        if not self._left:
             return None
-        return float(np.mean([s for s, _ in self._forces]))
+        return float(np.mean([s for s, _ in self._left]))
 
-    def wrist(self, stamp: float, weight: float) -> None:
-        """A wrist reading as the payload's weight (N at rest: the force's norm, less what
-        accelerated it, :mod:`.wrist_weight`) stamped ``stamp`` s."""
-        self._forces.append((stamp, float(weight)))
-        while self._forces and self._forces[0][0] < stamp - self.p.wrist_window:
-            self._forces.popleft()
-        mean = float(np.mean([f for _, f in self._forces]))
-        self._outflow = (self.rest_force - mean) / GRAVITY
+    def wrist(self, stamp: float, left: float) -> None:
+        """A wrist reading as the kg that had left the bottle when it was stamped
+        ``stamp`` s (the rest weighing less the mass it reads, :mod:`.feed`)."""
+        self._left.append((stamp, float(left)))
+        while self._left and self._left[0][0] < stamp - self.p.wrist_window:
+            self._left.popleft()
+        self._outflow = float(np.mean([x for _, x in self._left]))
 
     def advance(self, t: float, not_landed: float, turn: float = 0.0) -> None:
         """To ``t`` s; ``not_landed`` kg is what the model says had left the bottle by

@@ -44,7 +44,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.transforms import Array
-from ..liquid.model import GRAVITY
 from .payload import GRAVITY_VECTOR, centre_acceleration
 
 __all__ = ['ACCELERATION_WINDOW', 'UNCOVERED_AFTER', 'BIAS_TAKEN', 'RestWeighing', 'Weighed',
@@ -97,12 +96,6 @@ class Weighed:
     force: Array
     pull: Array
     compensated: bool
-
-    @property
-    def weight(self) -> float:
-        """N the payload would weigh at rest, the bias left in (the cross-check allows for
-        it: :class:`~tams_pour.control.watchdog.FlowCrossCheck`)."""
-        return float(np.linalg.norm(self.force) / np.linalg.norm(self.pull) * GRAVITY)
 
 
 class WristWeigher:
@@ -161,7 +154,7 @@ class WristWeigher:
                 break
             self._waiting.popleft()
             q = self._interpolated(self._q, [stamp]) if len(self._t) else None
-            a = self.acceleration(stamp) if covered else np.zeros(3)
+            a = self._acceleration(stamp, q[0]) if covered and q is not None else np.zeros(3)
             self.uncovered += not covered
             rotation = self.sensor_rotations(q)[0] if q is not None else np.eye(3)
             out.append(Weighed(stamp, force, rotation.T @ (GRAVITY_VECTOR - a), covered))
@@ -195,11 +188,10 @@ class WristWeigher:
         """kg of the payload at ``reading``, less the bias once taken: |F - b| / |g - a|."""
         return float(np.linalg.norm(reading.force - self.bias) / np.linalg.norm(reading.pull))
 
-    def acceleration(self, stamp: float) -> Array:
-        """The centre's acceleration (3,) m/s² at ``stamp`` s, world frame (joint states
-        around it needed)."""
+    def _acceleration(self, stamp: float, q: Array) -> Array:
+        """The centre's acceleration (3,) m/s² at ``stamp`` s, world frame, the joints there
+        at ``q`` (6,) rad (joint states around it needed)."""
         h = ACCELERATION_WINDOW
-        q = self._interpolated(self._q, [stamp])[0]
         before, now, after = self._interpolated(self._qd, [stamp - h, stamp, stamp + h])
         return centre_acceleration(self.centres, q, now, (after - before) / (2.0 * h))
 
