@@ -183,14 +183,22 @@ class _Hypothesis:
     """One fill the bottle may hold (``offset`` kg from the weighed one): its shadow, its
     observer, the recent estimates of its lagged reading and its log-weight."""
 
-    def __init__(self, shadow: Stream, observer: GlassObserver, fill: float, offset: float,
+    def __init__(self, shadow: Stream, observer: GlassObserver, weighed: float, offset: float,
                  log_weight: float, by_wrist: bool = False) -> None:
         self.shadow, self.observer = shadow, observer
-        self.fill, self.offset, self.log_weight = fill, offset, log_weight
+        self.offset, self.log_weight = offset, log_weight
         self.by_wrist = by_wrist
         # (time s, the lagged reading's estimate kg) of the last steps: a reading that arrives
         # after the state has passed its time is moved to the present by the model's change
         self.lagged: collections.deque[tuple[float, float]] = collections.deque(maxlen=64)
+        self.fill = 0.0
+        self.hold(weighed)
+
+    def hold(self, weighed: float) -> None:
+        """The bottle weighed ``weighed`` kg: this fill is that and its offset, within what
+        the bottle can hold; the shadow holds it."""
+        self.fill = float(np.clip(weighed + self.offset, 0.0, self.shadow.capacity))
+        self.shadow.set_fill(self.fill)
 
     def step(self, t: float, dt: float, pose: Array) -> None:
         """On to ``t`` s, ``dt`` s later, with the mouth at ``pose`` (4, 4)."""
@@ -282,10 +290,8 @@ class Controller:
         for offset in offsets:
             shadow = first if not self._hypotheses else Stream(
                 bottle, glass, parameters.liquid, 0.0, spout, model=first.model)
-            held = float(np.clip(self.fill + offset, 0.0, shadow.capacity))
-            shadow.set_fill(held)
             prior = -0.5 * (offset / spread) ** 2 if weighed else 0.0
-            self._hypotheses.append(_Hypothesis(shadow, GlassObserver(parameters), held,
+            self._hypotheses.append(_Hypothesis(shadow, GlassObserver(parameters), self.fill,
                                                 float(offset), prior, by_wrist))
         self._mode = len(offsets) // 2           # the weighed fill itself
         self.tare: float | None = None
@@ -329,9 +335,7 @@ class Controller:
             raise ValueError('the fill is reweighed only before the flow')
         self.fill = float(fill)
         for hypothesis in self._hypotheses:
-            shadow = hypothesis.shadow
-            hypothesis.fill = float(np.clip(self.fill + hypothesis.offset, 0.0, shadow.capacity))
-            shadow.set_fill(hypothesis.fill)
+            hypothesis.hold(self.fill)
 
     def set_tare(self, reading: float) -> None:
         """The scale's reading (kg) with the glass before the pour."""
